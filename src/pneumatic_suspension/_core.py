@@ -1,0 +1,244 @@
+"""The compiled closed loop: fixed-step RK4 on the plant, a sampled controller with
+zero-order hold, recording and online (memory-free) metric accumulation.
+
+One function, :func:`run_closed_loop`, serves single runs, batches and every adapter.
+It is compiled once, with the controller step passed as a first-class function, so its
+machine code is cached on disk and reused for every controller. With
+``NUMBA_DISABLE_JIT=1`` the same source runs as plain Python.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import numpy.typing as npt
+from numba import njit, types
+
+from ._signals import zero_signal
+from .controllers._base import N_MEASUREMENTS, STEP_TYPE
+from .parameters import PlantParams
+from .plant import N_STATES, PlantModel, plant_outputs, plant_rhs
+
+# Recorded columns (the controller's diagnostics follow them).
+RECORD_COLUMNS = (
+    "t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_dot", "z_s_ddot",
+    "z_u_ddot", "u", "u_cmd", "F_t", "RSD", "RTF", "m_s", "x5",
+)  # fmt: skip
+N_RECORD = len(RECORD_COLUMNS)
+
+# Online accumulators, one row per metric window.
+ACC_COUNT, ACC_SUM_A2, ACC_MAX_A, ACC_SUM_AW2, ACC_SUM_AWK2, ACC_SUM_AWK4 = range(6)
+ACC_MAX_RSD, ACC_MAX_RTF, ACC_SUM_U2, ACC_MAX_U, ACC_LAST_VIOLATION = range(6, 11)
+ACC_LAST_VIOLATED, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(11, 15)
+N_ACC = 15
+
+# Status codes of a run.
+OK = 0
+NON_FINITE = 1
+VOLUME = 2
+CONTROLLER = 100  # + the controller's own status
+
+
+@njit(cache=True, inline="always")
+def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float) -> float:
+    """One sample through second-order sections (transposed direct form II, as
+    ``scipy.signal.sosfilt``). ``sos`` (n, 6) with a0 = 1, ``zi`` (n, 2) updated."""
+    for s in range(sos.shape[0]):
+        y = sos[s, 0] * x + zi[s, 0]
+        zi[s, 0] = sos[s, 1] * x - sos[s, 4] * y + zi[s, 1]
+        zi[s, 1] = sos[s, 2] * x - sos[s, 5] * y
+        x = y
+    return x
+
+
+@njit(cache=True, inline="always")
+def rk4_step(
+    t: float,
+    x: npt.NDArray[np.float64],
+    u: float,
+    model: PlantModel,
+    h: float,
+    k: npt.NDArray[np.float64],
+    xs: npt.NDArray[np.float64],
+) -> None:
+    """Classical RK4 step of size h (s) in place on x; ``k`` (4, 5) and ``xs`` (5,) scratch."""
+    n = x.shape[0]
+    plant_rhs(t, x, u, model, k[0])
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * h * k[0, i]
+    plant_rhs(t + 0.5 * h, xs, u, model, k[1])
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * h * k[1, i]
+    plant_rhs(t + 0.5 * h, xs, u, model, k[2])
+    for i in range(n):
+        xs[i] = x[i] + h * k[2, i]
+    plant_rhs(t + h, xs, u, model, k[3])
+    for i in range(n):
+        x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+
+
+@njit(cache=True, inline="always")
+def _accumulate(
+    acc: npt.NDArray[np.float64],
+    windows: npt.NDArray[np.float64],
+    t: float,
+    a: float,
+    aw: float,
+    awk: float,
+    rsd: float,
+    rtf: float,
+    u: float,
+    z_s: float,
+    band: float,
+    margin: float,
+) -> None:
+    for w in range(windows.shape[0]):
+        if t < windows[w, 0] or t > windows[w, 1]:
+            continue
+        r = acc[w]
+        if r[ACC_COUNT] == 0.0:
+            r[ACC_FIRST_T] = t
+        r[ACC_COUNT] += 1.0
+        r[ACC_SUM_A2] += a * a
+        r[ACC_MAX_A] = max(r[ACC_MAX_A], abs(a))
+        r[ACC_SUM_AW2] += aw * aw
+        r[ACC_SUM_AWK2] += awk * awk
+        r[ACC_SUM_AWK4] += awk * awk * awk * awk
+        r[ACC_MAX_RSD] = max(r[ACC_MAX_RSD], abs(rsd))
+        r[ACC_MAX_RTF] = max(r[ACC_MAX_RTF], abs(rtf))
+        r[ACC_SUM_U2] += u * u
+        r[ACC_MAX_U] = max(r[ACC_MAX_U], abs(u))
+        if abs(z_s) > band:
+            r[ACC_LAST_VIOLATION] = t
+            r[ACC_LAST_VIOLATED] = 1.0
+        else:
+            r[ACC_LAST_VIOLATED] = 0.0
+        r[ACC_LAST_T] = t
+        r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)
+
+
+def _loop(
+    step,  # type: ignore[no-untyped-def]
+    cparams,
+    cstate,
+    diag,
+    model,
+    x,
+    dt,
+    n_steps,
+    n_sub,
+    record_every,
+    rec,
+    u_min,
+    u_max,
+    noise_std,
+    noise_seed,
+    windows,
+    settle_band,
+    margin_index,
+    sos_paper,
+    sos_wk,
+    acc,
+):
+    """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0.
+
+    The controller runs every ``n_sub`` steps (sample period ``n_sub*dt``), its voltage
+    clipped to [u_min, u_max] and held. Row ``j`` of ``rec`` gets the signals at step
+    ``j*record_every`` (no recording if ``record_every <= 0``); each row of ``windows``
+    (t_start, t_end) accumulates metrics into the same row of ``acc``.
+
+    Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
+    ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
+    recorded rows. ``x`` holds the state at ``k*dt`` on return (the offending state if
+    the run stopped).
+    """
+    p = model.params
+    kbuf = np.empty((4, N_STATES))
+    xs = np.empty(N_STATES)
+    y = np.empty(N_MEASUREMENTS)
+    zi_p = np.zeros((sos_paper.shape[0], 2))
+    zi_k = np.zeros((sos_wk.shape[0], 2))
+    noisy = False
+    for i in range(noise_std.shape[0]):
+        if noise_std[i] > 0.0:
+            noisy = True
+    if noisy:
+        np.random.seed(noise_seed)
+    u = 0.0
+    u_cmd = 0.0
+    n_rows = 0
+    n_diag = diag.shape[0]
+    sample_period = n_sub * dt
+    for k in range(n_steps + 1):
+        t = k * dt
+        m_s, z_r, z_r_dot, f_t, a_s, a_u, height = plant_outputs(t, x, model)
+        if k % n_sub == 0:
+            for i in range(N_STATES):
+                y[i] = x[i]
+            y[5] = a_u
+            y[6] = a_s
+            if noisy:
+                for i in range(N_MEASUREMENTS):
+                    if noise_std[i] > 0.0:
+                        y[i] += noise_std[i] * np.random.standard_normal()
+            u_cmd, status = step(t, y, cstate, cparams, sample_period, diag)
+            if status != 0:
+                return CONTROLLER + status, k, n_rows
+            if not math.isfinite(u_cmd):
+                return NON_FINITE, k, n_rows
+            u = min(max(u_cmd, u_min), u_max)
+        rsd = (x[0] - x[2]) / p.rattle_space
+        rtf = f_t / ((m_s + p.unsprung_mass) * p.gravity)
+        aw = sos_step(sos_paper, zi_p, a_s)
+        awk = sos_step(sos_wk, zi_k, a_s)
+        margin = diag[margin_index] if margin_index >= 0 else math.inf
+        _accumulate(acc, windows, t, a_s, aw, awk, rsd, rtf, u, x[0], settle_band, margin)
+        if record_every > 0 and k % record_every == 0 and n_rows < rec.shape[0]:
+            r = rec[n_rows]
+            r[0] = t
+            for i in range(N_STATES):
+                r[1 + i] = x[i]
+            r[6] = z_r
+            r[7] = z_r_dot
+            r[8] = a_s
+            r[9] = a_u
+            r[10] = u
+            r[11] = u_cmd
+            r[12] = f_t
+            r[13] = rsd
+            r[14] = rtf
+            r[15] = m_s
+            r[16] = p.effective_area * x[4] / m_s
+            for i in range(n_diag):
+                r[N_RECORD + i] = diag[i]
+            n_rows += 1
+        if k == n_steps:
+            break
+        rk4_step(t, x, u, model, dt, kbuf, xs)
+        for i in range(N_STATES):
+            if not math.isfinite(x[i]):
+                return NON_FINITE, k + 1, n_rows
+        if p.air_spring_height + x[0] - x[2] <= 0.0:
+            return VOLUME, k + 1, n_rows
+    return OK, n_steps, n_rows
+
+
+def _model_type() -> types.Type:
+    z = zero_signal()
+    sample = PlantModel(PlantParams(*([1.0] * len(PlantParams._fields))), z, z, z, z)
+    return numba.typeof(sample)
+
+
+_F8 = types.float64
+_I8 = types.int64
+_A1 = types.float64[::1]
+_A2 = types.float64[:, ::1]
+LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
+    STEP_TYPE, _A1, _A1, _A1, _model_type(), _A1, _F8, _I8, _I8, _I8, _A2,
+    _F8, _F8, _A1, _I8, _A2, _F8, _I8, _A2, _A2, _A2,
+)  # fmt: skip
+
+run_closed_loop = njit(LOOP_SIGNATURE, cache=True, nogil=True)(_loop)
+"""The compiled :func:`_loop` (releases the GIL, so batches run on threads)."""

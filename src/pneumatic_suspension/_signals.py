@@ -1,0 +1,158 @@
+"""Compiled scalar signals of time: roads, disturbances, the sprung-mass variation.
+
+A :class:`Signal` is a plain tuple that numba compiles over. Every signal gives its
+value and its exact time derivative, so a road's velocity is always consistent with
+its height (no numerical differentiation inside the simulator).
+
+Kinds (``Signal.kind``) and their parameter vector ``p``:
+
+``ZERO``      0
+``CONSTANT``  ``p = [value]``
+``SINE``      ``p = [amplitude, angular_frequency (rad/s), phase (rad), offset, t_start (s)]``;
+              ``offset + amplitude*sin(w*t + phase)`` for ``t >= t_start`` (``offset`` before)
+``BUMP``      ``p = [height, duration (s), t_start (s)]``; one-period ``h/2*(1 - cos(2*pi*tau/D))``
+``STEP``      ``p = [height, t_start (s), rise_time (s)]``; a half-cosine rise of ``rise_time``;
+              ``rise_time = 0`` is an ideal step whose (Dirac) derivative is taken as 0
+``TABLE``     uniform table ``table[:, 0]`` values and ``table[:, 1]`` derivatives at
+              ``t0 + i*dt``; linear interpolation of each column; the end values are held
+              (derivative 0) outside the table.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+ZERO = 0
+CONSTANT = 1
+SINE = 2
+BUMP = 3
+STEP = 4
+TABLE = 5
+
+KIND_NAMES = {ZERO: "zero", CONSTANT: "constant", SINE: "sine", BUMP: "bump", STEP: "step", TABLE: "table"}
+
+
+class Signal(NamedTuple):
+    """A compiled signal of time (see the module docstring for the kinds)."""
+
+    kind: int
+    p: npt.NDArray[np.float64]
+    table: npt.NDArray[np.float64]
+    t0: float
+    dt: float
+
+
+_EMPTY_TABLE = np.zeros((1, 2))
+
+
+def zero_signal() -> Signal:
+    return Signal(ZERO, np.zeros(1), _EMPTY_TABLE, 0.0, 1.0)
+
+
+def constant_signal(value: float) -> Signal:
+    return Signal(CONSTANT, np.array([float(value)]), _EMPTY_TABLE, 0.0, 1.0)
+
+
+def sine_signal(
+    amplitude: float,
+    angular_frequency: float,
+    phase: float = 0.0,
+    offset: float = 0.0,
+    t_start: float = 0.0,
+) -> Signal:
+    p = np.array([amplitude, angular_frequency, phase, offset, t_start], dtype=np.float64)
+    return Signal(SINE, p, _EMPTY_TABLE, 0.0, 1.0)
+
+
+def bump_signal(height: float, duration: float, t_start: float) -> Signal:
+    if not duration > 0.0:
+        raise ValueError(f"bump duration must be > 0 s, got {duration}")
+    p = np.array([height, duration, t_start], dtype=np.float64)
+    return Signal(BUMP, p, _EMPTY_TABLE, 0.0, 1.0)
+
+
+def step_signal(height: float, t_start: float, rise_time: float = 0.0) -> Signal:
+    if rise_time < 0.0:
+        raise ValueError(f"step rise_time must be >= 0 s, got {rise_time}")
+    p = np.array([height, t_start, rise_time], dtype=np.float64)
+    return Signal(STEP, p, _EMPTY_TABLE, 0.0, 1.0)
+
+
+def table_signal(
+    values: npt.ArrayLike, derivatives: npt.ArrayLike, t0: float, dt: float
+) -> Signal:
+    """A signal tabulated on the uniform grid ``t0 + i*dt`` (values and time derivatives)."""
+    v = np.asarray(values, dtype=np.float64)
+    d = np.asarray(derivatives, dtype=np.float64)
+    if v.ndim != 1 or v.shape != d.shape or v.size < 2:
+        raise ValueError("table signal needs two 1-D arrays of equal length >= 2")
+    if not dt > 0.0:
+        raise ValueError(f"table dt must be > 0, got {dt}")
+    table = np.ascontiguousarray(np.stack([v, d], axis=1))
+    return Signal(TABLE, np.zeros(1), table, float(t0), float(dt))
+
+
+@njit(cache=True, inline="always")
+def signal_eval(s: Signal, t: float) -> tuple[float, float]:
+    """Value and time derivative of signal ``s`` at time ``t`` (s)."""
+    kind = s.kind
+    if kind == ZERO:
+        return 0.0, 0.0
+    p = s.p
+    if kind == CONSTANT:
+        return p[0], 0.0
+    if kind == SINE:
+        if t < p[4]:
+            return p[3], 0.0
+        arg = p[1] * t + p[2]
+        return p[3] + p[0] * math.sin(arg), p[0] * p[1] * math.cos(arg)
+    if kind == BUMP:
+        tau = t - p[2]
+        if tau <= 0.0 or tau >= p[1]:
+            return 0.0, 0.0
+        w = 2.0 * math.pi / p[1]
+        return 0.5 * p[0] * (1.0 - math.cos(w * tau)), 0.5 * p[0] * w * math.sin(w * tau)
+    if kind == STEP:
+        tau = t - p[1]
+        if tau < 0.0:
+            return 0.0, 0.0
+        if p[2] <= 0.0 or tau >= p[2]:
+            return p[0], 0.0
+        w = math.pi / p[2]
+        return 0.5 * p[0] * (1.0 - math.cos(w * tau)), 0.5 * p[0] * w * math.sin(w * tau)
+    # TABLE
+    table = s.table
+    n = table.shape[0]
+    x = (t - s.t0) / s.dt
+    if x <= 0.0:
+        return table[0, 0], 0.0 if x < 0.0 else table[0, 1]
+    if x >= n - 1:
+        return table[n - 1, 0], 0.0 if x > n - 1 else table[n - 1, 1]
+    i = int(x)
+    f = x - i
+    return (
+        table[i, 0] + f * (table[i + 1, 0] - table[i, 0]),
+        table[i, 1] + f * (table[i + 1, 1] - table[i, 1]),
+    )
+
+
+def evaluate(s: Signal, t: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Vectorised convenience: value and derivative of ``s`` at the times ``t``."""
+    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    out = _evaluate_many(s, ts)
+    return out[:, 0], out[:, 1]
+
+
+@njit(cache=True)
+def _evaluate_many(s: Signal, ts: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    out = np.empty((ts.size, 2))
+    for i in range(ts.size):
+        v, d = signal_eval(s, ts[i])
+        out[i, 0] = v
+        out[i, 1] = d
+    return out

@@ -1,0 +1,119 @@
+"""ESO backstepping with prescribed performance (paper section 3.3, eqs. 28-46).
+
+Measured: the body displacement x1 and the wheel states x3, x4 (and the wheel
+acceleration for the exact derivatives); the body velocity x2, the acceleration state
+x5 and the lumped disturbance x6 come from the extended state observer (eq. 24). The
+nominal model term f1 is compensated with the observer's estimates (eq. 40).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+from pydantic import Field
+
+from ..observer import ObserverSettings, eso_advance, eso_rhs
+from ..parameters import QuarterCarParameters
+from ._base import (
+    STEP_SIGNATURE,
+    Y_ZS,
+    Y_ZU,
+    Y_ZU_DDOT,
+    Y_ZU_DOT,
+    CompiledController,
+    register_controller,
+)
+from ._law import (
+    D_MARGIN,
+    D_XHAT1,
+    D_XHAT2,
+    D_XHAT5,
+    D_XHAT6,
+    DIAGNOSTICS,
+    N_LAW_PARAMS,
+    P_USE_WHEEL_ACC,
+    STATUS_MESSAGES,
+    LawConfig,
+    backstepping_voltage,
+    nominal_f1,
+    nominal_f1_rate,
+    nominal_f2,
+    nominal_g,
+    virtual_control,
+)
+from .ppf import PrescribedPerformance
+
+P_W0 = N_LAW_PARAMS
+
+
+@njit(STEP_SIGNATURE, cache=True)
+def eso_backstepping_step(t, y, state, p, sample_period, diag):  # type: ignore[no-untyped-def]
+    y1 = y[Y_ZS]
+    x3 = y[Y_ZU]
+    x4 = y[Y_ZU_DOT]
+    x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
+    w0 = p[P_W0]
+    xh = (state[0], state[1], state[2], state[3])
+    d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u
+    alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
+    if status != 0:
+        return math.nan, status
+    f1 = nominal_f1(p, xh[0], xh[1], x3, x4)  # f1 hat of eq. (40)
+    f1_dot = nominal_f1_rate(p, d[0], d[1], x4, x4d)
+    f2 = nominal_f2(p, xh[0], xh[1], x3, x4, xh[2])
+    g = nominal_g(p, xh[0], x3)
+    u = backstepping_voltage(alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, f1, f1_dot, p, diag)
+    diag[D_XHAT1] = xh[0]
+    diag[D_XHAT2] = xh[1]
+    diag[D_XHAT5] = xh[2]
+    diag[D_XHAT6] = xh[3]
+    new = eso_advance(xh, y1, x3, x4, u, w0, p, sample_period)
+    for i in range(4):
+        state[i] = new[i]
+    return u, 0
+
+
+class FunnelConfig(LawConfig):
+    """A law with the prescribed-performance funnel and the extended state observer."""
+
+    ppf: PrescribedPerformance = Field(default_factory=PrescribedPerformance)
+    observer: ObserverSettings = Field(default_factory=ObserverSettings)
+
+    def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
+        self.ppf.check_initial(float(y0[Y_ZS]), 0.0)
+
+    def observer_initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """xhat(0) = (measured x1, 0, 0, 0): nothing else is known (paper-notes)."""
+        return np.array([y0[Y_ZS], 0.0, 0.0, 0.0])
+
+
+@register_controller
+class EsoBacksteppingConfig(FunnelConfig):
+    """ESO backstepping with PPF (Table 2 "ESO": k1 = 100, k2 = 20, k3 = 5, w0 = 150)."""
+
+    name: Literal["eso_backstepping"] = "eso_backstepping"
+
+    def build(
+        self,
+        plant: QuarterCarParameters,
+        sample_period: float,
+        y0: npt.NDArray[np.float64],
+        *,
+        voltage_limit: float = math.inf,
+    ) -> CompiledController:
+        params = np.append(
+            self.law_params(plant, self.ppf, voltage_limit), self.observer.observer_bandwidth
+        )
+        return CompiledController(
+            name=self.name,
+            step=eso_backstepping_step,
+            params=params,
+            initial_state=self.observer_initial_state(y0),
+            diagnostic_names=DIAGNOSTICS,
+            status_messages=STATUS_MESSAGES,
+            margin_index=D_MARGIN,
+        )

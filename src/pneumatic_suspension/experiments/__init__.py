@@ -1,0 +1,1 @@
+"""Studies built on the simulator: the paper reproduction and parameter sweeps."""

@@ -1,0 +1,630 @@
+"""Road profiles as validated, serialisable specifications.
+
+Every road is a frozen pydantic model with a literal ``type`` discriminator and a method
+``build(duration, dt) -> Signal`` that returns the compiled road signal for a run of
+``duration`` seconds integrated with the fixed step ``dt`` seconds. The signal gives the
+road height ``z_r`` (m, positive up) and its exact time derivative ``z_r_dot`` (m/s): the
+velocity is always the derivative of the height that is returned, never an independent
+approximation.
+
+Closed-form roads (:class:`SineRoad`, :class:`BumpRoad`, :class:`StepRoad`) are evaluated
+analytically by the compiled evaluator at any time. Tabulated roads
+(:class:`ISO8608Road`, :class:`ProfileRoad`) are sampled on the grid ``t_i = i*dt/2``,
+``i = 0 .. ceil(duration/(dt/2)) + 1`` (``N = ceil(duration/(dt/2)) + 2`` points: the
+run plus one guard point, see :func:`_time_grid`), i.e. exactly at the RK4 stage times
+``t_k``, ``t_k + dt/2``, ``t_k + dt``, so the simulator sees the tabulated values
+themselves, not interpolants. After the end of the table the last height is held with
+zero velocity.
+
+:data:`Road` is the discriminated union to embed in a bigger scenario model::
+
+    class Scenario(BaseModel):
+        road: Road = SineRoad()
+
+The module also holds the private tabulation helpers (:func:`_load_series`,
+:func:`_spline_signal`) shared with :mod:`pneumatic_suspension.disturbances`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import numpy.typing as npt
+from numpy.fft import irfft
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from scipy.fft import next_fast_len
+from scipy.interpolate import CubicSpline
+
+from pneumatic_suspension._signals import (
+    Signal,
+    bump_signal,
+    sine_signal,
+    step_signal,
+    table_signal,
+)
+
+__all__ = [
+    "ISO8608_GD0",
+    "BumpRoad",
+    "ISO8608Road",
+    "ProfileRoad",
+    "Road",
+    "SineRoad",
+    "StepRoad",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: ISO 8608 geometric-mean displacement PSD ``Gd(n0)`` (m^3) of each road class at the
+#: reference spatial frequency ``n0 = 0.1`` cycles/m.
+ISO8608_GD0: dict[str, float] = {
+    "A": 16e-6,
+    "B": 64e-6,
+    "C": 256e-6,
+    "D": 1024e-6,
+    "E": 4096e-6,
+    "F": 16384e-6,
+    "G": 65536e-6,
+    "H": 262144e-6,
+}
+
+# Largest table a tabulated signal may have (points); 2 columns of float64 -> 800 MB.
+_MAX_TABLE_POINTS = 50_000_000
+_MIN_SERIES_POINTS = 4
+_TWO_PI = 2.0 * math.pi
+
+
+class _Spec(BaseModel):
+    """Common configuration of the road and disturbance specifications."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    def build(self, duration: float, dt: float) -> Signal:  # pragma: no cover - abstract
+        """The compiled signal for a run of ``duration`` s with simulator step ``dt`` s."""
+        raise NotImplementedError
+
+
+# ---------------------------------------------------------------------------------------
+# Shared private helpers (also used by disturbances.py)
+# ---------------------------------------------------------------------------------------
+
+
+def _check_run(duration: float, dt: float) -> None:
+    """Validate the run length ``duration`` (s) and the simulator step ``dt`` (s)."""
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be a finite number > 0 s, got {dt!r}")
+
+
+def _time_grid(duration: float, dt: float) -> tuple[FloatArray, float]:
+    """The tabulation grid ``t_i = i*dt/2``, ``i = 0..ceil(duration/(dt/2)) + 1``.
+
+    Returns ``(t, h)``: the times (s), shape ``(N,)`` with
+    ``N = ceil(duration/(dt/2)) + 2``, and the grid step ``h = dt/2`` (s). The grid covers
+    ``[0, duration]`` plus one guard point beyond ``ceil(duration/(dt/2))*dt/2``: the table
+    evaluator drops the derivative to 0 past its last point, so the guard keeps the last
+    RK4 stage (at ``t = duration``, possibly a rounding error past the nominal last grid
+    point) inside the table.
+    """
+    _check_run(duration, dt)
+    h = 0.5 * dt
+    # The tiny tolerance keeps e.g. 1.0/0.0005 = 2000.0000000000002 from adding a point.
+    n_points = max(1, math.ceil(duration / h - 1e-9)) + 2
+    if n_points > _MAX_TABLE_POINTS:
+        raise ValueError(
+            f"a tabulated signal for duration={duration} s, dt={dt} s needs {n_points} "
+            f"points (> {_MAX_TABLE_POINTS}); use a larger dt or a shorter run"
+        )
+    return np.arange(n_points, dtype=np.float64) * h, h
+
+
+def _read_csv_columns(
+    path: Path, columns: Sequence[str]
+) -> tuple[dict[str, FloatArray], list[int]]:
+    """Read the named numeric ``columns`` of a CSV file with a header row.
+
+    Blank lines and lines whose first field starts with ``#`` are skipped; the header is the
+    first remaining line (names are stripped of surrounding white space). Returns the
+    columns as float arrays of shape ``(rows,)`` and the 1-based file line number of each
+    data row. Every problem is a :class:`ValueError` naming the file, and where it applies
+    the column, the data row (1-based) and the file line.
+    """
+    if not path.exists():
+        raise ValueError(f"file '{path}' not found")
+    if not path.is_file():
+        raise ValueError(f"'{path}' is not a regular file")
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            lines = list(enumerate(csv.reader(fh), start=1))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"file '{path}' cannot be read: {exc}") from exc
+
+    rows = [(n, r) for n, r in lines if r and any(c.strip() for c in r)]
+    rows = [(n, r) for n, r in rows if not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise ValueError(f"file '{path}' is empty (a header row is needed)")
+    header = [c.strip() for c in rows[0][1]]
+    index: dict[str, int] = {}
+    for name in columns:
+        if name not in header:
+            raise ValueError(f"file '{path}': column '{name}' not found; the header has {header}")
+        index[name] = header.index(name)
+
+    data: dict[str, list[float]] = {name: [] for name in columns}
+    line_numbers: list[int] = []
+    for row_no, (line_no, row) in enumerate(rows[1:], start=1):
+        for name in columns:
+            j = index[name]
+            where = f"file '{path}': column '{name}' row {row_no} (line {line_no})"
+            if j >= len(row):
+                raise ValueError(f"{where}: missing value (the row has {len(row)} fields)")
+            cell = row[j].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ValueError(f"{where}: {cell!r} is not a number") from None
+            data[name].append(value)
+        line_numbers.append(line_no)
+    return {name: np.asarray(v, dtype=np.float64) for name, v in data.items()}, line_numbers
+
+
+def _check_series(
+    axis: FloatArray,
+    values: FloatArray,
+    *,
+    source: str,
+    axis_name: str,
+    values_name: str,
+    line_numbers: Sequence[int] | None = None,
+) -> None:
+    """Check a sampled series: >= 4 points, all finite, axis strictly increasing.
+
+    ``source`` names the origin in messages (``"file 'x.csv'"``); with ``line_numbers``
+    positions are reported as CSV data rows (1-based) and file lines, otherwise as
+    0-based array indices.
+    """
+
+    def where(i: int) -> str:
+        if line_numbers is None:
+            return f"index {i}"
+        return f"row {i + 1} (line {line_numbers[i]})"
+
+    if axis.ndim != 1 or values.ndim != 1:
+        raise ValueError(f"{source}: '{axis_name}' and '{values_name}' must be 1-D sequences")
+    if axis.size != values.size:
+        raise ValueError(
+            f"{source}: '{axis_name}' has {axis.size} values but '{values_name}' has "
+            f"{values.size}; they must have the same length"
+        )
+    if axis.size < _MIN_SERIES_POINTS:
+        raise ValueError(
+            f"{source}: at least {_MIN_SERIES_POINTS} rows are needed, got {axis.size}"
+        )
+    for name, arr in ((axis_name, axis), (values_name, values)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"{source}: column '{name}' {where(i)}: value {arr[i]!r} is not finite"
+            )
+    steps = np.diff(axis)
+    bad = np.flatnonzero(steps <= 0.0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ValueError(
+            f"{source}: column '{axis_name}' must be strictly increasing, but {where(i)} has "
+            f"{axis[i]!r} after {axis[i - 1]!r}"
+        )
+
+
+def _check_one_source(
+    owner: str, path: Path | None, axis_values: object, values: object, names: tuple[str, str]
+) -> None:
+    """Exactly one of ``path`` or the pair of in-memory sequences must be given."""
+    a_name, v_name = names
+    if path is not None:
+        if axis_values is not None or values is not None:
+            raise ValueError(f"{owner}: give either 'path' or '{a_name}'/'{v_name}', not both")
+        return
+    if axis_values is None or values is None:
+        raise ValueError(
+            f"{owner}: give either 'path' (a CSV file) or both '{a_name}' and '{v_name}'"
+        )
+
+
+def _load_series(
+    *,
+    owner: str,
+    path: Path | None,
+    axis_column: str,
+    value_column: str,
+    axis_values: Sequence[float] | None,
+    values: Sequence[float] | None,
+    names: tuple[str, str],
+) -> tuple[FloatArray, FloatArray]:
+    """The validated ``(axis, values)`` arrays, shape ``(rows,)``, of a CSV file or memory.
+
+    ``path`` with ``axis_column``/``value_column`` reads a CSV (see
+    :func:`_read_csv_columns`); otherwise ``axis_values``/``values`` (field names
+    ``names``) are used. Problems raise :class:`ValueError` naming the file or field, the
+    column and the offending row or index.
+    """
+    _check_one_source(owner, path, axis_values, values, names)
+    if path is not None:
+        cols, lines = _read_csv_columns(path, [axis_column, value_column])
+        axis, vals = cols[axis_column], cols[value_column]
+        _check_series(
+            axis,
+            vals,
+            source=f"file '{path}'",
+            axis_name=axis_column,
+            values_name=value_column,
+            line_numbers=lines,
+        )
+        return axis, vals
+    axis = np.asarray(axis_values, dtype=np.float64)
+    vals = np.asarray(values, dtype=np.float64)
+    _check_series(axis, vals, source=owner, axis_name=names[0], values_name=names[1])
+    return axis, vals
+
+
+def _spline_signal(
+    axis: FloatArray, values: FloatArray, duration: float, dt: float, scale: float = 1.0
+) -> Signal:
+    """Tabulate a not-a-knot cubic spline through ``(axis, values)`` on the run grid.
+
+    The spline argument at time ``t`` is ``s = scale*t`` (``scale = 1`` for a time axis,
+    the speed in m/s for a distance axis); the tabulated value is ``spline(s)`` and the
+    tabulated time derivative ``scale * spline'(s)``. Outside ``[axis[0], axis[-1]]`` the
+    end value is held with derivative 0.
+    """
+    t, h = _time_grid(duration, dt)
+    spline = CubicSpline(axis, values, bc_type="not-a-knot", extrapolate=False)
+    s = scale * t
+    inside = (s >= axis[0]) & (s <= axis[-1])
+    v = np.where(s < axis[0], values[0], values[-1]).astype(np.float64)
+    d = np.zeros_like(v)
+    if np.any(inside):
+        v[inside] = spline(s[inside])
+        d[inside] = scale * spline(s[inside], 1)
+    return table_signal(v, d, 0.0, h)
+
+
+# ---------------------------------------------------------------------------------------
+# Closed-form roads
+# ---------------------------------------------------------------------------------------
+
+
+class SineRoad(_Spec):
+    """Harmonic road ``z_r(t) = amplitude * sin(2*pi*frequency*t + phase)`` (m).
+
+    The defaults are the paper's road ``z_r = 0.02 sin(4 pi t)``. Velocity
+    ``z_r_dot = 2*pi*frequency*amplitude*cos(2*pi*frequency*t + phase)`` (m/s).
+    """
+
+    type: Literal["sine"] = "sine"
+    amplitude: float = Field(default=0.02, gt=0.0, le=1.0, description="height amplitude (m)")
+    frequency: float = Field(default=2.0, gt=0.0, le=100.0, description="temporal frequency (Hz)")
+    phase: float = Field(
+        default=0.0, ge=-_TWO_PI, le=_TWO_PI, description="phase at t = 0 (rad), in [-2 pi, 2 pi]"
+    )
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """Closed-form sine signal (``duration``, ``dt`` in s are only validated)."""
+        _check_run(duration, dt)
+        return sine_signal(self.amplitude, _TWO_PI * self.frequency, self.phase, 0.0, 0.0)
+
+
+class BumpRoad(_Spec):
+    """One ``1 - cos`` bump (or pothole) of ``length`` m driven over at ``speed`` m/s.
+
+    With ``D = length/speed`` (s) and ``tau = t - start_time``:
+    ``z_r = height/2 * (1 - cos(2*pi*tau/D))`` for ``0 < tau < D`` and 0 otherwise (m);
+    the velocity is its exact derivative ``height*pi/D * sin(2*pi*tau/D)`` (m/s).
+    A negative ``height`` is a pothole.
+    """
+
+    type: Literal["bump"] = "bump"
+    height: float = Field(
+        default=0.05, ge=-0.5, le=0.5, description="peak height (m), nonzero; < 0 for a pothole"
+    )
+    length: float = Field(
+        default=5.0, gt=0.0, le=100.0, description="bump length along the road (m)"
+    )
+    speed: float = Field(default=10.0, gt=0.0, le=60.0, description="vehicle speed (m/s)")
+    start_time: float = Field(
+        default=0.5, ge=0.0, le=1.0e5, description="time the wheel reaches the bump (s)"
+    )
+
+    @field_validator("height")
+    @classmethod
+    def _nonzero_height(cls, v: float) -> float:
+        if v == 0.0:
+            raise ValueError("height must be nonzero (m): > 0 for a bump, < 0 for a pothole")
+        return v
+
+    @property
+    def bump_duration(self) -> float:
+        """Time the wheel spends on the bump, ``length/speed`` (s)."""
+        return self.length / self.speed
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """Closed-form bump signal (``duration``, ``dt`` in s are only validated)."""
+        _check_run(duration, dt)
+        return bump_signal(self.height, self.bump_duration, self.start_time)
+
+
+class StepRoad(_Spec):
+    """A step of ``height`` m at ``start_time`` s, optionally smoothed.
+
+    With ``tau = t - start_time``: 0 before the step; for ``rise_time > 0`` a half-cosine
+    rise ``height/2 * (1 - cos(pi*tau/rise_time))`` over ``0 <= tau < rise_time`` with its
+    exact derivative; ``height`` afterwards. ``rise_time = 0`` is an ideal step whose
+    (Dirac) derivative is taken as 0: the road velocity is 0 everywhere, so the tire
+    damping term sees no impulse.
+    """
+
+    type: Literal["step"] = "step"
+    height: float = Field(
+        default=0.05, ge=-0.5, le=0.5, description="step height (m), < 0 steps down"
+    )
+    start_time: float = Field(default=0.5, ge=0.0, le=1.0e5, description="start of the step (s)")
+    rise_time: float = Field(
+        default=0.0, ge=0.0, le=100.0, description="half-cosine rise time (s); 0 = ideal step"
+    )
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """Closed-form step signal (``duration``, ``dt`` in s are only validated)."""
+        _check_run(duration, dt)
+        return step_signal(self.height, self.start_time, self.rise_time)
+
+
+# ---------------------------------------------------------------------------------------
+# ISO 8608 random road
+# ---------------------------------------------------------------------------------------
+
+
+class ISO8608Road(_Spec):
+    """Random road of an ISO 8608 class driven at constant ``speed``.
+
+    Target one-sided displacement PSD over spatial frequency ``n`` (cycles/m):
+    ``Gd(n) = Gd(n0) * (n/n0)**(-waviness)`` (m^3), ``Gd(n0) = ISO8608_GD0[road_class]``
+    (the class geometric mean), band-limited to ``n_min <= n <= n_max``.
+
+    Generation (harmonic superposition on an inverse-real-FFT grid): the road is tabulated
+    on ``t_i = i*dt/2`` (``N`` points), i.e. at distances ``x_i = speed*t_i`` with spacing
+    ``dx = speed*dt/2``. With the FFT length ``M = next_fast_len(N) >= N`` the spatial
+    frequencies are ``n_k = k/(M*dx)`` (spacing ``dn = 1/(M*dx)``), and
+    ``z(x_i) = sum_k A_k cos(2*pi*n_k*x_i + phi_k)`` over ``n_min <= n_k <= n_max`` with
+    deterministic amplitudes ``A_k = sqrt(2*Gd(n_k)*dn)`` and phases ``phi_k`` uniform on
+    ``[0, 2*pi)`` drawn (in increasing ``k``) from ``np.random.default_rng(seed)``. Heights
+    and velocities ``z_dot = speed * dz/dx`` (the spectrum times ``j*2*pi*n_k*speed``) are
+    computed with ``numpy.fft.irfft``, so both are exact sums of
+    cosines at the grid points and the velocity is the exact derivative of the height.
+
+    Notes:
+        * The same seed with the same ``duration``, ``dt`` and fields gives the same road
+          bit for bit; changing the run length or step changes the frequency grid and
+          therefore the road.
+        * The lowest represented spatial frequency is ``dn = 1/(speed*T_fft)`` with
+          ``T_fft = M*dt/2 >= duration``: for a short run the content below ``dn``
+          (long wavelengths) is absent, so the realised variance is below the integral of
+          ``Gd`` over ``[n_min, n_max]``.
+        * Frequencies above the grid's Nyquist frequency ``1/(2*dx) = 1/(speed*dt)``
+          cannot be represented and are absent as well (as is the Nyquist bin itself); the
+          effective upper limit is ``min(n_max, 1/(speed*dt))``.
+        * The road has zero mean and starts wherever the random phases put it (not
+          necessarily at ``z = 0`` at ``t = 0``).
+    """
+
+    type: Literal["iso8608"] = "iso8608"
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(
+        default="C", description="ISO 8608 road class letter A (best) .. H (worst)"
+    )
+    speed: float = Field(default=20.0, gt=0.0, le=60.0, description="vehicle speed (m/s)")
+    seed: int = Field(
+        default=0, ge=0, description="seed of numpy.random.default_rng for the phases"
+    )
+    n0: float = Field(
+        default=0.1, gt=0.0, le=10.0, description="reference spatial frequency of Gd(n0) (cycles/m)"
+    )
+    waviness: float = Field(
+        default=2.0, gt=0.0, le=5.0, description="PSD exponent w of Gd(n) = Gd(n0) (n/n0)^-w (1)"
+    )
+    n_min: float = Field(
+        default=0.01, gt=0.0, le=100.0, description="lowest generated spatial frequency (cycles/m)"
+    )
+    n_max: float = Field(
+        default=10.0, gt=0.0, le=100.0, description="highest generated spatial frequency (cycles/m)"
+    )
+
+    @field_validator("n_max")
+    @classmethod
+    def _band_order(cls, v: float, info: ValidationInfo) -> float:
+        n_min = info.data.get("n_min")
+        if n_min is not None and not v > n_min:
+            raise ValueError(f"n_max ({v} cycles/m) must be > n_min ({n_min} cycles/m)")
+        return v
+
+    @property
+    def gd0(self) -> float:
+        """``Gd(n0)`` of the road class (m^3)."""
+        return ISO8608_GD0[self.road_class]
+
+    def gd(self, n: npt.ArrayLike) -> FloatArray:
+        """Target one-sided displacement PSD ``Gd(n)`` (m^3) at spatial frequencies ``n``.
+
+        ``n`` (cycles/m, > 0) may be a scalar or an array; the result has its shape. This
+        is the ISO 8608 law for every ``n``; the generated road only has content in
+        ``[n_min, n_max]``.
+        """
+        n_arr = np.asarray(n, dtype=np.float64)
+        return np.asarray(self.gd0 * (n_arr / self.n0) ** (-self.waviness), dtype=np.float64)
+
+    def profile(self, duration: float, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The tabulated road ``(t, z, z_dot)``: times (s), heights (m), velocities (m/s).
+
+        All three have shape ``(N,)``, ``N = ceil(duration/(dt/2)) + 2``, ``t_i = i*dt/2``
+        (the run plus one guard point).
+        """
+        t, h = _time_grid(duration, dt)
+        n_pts = t.size
+        m = int(next_fast_len(n_pts, real=True))
+        dx = self.speed * h
+        dn = 1.0 / (m * dx)
+        k = np.arange(m // 2 + 1)
+        n = k * dn
+        sel = (k > 0) & (n >= self.n_min) & (n <= self.n_max)
+        if m % 2 == 0:
+            sel[-1] = False  # the Nyquist bin cannot carry an arbitrary phase
+        idx = np.flatnonzero(sel)
+        if idx.size == 0:
+            raise ValueError(
+                f"no spatial frequency of the generation grid (spacing {dn:.4g} cycles/m, "
+                f"Nyquist {0.5 / dx:.4g} cycles/m) lies in [n_min, n_max] = "
+                f"[{self.n_min}, {self.n_max}] cycles/m; use a longer run or a smaller dt"
+            )
+        rng = np.random.default_rng(self.seed)
+        phases = rng.uniform(0.0, _TWO_PI, size=idx.size)
+        amplitudes = np.sqrt(2.0 * self.gd(n[idx]) * dn)
+        spectrum = np.zeros(m // 2 + 1, dtype=np.complex128)
+        # irfft(X)[i] = (1/M) sum_k 2 Re(X_k e^{j 2 pi k i / M}) for 0 < k < M/2.
+        spectrum[idx] = 0.5 * m * amplitudes * np.exp(1j * phases)
+        z = np.asarray(irfft(spectrum, m)[:n_pts], dtype=np.float64)
+        rate = 1j * _TWO_PI * n * self.speed
+        z_dot = np.asarray(irfft(spectrum * rate, m)[:n_pts], dtype=np.float64)
+        return t, z, z_dot
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """Tabulated road signal on ``t_i = i*dt/2`` (see :meth:`profile`)."""
+        t, z, z_dot = self.profile(duration, dt)
+        return table_signal(z, z_dot, 0.0, 0.5 * dt)
+
+
+# ---------------------------------------------------------------------------------------
+# Measured profile
+# ---------------------------------------------------------------------------------------
+
+
+class ProfileRoad(_Spec):
+    """A measured road profile, from a CSV file or from in-memory data.
+
+    Sources (exactly one): ``path``, a CSV file with a header row whose columns
+    ``axis_column`` and ``height_column`` (m) are read (comma-separated; blank lines and
+    lines starting with ``#`` are skipped; relative paths are resolved against the
+    current directory); or ``axis_values``/``heights`` (use :meth:`from_arrays`), which
+    keeps the data inside the model so it stays validated and serialisable.
+
+    The axis is time (s) for ``axis="time"`` or distance along the road (m) for
+    ``axis="distance"``; a distance profile needs ``speed`` (m/s) and is traversed as
+    ``x(t) = speed*t`` (the axis is absolute: the wheel is at ``x = 0`` at ``t = 0``).
+    Likewise a time axis is simulation time.
+
+    Validation (at construction, reported as :class:`ValueError` naming the file, column
+    and offending row/value): file exists and is readable, columns present, at least 4
+    rows, all values finite, axis strictly increasing, ``speed`` given iff the axis is
+    distance. The file is read again (and re-validated) by :meth:`build`.
+
+    Tabulation: a not-a-knot :class:`scipy.interpolate.CubicSpline` through the samples is
+    evaluated on ``t_i = i*dt/2``: heights from the spline, velocities from its derivative
+    (times ``speed`` for a distance axis). Outside the measured range the end height is
+    held with zero velocity (so the road is continuous but its velocity may jump at the
+    ends; a profile that does not start at 0 m makes the road start at that height).
+    """
+
+    type: Literal["profile"] = "profile"
+    path: Path | None = Field(default=None, description="CSV file with a header row (heights in m)")
+    axis: Literal["time", "distance"] = Field(
+        default="time", description="meaning of the axis column: time (s) or distance (m)"
+    )
+    speed: float | None = Field(
+        default=None,
+        gt=0.0,
+        le=60.0,
+        description="vehicle speed (m/s); required iff axis='distance'",
+    )
+    height_column: str = Field(default="z", min_length=1, description="CSV column of heights (m)")
+    axis_column: str | None = Field(
+        default=None,
+        min_length=1,
+        description="CSV column of the axis (s or m); default 't' (time) or 'x' (distance)",
+    )
+    axis_values: tuple[float, ...] | None = Field(
+        default=None, description="in-memory axis samples (s or m), strictly increasing"
+    )
+    heights: tuple[float, ...] | None = Field(
+        default=None, description="in-memory heights (m), one per axis sample"
+    )
+
+    @model_validator(mode="after")
+    def _validate_source(self) -> ProfileRoad:
+        if self.axis == "distance" and self.speed is None:
+            raise ValueError("speed (m/s) is required when axis='distance'")
+        if self.axis == "time" and self.speed is not None:
+            raise ValueError(
+                "speed must not be given when axis='time' (it is only used "
+                "to traverse a distance axis)"
+            )
+        self.load()
+        return self
+
+    @classmethod
+    def from_arrays(
+        cls,
+        axis_values: npt.ArrayLike,
+        heights: npt.ArrayLike,
+        axis: Literal["time", "distance"] = "time",
+        speed: float | None = None,
+    ) -> ProfileRoad:
+        """A profile from in-memory samples: ``axis_values`` (s or m) and ``heights`` (m).
+
+        Both are 1-D of the same length (>= 4); they are stored as tuples of floats.
+        """
+        a = np.asarray(axis_values, dtype=np.float64)
+        z = np.asarray(heights, dtype=np.float64)
+        if a.ndim != 1 or z.ndim != 1:
+            raise ValueError("ProfileRoad.from_arrays: axis_values and heights must be 1-D")
+        return cls(
+            axis=axis,
+            speed=speed,
+            axis_values=tuple(float(v) for v in a),
+            heights=tuple(float(v) for v in z),
+        )
+
+    @property
+    def resolved_axis_column(self) -> str:
+        """The CSV axis column actually read (``axis_column`` or its default)."""
+        if self.axis_column is not None:
+            return self.axis_column
+        return "t" if self.axis == "time" else "x"
+
+    def load(self) -> tuple[FloatArray, FloatArray]:
+        """The validated samples ``(axis, heights)``: s or m, and m; shape ``(rows,)``."""
+        return _load_series(
+            owner="ProfileRoad",
+            path=self.path,
+            axis_column=self.resolved_axis_column,
+            value_column=self.height_column,
+            axis_values=self.axis_values,
+            values=self.heights,
+            names=("axis_values", "heights"),
+        )
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """Spline-resampled road signal on ``t_i = i*dt/2`` (see the class docstring)."""
+        axis, z = self.load()
+        scale = 1.0 if self.axis == "time" else float(self.speed or 0.0)
+        return _spline_signal(axis, z, duration, dt, scale)
+
+
+Road = Annotated[
+    SineRoad | BumpRoad | StepRoad | ISO8608Road | ProfileRoad,
+    Field(discriminator="type"),
+]
+"""Any road specification, discriminated by its ``type`` field."""

@@ -1,0 +1,275 @@
+"""Validated scenarios: everything one run needs, from TOML or a dict.
+
+A :class:`Scenario` holds the plant, the road, the disturbances, the controller, the
+initial state, the integration settings, actuator and sensor limits and the metric
+settings. Every field is checked on construction; a bad one is reported by its dotted
+name, its value and its valid range (:func:`format_validation_error`).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import tomli_w
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from . import controllers as _controllers  # noqa: F401  (registers the built-ins)
+from .controllers._base import ControllerConfig, controller_from_dict
+from .disturbances import Disturbance, NoDisturbance
+from .parameters import QuarterCarParameters
+from .roads import Road, SineRoad
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class InitialState(_Frozen):
+    """Initial plant state (SI). The paper: x1(0) = 0.05 m, x5(0) = 0.5e5 read as the
+    pressure P_as(0) = 5e4 Pa (paper-notes "x5(0)")."""
+
+    z_s: float = Field(0.05, ge=-1.0, le=1.0, description="body displacement (m)")
+    z_s_dot: float = Field(0.0, ge=-100.0, le=100.0, description="body velocity (m/s)")
+    z_u: float = Field(0.0, ge=-1.0, le=1.0, description="wheel displacement (m)")
+    z_u_dot: float = Field(0.0, ge=-100.0, le=100.0, description="wheel velocity (m/s)")
+    p_as: float = Field(5.0e4, ge=-1.0e7, le=1.0e7, description="air-spring pressure (Pa)")
+
+    def as_array(self) -> npt.NDArray[np.float64]:
+        return np.array([self.z_s, self.z_s_dot, self.z_u, self.z_u_dot, self.p_as])
+
+
+class SimulationSettings(_Frozen):
+    """Fixed-step RK4 settings."""
+
+    duration: float = Field(10.0, gt=0.0, le=36000.0, description="simulated time (s)")
+    dt: float = Field(1.0e-4, gt=0.0, le=0.01, description="RK4 step (s)")
+    sample_period: float | None = Field(
+        None, gt=0.0, le=1.0, description="controller sample period (s), a multiple of dt"
+    )
+    record_every: int = Field(
+        1, ge=0, le=1_000_000, description="record every n-th step (0: metrics only)"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> SimulationSettings:
+        n = self.duration / self.dt
+        if n > 2.0e9:
+            raise ValueError(
+                f"duration/dt = {n:.3g} steps is more than the 2e9 allowed; raise dt"
+            )
+        if self.sample_period is not None:
+            ratio = self.sample_period / self.dt
+            if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:
+                raise ValueError(
+                    f"sample_period = {self.sample_period} must be a whole multiple "
+                    f"(>= 1) of dt = {self.dt}"
+                )
+        return self
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    @property
+    def steps_per_sample(self) -> int:
+        if self.sample_period is None:
+            return 1
+        return int(round(self.sample_period / self.dt))
+
+
+class Actuator(_Frozen):
+    """Valve limits. The paper has none; a real proportional valve saturates at +-10 V."""
+
+    voltage_limit: float | None = Field(
+        None, gt=0.0, le=1000.0, description="symmetric saturation |u| <= limit (V); none"
+    )
+
+
+class Sensors(_Frozen):
+    """Gaussian measurement noise (standard deviation per channel, SI) and its seed."""
+
+    z_s: float = Field(0.0, ge=0.0, le=1.0)
+    z_s_dot: float = Field(0.0, ge=0.0, le=10.0)
+    z_u: float = Field(0.0, ge=0.0, le=1.0)
+    z_u_dot: float = Field(0.0, ge=0.0, le=10.0)
+    p_as: float = Field(0.0, ge=0.0, le=1.0e6)
+    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0)
+    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
+
+    def noise_std(self) -> npt.NDArray[np.float64]:
+        return np.array(
+            [self.z_s, self.z_s_dot, self.z_u, self.z_u_dot, self.p_as, self.z_u_ddot,
+             self.z_s_ddot]
+        )  # fmt: skip
+
+
+class Disturbances(_Frozen):
+    """Lumped disturbances of eq. (11) and the sprung-mass variation."""
+
+    body: Disturbance = Field(
+        default_factory=NoDisturbance, description="d(t) on the body acceleration (m/s^2)"
+    )
+    pressure: Disturbance = Field(
+        default_factory=NoDisturbance, description="p0 + p(t) on dP_as/dt (Pa/s)"
+    )
+    mass_variation: Disturbance = Field(
+        default_factory=NoDisturbance, description="added to plant.sprung_mass (kg)"
+    )
+
+
+class MetricSettings(_Frozen):
+    """Windows and bands of the metrics."""
+
+    steady_start: float = Field(
+        2.0, ge=0.0, description="start of the 'steady' window (s); 'full' is the whole run"
+    )
+    settling_band: float = Field(
+        0.0029, gt=0.0, le=1.0, description="|z_s| band for the settling time (m)"
+    )
+
+
+class Scenario(_Frozen):
+    """One run: plant, road, disturbances, controller, initial state and settings."""
+
+    name: str = Field("scenario", max_length=200)
+    description: str = ""
+    plant: QuarterCarParameters = Field(default_factory=QuarterCarParameters)
+    road: Road = Field(default_factory=SineRoad)
+    disturbances: Disturbances = Field(default_factory=Disturbances)
+    controller: SerializeAsAny[ControllerConfig] = Field(
+        default_factory=lambda: controller_from_dict("passive")
+    )
+    initial_state: InitialState = Field(default_factory=InitialState)
+    simulation: SimulationSettings = Field(default_factory=SimulationSettings)
+    actuator: Actuator = Field(default_factory=Actuator)
+    sensors: Sensors = Field(default_factory=Sensors)
+    metrics: MetricSettings = Field(default_factory=MetricSettings)
+
+    @field_validator("controller", mode="before")
+    @classmethod
+    def _controller(cls, value: Any) -> ControllerConfig:
+        return controller_from_dict(value)
+
+    @model_validator(mode="after")
+    def _check(self) -> Scenario:
+        height = self.plant.air_spring_height + self.initial_state.z_s - self.initial_state.z_u
+        if height <= 0.0:
+            raise ValueError(
+                "initial_state: air-spring height z_as0 + z_s - z_u = "
+                f"{height:.4g} m must be > 0 (the volume of eq. 6 must be positive)"
+            )
+        return self
+
+    # -- conversions ---------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Every field with its default filled in (JSON/TOML-safe: no None)."""
+        return _drop_none(self.model_dump(mode="json"))
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.to_dict())
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with top-level fields replaced (validated)."""
+        data = self.model_dump()
+        data.update(changes)
+        return Scenario.model_validate(data)
+
+    def with_updates(self, updates: Mapping[str, Any]) -> Scenario:
+        """A copy with dotted fields set, e.g. ``{"plant.sprung_mass": 600}`` (validated)."""
+        data = self.model_dump()
+        for dotted, value in updates.items():
+            set_dotted(data, dotted, value)
+        return Scenario.model_validate(data)
+
+
+def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set ``data["a"]["b"] = value`` for ``dotted = "a.b"`` (creating tables)."""
+    parts = dotted.split(".")
+    node = data
+    for part in parts[:-1]:
+        child = node.get(part)
+        if not isinstance(child, dict):
+            child = {}
+            node[part] = child
+        node = child
+    node[parts[-1]] = value
+
+
+def _drop_none(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _drop_none(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, list):
+        return [_drop_none(v) for v in obj]
+    if isinstance(obj, float) and math.isnan(obj):
+        return obj
+    return obj
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be read or does not validate (message is user-facing)."""
+
+
+def format_validation_error(err: ValidationError, source: str = "scenario") -> str:
+    """One line per problem: ``source: field.path = value: what is allowed``."""
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        value = e.get("input")
+        if isinstance(value, dict):
+            shown = "{...}"
+        else:
+            shown = repr(value)
+            if len(shown) > 60:
+                shown = shown[:57] + "..."
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            msg = "unknown field (check its spelling)"
+        lines.append(f"{source}: {loc} = {shown}: {msg}")
+    return "\n".join(lines)
+
+
+def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
+    """A scenario from a TOML file or a dict; raises :class:`ScenarioError`."""
+    if isinstance(source, Mapping):
+        data: Any = dict(source)
+        label = "scenario"
+    else:
+        path = Path(source)
+        label = str(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ScenarioError(f"{label}: no such scenario file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{label}: cannot read: {exc}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{label}: not valid TOML: {exc}") from None
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(format_validation_error(exc, label)) from None
+
+
+def paper_scenario(controller: str = "proposed", **overrides: Any) -> Scenario:
+    """The paper's section 4.1 set-up (Table 1, sine road, its initial state)."""
+    from .experiments.paper import paper_scenario_dict
+
+    data = paper_scenario_dict(controller)
+    for key, value in overrides.items():
+        set_dotted(data, key.replace("__", "."), value)
+    return load_scenario(data)

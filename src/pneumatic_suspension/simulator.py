@@ -1,0 +1,276 @@
+"""The one entry function: :func:`simulate`.
+
+The parts meet here: the plant (with its road and disturbances), the controller, the
+solver settings and what to record. All the numerical work happens in the compiled
+loop of :mod:`._core`; this module validates, packs and unpacks.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+from numba.core.errors import NumbaError
+
+from . import _core
+from .controllers._base import (
+    STEP_SIGNATURE,
+    CompiledController,
+    ControllerConfig,
+    controller_from_dict,
+)
+from .plant import STATE_NAMES, PlantModel
+from .result import WINDOW_NAMES, SimulationResult
+from .scenario import Scenario, load_scenario
+from .weighting import weighting_sos
+
+
+class SimulationError(RuntimeError):
+    """A run left its valid region. ``result`` keeps what was computed up to then."""
+
+    def __init__(self, message: str, result: SimulationResult) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+def build_model(scenario: Scenario) -> PlantModel:
+    """The compiled plant of a scenario (parameters, road, disturbances)."""
+    sim = scenario.simulation
+    dist = scenario.disturbances
+    return PlantModel(
+        scenario.plant.compiled(),
+        scenario.road.build(sim.duration, sim.dt),
+        dist.mass_variation.build(sim.duration, sim.dt),
+        dist.body.build(sim.duration, sim.dt),
+        dist.pressure.build(sim.duration, sim.dt),
+    )
+
+
+def initial_measurement(scenario: Scenario, model: PlantModel) -> npt.NDArray[np.float64]:
+    """The noise-free measurement vector at t = 0 (for controllers' initial states)."""
+    from .plant import plant_outputs
+
+    x0 = scenario.initial_state.as_array()
+    out = plant_outputs(0.0, x0, model)
+    return np.concatenate([x0, [out[5], out[4]]])
+
+
+def compile_controller(scenario: Scenario, model: PlantModel) -> CompiledController:
+    """Validate the initial condition for the controller and pack it."""
+    y0 = initial_measurement(scenario, model)
+    cfg = scenario.controller
+    cfg.check_initial(y0)
+    ts = scenario.simulation.dt * scenario.simulation.steps_per_sample
+    limit = scenario.actuator.voltage_limit
+    return cfg.build(
+        scenario.plant, ts, y0, voltage_limit=math.inf if limit is None else float(limit)
+    )
+
+
+def metric_windows(scenario: Scenario) -> npt.NDArray[np.float64]:
+    """Rows (t_start, t_end) of the windows in :data:`WINDOW_NAMES`."""
+    return np.array([[0.0, math.inf], [scenario.metrics.steady_start, math.inf]])
+
+
+_SOS_CACHE: dict[float, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]] = {}
+
+
+def weighting_filters(dt: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Discrete SOS of the paper's W(s) and of ISO 2631-1 Wk at the step rate 1/dt."""
+    if dt not in _SOS_CACHE:
+        fs = 1.0 / dt
+        _SOS_CACHE[dt] = (
+            np.ascontiguousarray(weighting_sos("paper", fs), dtype=np.float64),
+            np.ascontiguousarray(weighting_sos("wk", fs), dtype=np.float64),
+        )
+    return _SOS_CACHE[dt]
+
+
+def _jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
+    """The controller step as a compiled function, or the plain one (slow path)."""
+    step = ctrl.step
+    if hasattr(step, "py_func"):
+        return step, True
+    try:
+        compiled = njit(STEP_SIGNATURE)(step)
+        return compiled, True
+    except NumbaError as exc:
+        warnings.warn(
+            f"controller {ctrl.name!r}: its step does not compile with numba ({exc!s:.200}); "
+            "running the closed loop in plain Python (slow)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return step, False
+
+
+def _status_text(code: int, ctrl: CompiledController) -> tuple[str, str]:
+    if code == _core.NON_FINITE:
+        return "non_finite", "state or valve voltage not finite (NaN/inf)"
+    if code == _core.VOLUME:
+        return "volume", "air-spring volume not positive (z_as0 + z_s - z_u <= 0, eq. 6)"
+    sub = code - _core.CONTROLLER
+    text = ctrl.status_messages.get(sub, f"controller status {sub}")
+    short = text.split(":", 1)[0] if ":" in text else f"controller_{sub}"
+    return short, text
+
+
+def _online_metrics(
+    acc: npt.NDArray[np.float64], dt: float
+) -> dict[str, dict[str, float]]:
+    out: dict[str, dict[str, float]] = {}
+    for w, name in enumerate(WINDOW_NAMES[: acc.shape[0]]):
+        r = acc[w]
+        n = r[_core.ACC_COUNT]
+        if n == 0:
+            out[name] = {"n_samples": 0.0}
+            continue
+        settling = math.nan if r[_core.ACC_LAST_VIOLATED] else (
+            r[_core.ACC_FIRST_T] if r[_core.ACC_LAST_VIOLATION] < r[_core.ACC_FIRST_T]
+            else r[_core.ACC_LAST_VIOLATION] + dt
+        )  # fmt: skip
+        out[name] = {
+            "rms_acc": math.sqrt(r[_core.ACC_SUM_A2] / n),
+            "peak_acc": r[_core.ACC_MAX_A],
+            "rms_acc_weighted": math.sqrt(r[_core.ACC_SUM_AW2] / n),
+            "rms_acc_wk": math.sqrt(r[_core.ACC_SUM_AWK2] / n),
+            "vdv": (r[_core.ACC_SUM_AWK4] * dt) ** 0.25,
+            "max_abs_rsd": r[_core.ACC_MAX_RSD],
+            "rsd_within_limit": float(r[_core.ACC_MAX_RSD] < 1.0),
+            "max_abs_rtf": r[_core.ACC_MAX_RTF],
+            "rtf_within_limit": float(r[_core.ACC_MAX_RTF] < 1.0),
+            "rms_u": math.sqrt(r[_core.ACC_SUM_U2] / n),
+            "max_abs_u": r[_core.ACC_MAX_U],
+            "settling_time": settling,
+            "ppf_min_margin": r[_core.ACC_MIN_MARGIN],
+            "window_start": r[_core.ACC_FIRST_T],
+            "window_end": r[_core.ACC_LAST_T],
+            "n_samples": n,
+        }
+    return out
+
+
+def simulate(
+    scenario: Scenario | Mapping[str, Any] | str,
+    *,
+    controller: str | ControllerConfig | Mapping[str, Any] | None = None,
+    duration: float | None = None,
+    dt: float | None = None,
+    sample_period: float | None = None,
+    initial_state: Sequence[float] | None = None,
+    record_every: int | None = None,
+    on_error: Literal["raise", "return"] = "raise",
+) -> SimulationResult:
+    """Simulate one closed-loop run.
+
+    Args:
+        scenario: a :class:`Scenario`, a dict of one, or a TOML path.
+        controller: overrides ``scenario.controller`` (a name, a config or a dict).
+        duration, dt, sample_period: override ``scenario.simulation`` (s).
+        initial_state: overrides ``scenario.initial_state``: (z_s, z_s_dot, z_u,
+            z_u_dot, p_as) in m, m/s, m, m/s, Pa.
+        record_every: record every n-th RK4 step (0: metrics only).
+        on_error: ``"raise"`` a :class:`SimulationError` (its ``result`` keeps the
+            signals computed so far) when the run leaves its valid region, or
+            ``"return"`` the partial result with ``status`` set.
+
+    Returns:
+        A :class:`SimulationResult`; its ``scenario`` is the full scenario that ran.
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sim_updates: dict[str, Any] = {}
+    if duration is not None:
+        sim_updates["duration"] = duration
+    if dt is not None:
+        sim_updates["dt"] = dt
+    if sample_period is not None:
+        sim_updates["sample_period"] = sample_period
+    if record_every is not None:
+        sim_updates["record_every"] = record_every
+    changes: dict[str, Any] = {}
+    if sim_updates:
+        changes["simulation"] = {**sc.simulation.model_dump(), **sim_updates}
+    if controller is not None:
+        changes["controller"] = controller_from_dict(controller)
+    if initial_state is not None:
+        changes["initial_state"] = dict(zip(STATE_NAMES, map(float, initial_state), strict=True))
+    if changes:
+        sc = load_scenario({**sc.model_dump(), **changes})
+    return run_scenario(sc, on_error=on_error)
+
+
+def run_scenario(
+    sc: Scenario,
+    *,
+    on_error: Literal["raise", "return"] = "raise",
+    record: bool = True,
+) -> SimulationResult:
+    """Run a validated scenario (``record=False``: online metrics only)."""
+    sim = sc.simulation
+    model = build_model(sc)
+    ctrl = compile_controller(sc, model)
+    step, compiled = _jit_step(ctrl)
+    n_steps = sim.n_steps
+    every = sim.record_every if record else 0
+    n_rec = n_steps // every + 1 if every > 0 else 0
+    n_diag = len(ctrl.diagnostic_names)
+    rec = np.zeros((n_rec, _core.N_RECORD + n_diag))
+    x = np.ascontiguousarray(sc.initial_state.as_array())
+    windows = metric_windows(sc)
+    acc = np.zeros((windows.shape[0], _core.N_ACC))
+    acc[:, _core.ACC_MIN_MARGIN] = math.inf
+    acc[:, _core.ACC_LAST_VIOLATION] = -math.inf
+    sos_paper, sos_wk = weighting_filters(sim.dt)
+    limit = sc.actuator.voltage_limit
+    u_max = math.inf if limit is None else float(limit)
+    loop = _core.run_closed_loop if compiled else _core._loop
+    diag = np.zeros(max(n_diag, 1))
+    status, k_stop, n_rows = loop(
+        step,
+        np.ascontiguousarray(ctrl.params, dtype=np.float64),
+        np.ascontiguousarray(ctrl.initial_state, dtype=np.float64).copy(),
+        diag,
+        model,
+        x,
+        float(sim.dt),
+        int(n_steps),
+        int(sim.steps_per_sample),
+        int(every),
+        rec,
+        -u_max,
+        u_max,
+        np.ascontiguousarray(sc.sensors.noise_std()),
+        int(sc.sensors.seed),
+        windows,
+        float(sc.metrics.settling_band),
+        int(ctrl.margin_index),
+        sos_paper,
+        sos_wk,
+        acc,
+    )
+    names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
+    rows = rec[:n_rows]
+    signals = {name: np.ascontiguousarray(rows[:, i]) for i, name in enumerate(names)}
+    result = SimulationResult(
+        scenario=sc,
+        signals=signals,
+        online_metrics=_online_metrics(acc, sim.dt),
+        stop_time=k_stop * sim.dt,
+    )
+    if status != _core.OK:
+        short, text = _status_text(int(status), ctrl)
+        state = ", ".join(f"{n}={v:.6g}" for n, v in zip(STATE_NAMES, x, strict=True))
+        result.status = short
+        result.message = f"simulation stopped at t = {k_stop * sim.dt:.6g} s: {text}; state: {state}"
+        shown = [n for n in ("e1", "ppf_lower", "ppf_upper", "ppf_margin") if n in names]
+        if status >= _core.CONTROLLER and shown:
+            idx = {n: i for i, n in enumerate(ctrl.diagnostic_names)}
+            result.message += "; " + ", ".join(f"{n}={diag[idx[n]]:.6g} m" for n in shown)
+        if on_error == "raise":
+            raise SimulationError(result.message, result)
+    return result
