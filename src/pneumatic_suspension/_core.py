@@ -19,13 +19,28 @@ from numba import njit, types
 from ._signals import zero_signal
 from .controllers._base import N_MEASUREMENTS, STEP_TYPE
 from .parameters import PlantParams
-from .plant import N_STATES, PlantModel, plant_outputs, plant_rhs
+from .plant import N_STATES, Exogenous, PlantModel, exogenous, forces, rhs
 
 # Recorded columns (the controller's diagnostics follow them).
 RECORD_COLUMNS = (
-    "t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_dot", "z_s_ddot",
-    "z_u_ddot", "u", "u_cmd", "F_t", "RSD", "RTF", "m_s", "x5",
-)  # fmt: skip
+    "t",
+    "z_s",
+    "z_s_dot",
+    "z_u",
+    "z_u_dot",
+    "p_as",
+    "z_r",
+    "z_r_dot",
+    "z_s_ddot",
+    "z_u_ddot",
+    "u",
+    "u_cmd",
+    "F_t",
+    "RSD",
+    "RTF",
+    "m_s",
+    "x5",
+)
 N_RECORD = len(RECORD_COLUMNS)
 
 # Online accumulators, one row per metric window.
@@ -55,26 +70,32 @@ def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float
 
 @njit(cache=True, inline="always")
 def rk4_step(
-    t: float,
     x: npt.NDArray[np.float64],
     u: float,
-    model: PlantModel,
+    p: PlantParams,
+    exo0: Exogenous,
+    exo_mid: Exogenous,
+    exo1: Exogenous,
     h: float,
     k: npt.NDArray[np.float64],
     xs: npt.NDArray[np.float64],
 ) -> None:
-    """Classical RK4 step of size h (s) in place on x; ``k`` (4, 5) and ``xs`` (5,) scratch."""
+    """Classical RK4 step of size h (s) in place on x, u held.
+
+    ``exo0``, ``exo_mid``, ``exo1``: the exogenous inputs at t, t + h/2 and t + h
+    (evaluated once each); ``k`` (4, 5) and ``xs`` (5,) are scratch.
+    """
     n = x.shape[0]
-    plant_rhs(t, x, u, model, k[0])
+    rhs(x, u, p, exo0, k[0])
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k[0, i]
-    plant_rhs(t + 0.5 * h, xs, u, model, k[1])
+    rhs(xs, u, p, exo_mid, k[1])
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k[1, i]
-    plant_rhs(t + 0.5 * h, xs, u, model, k[2])
+    rhs(xs, u, p, exo_mid, k[2])
     for i in range(n):
         xs[i] = x[i] + h * k[2, i]
-    plant_rhs(t + h, xs, u, model, k[3])
+    rhs(xs, u, p, exo1, k[3])
     for i in range(n):
         x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
@@ -120,7 +141,7 @@ def _accumulate(
 
 
 def _loop(
-    step,  # type: ignore[no-untyped-def]
+    step,
     cparams,
     cstate,
     diag,
@@ -165,15 +186,17 @@ def _loop(
         if noise_std[i] > 0.0:
             noisy = True
     if noisy:
-        np.random.seed(noise_seed)
+        np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
     u = 0.0
     u_cmd = 0.0
     n_rows = 0
     n_diag = diag.shape[0]
     sample_period = n_sub * dt
+    exo = exogenous(0.0, model)
     for k in range(n_steps + 1):
         t = k * dt
-        m_s, z_r, z_r_dot, f_t, a_s, a_u, height = plant_outputs(t, x, model)
+        m_s = exo[0]
+        f_t, a_s, a_u, _ = forces(x, p, exo)
         if k % n_sub == 0:
             for i in range(N_STATES):
                 y[i] = x[i]
@@ -182,7 +205,7 @@ def _loop(
             if noisy:
                 for i in range(N_MEASUREMENTS):
                     if noise_std[i] > 0.0:
-                        y[i] += noise_std[i] * np.random.standard_normal()
+                        y[i] += noise_std[i] * np.random.standard_normal()  # noqa: NPY002
             u_cmd, status = step(t, y, cstate, cparams, sample_period, diag)
             if status != 0:
                 return CONTROLLER + status, k, n_rows
@@ -200,8 +223,8 @@ def _loop(
             r[0] = t
             for i in range(N_STATES):
                 r[1 + i] = x[i]
-            r[6] = z_r
-            r[7] = z_r_dot
+            r[6] = exo[2]
+            r[7] = exo[3]
             r[8] = a_s
             r[9] = a_u
             r[10] = u
@@ -216,7 +239,10 @@ def _loop(
             n_rows += 1
         if k == n_steps:
             break
-        rk4_step(t, x, u, model, dt, kbuf, xs)
+        exo_mid = exogenous(t + 0.5 * dt, model)
+        exo_next = exogenous((k + 1) * dt, model)
+        rk4_step(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
+        exo = exo_next
         for i in range(N_STATES):
             if not math.isfinite(x[i]):
                 return NON_FINITE, k + 1, n_rows
@@ -236,9 +262,28 @@ _I8 = types.int64
 _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
 LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
-    STEP_TYPE, _A1, _A1, _A1, _model_type(), _A1, _F8, _I8, _I8, _I8, _A2,
-    _F8, _F8, _A1, _I8, _A2, _F8, _I8, _A2, _A2, _A2,
-)  # fmt: skip
+    STEP_TYPE,
+    _A1,
+    _A1,
+    _A1,
+    _model_type(),
+    _A1,
+    _F8,
+    _I8,
+    _I8,
+    _I8,
+    _A2,
+    _F8,
+    _F8,
+    _A1,
+    _I8,
+    _A2,
+    _F8,
+    _I8,
+    _A2,
+    _A2,
+    _A2,
+)
 
 run_closed_loop = njit(LOOP_SIGNATURE, cache=True, nogil=True)(_loop)
 """The compiled :func:`_loop` (releases the GIL, so batches run on threads)."""

@@ -34,28 +34,43 @@ BUMP = 3
 STEP = 4
 TABLE = 5
 
-KIND_NAMES = {ZERO: "zero", CONSTANT: "constant", SINE: "sine", BUMP: "bump", STEP: "step", TABLE: "table"}
+KIND_NAMES = {
+    ZERO: "zero",
+    CONSTANT: "constant",
+    SINE: "sine",
+    BUMP: "bump",
+    STEP: "step",
+    TABLE: "table",
+}
 
 
 class Signal(NamedTuple):
     """A compiled signal of time (see the module docstring for the kinds)."""
 
     kind: int
-    p: npt.NDArray[np.float64]
+    p: tuple[float, float, float, float, float]
     table: npt.NDArray[np.float64]
     t0: float
     dt: float
 
 
 _EMPTY_TABLE = np.zeros((1, 2))
+_NO_PARAMS = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _params(*values: float) -> tuple[float, float, float, float, float]:
+    """Parameters as a fixed 5-tuple of floats (tuples compile without reference
+    counting, unlike arrays, which keeps the hot signal evaluation cheap)."""
+    padded = [float(v) for v in values] + [0.0] * (5 - len(values))
+    return (padded[0], padded[1], padded[2], padded[3], padded[4])
 
 
 def zero_signal() -> Signal:
-    return Signal(ZERO, np.zeros(1), _EMPTY_TABLE, 0.0, 1.0)
+    return Signal(ZERO, _NO_PARAMS, _EMPTY_TABLE, 0.0, 1.0)
 
 
 def constant_signal(value: float) -> Signal:
-    return Signal(CONSTANT, np.array([float(value)]), _EMPTY_TABLE, 0.0, 1.0)
+    return Signal(CONSTANT, _params(value), _EMPTY_TABLE, 0.0, 1.0)
 
 
 def sine_signal(
@@ -65,27 +80,23 @@ def sine_signal(
     offset: float = 0.0,
     t_start: float = 0.0,
 ) -> Signal:
-    p = np.array([amplitude, angular_frequency, phase, offset, t_start], dtype=np.float64)
+    p = _params(amplitude, angular_frequency, phase, offset, t_start)
     return Signal(SINE, p, _EMPTY_TABLE, 0.0, 1.0)
 
 
 def bump_signal(height: float, duration: float, t_start: float) -> Signal:
     if not duration > 0.0:
         raise ValueError(f"bump duration must be > 0 s, got {duration}")
-    p = np.array([height, duration, t_start], dtype=np.float64)
-    return Signal(BUMP, p, _EMPTY_TABLE, 0.0, 1.0)
+    return Signal(BUMP, _params(height, duration, t_start), _EMPTY_TABLE, 0.0, 1.0)
 
 
 def step_signal(height: float, t_start: float, rise_time: float = 0.0) -> Signal:
     if rise_time < 0.0:
         raise ValueError(f"step rise_time must be >= 0 s, got {rise_time}")
-    p = np.array([height, t_start, rise_time], dtype=np.float64)
-    return Signal(STEP, p, _EMPTY_TABLE, 0.0, 1.0)
+    return Signal(STEP, _params(height, t_start, rise_time), _EMPTY_TABLE, 0.0, 1.0)
 
 
-def table_signal(
-    values: npt.ArrayLike, derivatives: npt.ArrayLike, t0: float, dt: float
-) -> Signal:
+def table_signal(values: npt.ArrayLike, derivatives: npt.ArrayLike, t0: float, dt: float) -> Signal:
     """A signal tabulated on the uniform grid ``t0 + i*dt`` (values and time derivatives)."""
     v = np.asarray(values, dtype=np.float64)
     d = np.asarray(derivatives, dtype=np.float64)
@@ -94,7 +105,7 @@ def table_signal(
     if not dt > 0.0:
         raise ValueError(f"table dt must be > 0, got {dt}")
     table = np.ascontiguousarray(np.stack([v, d], axis=1))
-    return Signal(TABLE, np.zeros(1), table, float(t0), float(dt))
+    return Signal(TABLE, _NO_PARAMS, table, float(t0), float(dt))
 
 
 @njit(cache=True, inline="always")
@@ -141,7 +152,9 @@ def signal_eval(s: Signal, t: float) -> tuple[float, float]:
     )
 
 
-def evaluate(s: Signal, t: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+def evaluate(
+    s: Signal, t: npt.ArrayLike
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Vectorised convenience: value and derivative of ``s`` at the times ``t``."""
     ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
     out = _evaluate_many(s, ts)

@@ -105,3 +105,30 @@ def rbf_step(
         norm2 += w * w
         weights[i] = decay * w + gain * s * z2
     return out, out_dot, math.sqrt(norm2)
+
+
+@njit(cache=True, inline="always")
+def rbf_weight_rate(
+    net: npt.NDArray[np.float64],
+    weights: npt.NDArray[np.float64],
+    x: tuple[float, float, float, float],
+    z2: float,
+    out: npt.NDArray[np.float64],
+) -> None:
+    """``W_hat' = Lambda_h (S(X) z2 - delta_h W_hat)`` (eq. 67) written into ``out`` (n,).
+
+    The continuous-time form of the law :func:`rbf_step` integrates exactly over a
+    sample (used by the continuous closed loop of the scipy/python-control adapters).
+    """
+    n = int(net[_N])
+    lam = net[_LAMBDA]
+    delta = net[_DELTA]
+    inv_s2 = 1.0 / (net[_SIGMA] * net[_SIGMA])
+    for i in range(n):
+        base = _CENTRES + N_INPUTS * i
+        d2 = 0.0
+        for j in range(N_INPUTS):
+            diff = x[j] - net[base + j]
+            d2 += diff * diff
+        s = math.exp(-d2 * inv_s2)  # eq. (65)
+        out[i] = lam * (s * z2 - delta * weights[i])

@@ -78,21 +78,21 @@ class QuarterCarParameters:
             vary in the inertia only.
     """
 
-    sprung_mass: float = Field(550.0, gt=0.0, le=1.0e5)
-    unsprung_mass: float = Field(60.0, gt=0.0, le=1.0e4)
-    spring_stiffness: float = Field(16000.0, ge=0.0, le=1.0e8)
-    damper_coefficient: float = Field(2300.0, ge=0.0, le=1.0e7)
-    tire_stiffness: float = Field(145000.0, gt=0.0, le=1.0e9)
-    tire_damping: float = Field(1100.0, ge=0.0, le=1.0e7)
-    rattle_space: float = Field(0.04, gt=0.0, le=10.0)
-    air_spring_height: float = Field(0.18, gt=0.0, le=10.0)
-    gas_constant: float = Field(287.5, gt=0.0, le=1.0e5)
-    effective_area: float = Field(0.0047, gt=0.0, le=10.0)
-    polytropic_index: float = Field(1.4, ge=1.0, le=2.0)
-    gas_temperature: float = Field(293.15, gt=0.0, le=2000.0)
-    valve_gain: float = Field(PAPER_VALVE_GAIN, gt=0.0, le=10.0)
-    bellow_stiffness: float = Field(0.0, ge=-1.0e7, le=1.0e8)
-    gravity: float = Field(9.81, gt=0.0, le=100.0)
+    sprung_mass: float = Field(default=550.0, gt=0.0, le=1.0e5)
+    unsprung_mass: float = Field(default=60.0, gt=0.0, le=1.0e4)
+    spring_stiffness: float = Field(default=16000.0, ge=0.0, le=1.0e8)
+    damper_coefficient: float = Field(default=2300.0, ge=0.0, le=1.0e7)
+    tire_stiffness: float = Field(default=145000.0, gt=0.0, le=1.0e9)
+    tire_damping: float = Field(default=1100.0, ge=0.0, le=1.0e7)
+    rattle_space: float = Field(default=0.04, gt=0.0, le=10.0)
+    air_spring_height: float = Field(default=0.18, gt=0.0, le=10.0)
+    gas_constant: float = Field(default=287.5, gt=0.0, le=1.0e5)
+    effective_area: float = Field(default=0.0047, gt=0.0, le=10.0)
+    polytropic_index: float = Field(default=1.4, ge=1.0, le=2.0)
+    gas_temperature: float = Field(default=293.15, gt=0.0, le=2000.0)
+    valve_gain: float = Field(default=PAPER_VALVE_GAIN, gt=0.0, le=10.0)
+    bellow_stiffness: float = Field(default=0.0, ge=-1.0e7, le=1.0e8)
+    gravity: float = Field(default=9.81, gt=0.0, le=100.0)
     tire_liftoff: bool = True
     load_weight_change: bool = False
 

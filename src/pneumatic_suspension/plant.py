@@ -12,8 +12,10 @@ The paper's fifth state ``x5 = A_as P_as / m_ch`` (eq. 9) is derived from it: wi
 sprung mass that varies in time the pressure is the physical state, the acceleration
 ``x5`` is not. Input ``u``: valve voltage (V).
 
-There is one dynamics function, :func:`plant_rhs` ``(t, x, u, model, dx)``; everything
-(the RK4 loop, the python-control and scipy adapters, the tests) calls it.
+The dynamics are written once, in :func:`rhs` (given the exogenous inputs of
+:func:`exogenous`); :func:`plant_rhs` ``(t, x, u, model, dx)`` is the ``f(t, x, u, params)``
+form every adapter calls, and the RK4 loop calls :func:`rhs` with the exogenous inputs
+evaluated once per distinct stage time.
 """
 
 from __future__ import annotations
@@ -47,22 +49,33 @@ class PlantModel(NamedTuple):
     pressure_disturbance: Signal
 
 
-@njit(cache=True, inline="always")
-def plant_outputs(
-    t: float, x: npt.NDArray[np.float64], model: PlantModel
-) -> tuple[float, float, float, float, float, float, float]:
-    """Forces and accelerations at (t, x); none of them depends on the valve voltage.
+Exogenous = tuple[float, float, float, float, float, float]
 
-    Returns ``(m_s, z_r, z_r_dot, F_t, z_s_ddot, z_u_ddot, bellow_height)``: the true
-    sprung mass (kg), road height (m) and velocity (m/s), the dynamic tire force (N,
-    eq. 2 with lift-off), the two accelerations (m/s^2) and ``z_as0 + z_s - z_u`` (m),
-    whose product with ``A_as`` is the air-spring volume (eq. 6).
+
+@njit(cache=True, inline="always")
+def exogenous(t: float, model: PlantModel) -> Exogenous:
+    """The time-dependent inputs at t: ``(m_s, dm, z_r, z_r_dot, d, p_dist)``.
+
+    True sprung mass m_s = sprung_mass + dm (kg), road height (m) and velocity (m/s),
+    body-acceleration disturbance d (m/s^2), pressure-rate disturbance (Pa/s).
     """
-    p = model.params
     dm, _ = signal_eval(model.mass_variation, t)
-    m_s = p.sprung_mass + dm
     z_r, z_r_dot = signal_eval(model.road, t)
     d, _ = signal_eval(model.body_disturbance, t)
+    pd, _ = signal_eval(model.pressure_disturbance, t)
+    return model.params.sprung_mass + dm, dm, z_r, z_r_dot, d, pd
+
+
+@njit(cache=True, inline="always")
+def forces(
+    x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous
+) -> tuple[float, float, float, float]:
+    """``(F_t, z_s_ddot, z_u_ddot, bellow_height)`` at state x; none depends on u.
+
+    The dynamic tire force F_t (N, eq. 2 with lift-off), the two accelerations (m/s^2)
+    and ``z_as0 + z_s - z_u`` (m), whose product with ``A_as`` is the volume (eq. 6).
+    """
+    m_s, dm, z_r, z_r_dot, d, _ = exo
     deflection = x[0] - x[2]
     deflection_rate = x[1] - x[3]
     # eq. (2): dynamic tire force, positive when the tire unloads
@@ -79,18 +92,36 @@ def plant_outputs(
     if p.load_weight_change != 0.0:
         z_s_ddot -= dm * p.gravity / m_s
     z_u_ddot = (f_susp - f_air - f_tire) / p.unsprung_mass
-    return m_s, z_r, z_r_dot, f_tire, z_s_ddot, z_u_ddot, p.air_spring_height + deflection
+    return f_tire, z_s_ddot, z_u_ddot, p.air_spring_height + deflection
 
 
 @njit(cache=True, inline="always")
-def pressure_rate(
-    t: float, x: npt.NDArray[np.float64], u: float, bellow_height: float, model: PlantModel
-) -> float:
-    """dP_as/dt (Pa/s), eq. (8) plus the lumped pressure disturbance of eq. (11)."""
-    p = model.params
-    pd, _ = signal_eval(model.pressure_disturbance, t)
+def rhs(
+    x: npt.NDArray[np.float64],
+    u: float,
+    p: PlantParams,
+    exo: Exogenous,
+    dx: npt.NDArray[np.float64],
+) -> None:
+    """dx/dt at state x under valve voltage u (V), given the exogenous inputs."""
+    _, z_s_ddot, z_u_ddot, height = forces(x, p, exo)
+    dx[0] = x[1]
+    dx[1] = z_s_ddot
+    dx[2] = x[3]
+    dx[3] = z_u_ddot
+    # eq. (8) plus the lumped pressure disturbance of eq. (11)
     inflow = p.gas_constant * p.gas_temperature * p.valve_gain * u / p.effective_area
-    return p.polytropic_index / bellow_height * (inflow - x[4] * (x[1] - x[3])) + pd
+    dx[4] = p.polytropic_index / height * (inflow - x[4] * (x[1] - x[3])) + exo[5]
+
+
+@njit(cache=True)
+def plant_outputs(
+    t: float, x: npt.NDArray[np.float64], model: PlantModel
+) -> tuple[float, float, float, float, float, float, float]:
+    """``(m_s, z_r, z_r_dot, F_t, z_s_ddot, z_u_ddot, bellow_height)`` at (t, x)."""
+    exo = exogenous(t, model)
+    f_t, a_s, a_u, height = forces(x, model.params, exo)
+    return exo[0], exo[2], exo[3], f_t, a_s, a_u, height
 
 
 @njit(cache=True)
@@ -101,18 +132,11 @@ def plant_rhs(
     model: PlantModel,
     dx: npt.NDArray[np.float64],
 ) -> None:
-    """dx/dt of the quarter car at (t, x) under valve voltage u (V), written into dx."""
-    _, _, _, _, z_s_ddot, z_u_ddot, height = plant_outputs(t, x, model)
-    dx[0] = x[1]
-    dx[1] = z_s_ddot
-    dx[2] = x[3]
-    dx[3] = z_u_ddot
-    dx[4] = pressure_rate(t, x, u, height, model)
+    """``f(t, x, u, params)``: dx/dt of the quarter car, written into dx."""
+    rhs(x, u, model.params, exogenous(t, model), dx)
 
 
-def dynamics(
-    t: float, x: npt.ArrayLike, u: float, model: PlantModel
-) -> npt.NDArray[np.float64]:
+def dynamics(t: float, x: npt.ArrayLike, u: float, model: PlantModel) -> npt.NDArray[np.float64]:
     """``f(t, x, u, params)``: the same :func:`plant_rhs`, returning a new array."""
     xa = np.ascontiguousarray(x, dtype=np.float64)
     dx = np.empty(N_STATES)

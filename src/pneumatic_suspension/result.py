@@ -114,8 +114,12 @@ class SimulationResult:
         path = Path(path)
         cols = list(self.signals)
         data = np.column_stack([self.signals[c] for c in cols]) if cols else np.empty((0, 0))
-        atomic_write(path, lambda f: np.savetxt(f, data, delimiter=",", header=",".join(cols),
-                                                comments="", fmt="%.10g"))  # fmt: skip
+        atomic_write(
+            path,
+            lambda f: np.savetxt(
+                f, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g"
+            ),
+        )
         return path
 
     def plot(
@@ -140,8 +144,10 @@ class SimulationResult:
             ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel("t [s]")
         ctrl = self.scenario.controller.name
-        axes[0].set_title(f"{self.scenario.name} - {ctrl}" + ("" if self.completed else
-                                                             f" (stopped: {self.status})"))  # fmt: skip
+        axes[0].set_title(
+            f"{self.scenario.name} - {ctrl}"
+            + ("" if self.completed else f" (stopped: {self.status})")
+        )
         return fig
 
 

@@ -68,9 +68,7 @@ class SimulationSettings(_Frozen):
     def _check(self) -> SimulationSettings:
         n = self.duration / self.dt
         if n > 2.0e9:
-            raise ValueError(
-                f"duration/dt = {n:.3g} steps is more than the 2e9 allowed; raise dt"
-            )
+            raise ValueError(f"duration/dt = {n:.3g} steps is more than the 2e9 allowed; raise dt")
         if self.sample_period is not None:
             ratio = self.sample_period / self.dt
             if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:
@@ -113,9 +111,16 @@ class Sensors(_Frozen):
 
     def noise_std(self) -> npt.NDArray[np.float64]:
         return np.array(
-            [self.z_s, self.z_s_dot, self.z_u, self.z_u_dot, self.p_as, self.z_u_ddot,
-             self.z_s_ddot]
-        )  # fmt: skip
+            [
+                self.z_s,
+                self.z_s_dot,
+                self.z_u,
+                self.z_u_dot,
+                self.p_as,
+                self.z_u_ddot,
+                self.z_s_ddot,
+            ]
+        )
 
 
 class Disturbances(_Frozen):

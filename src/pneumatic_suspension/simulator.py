@@ -120,9 +120,7 @@ def _status_text(code: int, ctrl: CompiledController) -> tuple[str, str]:
     return short, text
 
 
-def _online_metrics(
-    acc: npt.NDArray[np.float64], dt: float
-) -> dict[str, dict[str, float]]:
+def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for w, name in enumerate(WINDOW_NAMES[: acc.shape[0]]):
         r = acc[w]
@@ -130,10 +128,15 @@ def _online_metrics(
         if n == 0:
             out[name] = {"n_samples": 0.0}
             continue
-        settling = math.nan if r[_core.ACC_LAST_VIOLATED] else (
-            r[_core.ACC_FIRST_T] if r[_core.ACC_LAST_VIOLATION] < r[_core.ACC_FIRST_T]
-            else r[_core.ACC_LAST_VIOLATION] + dt
-        )  # fmt: skip
+        settling = (
+            math.nan
+            if r[_core.ACC_LAST_VIOLATED]
+            else (
+                r[_core.ACC_FIRST_T]
+                if r[_core.ACC_LAST_VIOLATION] < r[_core.ACC_FIRST_T]
+                else r[_core.ACC_LAST_VIOLATION] + dt
+            )
+        )
         out[name] = {
             "rms_acc": math.sqrt(r[_core.ACC_SUM_A2] / n),
             "peak_acc": r[_core.ACC_MAX_A],
@@ -266,7 +269,9 @@ def run_scenario(
         short, text = _status_text(int(status), ctrl)
         state = ", ".join(f"{n}={v:.6g}" for n, v in zip(STATE_NAMES, x, strict=True))
         result.status = short
-        result.message = f"simulation stopped at t = {k_stop * sim.dt:.6g} s: {text}; state: {state}"
+        result.message = (
+            f"simulation stopped at t = {k_stop * sim.dt:.6g} s: {text}; state: {state}"
+        )
         shown = [n for n in ("e1", "ppf_lower", "ppf_upper", "ppf_margin") if n in names]
         if status >= _core.CONTROLLER and shown:
             idx = {n: i for i, n in enumerate(ctrl.diagnostic_names)}

@@ -23,9 +23,8 @@ Plain floats and arrays only, so one compiled simulator loop serves every contro
 
 from __future__ import annotations
 
-import math
-
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import Any, ClassVar
 

@@ -46,18 +46,51 @@ N_LAW_PARAMS = 21
 
 # -- diagnostics layout shared by the three controllers -------------------------------
 DIAGNOSTICS = (
-    "e1", "rho", "ppf_lower", "ppf_upper", "ppf_margin", "ppf_violated", "z1", "z2", "z3",
-    "alpha1", "alpha1_dot", "alpha2c", "alpha2c_dot", "alpha2", "xhat1", "xhat2", "xhat5",
-    "xhat6", "compensation",
-)  # fmt: skip
-(D_E1, D_RHO, D_LOWER, D_UPPER, D_MARGIN, D_VIOLATED, D_Z1, D_Z2, D_Z3, D_ALPHA1,
- D_ALPHA1_DOT, D_ALPHA2C, D_ALPHA2C_DOT, D_ALPHA2, D_XHAT1, D_XHAT2, D_XHAT5, D_XHAT6,
- D_COMP) = range(len(DIAGNOSTICS))  # fmt: skip
+    "e1",
+    "rho",
+    "ppf_lower",
+    "ppf_upper",
+    "ppf_margin",
+    "ppf_violated",
+    "z1",
+    "z2",
+    "z3",
+    "alpha1",
+    "alpha1_dot",
+    "alpha2c",
+    "alpha2c_dot",
+    "alpha2",
+    "xhat1",
+    "xhat2",
+    "xhat5",
+    "xhat6",
+    "compensation",
+)
+(
+    D_E1,
+    D_RHO,
+    D_LOWER,
+    D_UPPER,
+    D_MARGIN,
+    D_VIOLATED,
+    D_Z1,
+    D_Z2,
+    D_Z3,
+    D_ALPHA1,
+    D_ALPHA1_DOT,
+    D_ALPHA2C,
+    D_ALPHA2C_DOT,
+    D_ALPHA2,
+    D_XHAT1,
+    D_XHAT2,
+    D_XHAT5,
+    D_XHAT6,
+    D_COMP,
+) = range(len(DIAGNOSTICS))
 
 STATUS_PPF = 1
 STATUS_MESSAGES = {
-    STATUS_PPF: "ppf: the tracking error e1 crossed the prescribed performance bound "
-    "(eq. 17)",
+    STATUS_PPF: "ppf: the tracking error e1 crossed the prescribed performance bound (eq. 17)",
 }
 
 

@@ -48,7 +48,7 @@ from ._law import (
 
 
 @njit(STEP_SIGNATURE, cache=True)
-def backstepping_step(t, y, state, p, sample_period, diag):  # type: ignore[no-untyped-def]
+def backstepping_step(t, y, state, p, sample_period, diag):
     x1 = y[Y_ZS]
     x2 = y[Y_ZS_DOT]
     x3 = y[Y_ZU]

@@ -51,7 +51,7 @@ P_W0 = N_LAW_PARAMS
 
 
 @njit(STEP_SIGNATURE, cache=True)
-def eso_backstepping_step(t, y, state, p, sample_period, diag):  # type: ignore[no-untyped-def]
+def eso_backstepping_step(t, y, state, p, sample_period, diag):
     y1 = y[Y_ZS]
     x3 = y[Y_ZU]
     x4 = y[Y_ZU_DOT]

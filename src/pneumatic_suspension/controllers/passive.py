@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-
 from typing import Literal
 
 import numpy as np
@@ -15,7 +14,7 @@ from ._base import STEP_SIGNATURE, CompiledController, ControllerConfig, registe
 
 
 @njit(STEP_SIGNATURE, cache=True)
-def passive_step(t, y, state, params, sample_period, diagnostics):  # type: ignore[no-untyped-def]
+def passive_step(t, y, state, params, sample_period, diagnostics):
     return 0.0, 0
 
 

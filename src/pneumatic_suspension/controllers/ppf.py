@@ -46,9 +46,13 @@ class PrescribedPerformance(BaseModel):
 
     def pack(self) -> list[float]:
         return [
-            self.rho_0, self.rho_inf, self.phi, self.kappa_lower, self.kappa_upper,
+            self.rho_0,
+            self.rho_inf,
+            self.phi,
+            self.kappa_lower,
+            self.kappa_upper,
             1.0 if self.on_violation == "continue" else 0.0,
-        ]  # fmt: skip
+        ]
 
     def check_initial(self, e1: float, t: float = 0.0) -> None:
         """Refuse an initial error outside the funnel (Remark 3)."""

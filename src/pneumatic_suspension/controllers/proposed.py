@@ -54,7 +54,7 @@ DIAG_W_NORM = len(DIAGNOSTICS)
 
 
 @njit(STEP_SIGNATURE, cache=True)
-def proposed_step(t, y, state, p, sample_period, diag):  # type: ignore[no-untyped-def]
+def proposed_step(t, y, state, p, sample_period, diag):
     y1 = y[Y_ZS]
     x3 = y[Y_ZU]
     x4 = y[Y_ZU_DOT]

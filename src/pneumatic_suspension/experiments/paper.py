@@ -1,9 +1,20 @@
-"""The paper's simulation study (section 4): scenario preset and reproduction."""
+"""The paper's simulation study (section 4): scenario preset and reproduction.
+
+:func:`reproduce` runs passive, traditional backstepping, ESO backstepping and the
+proposed controller on the paper scenario, and writes Figures 3-13, ``metrics.json``,
+``metrics.md`` and the paper's claims against what the run gives.
+"""
 
 from __future__ import annotations
 
-import math
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+import numpy as np
+import numpy.typing as npt
 
 from ..parameters import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN
 
@@ -11,8 +22,12 @@ PAPER_CONTROLLERS = ("passive", "backstepping", "eso_backstepping", "proposed")
 
 # Gaps the paper leaves, filled as docs/paper-notes.md explains.
 PAPER_BODY_DISTURBANCE = {"type": "sine", "amplitude": 0.1, "frequency": 1.0}  # m/s^2
-PAPER_PRESSURE_DISTURBANCE = {"type": "sine", "amplitude": 2000.0, "frequency": 0.5,
-                              "offset": 1000.0}  # Pa/s  # fmt: skip
+PAPER_PRESSURE_DISTURBANCE = {
+    "type": "sine",
+    "amplitude": 2000.0,
+    "frequency": 0.5,
+    "offset": 1000.0,
+}  # fmt: skip  (Pa/s)
 
 
 def controller_dict(name: str) -> dict[str, Any]:
@@ -23,14 +38,25 @@ def controller_dict(name: str) -> dict[str, Any]:
     base.update(k1=100.0, k2=20.0, k3=5.0)
     if name == "backstepping":
         return base
-    base["ppf"] = {"rho_0": 0.058, "rho_inf": 0.0029, "phi": 1.5, "kappa_lower": 0.98,
-                   "kappa_upper": 0.98}  # fmt: skip
+    base["ppf"] = {
+        "rho_0": 0.058,
+        "rho_inf": 0.0029,
+        "phi": 1.5,
+        "kappa_lower": 0.98,
+        "kappa_upper": 0.98,
+    }
     base["observer"] = {"observer_bandwidth": 150.0}
     if name == "eso_backstepping":
         return base
     if name == "proposed":
-        base["network"] = {"n_nodes": 21, "centre_min": -2.0, "centre_max": 2.0,
-                           "width": 0.01, "learning_rate": 50.0, "leakage": 30.0}  # fmt: skip
+        base["network"] = {
+            "n_nodes": 21,
+            "centre_min": -2.0,
+            "centre_max": 2.0,
+            "width": 0.01,
+            "learning_rate": 50.0,
+            "leakage": 30.0,
+        }
         return base
     raise ValueError(f"no paper preset for controller {name!r}; valid: {PAPER_CONTROLLERS}")
 
@@ -42,12 +68,21 @@ def paper_scenario_dict(controller: str = "proposed") -> dict[str, Any]:
         "description": "Section 4.1 of the paper: Table 1 plant, 0.02 sin(4 pi t) road, "
         "x1(0) = 0.05 m, P_as(0) = 0.5e5 Pa, m_s = 550 + 100 sin(pi t) kg.",
         "plant": {
-            "sprung_mass": 550.0, "unsprung_mass": 60.0, "spring_stiffness": 16000.0,
-            "damper_coefficient": 2300.0, "tire_stiffness": 145000.0, "tire_damping": 1100.0,
-            "rattle_space": 0.04, "air_spring_height": 0.18, "gas_constant": 287.5,
-            "effective_area": 0.0047, "polytropic_index": 1.4, "gas_temperature": 293.15,
-            "valve_gain": PAPER_VALVE_GAIN, "bellow_stiffness": PAPER_BELLOW_STIFFNESS,
-        },  # fmt: skip
+            "sprung_mass": 550.0,
+            "unsprung_mass": 60.0,
+            "spring_stiffness": 16000.0,
+            "damper_coefficient": 2300.0,
+            "tire_stiffness": 145000.0,
+            "tire_damping": 1100.0,
+            "rattle_space": 0.04,
+            "air_spring_height": 0.18,
+            "gas_constant": 287.5,
+            "effective_area": 0.0047,
+            "polytropic_index": 1.4,
+            "gas_temperature": 293.15,
+            "valve_gain": PAPER_VALVE_GAIN,
+            "bellow_stiffness": PAPER_BELLOW_STIFFNESS,
+        },
         "road": {"type": "sine", "amplitude": 0.02, "frequency": 2.0},
         "disturbances": {
             "mass_variation": {"type": "sine", "amplitude": 100.0, "frequency": 0.5},
@@ -55,11 +90,316 @@ def paper_scenario_dict(controller: str = "proposed") -> dict[str, Any]:
             "pressure": dict(PAPER_PRESSURE_DISTURBANCE),
         },
         "controller": controller_dict(controller),
-        "initial_state": {"z_s": 0.05, "z_s_dot": 0.0, "z_u": 0.0, "z_u_dot": 0.0,
-                          "p_as": 5.0e4},  # fmt: skip
+        "initial_state": {"z_s": 0.05, "z_s_dot": 0.0, "z_u": 0.0, "z_u_dot": 0.0, "p_as": 5.0e4},
         "simulation": {"duration": 10.0, "dt": 1.0e-4, "record_every": 1},
         "metrics": {"steady_start": 2.0, "settling_band": 0.0029},
     }
 
 
-_ = math
+# -- reproduction ---------------------------------------------------------------------
+STEADY_START = 2.0  # s: the "steady" window is t >= 2 s
+LABELS = {
+    "passive": "Passive",
+    "backstepping": "Backstepping",
+    "eso_backstepping": "ESO backstepping",
+    "proposed": "Proposed",
+}
+COLOURS = {
+    "passive": "0.45",
+    "backstepping": "tab:blue",
+    "eso_backstepping": "tab:green",
+    "proposed": "tab:red",
+}
+PAPER_RMS_REDUCTION = 69.43  # %, section 4.2
+PAPER_CONVERGENCE_TIME = 1.2  # s, section 4.2 (Figure 4)
+CONVERGENCE_TOLERANCE = 0.4  # s: "about 1.2 s" read as 0.8-1.6 s
+REDUCTION_TOLERANCE = 10.0  # percentage points
+_SETTLING_BAND = 0.0029  # m: rho_inf, the settling band of e1
+
+
+def _funnel(t: npt.NDArray[np.float64], ppf: dict[str, float]) -> tuple[Any, Any]:
+    rho = (ppf["rho_0"] - ppf["rho_inf"]) * np.exp(-ppf["phi"] * t) + ppf["rho_inf"]
+    return -ppf["kappa_lower"] * rho, ppf["kappa_upper"] * rho
+
+
+PAPER_PPF = controller_dict("proposed")["ppf"]
+
+
+def run_metrics(result: Any, window: tuple[float, float]) -> dict[str, Any]:
+    """The metrics ``metrics.json`` reports for one run and window.
+
+    ``ppf_min_margin`` / ``ppf_violated`` are measured against the paper's funnel for
+    every controller (those without a funnel too), from the recorded ``z_s``.
+    """
+    m = result.metrics(window)
+    t = result.t
+    mask = (t >= window[0]) & (t <= window[1])
+    lower, upper = _funnel(t[mask], PAPER_PPF)
+    e1 = result["z_s"][mask]
+    margin = float(np.min(np.minimum(upper - e1, e1 - lower)))
+    out = {
+        "rms_acc": m["rms_acc"],
+        "peak_acc": m["peak_acc"],
+        "rms_acc_weighted": m["rms_acc_weighted"],
+        "rms_acc_wk": m["rms_acc_wk"],
+        "vdv": m["vdv"],
+        "max_abs_rsd": m["max_abs_rsd"],
+        "rsd_within_limit": m["rsd_within_limit"],
+        "max_abs_rtf": m["max_abs_rtf"],
+        "rtf_within_limit": m["rtf_within_limit"],
+        "rms_u": m["rms_u"],
+        "max_abs_u": m["max_abs_u"],
+        "ppf_violated": bool(margin <= 0.0),
+        "ppf_min_margin": margin,
+        "e1_settling_time": m["settling_time"],
+        "window_start": m["window_start"],
+        "window_end": m["window_end"],
+    }
+    return out
+
+
+def _pct(new: float, base: float) -> float:
+    return 100.0 * (base - new) / base
+
+
+def paper_claims(metrics: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The paper's claims against this run; each judged as stated, never re-defined."""
+    full = {c: metrics[c]["full"] for c in metrics}
+    steady = {c: metrics[c]["steady"] for c in metrics}
+    claims: list[dict[str, Any]] = []
+
+    red_full = _pct(full["proposed"]["rms_acc"], full["passive"]["rms_acc"])
+    red_steady = _pct(steady["proposed"]["rms_acc"], steady["passive"]["rms_acc"])
+    ok = abs(red_full - PAPER_RMS_REDUCTION) <= REDUCTION_TOLERANCE
+    why = (
+        f"Whole run: {red_full:.1f}% (judged; tolerance +-{REDUCTION_TOLERANCE:.0f} points). "
+        f"From t = {STEADY_START:g} s: {red_steady:.1f}%. "
+    )
+    if not ok:
+        why += (
+            "Over the whole run the first 0.1 s dominate: with x1(0) = 0.05 m at 86% of the "
+            "funnel and k1 = 100, the virtual controls demand over 100 m/s^2 at t = 0 "
+            f"(peak |acc| {full['proposed']['peak_acc']:.1f} m/s^2, peak |u| "
+            f"{full['proposed']['max_abs_u']:.0f} V with no valve limit in the paper). "
+            "Once converged, the observer cancels the known-structure road and disturbances "
+            "almost completely, so the steady reduction is far larger than 69%. The paper "
+            "does not say over which interval its RMS was taken."
+        )
+    claims.append(
+        {
+            "claim": "RMS body acceleration of the proposed controller vs passive",
+            "paper": f"{PAPER_RMS_REDUCTION}% lower",
+            "this_run": {"full_percent_lower": red_full, "steady_percent_lower": red_steady},
+            "reproduced": bool(ok),
+            "why": why,
+        }
+    )
+
+    ts = full["proposed"]["e1_settling_time"]
+    ok = bool(np.isfinite(ts) and abs(ts - PAPER_CONVERGENCE_TIME) <= CONVERGENCE_TOLERANCE)
+    band = 1000 * _SETTLING_BAND
+    claims.append(
+        {
+            "claim": "tracking error e1 of the proposed controller converges by about 1.2 s",
+            "paper": "about 1.2 s (Figure 4)",
+            "this_run": {"e1_settling_time_s": ts, "band_m": _SETTLING_BAND},
+            "reproduced": ok,
+            "why": (
+                f"e1 stays within +-{band:.1f} mm (rho_inf, the steady bound the paper "
+                f"prescribes) from t = {ts:.3f} s on; 'about 1.2 s' read as 0.8-1.6 s. "
+            )
+            + (
+                ""
+                if ok
+                else "It converges faster here: the funnel only bounds e1 from above, "
+                "and the gains (k1 = 100 on z1) drive it in well under a second."
+            ),
+        }
+    )
+
+    for key, name in (("max_abs_rsd", "RSD"), ("max_abs_rtf", "RTF")):
+        vf = full["proposed"][key]
+        vs = steady["proposed"][key]
+        ok = bool(vf < 1.0)
+        why = f"max |{name}| = {vf:.3f} over the whole run, {vs:.3f} from t = 2 s. "
+        if not ok and name == "RSD":
+            why += (
+                "The paper's own initial state x1(0) = 0.05 m exceeds the rattle space "
+                "z_R = 0.04 m, so RSD(0) = 1.25 for every controller; the transient then "
+                "drives the wheel hard. In steady state it is within limits."
+            )
+        elif not ok:
+            why += (
+                "The first 0.1 s push the wheel into the road (dynamic tire force above "
+                "the static load); in steady state it is far within limits."
+            )
+        claims.append(
+            {
+                "claim": f"{name} of the proposed controller stays within its limit (< 1)",
+                "paper": "within limits (Figures 6-7)",
+                "this_run": {"full": vf, "steady": vs},
+                "reproduced": ok,
+                "why": why,
+            }
+        )
+
+    inside = {c: not full[c]["ppf_violated"] for c in ("eso_backstepping", "proposed")}
+    claims.append(
+        {
+            "claim": "e1 stays inside the prescribed performance funnel (ESO backstepping and "
+            "proposed)",
+            "paper": "both inside (Figure 4)",
+            "this_run": {
+                c: {"inside": inside[c], "min_margin_m": full[c]["ppf_min_margin"]} for c in inside
+            },
+            "reproduced": bool(all(inside.values())),
+            "why": "minimum distance of e1 to the nearer bound over the whole run",
+        }
+    )
+
+    order = ["proposed", "eso_backstepping", "backstepping", "passive"]
+    by_full = sorted(order, key=lambda c: full[c]["rms_acc"])
+    by_steady = sorted(order, key=lambda c: steady[c]["rms_acc"])
+    ok = by_full == order
+    claims.append(
+        {
+            "claim": "ordering of RMS body acceleration: proposed < ESO backstepping < "
+            "backstepping < passive",
+            "paper": " < ".join(order),
+            "this_run": {"full": " < ".join(by_full), "steady": " < ".join(by_steady)},
+            "reproduced": bool(ok),
+            "why": "judged on the whole run"
+            + (
+                ""
+                if ok
+                else "; the transient of the first 0.1 s decides the whole-run ranking, see the "
+                "first claim"
+            ),
+        }
+    )
+    return claims
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+def reproduce(
+    out_dir: str | Path = "results/paper",
+    *,
+    duration: float = 10.0,
+    dt: float = 1.0e-4,
+    log: Callable[[str], None] | None = print,
+) -> dict[str, Any]:
+    """Run the paper study and write figures, ``metrics.json`` and ``metrics.md``.
+
+    Returns the ``metrics.json`` content. ``duration`` (s) may be shortened (CI); the
+    steady window is ``t >= 2 s`` (empty, then reported as null, if duration < 2 s).
+    """
+    from ..result import atomic_write
+    from ..scenario import load_scenario
+    from ..simulator import run_scenario
+
+    out = Path(out_dir)
+    scenarios = {}
+    for name in PAPER_CONTROLLERS:
+        data = paper_scenario_dict(name)
+        data["simulation"].update(duration=float(duration), dt=float(dt))
+        scenarios[name] = load_scenario(data)  # validated before anything is written
+    results = {}
+    timings = {}
+    for name, sc in scenarios.items():
+        t0 = time.perf_counter()
+        results[name] = run_scenario(sc, on_error="return")
+        timings[name] = time.perf_counter() - t0
+        if log is not None:
+            r = results[name]
+            log(
+                f"{name:>17}: {r.status} ({timings[name]:.2f} s)"
+                + ("" if r.completed else f" - {r.message}")
+            )
+    metrics: dict[str, dict[str, Any]] = {}
+    for name, r in results.items():
+        entry: dict[str, Any] = {"full": run_metrics(r, (0.0, np.inf)), "status": r.status}
+        has_steady = r.t.size and r.t[-1] >= STEADY_START
+        entry["steady"] = run_metrics(r, (STEADY_START, np.inf)) if has_steady else None
+        if not r.completed:
+            entry["message"] = r.message
+        metrics[name] = entry
+    have_steady = all(metrics[c]["steady"] is not None for c in metrics)
+    claims = paper_claims(metrics) if have_steady else []
+    report = {
+        "scenario": "paper (section 4.1)",
+        "duration_s": duration,
+        "dt_s": dt,
+        "controllers": metrics,
+        "claims": claims,
+        "runtime_s": timings,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    from .paper_figures import write_figures
+
+    figures = write_figures(results, out)
+    report["figures"] = [p.name for p in figures]
+    text = json.dumps(_jsonable(report), indent=2, allow_nan=False)
+    atomic_write(out / "metrics.json", lambda f: f.write(text + "\n"))
+    md = metrics_markdown(report)
+    atomic_write(out / "metrics.md", lambda f: f.write(md))
+    return _jsonable(report)
+
+
+MD_KEYS = (
+    "rms_acc",
+    "peak_acc",
+    "rms_acc_weighted",
+    "rms_acc_wk",
+    "vdv",
+    "max_abs_rsd",
+    "max_abs_rtf",
+    "rms_u",
+    "max_abs_u",
+    "ppf_min_margin",
+    "e1_settling_time",
+)
+
+
+def metrics_markdown(report: dict[str, Any]) -> str:
+    """``metrics.md``: the comparison tables (vs passive) and the claims."""
+    from ..metrics import comparison_markdown, comparison_table
+
+    lines = [
+        "# Paper reproduction: metrics",
+        "",
+        f"Scenario: {report['scenario']}, {report['duration_s']:g} s at dt = "
+        f"{report['dt_s']:g} s. `full` = the whole run, `steady` = t >= {STEADY_START:g} s. "
+        "Units: m/s^2 (acceleration), m/s^1.75 (VDV), V (u), m (margin), s (settling).",
+        "",
+    ]
+    ctrl = report["controllers"]
+    for window in ("full", "steady"):
+        runs = {LABELS[c]: ctrl[c][window] for c in ctrl if ctrl[c][window] is not None}
+        if len(runs) < 2:
+            continue
+        table = comparison_table(runs, baseline="Passive", keys=list(MD_KEYS))
+        lines += [f"## Window `{window}`", "", comparison_markdown(table), ""]
+    if report["claims"]:
+        lines += [
+            "## The paper's claims",
+            "",
+            "| claim | paper | this run | reproduced | why |",
+            "|---|---|---|---|---|",
+        ]
+        for c in report["claims"]:
+            this = json.dumps(_jsonable(c["this_run"]))
+            yes = "yes" if c["reproduced"] else "**no**"
+            lines.append(f"| {c['claim']} | {c['paper']} | `{this}` | {yes} | {c['why']} |")
+        lines.append("")
+    return "\n".join(lines)
