@@ -26,11 +26,20 @@ VARIANTS: dict[str, dict[str, object]] = {
     "RBF width 0.2": {"controller.network.width": 0.2},
     "RBF width 1.0": {"controller.network.width": 1.0},
     "wheel acceleration in derivatives": {"controller.use_wheel_acceleration": True},
-    "full alpha2 derivative": {"controller.full_alpha2_dot": True},
+    "eq. 46 as printed (alpha2c_dot only)": {"controller.full_alpha2_dot": False},
     "valve limit 10 V": {"actuator.voltage_limit": 10.0},
     "no tire lift-off cap": {"plant.tire_liftoff": False},
     "mass change also changes weight": {"plant.load_weight_change": True},
     "constant mass 550 kg": {"disturbances.mass_variation": {"type": "zero"}},
+    "constant mass 450 kg": {
+        "disturbances.mass_variation": {"type": "zero"},
+        "plant.sprung_mass": 450.0,
+    },
+    "constant mass 450 kg, eq. 46 as printed": {
+        "disturbances.mass_variation": {"type": "zero"},
+        "plant.sprung_mass": 450.0,
+        "controller.full_alpha2_dot": False,
+    },
 }
 CONTROLLERS = ("backstepping", "eso_backstepping", "proposed")
 

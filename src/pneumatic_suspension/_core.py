@@ -166,9 +166,10 @@ def _loop(
     """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0.
 
     The controller runs every ``n_sub`` steps (sample period ``n_sub*dt``), its voltage
-    clipped to [u_min, u_max] and held. Row ``j`` of ``rec`` gets the signals at step
-    ``j*record_every`` (no recording if ``record_every <= 0``); each row of ``windows``
-    (t_start, t_end) accumulates metrics into the same row of ``acc``.
+    clipped to [u_min, u_max] and held. Column ``j`` of ``rec`` (one row per recorded
+    signal, so each signal is contiguous) gets the signals at step ``j*record_every``
+    (no recording if ``record_every <= 0``); each row of ``windows`` (t_start, t_end)
+    accumulates metrics into the same row of ``acc``.
 
     Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
@@ -190,7 +191,7 @@ def _loop(
     u = 0.0
     u_cmd = 0.0
     n_rows = 0
-    n_diag = diag.shape[0]
+    n_diag = min(diag.shape[0], rec.shape[0] - N_RECORD)  # diag may be padded to 1
     sample_period = n_sub * dt
     exo = exogenous(0.0, model)
     for k in range(n_steps + 1):
@@ -218,24 +219,24 @@ def _loop(
         awk = sos_step(sos_wk, zi_k, a_s)
         margin = diag[margin_index] if margin_index >= 0 else math.inf
         _accumulate(acc, windows, t, a_s, aw, awk, rsd, rtf, u, x[0], settle_band, margin)
-        if record_every > 0 and k % record_every == 0 and n_rows < rec.shape[0]:
-            r = rec[n_rows]
-            r[0] = t
+        if record_every > 0 and k % record_every == 0 and n_rows < rec.shape[1]:
+            j = n_rows
+            rec[0, j] = t
             for i in range(N_STATES):
-                r[1 + i] = x[i]
-            r[6] = exo[2]
-            r[7] = exo[3]
-            r[8] = a_s
-            r[9] = a_u
-            r[10] = u
-            r[11] = u_cmd
-            r[12] = f_t
-            r[13] = rsd
-            r[14] = rtf
-            r[15] = m_s
-            r[16] = p.effective_area * x[4] / m_s
+                rec[1 + i, j] = x[i]
+            rec[6, j] = exo[2]
+            rec[7, j] = exo[3]
+            rec[8, j] = a_s
+            rec[9, j] = a_u
+            rec[10, j] = u
+            rec[11, j] = u_cmd
+            rec[12, j] = f_t
+            rec[13, j] = rsd
+            rec[14, j] = rtf
+            rec[15, j] = m_s
+            rec[16, j] = p.effective_area * x[4] / m_s
             for i in range(n_diag):
-                r[N_RECORD + i] = diag[i]
+                rec[N_RECORD + i, j] = diag[i]
             n_rows += 1
         if k == n_steps:
             break

@@ -61,6 +61,28 @@ class NetworkSettings(BaseModel):
 
 
 @njit(cache=True, inline="always")
+def _activation(
+    net: npt.NDArray[np.float64],
+    i: int,
+    x: tuple[float, float, float, float],
+    x_dot: tuple[float, float, float, float],
+) -> tuple[float, float]:
+    """Node i's activation S_i(X) (eq. 65) and its time derivative along x_dot."""
+    base = _CENTRES + N_INPUTS * i
+    d2 = 0.0
+    proj = 0.0
+    for j in range(N_INPUTS):
+        diff = x[j] - net[base + j]
+        d2 += diff * diff
+        proj += diff * x_dot[j]
+    inv_s2 = 1.0 / (net[_SIGMA] * net[_SIGMA])
+    arg = d2 * inv_s2
+    # exp underflows to exactly 0 beyond 745: skip its slow denormal path
+    s = math.exp(-arg) if arg < 745.0 else 0.0
+    return s, -2.0 * inv_s2 * proj * s
+
+
+@njit(cache=True, inline="always")
 def rbf_step(
     net: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64],
@@ -78,7 +100,6 @@ def rbf_step(
     n = int(net[_N])
     lam = net[_LAMBDA]
     delta = net[_DELTA]
-    inv_s2 = 1.0 / (net[_SIGMA] * net[_SIGMA])
     if delta > 0.0:
         decay = math.exp(-lam * delta * h)
         gain = (1.0 - decay) / delta
@@ -89,15 +110,7 @@ def rbf_step(
     out_dot = 0.0
     norm2 = 0.0
     for i in range(n):
-        base = _CENTRES + N_INPUTS * i
-        d2 = 0.0
-        proj = 0.0
-        for j in range(N_INPUTS):
-            diff = x[j] - net[base + j]
-            d2 += diff * diff
-            proj += diff * x_dot[j]
-        s = math.exp(-d2 * inv_s2)  # eq. (65)
-        s_dot = -2.0 * inv_s2 * proj * s
+        s, s_dot = _activation(net, i, x, x_dot)
         w = weights[i]
         w_dot = lam * (s * z2 - delta * w)  # eq. (67)
         out += w * s
@@ -123,12 +136,6 @@ def rbf_weight_rate(
     n = int(net[_N])
     lam = net[_LAMBDA]
     delta = net[_DELTA]
-    inv_s2 = 1.0 / (net[_SIGMA] * net[_SIGMA])
     for i in range(n):
-        base = _CENTRES + N_INPUTS * i
-        d2 = 0.0
-        for j in range(N_INPUTS):
-            diff = x[j] - net[base + j]
-            d2 += diff * diff
-        s = math.exp(-d2 * inv_s2)  # eq. (65)
+        s, _ = _activation(net, i, x, x)
         out[i] = lam * (s * z2 - delta * weights[i])

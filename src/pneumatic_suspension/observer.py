@@ -12,10 +12,14 @@ displacement, driven by the *nominal* model f1, f2, g (eq. 23) and the valve vol
 
 The wheel states x3, x4 inside f1, f2, g are measured (see docs/paper-notes.md,
 "measured signals"). Between controller samples the inputs are held (zero-order hold)
-and the observer is advanced by one classical RK4 step of the sample period.
+and the observer is advanced by one classical RK4 step of the sample period, with the
+measurements extrapolated linearly from the last two samples (first-order hold;
+``measurement_hold = "zero_order"`` holds them instead).
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +37,50 @@ class ObserverSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     observer_bandwidth: float = Field(150.0, gt=0.0, le=1.0e5, description="w0 (rad/s)")
+    measurement_hold: Literal["first_order", "zero_order"] = Field(
+        "first_order",
+        description="how the sampled observer sees the measurements between samples",
+    )
+
+    def pack(self) -> list[float]:
+        return [self.observer_bandwidth, 1.0 if self.measurement_hold == "first_order" else 0.0]
+
+
+N_HELD = 2  # held samples after the estimates in a controller's state: y1, x4
+
+
+def observer_initial_state(y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``(xhat1, xhat2, xhat5, xhat6, y1_prev, x4_prev)`` at t = 0: the measured x1,
+    nothing else known (docs/paper-notes.md), the first samples as the previous ones."""
+    return np.array([y0[0], 0.0, 0.0, 0.0, y0[0], y0[3]])
+
+
+@njit(cache=True, inline="always")
+def observer_step(
+    state: npt.NDArray[np.float64],
+    y1: float,
+    x3: float,
+    x4: float,
+    u: float,
+    w0: float,
+    first_order: float,
+    p: npt.NDArray[np.float64],
+    h: float,
+) -> None:
+    """Advance ``state[:6]`` (estimates and held samples) in place by one sample h."""
+    xh = (state[0], state[1], state[2], state[3])
+    if first_order != 0.0:
+        y1_rate = (y1 - state[4]) / h
+        x4_rate = (x4 - state[5]) / h
+    else:
+        y1_rate = 0.0
+        x4_rate = 0.0
+    x3_rate = x4 if first_order != 0.0 else 0.0  # x3' = x4, measured
+    new = eso_advance(xh, y1, x3, x4, u, w0, p, h, y1_rate, x3_rate, x4_rate)
+    for i in range(N_OBSERVER):
+        state[i] = new[i]
+    state[4] = y1
+    state[5] = x4
 
 
 Obs = tuple[float, float, float, float]
@@ -71,12 +119,24 @@ def eso_advance(
     w0: float,
     p: npt.NDArray[np.float64],
     h: float,
+    y1_rate: float = 0.0,
+    x3_rate: float = 0.0,
+    x4_rate: float = 0.0,
 ) -> Obs:
-    """The observer state one RK4 step of h (s) later, the inputs held."""
+    """The observer state one RK4 step of h (s) later, u held.
+
+    The measurements follow ``y(t_k + tau) = y + tau * y_rate`` over the step: rates 0
+    hold them (zero-order hold); the controllers pass the rates of the last two samples
+    (first-order hold, extrapolated), which removes the half-sample lag that a held
+    measurement gives the observer (an error ~ w0^4 Ts^2 in xhat6).
+    """
+    hh = 0.5 * h
+    ym, x3m, x4m = y1 + hh * y1_rate, x3 + hh * x3_rate, x4 + hh * x4_rate
+    ye, x3e, x4e = y1 + h * y1_rate, x3 + h * x3_rate, x4 + h * x4_rate
     k1 = eso_rhs(xh, y1, x3, x4, u, w0, p)
-    k2 = eso_rhs(_axpy(xh, 0.5 * h, k1), y1, x3, x4, u, w0, p)
-    k3 = eso_rhs(_axpy(xh, 0.5 * h, k2), y1, x3, x4, u, w0, p)
-    k4 = eso_rhs(_axpy(xh, h, k3), y1, x3, x4, u, w0, p)
+    k2 = eso_rhs(_axpy(xh, hh, k1), ym, x3m, x4m, u, w0, p)
+    k3 = eso_rhs(_axpy(xh, hh, k2), ym, x3m, x4m, u, w0, p)
+    k4 = eso_rhs(_axpy(xh, h, k3), ye, x3e, x4e, u, w0, p)
     c = h / 6.0
     return (
         xh[0] + c * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),

@@ -67,7 +67,8 @@ class QuarterCarParameters:
         polytropic_index: kappa (-).
         gas_temperature: T (K).
         valve_gain: sigma_pc * q_as (kg/(s V)): mass flow per volt (eqs. 7-8). Not in the
-            paper; chosen so the valve voltage stays within +-10 V (paper-notes).
+            paper; chosen so the steady valve voltage on the paper road stays within
+            +-10 V (the initial transient asks far more; paper-notes "valve gain").
         bellow_stiffness: k_ap (N/m), the bellow's own stiffness (eq. 10), unknown to
             the controllers.
         gravity: g (m/s^2).

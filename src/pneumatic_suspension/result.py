@@ -158,6 +158,9 @@ def atomic_write(path: Path, write: Any, mode: str = "w") -> None:
     try:
         with os.fdopen(fd, mode) as f:
             write(f)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; honour the umask
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

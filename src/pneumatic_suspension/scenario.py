@@ -56,7 +56,12 @@ class SimulationSettings(_Frozen):
     """Fixed-step RK4 settings."""
 
     duration: float = Field(10.0, gt=0.0, le=36000.0, description="simulated time (s)")
-    dt: float = Field(1.0e-4, gt=0.0, le=0.01, description="RK4 step (s)")
+    dt: float = Field(
+        1.0e-4,
+        gt=0.0,
+        lt=2.5e-3,
+        description="RK4 step (s); below 2.5 ms so the ISO 2631 Wk filter (fs > 400 Hz) runs",
+    )
     sample_period: float | None = Field(
         None, gt=0.0, le=1.0, description="controller sample period (s), a multiple of dt"
     )
@@ -242,10 +247,25 @@ def format_validation_error(err: ValidationError, source: str = "scenario") -> s
             if len(shown) > 60:
                 shown = shown[:57] + "..."
         msg = e["msg"]
-        if e["type"] == "extra_forbidden":
+        if e["type"] in ("extra_forbidden", "unexpected_keyword_argument"):
             msg = "unknown field (check its spelling)"
         lines.append(f"{source}: {loc} = {shown}: {msg}")
     return "\n".join(lines)
+
+
+def _resolve_paths(data: Any, base: Path) -> None:
+    """Make the data-file paths of a scenario file relative to that file's folder."""
+    if not isinstance(data, dict):
+        return
+    tables = [data.get("road")]
+    dist = data.get("disturbances")
+    if isinstance(dist, dict):
+        tables += list(dist.values())
+    for table in tables:
+        if isinstance(table, dict) and isinstance(table.get("path"), str):
+            p = Path(table["path"]).expanduser()
+            if not p.is_absolute():
+                table["path"] = str((base / p).resolve())
 
 
 def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
@@ -264,6 +284,7 @@ def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
             raise ScenarioError(f"{label}: cannot read: {exc}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{label}: not valid TOML: {exc}") from None
+        _resolve_paths(data, path.parent)
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:

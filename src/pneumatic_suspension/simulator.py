@@ -222,7 +222,7 @@ def run_scenario(
     every = sim.record_every if record else 0
     n_rec = n_steps // every + 1 if every > 0 else 0
     n_diag = len(ctrl.diagnostic_names)
-    rec = np.zeros((n_rec, _core.N_RECORD + n_diag))
+    rec = np.zeros((_core.N_RECORD + n_diag, n_rec))  # one row per signal
     x = np.ascontiguousarray(sc.initial_state.as_array())
     windows = metric_windows(sc)
     acc = np.zeros((windows.shape[0], _core.N_ACC))
@@ -257,8 +257,7 @@ def run_scenario(
         acc,
     )
     names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
-    rows = rec[:n_rows]
-    signals = {name: np.ascontiguousarray(rows[:, i]) for i, name in enumerate(names)}
+    signals = {name: rec[i, :n_rows] for i, name in enumerate(names)}
     result = SimulationResult(
         scenario=sc,
         signals=signals,

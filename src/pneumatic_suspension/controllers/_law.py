@@ -17,8 +17,10 @@ Steps (with e1 = x1, the reference being the static equilibrium):
 
 ``alpha1_dot`` and ``alpha2c_dot`` are exact: the law runs on jets along the path
 ``(x1, v, a)`` (eq. 41 with ``dx1/dt`` replaced by the velocity ``v`` the controller has,
-``dv/dt = a``). Option ``full_alpha2_dot`` adds ``d(alpha2u)/dt = -k2 (a - alpha1_dot)``
-(eq. 46 as printed uses alpha2c_dot only).
+``dv/dt = a``). By default (``full_alpha2_dot``) the feedforward is the whole
+``d(alpha2)/dt = alpha2c_dot - k2 (a - alpha1_dot)``, as backstepping requires for
+``z3' = x5' - alpha2'``; eq. 46 as printed feeds alpha2c_dot only (option off), which
+diverges for light loads (docs/paper-notes.md).
 """
 
 from __future__ import annotations
@@ -188,14 +190,16 @@ def _alpha1_jets(
     diag[D_MARGIN] = margin
     mu = jdiv(x1, r)
     status = 0
+    violated = 0.0
     if margin <= 0.0:
         if p[P_CONTINUE] == 0.0:
             return mu, mu, math.nan, 1
-        diag[D_VIOLATED] = 1.0
+        violated = 1.0
         # saturate just inside the funnel; the derivative along the bound is kept
         eps = 1.0e-6 * (kl + ku)
         mu = (min(max(mu[0], -kl + eps), ku - eps), mu[1], mu[2])
         status = 0
+    diag[D_VIOLATED] = violated  # 1 at the samples where e1 is outside the funnel
     z1, dz1 = transform(mu, kl, ku)
     zeta = jdiv(dz1, r)  # eq. (28)
     alpha1 = jsub(jmul(x1, jdiv(rd, r)), jscale(k1, jdiv(z1, zeta)))  # eq. (33)
@@ -274,7 +278,9 @@ class LawConfig(ControllerConfig):
     k2: float = Field(20.0, gt=0.0, le=1.0e6, description="z2 gain (1/s)")
     k3: float = Field(5.0, gt=0.0, le=1.0e6, description="z3 gain (1/s)")
     full_alpha2_dot: bool = Field(
-        False, description="feed forward d(alpha2)/dt in full, not only alpha2c_dot (eq. 46)"
+        True,
+        description="feed forward d(alpha2)/dt in full; false: alpha2c_dot only, as eq. 46 "
+        "is printed (diverges for light loads, see docs/paper-notes.md)",
     )
     use_wheel_acceleration: bool = Field(
         False,

@@ -16,7 +16,7 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import Field
 
-from ..observer import ObserverSettings, eso_advance, eso_rhs
+from ..observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
 from ..parameters import QuarterCarParameters
 from ._base import (
     STEP_SIGNATURE,
@@ -47,7 +47,7 @@ from ._law import (
 )
 from .ppf import PrescribedPerformance
 
-P_W0 = N_LAW_PARAMS
+P_W0, P_HOLD = N_LAW_PARAMS, N_LAW_PARAMS + 1  # observer bandwidth, first-order hold
 
 
 @njit(STEP_SIGNATURE, cache=True)
@@ -71,9 +71,7 @@ def eso_backstepping_step(t, y, state, p, sample_period, diag):
     diag[D_XHAT2] = xh[1]
     diag[D_XHAT5] = xh[2]
     diag[D_XHAT6] = xh[3]
-    new = eso_advance(xh, y1, x3, x4, u, w0, p, sample_period)
-    for i in range(4):
-        state[i] = new[i]
+    observer_step(state, y1, x3, x4, u, w0, p[P_HOLD], p, sample_period)
     return u, 0
 
 
@@ -87,8 +85,8 @@ class FunnelConfig(LawConfig):
         self.ppf.check_initial(float(y0[Y_ZS]), 0.0)
 
     def observer_initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """xhat(0) = (measured x1, 0, 0, 0): nothing else is known (paper-notes)."""
-        return np.array([y0[Y_ZS], 0.0, 0.0, 0.0])
+        """xhat(0) = (measured x1, 0, 0, 0) and the held samples (paper-notes)."""
+        return observer_initial_state(y0)
 
 
 @register_controller
@@ -105,9 +103,7 @@ class EsoBacksteppingConfig(FunnelConfig):
         *,
         voltage_limit: float = math.inf,
     ) -> CompiledController:
-        params = np.append(
-            self.law_params(plant, self.ppf, voltage_limit), self.observer.observer_bandwidth
-        )
+        params = np.append(self.law_params(plant, self.ppf, voltage_limit), self.observer.pack())
         return CompiledController(
             name=self.name,
             step=eso_backstepping_step,

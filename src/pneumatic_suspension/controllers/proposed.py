@@ -19,7 +19,7 @@ from numba import njit
 from pydantic import Field
 
 from ..network import NetworkSettings, rbf_step
-from ..observer import eso_advance, eso_rhs
+from ..observer import N_HELD, N_OBSERVER, eso_rhs, observer_step
 from ..parameters import QuarterCarParameters
 from ._base import (
     STEP_SIGNATURE,
@@ -47,9 +47,10 @@ from ._law import (
 )
 from .eso_backstepping import FunnelConfig
 
-P_W0 = N_LAW_PARAMS
-P_NET = N_LAW_PARAMS + 1  # the network's packed parameters start here
-N_OBS = 4
+P_W0, P_HOLD = N_LAW_PARAMS, N_LAW_PARAMS + 1  # observer bandwidth, first-order hold
+P_NET = N_LAW_PARAMS + 2  # the network's packed parameters start here
+N_OBS = N_OBSERVER  # state: the observer's estimates, its held samples, then the weights
+N_HEAD = N_OBSERVER + N_HELD
 DIAG_W_NORM = len(DIAGNOSTICS)
 
 
@@ -67,7 +68,7 @@ def proposed_step(t, y, state, p, sample_period, diag):
         return math.nan, status
     z2 = xh[1] - alpha1[0]
     net = p[P_NET:]
-    weights = state[N_OBS:]
+    weights = state[N_HEAD:]
     # X = [x1, x2, x3, x4] and its time derivative (x1' ~ xhat2, x2' ~ xhat2')
     # eq. (66)'s W^T S(X) with its derivative; the weights advance by eq. (67)
     comp, comp_dot, w_norm = rbf_step(
@@ -83,9 +84,7 @@ def proposed_step(t, y, state, p, sample_period, diag):
     diag[D_XHAT5] = xh[2]
     diag[D_XHAT6] = xh[3]
     diag[DIAG_W_NORM] = w_norm
-    new = eso_advance(xh, y1, x3, x4, u, w0, p, sample_period)
-    for i in range(N_OBS):
-        state[i] = new[i]
+    observer_step(state, y1, x3, x4, u, w0, p[P_HOLD], p, sample_period)
     return u, 0
 
 
@@ -107,7 +106,7 @@ class ProposedConfig(FunnelConfig):
         params = np.concatenate(
             [
                 self.law_params(plant, self.ppf, voltage_limit),
-                [self.observer.observer_bandwidth],
+                self.observer.pack(),
                 self.network.pack(),
             ]
         )
