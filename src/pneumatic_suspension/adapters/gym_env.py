@@ -1,0 +1,293 @@
+"""A Gymnasium environment: the agent drives the air-spring valve of the quarter car.
+
+Needs the ``gym`` extra (``pip install pneumatic-suspension[gym]``); gymnasium is
+imported by this module only.
+
+* **action** - the valve voltage (V), ``Box(-limit, limit, (1,), float64)``, ``limit``
+  the scenario's ``actuator.voltage_limit`` or 10 V if it has none; out-of-range actions
+  are clipped. The voltage is held over one control period.
+* **observation** - the measurement vector ``z_s, z_s_dot, z_u, z_u_dot, p_as,
+  z_u_ddot, z_s_ddot`` (m, m/s, m, m/s, Pa, m/s^2, m/s^2), shape (7,), float64, at the
+  end of the control period, with the scenario's sensor noise (drawn from the
+  environment's ``np_random``).
+* **reward** (per control period, from the true state at its end)::
+
+      r = -z_s_ddot^2 - rsd_penalty * [|RSD| > 1] - rtf_penalty * [|RTF| > 1]
+          - failure_penalty * [terminated]
+
+  ``RSD = (z_s - z_u)/z_R`` (rattle-space use, eq. 13), ``RTF = F_t/((m_s + m_u) g)``
+  (relative dynamic tire load); defaults 10, 10 and 1000.
+* **terminated** - the air-spring volume left its valid region (``z_as0 + z_s - z_u <=
+  0``, eq. 6) or the state became non-finite (the last finite state is returned);
+  **truncated** - ``max_time`` (s) reached.
+* **reset(seed=...)** - if the scenario's road is ISO 8608 its seed becomes
+  ``road.seed + offset`` with ``offset = seed`` (or, without a seed, drawn from
+  ``np_random``), so the same seed gives the same road, noise and episode.
+
+The plant is integrated with the simulator's compiled RK4 step (``_core.rk4_step``, the
+exogenous inputs evaluated once per stage time as the simulator does) at
+the scenario's ``simulation.dt``; ``control_period`` must be a whole multiple of it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from numba import njit
+
+from .._core import rk4_step
+from ..controllers._base import N_MEASUREMENTS
+from ..plant import N_STATES, PlantModel, exogenous, forces
+from ..roads import ISO8608Road
+from ..scenario import Scenario, load_scenario, paper_scenario
+from ..simulator import build_model
+
+__all__ = ["ENV_ID", "PneumaticSuspensionEnv", "register_env"]
+
+ENV_ID = "PneumaticSuspension-v0"
+DEFAULT_VOLTAGE_LIMIT = 10.0  # V
+
+FloatArray = npt.NDArray[np.float64]
+
+_OK, _NON_FINITE, _VOLUME = 0, 1, 2
+_STATUS_TEXT = {_OK: "ok", _NON_FINITE: "non_finite", _VOLUME: "volume"}
+
+
+@njit(cache=True)
+def _advance(
+    model: PlantModel,
+    x: FloatArray,
+    u: float,
+    k0: int,
+    dt: float,
+    n: int,
+    y: FloatArray,
+) -> tuple[int, int, float, float]:
+    """``n`` RK4 steps of ``dt`` from step index ``k0`` (time ``k0*dt``) with ``u`` held.
+
+    ``x`` is advanced in place; on a non-finite state it is restored to the last finite
+    one. ``y`` (7,) gets the noise-free measurement at the returned state. Returns
+    ``(status, steps_done, RSD, RTF)``.
+    """
+    p = model.params
+    kbuf = np.empty((4, N_STATES))
+    xs = np.empty(N_STATES)
+    prev = np.empty(N_STATES)
+    status = _OK
+    done = 0
+    exo = exogenous(k0 * dt, model)
+    for i in range(n):
+        for j in range(N_STATES):
+            prev[j] = x[j]
+        t = (k0 + i) * dt
+        exo_mid = exogenous(t + 0.5 * dt, model)
+        exo_next = exogenous((k0 + i + 1) * dt, model)
+        rk4_step(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
+        exo = exo_next
+        done += 1
+        finite = True
+        for j in range(N_STATES):
+            if not math.isfinite(x[j]):
+                finite = False
+        if not finite:
+            for j in range(N_STATES):
+                x[j] = prev[j]
+            done -= 1
+            status = _NON_FINITE
+            break
+        if p.air_spring_height + x[0] - x[2] <= 0.0:
+            status = _VOLUME
+            break
+    exo = exogenous((k0 + done) * dt, model)
+    f_t, a_s, a_u, _ = forces(x, p, exo)
+    for j in range(N_STATES):
+        y[j] = x[j]
+    y[5] = a_u
+    y[6] = a_s
+    rsd = (x[0] - x[2]) / p.rattle_space
+    rtf = f_t / ((exo[0] + p.unsprung_mass) * p.gravity)
+    return status, done, rsd, rtf
+
+
+class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
+    """The quarter car with the valve voltage as the action (see the module docstring).
+
+    Args:
+        scenario: a :class:`Scenario`, a dict or a TOML path (default: the paper's
+            section 4.1 set-up); its plant, road, disturbances, initial state, ``dt``,
+            valve limit and sensor noise are used, its controller is not.
+        control_period: time (s) each action is held; a multiple of ``simulation.dt``.
+        max_time: episode length (s); the road and disturbances are built for it.
+        render_mode: ``None`` or ``"ansi"`` (a one-line text summary).
+        rsd_penalty, rtf_penalty, failure_penalty: reward penalties (see above).
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 100}
+
+    def __init__(
+        self,
+        scenario: Scenario | Mapping[str, Any] | str | None = None,
+        *,
+        control_period: float = 0.01,
+        max_time: float = 10.0,
+        render_mode: str | None = None,
+        rsd_penalty: float = 10.0,
+        rtf_penalty: float = 10.0,
+        failure_penalty: float = 1000.0,
+    ) -> None:
+        if scenario is None:
+            sc = paper_scenario("passive")
+        elif isinstance(scenario, Scenario):
+            sc = scenario
+        else:
+            sc = load_scenario(scenario)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode = {render_mode!r}; valid: None, "
+                f"{', '.join(self.metadata['render_modes'])}"
+            )
+        if not (math.isfinite(max_time) and max_time > 0.0):
+            raise ValueError(f"max_time = {max_time} s must be > 0")
+        dt = sc.simulation.dt
+        ratio = control_period / dt
+        n_sub = int(round(ratio))
+        if n_sub < 1 or abs(ratio - n_sub) > 1e-6 * max(1.0, ratio):
+            raise ValueError(
+                f"control_period = {control_period} s must be a whole multiple (>= 1) of "
+                f"simulation.dt = {dt} s"
+            )
+        # the road and the disturbances tabulated for the whole episode
+        self.scenario = sc.with_updates({"simulation.duration": float(max_time)})
+        self.dt = float(dt)
+        self.n_sub = n_sub
+        self.control_period = n_sub * self.dt
+        self.max_steps = int(math.ceil(max_time / self.control_period - 1e-9))
+        self.max_time = float(max_time)
+        self.render_mode = render_mode
+        self.rsd_penalty = float(rsd_penalty)
+        self.rtf_penalty = float(rtf_penalty)
+        self.failure_penalty = float(failure_penalty)
+        limit = sc.actuator.voltage_limit
+        self.voltage_limit = DEFAULT_VOLTAGE_LIMIT if limit is None else float(limit)
+        self.action_space = spaces.Box(
+            -self.voltage_limit, self.voltage_limit, shape=(1,), dtype=np.float64
+        )
+        self.observation_space = spaces.Box(
+            -np.inf, np.inf, shape=(N_MEASUREMENTS,), dtype=np.float64
+        )
+        self._noise_std = sc.sensors.noise_std()
+        self._iso_road = isinstance(self.scenario.road, ISO8608Road)
+        self._model: PlantModel = build_model(self.scenario)
+        self._model_seed: int | None = None
+        self._x = self.scenario.initial_state.as_array()
+        self._y = np.zeros(N_MEASUREMENTS)
+        self._k = 0  # RK4 steps done
+        self._steps = 0  # control periods done
+        self._u = 0.0
+        self._rsd = 0.0
+        self._rtf = 0.0
+        self._status = _OK
+
+    # -- helpers --------------------------------------------------------------------
+    def _build_road(self, offset: int) -> None:
+        road = self.scenario.road
+        assert isinstance(road, ISO8608Road)
+        seed = int(road.seed) + int(offset)
+        if seed != self._model_seed:
+            sc = self.scenario.with_updates({"road.seed": seed})
+            self._model = build_model(sc)
+            self._model_seed = seed
+
+    def _observation(self) -> FloatArray:
+        obs = self._y.copy()
+        if np.any(self._noise_std > 0.0):
+            obs += self._noise_std * self.np_random.standard_normal(N_MEASUREMENTS)
+        return obs
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "t": self._k * self.dt,
+            "u": self._u,
+            "rsd": self._rsd,
+            "rtf": self._rtf,
+            "z_s_ddot": float(self._y[6]),
+            "state": self._x.copy(),
+            "status": _STATUS_TEXT[self._status],
+        }
+
+    # -- the Gymnasium API ------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FloatArray, dict[str, Any]]:
+        """Start an episode at ``scenario.initial_state`` (or ``options["initial_state"]``)."""
+        super().reset(seed=seed)
+        if self._iso_road:
+            offset = seed if seed is not None else int(self.np_random.integers(0, 2**31))
+            self._build_road(offset)
+        x0 = self.scenario.initial_state.as_array()
+        if options and "initial_state" in options:
+            x0 = np.asarray(options["initial_state"], dtype=np.float64).reshape(N_STATES)
+        self._x = np.ascontiguousarray(x0, dtype=np.float64).copy()
+        self._k = 0
+        self._steps = 0
+        self._u = 0.0
+        self._status = _OK
+        _, _, self._rsd, self._rtf = _advance(self._model, self._x, 0.0, 0, self.dt, 0, self._y)
+        return self._observation(), self._info()
+
+    def step(
+        self, action: npt.ArrayLike
+    ) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Hold the voltage ``action`` (V) over one control period."""
+        if self._status != _OK:
+            raise RuntimeError("step() after the episode terminated; call reset()")
+        a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        u = min(max(a, -self.voltage_limit), self.voltage_limit) if math.isfinite(a) else a
+        self._u = u
+        status, done, rsd, rtf = _advance(
+            self._model, self._x, u, self._k, self.dt, self.n_sub, self._y
+        )
+        self._k += done
+        self._steps += 1
+        self._status = int(status)
+        self._rsd, self._rtf = float(rsd), float(rtf)
+        terminated = self._status != _OK
+        truncated = not terminated and self._steps >= self.max_steps
+        a_s = float(self._y[6])
+        reward = -a_s * a_s
+        if abs(self._rsd) > 1.0:
+            reward -= self.rsd_penalty
+        if abs(self._rtf) > 1.0:
+            reward -= self.rtf_penalty
+        if terminated:
+            reward -= self.failure_penalty
+        if not math.isfinite(reward):
+            reward = -self.failure_penalty
+        return self._observation(), reward, terminated, truncated, self._info()
+
+    def render(self) -> str | None:
+        if self.render_mode != "ansi":
+            return None
+        x = self._x
+        return (
+            f"t={self._k * self.dt:8.4f} s  z_s={x[0]: .5f} m  z_u={x[2]: .5f} m  "
+            f"p_as={x[4]: .4g} Pa  u={self._u: .3f} V  a_s={self._y[6]: .3f} m/s^2  "
+            f"RSD={self._rsd: .3f}  RTF={self._rtf: .3f}"
+        )
+
+
+def register_env() -> None:
+    """Register :class:`PneumaticSuspensionEnv` with gymnasium as ``PneumaticSuspension-v0``
+    (idempotent); then ``gymnasium.make("PneumaticSuspension-v0", scenario=...)``."""
+    if ENV_ID in gym.registry:
+        return
+    gym.register(
+        id=ENV_ID,
+        entry_point="pneumatic_suspension.adapters.gym_env:PneumaticSuspensionEnv",
+    )

@@ -1,0 +1,72 @@
+"""``reproduce``: the paper's simulation study (section 4)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["positive_float", "register"]
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number greater than 0")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    """Add ``reproduce``."""
+    p = subparsers.add_parser(
+        "reproduce",
+        help="reproduce the paper's study: the four controllers, metrics and figures",
+        description="Run the paper's section 4.1 set-up with every controller and write "
+        "the metrics (DIR/metrics.json, DIR/metrics.md) and figures into DIR.",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("results/paper"),
+        help="output folder (default: results/paper)",
+    )
+    p.add_argument(
+        "--duration",
+        metavar="S",
+        type=positive_float,
+        default=10.0,
+        help="simulated time (s; default 10, the paper's)",
+    )
+    p.add_argument(
+        "--dt",
+        metavar="S",
+        type=positive_float,
+        default=1.0e-4,
+        help="RK4 step (s; default 1e-4)",
+    )
+    p.set_defaults(func=cmd_reproduce)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from ..experiments import paper
+
+    reproduce = getattr(paper, "reproduce", None)
+    if reproduce is None:  # not written yet
+        print("error: reproduce is not available in this version", file=sys.stderr)
+        return 1
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a directory")
+    reproduce(out, duration=args.duration, dt=args.dt)
+    table = out / "metrics.md"
+    if table.is_file():
+        sys.stdout.write(table.read_text(encoding="utf-8"))
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,284 @@
+"""``simulate``, ``validate``, ``controllers`` and ``show-scenario``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .._core import RECORD_COLUMNS
+from ..controllers import controller_names
+from ..controllers._base import ControllerConfig
+from ..result import SIGNAL_UNITS, SimulationResult, atomic_write
+from ..scenario import Scenario, load_scenario, paper_scenario
+from ..simulator import SimulationError, build_model, compile_controller, simulate
+from . import write_json
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["register", "run_metrics", "write_outputs"]
+
+# Panels of controller.png: (title, ((signal, label, style), ...)); a panel is drawn when
+# its first signal was recorded.
+_CONTROLLER_PANELS: tuple[tuple[str, tuple[tuple[str, str, str], ...]], ...] = (
+    ("tracking error [m]", (("e1", "e1", "-"), ("ppf_lower", "ppf lower", "--"),
+                            ("ppf_upper", "ppf upper", "--"))),
+    ("body velocity [m/s]", (("xhat2", "xhat2 (ESO)", "-"), ("z_s_dot", "z_s_dot", "--"))),
+    ("x5 [m/s^2]", (("xhat5", "xhat5 (ESO)", "-"), ("x5", "x5", "--"))),
+    ("lumped disturbance [m/s^3]", (("xhat6", "xhat6 (ESO)", "-"),)),
+    ("transformed errors [-]", (("z1", "z1", "-"), ("z2", "z2", "-"), ("z3", "z3", "-"))),
+    ("compensation [m/s^2]", (("compensation", "f1 compensation", "-"),)),
+    ("network [-]", (("W_norm", "|W|", "-"),)),
+)  # fmt: skip
+
+
+def register(subparsers: Any) -> None:
+    """Add ``simulate``, ``validate``, ``controllers`` and ``show-scenario``."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="run one scenario and write its time series, metrics, scenario and plots",
+        description="Run SCENARIO.toml and write DIR/timeseries.csv, DIR/metrics.json, "
+        "DIR/scenario.toml (the full scenario: running it repeats the run) and PNG plots. "
+        "The scenario and the overrides are validated before DIR is touched. Exit code 1 "
+        "if the run stopped early (the files of the partial run are written).",
+    )
+    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="replace the scenario's controller by NAME with its default settings "
+        f"({', '.join(sorted(controller_names()))})",
+    )
+    p.add_argument("--duration", metavar="S", type=float, help="simulated time (s)")
+    p.add_argument("--dt", metavar="S", type=float, help="RK4 step (s)")
+    p.add_argument(
+        "--record-every", metavar="N", type=int, help="record every N-th step (0: metrics only)"
+    )
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    p.set_defaults(func=cmd_simulate)
+
+    p = subparsers.add_parser(
+        "validate",
+        help="check a scenario without running it",
+        description="Validate SCENARIO.toml: every field, and the initial state against "
+        "the controller's domain (e.g. the prescribed-performance funnel).",
+    )
+    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+    p.set_defaults(func=cmd_validate)
+
+    p = subparsers.add_parser("controllers", help="list the registered controllers")
+    p.set_defaults(func=cmd_controllers)
+
+    p = subparsers.add_parser(
+        "show-scenario",
+        help="print a scenario as TOML with every default filled in",
+        description="Print SCENARIO.toml, or the paper's section 4.1 set-up for CONTROLLER, "
+        "or (with neither) the default scenario, as TOML with every default filled in.",
+    )
+    group = p.add_mutually_exclusive_group()
+    group.add_argument(
+        "scenario", metavar="SCENARIO.toml", type=Path, nargs="?", help="scenario file"
+    )
+    group.add_argument(
+        "--paper", metavar="CONTROLLER", help="the paper's set-up (section 4.1) for CONTROLLER"
+    )
+    p.set_defaults(func=cmd_show_scenario)
+
+
+# -- simulate ----------------------------------------------------------------------------
+def cmd_simulate(args: argparse.Namespace) -> int:
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a directory")
+    scenario = load_scenario(args.scenario)
+    # Validates the overrides and the initial state before anything is written.
+    result = simulate(
+        scenario,
+        controller=args.controller,
+        duration=args.duration,
+        dt=args.dt,
+        record_every=args.record_every,
+        on_error="return",
+    )
+    written, notes = write_outputs(result, out, plots=not args.no_plots)
+    print_summary(result, written)
+    for note in notes:
+        print(f"warning: {note}", file=sys.stderr)
+    if not result.completed:
+        raise SimulationError(result.message, result)
+    return 0
+
+
+def run_metrics(result: SimulationResult) -> tuple[dict[str, Any], list[str]]:
+    """Offline metrics of the recorded signals: ``{"full": ..., "steady": ...}``.
+
+    A window with fewer than 2 recorded samples is left out; a window whose metrics
+    cannot be computed (e.g. a recording rate below 400 Hz) is ``None`` with a note.
+    """
+    out: dict[str, Any] = {}
+    notes: list[str] = []
+    t = result.signals.get("t", np.empty(0))
+    steady = result.scenario.metrics.steady_start
+    for name, window in (("full", (0.0, math.inf)), ("steady", (steady, math.inf))):
+        if int(np.count_nonzero(t >= window[0])) < 2:
+            continue
+        try:
+            out[name] = result.metrics(window)
+        except ValueError as exc:
+            out[name] = None
+            notes.append(f"metrics[{name}] not computed from the recorded signals: {exc}")
+    return out, notes
+
+
+def metrics_document(result: SimulationResult) -> tuple[dict[str, Any], list[str]]:
+    """The content of ``metrics.json`` and notes about metrics left out."""
+    offline, notes = run_metrics(result)
+    doc = {
+        "scenario": result.scenario.name,
+        "controller": result.scenario.controller.name,
+        "status": result.status,
+        "message": result.message,
+        "stop_time": result.stop_time,
+        "metrics": offline,
+        "online_metrics": result.online_metrics,
+    }
+    return doc, notes
+
+
+def write_outputs(
+    result: SimulationResult, out: Path, *, plots: bool = True
+) -> tuple[list[Path], list[str]]:
+    """Write the files of one run into ``out`` (created); returns them and notes."""
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    toml_text = result.scenario.to_toml()
+    path = out / "scenario.toml"
+    atomic_write(path, lambda f: f.write(toml_text))
+    written.append(path)
+    written.append(result.to_csv(out / "timeseries.csv"))
+    doc, notes = metrics_document(result)
+    written.append(write_json(out / "metrics.json", doc))
+    if plots:
+        if result.t.size >= 2:
+            written.extend(write_plots(result, out))
+        else:
+            notes.append("no plots: fewer than 2 recorded samples")
+    return written, notes
+
+
+def _save_figure(fig: Figure, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    try:
+        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
+    finally:
+        plt.close(fig)
+    return path
+
+
+def write_plots(result: SimulationResult, out: Path) -> list[Path]:
+    """``response.png`` and, if the controller recorded internals, ``controller.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    written = [_save_figure(result.plot(), out / "response.png")]
+    fig = controller_figure(result)
+    if fig is not None:
+        written.append(_save_figure(fig, out / "controller.png"))
+    return written
+
+
+def controller_figure(result: SimulationResult) -> Figure | None:
+    """The controller's internals over time, or ``None`` if it recorded none."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sig = result.signals
+    diagnostics = [n for n in sig if n not in RECORD_COLUMNS]
+    if not diagnostics:
+        return None
+    panels: list[tuple[str, list[tuple[str, str, str]]]] = []
+    for title, known in _CONTROLLER_PANELS:
+        if known[0][0] in diagnostics:
+            panels.append((title, [ln for ln in known if ln[0] in sig]))
+    if not panels:  # a user's controller: its first diagnostics, one panel each
+        panels = [(n, [(n, n, "-")]) for n in diagnostics[:6]]
+    fig = plt.figure(figsize=(8, 1.9 * len(panels)), constrained_layout=True)
+    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (title, lines) in zip(axes, panels, strict=True):
+        for name, label, style in lines:
+            ax.plot(result.t, sig[name], style, lw=0.9, label=label)
+        ax.set_ylabel(title)
+        ax.grid(True, alpha=0.3)
+        if len(lines) > 1:
+            ax.legend(loc="upper right", fontsize="small")
+    axes[-1].set_xlabel(f"t [{SIGNAL_UNITS['t']}]")
+    status = "" if result.completed else f" (stopped: {result.status})"
+    axes[0].set_title(
+        f"{result.scenario.name} - {result.scenario.controller.name} internals{status}"
+    )
+    return fig
+
+
+def _fmt(value: Any, unit: str = "") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    return f"{float(value):.4g}" + (f" {unit}" if unit else "")
+
+
+def print_summary(result: SimulationResult, written: list[Path]) -> None:
+    sc = result.scenario
+    metrics = result.online_metrics.get("full", {})
+    if "rms_acc" not in metrics:
+        metrics = {}
+    span = f"t = 0 .. {_fmt(result.stop_time, 's')}"
+    print(f"{sc.name} ({sc.controller.name}): {result.status}, {span}")
+    print(f"  rms_acc    {_fmt(metrics.get('rms_acc'), 'm/s^2')}")
+    print(f"  max |RSD|  {_fmt(metrics.get('max_abs_rsd'))}")
+    print(f"  max |RTF|  {_fmt(metrics.get('max_abs_rtf'))}")
+    print("wrote " + ", ".join(str(p) for p in written))
+
+
+# -- validate, controllers, show-scenario ------------------------------------------------
+def check_scenario(scenario: Scenario) -> None:
+    """Everything short of running: the fields, the compiled signals, the controller."""
+    compile_controller(scenario, build_model(scenario))
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    check_scenario(scenario)
+    print(f"ok: {scenario.name} (controller {scenario.controller.name})")
+    return 0
+
+
+def _first_doc_line(cls: type[ControllerConfig]) -> str:
+    doc = (cls.__doc__ or "").strip()
+    return doc.splitlines()[0].strip() if doc else ""
+
+
+def cmd_controllers(args: argparse.Namespace) -> int:
+    registry = ControllerConfig.registry
+    width = max((len(n) for n in registry), default=0)
+    for name in sorted(registry):
+        print(f"{name:<{width}}  {_first_doc_line(registry[name])}")
+    return 0
+
+
+def cmd_show_scenario(args: argparse.Namespace) -> int:
+    if args.paper is not None:
+        scenario = paper_scenario(args.paper)
+    elif args.scenario is not None:
+        scenario = load_scenario(args.scenario)
+    else:
+        scenario = Scenario()
+    sys.stdout.write(scenario.to_toml())
+    return 0

@@ -1,0 +1,275 @@
+"""The adapters (scipy, python-control, Gymnasium) against the simulator: two independent
+integration paths must give the same answer."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+from scipy.integrate import solve_ivp
+
+from pneumatic_suspension import paper_scenario, simulate
+from pneumatic_suspension.adapters.scipy_ivp import (
+    ClosedLoopError,
+    passive_rhs,
+    proposed_closed_loop,
+)
+from pneumatic_suspension.plant import STATE_NAMES
+from pneumatic_suspension.scenario import Scenario
+
+control = pytest.importorskip("control")
+gym = pytest.importorskip("gymnasium")
+
+FloatArray = npt.NDArray[np.float64]
+NO_DISTURBANCES = {
+    "mass_variation": {"type": "zero"},
+    "body": {"type": "zero"},
+    "pressure": {"type": "zero"},
+}
+
+
+def _rel_err(a: FloatArray, b: FloatArray, ref: FloatArray) -> float:
+    return float(np.max(np.abs(a - b)) / np.ptp(ref))
+
+
+# ----------------------------------------------------------------- (a) passive plant
+
+
+@pytest.fixture(scope="module")
+def passive_paths() -> tuple[Scenario, dict[str, FloatArray], FloatArray, FloatArray, object]:
+    sc = paper_scenario("passive", simulation__duration=2.0, disturbances=NO_DISTURBANCES)
+    res = simulate(sc, dt=1e-4, record_every=10)
+    t = res.signals["t"]
+    x0 = sc.initial_state.as_array()
+    sol = solve_ivp(
+        passive_rhs(sc), (0.0, 2.0), x0, method="RK45", rtol=1e-10, atol=1e-12, t_eval=t
+    )
+    assert sol.success
+    from pneumatic_suspension.adapters.python_control import passive_system
+
+    resp = control.input_output_response(
+        passive_system(sc), t, 0.0, x0, solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12}
+    )
+    return sc, res.signals, sol.y, np.asarray(resp.states), resp
+
+
+def test_passive_rk4_vs_solve_ivp_vs_python_control(passive_paths) -> None:
+    _, ours, y_ivp, y_ct, resp = passive_paths
+    for j, name in enumerate(STATE_NAMES):
+        ref = ours[name]
+        # RK4 at dt = 1e-4 has a global error ~ (w dt)^4 ~ 1e-11 (tire mode w ~ 50 rad/s)
+        assert _rel_err(ours[name], y_ivp[j], ref) < 1e-8, name
+        assert _rel_err(ours[name], y_ct[j], ref) < 1e-8, name
+        assert _rel_err(y_ivp[j], y_ct[j], ref) < 1e-8, name
+    # the python-control outputs are the measurement vector
+    out = np.asarray(resp.outputs)
+    assert out.shape == (7, ours["t"].size)
+    assert _rel_err(out[6], ours["z_s_ddot"], ours["z_s_ddot"]) < 1e-7
+    assert _rel_err(out[5], ours["z_u_ddot"], ours["z_u_ddot"]) < 1e-7
+
+
+def test_passive_rhs_is_the_plant() -> None:
+    from pneumatic_suspension.plant import dynamics
+    from pneumatic_suspension.simulator import build_model
+
+    sc = paper_scenario("passive")
+    x = np.array([0.01, -0.2, 0.003, 0.5, 2.0e4])
+    np.testing.assert_array_equal(passive_rhs(sc)(0.37, x), dynamics(0.37, x, 0.0, build_model(sc)))
+
+
+# -------------------------------------------------------- (b) proposed closed loop
+
+T_PROPOSED = 0.5
+
+
+def _proposed_scenario() -> Scenario:
+    # The paper's controller, mass variation and disturbances, from a smaller initial
+    # error (the paper's x1(0) = 0.05 m starts 12% inside the funnel and, with the
+    # observer starting at xhat5 = 0, drives |u| to ~3.7 kV and p_as to ~+-4 MPa).
+    return paper_scenario(
+        "proposed",
+        simulation__duration=T_PROPOSED,
+        initial_state__z_s=0.005,
+        initial_state__p_as=0.0,
+    )
+
+
+def test_proposed_discrete_converges_to_continuous_closed_loop() -> None:
+    """The sampled controller (ZOH, sample period Ts = dt) against the continuous closed
+    loop (observer, adaptive law and plant as one ODE) solved by DOP853 at rtol 1e-10.
+
+    Sample-and-hold is first order in Ts: the discrete trajectory differs from the
+    continuous one by C*Ts + O(Ts^2) (the plant's RK4 error, O(dt^4), is negligible).
+    So the difference must shrink ~10x from Ts = 1e-4 to 1e-5, the first-order
+    Richardson extrapolation (10 x_1e-5 - x_1e-4)/9 must be closer still, and at 1e-5
+    the difference is bounded by the C*Ts measured at 1e-4 divided by 10 (5% of each
+    signal's range holds it with a margin of 2: the closed loop is very sensitive to
+    the sample period, ~20% of the z_s range at Ts = 1e-4).
+    """
+    sc = _proposed_scenario()
+    rhs, z0 = proposed_closed_loop(sc)
+    assert z0.shape == (5 + 4 + 21,)
+    sol = solve_ivp(
+        rhs, (0.0, T_PROPOSED), z0, method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True
+    )
+    assert sol.success
+    runs = {
+        ts: simulate(sc, dt=ts, sample_period=ts, record_every=round(1e-3 / ts)).signals
+        for ts in (1e-4, 1e-5)
+    }
+    t = runs[1e-4]["t"]
+    np.testing.assert_allclose(runs[1e-5]["t"], t, rtol=0, atol=1e-12)
+    zc = sol.sol(t)
+    u_c = np.array([rhs.voltage(ti, zi)[0] for ti, zi in zip(t, zc.T, strict=True)])
+    continuous = {name: zc[j] for j, name in enumerate(STATE_NAMES)} | {"u": u_c}
+    for name, ref in continuous.items():
+        d4 = _rel_err(runs[1e-4][name], ref, ref)
+        d5 = _rel_err(runs[1e-5][name], ref, ref)
+        rich = (10.0 * runs[1e-5][name] - runs[1e-4][name]) / 9.0
+        d_rich = _rel_err(rich, ref, ref)
+        assert d5 < 0.2 * d4, (name, d4, d5)  # first order: ~0.1
+        assert d5 < 0.05, (name, d5)
+        assert d_rich < 0.6 * d5, (name, d5, d_rich)
+    # the observer's velocity estimate follows as well
+    assert _rel_err(runs[1e-5]["xhat2"], zc[6], zc[6]) < 0.05
+
+
+def test_proposed_closed_loop_python_control_matches_solve_ivp() -> None:
+    from pneumatic_suspension.adapters.python_control import proposed_closed_loop_system
+
+    sc = _proposed_scenario()
+    rhs, z0 = proposed_closed_loop(sc)
+    system, x0 = proposed_closed_loop_system(sc)
+    np.testing.assert_array_equal(x0, z0)
+    t = np.linspace(0.0, 0.1, 101)
+    kw = {"method": "DOP853", "rtol": 1e-10, "atol": 1e-12}
+    resp = control.input_output_response(system, t, 0.0, x0, solve_ivp_kwargs=kw)
+    sol = solve_ivp(rhs, (0.0, 0.1), z0, t_eval=t, **kw)
+    np.testing.assert_allclose(np.asarray(resp.states), sol.y, rtol=1e-12, atol=1e-12)
+    u = np.asarray(resp.outputs)[5]
+    assert np.all(np.isfinite(u)) and np.ptp(u) > 1.0
+
+
+def test_proposed_closed_loop_refuses_other_controllers_and_noise() -> None:
+    with pytest.raises(ValueError, match="proposed"):
+        proposed_closed_loop(paper_scenario("eso_backstepping"))
+    with pytest.raises(ValueError, match="noise"):
+        proposed_closed_loop(paper_scenario("proposed", sensors__z_s=1e-4))
+
+
+def test_proposed_closed_loop_reports_funnel_violation() -> None:
+    rhs, z0 = proposed_closed_loop(paper_scenario("proposed"))
+    z = z0.copy()
+    z[0] = 0.2  # far outside the funnel (kappa_upper * rho_0 = 0.057 m)
+    assert rhs.ppf_margin(0.0, z) < 0.0
+    with pytest.raises(ClosedLoopError, match="prescribed performance"):
+        rhs(0.0, z)
+
+
+# --------------------------------------------------------------- (c) Gymnasium env
+
+
+def _episode(env, seed: int, n: int) -> tuple[list[FloatArray], list[float]]:
+    obs, _ = env.reset(seed=seed)
+    observations, rewards = [obs], []
+    for i in range(n):
+        obs, reward, terminated, truncated, _ = env.step(np.array([3.0 * math.sin(0.3 * i)]))
+        observations.append(obs)
+        rewards.append(float(reward))
+        if terminated or truncated:
+            break
+    return observations, rewards
+
+
+def test_gym_env_contract() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    from pneumatic_suspension.adapters.gym_env import PneumaticSuspensionEnv
+
+    env = PneumaticSuspensionEnv(max_time=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # unbounded observation, volts action
+        check_env(env, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (7,) and obs.dtype == np.float64
+    assert env.action_space.shape == (1,)
+    assert env.action_space.high[0] == 10.0  # the paper scenario has no valve limit
+    steps = 0
+    truncated = False
+    while not truncated:
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        steps += 1
+        assert not terminated
+        assert np.all(np.isfinite(obs)) and math.isfinite(float(reward))
+        assert env.observation_space.contains(obs)
+    assert steps == 100 and info["t"] == pytest.approx(1.0)
+
+
+def test_gym_env_steps_the_simulator_plant() -> None:
+    from pneumatic_suspension.adapters.gym_env import PneumaticSuspensionEnv
+
+    sc = paper_scenario("passive", simulation__duration=0.5)
+    env = PneumaticSuspensionEnv(sc, control_period=0.01, max_time=0.5)
+    obs, _ = env.reset(seed=0)
+    states = [obs[:5]]
+    accelerations = [obs[6]]
+    for _ in range(50):
+        obs, *_ = env.step(np.zeros(1))
+        states.append(obs[:5])
+        accelerations.append(obs[6])
+    ours = simulate(sc, record_every=100).signals
+    x = np.array(states)
+    for j, name in enumerate(STATE_NAMES):
+        np.testing.assert_allclose(x[:, j], ours[name], rtol=1e-12, atol=1e-12 * np.ptp(ours[name]))
+    np.testing.assert_allclose(accelerations, ours["z_s_ddot"], rtol=1e-12, atol=1e-12)
+
+
+def test_gym_env_same_seed_same_episode() -> None:
+    from pneumatic_suspension.adapters.gym_env import PneumaticSuspensionEnv
+
+    sc = paper_scenario(
+        "passive",
+        road={"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": 7},
+        sensors__z_s=1e-4,
+        actuator__voltage_limit=5.0,
+    )
+    env = PneumaticSuspensionEnv(sc, control_period=0.005, max_time=0.5)
+    assert env.action_space.high[0] == 5.0
+    a_obs, a_rew = _episode(env, 11, 100)
+    b_obs, b_rew = _episode(env, 11, 100)
+    c_obs, _ = _episode(env, 12, 100)
+    assert len(a_obs) == 101
+    np.testing.assert_array_equal(np.array(a_obs), np.array(b_obs))
+    assert a_rew == b_rew
+    assert not np.array_equal(np.array(a_obs), np.array(c_obs))  # another road and noise
+
+
+def test_gym_env_terminates_when_the_volume_closes() -> None:
+    from pneumatic_suspension.adapters.gym_env import PneumaticSuspensionEnv
+
+    env = PneumaticSuspensionEnv(max_time=1.0)
+    env.reset(seed=0, options={"initial_state": [0.0, 0.0, 0.17, 20.0, 0.0]})
+    obs, reward, terminated, truncated, info = env.step(np.zeros(1))
+    assert terminated and not truncated and info["status"] == "volume"
+    assert np.all(np.isfinite(obs)) and float(reward) < -env.failure_penalty + 1.0
+
+
+def test_gym_register_and_make() -> None:
+    from pneumatic_suspension.adapters.gym_env import ENV_ID, register_env
+
+    register_env()
+    register_env()  # idempotent
+    env = gym.make(ENV_ID, max_time=0.05)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (7,)
+    n = 0
+    while True:
+        _, _, terminated, truncated, _ = env.step(np.zeros(1))
+        n += 1
+        if terminated or truncated:
+            break
+    assert n == 5 and truncated
+    env.close()

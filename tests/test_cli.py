@@ -1,0 +1,401 @@
+"""Tests of the command line (pneumatic_suspension.cli and .commands)."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import tomllib
+import types
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import tomli_w
+
+from pneumatic_suspension import __version__, cli, controller_names, load_scenario
+from pneumatic_suspension.experiments import paper
+from pneumatic_suspension.scenario import Scenario, paper_scenario, set_dotted
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+SCRIPT = Path(sys.executable).parent / "pneumatic-suspension"
+REQUIRED_COLUMNS = ("t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_s_ddot", "u",
+                    "F_t", "RSD", "RTF")  # fmt: skip
+SHORT = {"simulation.duration": 0.4, "simulation.dt": 5.0e-4, "metrics.steady_start": 0.2}
+
+
+def write_scenario(path: Path, updates: dict[str, Any] | None = None) -> Path:
+    """The paper's set-up (proposed controller), short, with dotted ``updates``."""
+    data = paper.paper_scenario_dict("proposed")
+    for key, value in {**SHORT, **(updates or {})}.items():
+        set_dotted(data, key, value)
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    return path
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str | Path) -> tuple[int, str, str]:
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def strict_json(path: Path) -> Any:
+    def refuse(name: str) -> None:
+        raise AssertionError(f"{path}: invalid JSON constant {name}")
+
+    return json.loads(path.read_text(encoding="utf-8"), parse_constant=refuse)
+
+
+def csv_header(path: Path) -> list[str]:
+    with path.open(encoding="utf-8") as f:
+        return f.readline().strip().split(",")
+
+
+@pytest.fixture
+def scenario_file(tmp_path: Path) -> Path:
+    return write_scenario(tmp_path / "paper.toml")
+
+
+# -- simulate ------------------------------------------------------------------------------
+def test_simulate_writes_every_file(
+    scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out)
+    assert code == 0, err
+    for name in ("timeseries.csv", "metrics.json", "scenario.toml", "response.png",
+                 "controller.png"):  # fmt: skip
+        assert (out / name).is_file(), name
+    assert (out / "response.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    header = csv_header(out / "timeseries.csv")
+    assert set(REQUIRED_COLUMNS) <= set(header)
+    assert {"e1", "ppf_lower", "ppf_upper", "xhat2", "W_norm"} <= set(header)
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data.shape == (801, len(header))
+    assert data[-1, 0] == pytest.approx(0.4)
+
+    doc = strict_json(out / "metrics.json")
+    assert doc["scenario"] == "paper" and doc["controller"] == "proposed"
+    assert doc["status"] == "ok" and doc["message"] == ""
+    assert doc["stop_time"] == pytest.approx(0.4)
+    assert set(doc["metrics"]) == {"full", "steady"}
+    assert doc["metrics"]["steady"]["window_start"] == pytest.approx(0.2)
+    full = doc["metrics"]["full"]
+    assert full["rms_acc"] == pytest.approx(doc["online_metrics"]["full"]["rms_acc"], rel=1e-9)
+    assert isinstance(full["rsd_within_limit"], bool)
+    assert "rms_acc" in stdout and "max |RSD|" in stdout and "max |RTF|" in stdout
+    assert "ok" in stdout and str(out / "metrics.json") in stdout
+    assert err == ""
+
+
+def test_scenario_toml_round_trip_repeats_the_run(
+    scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert run(capsys, "simulate", scenario_file, "--out", first, "--no-plots")[0] == 0
+    saved = first / "scenario.toml"
+    # every default filled in
+    assert load_scenario(saved).to_dict() == tomllib.loads(saved.read_text(encoding="utf-8"))
+    assert run(capsys, "simulate", saved, "--out", second, "--no-plots")[0] == 0
+    assert (second / "timeseries.csv").read_bytes() == (first / "timeseries.csv").read_bytes()
+    assert saved.read_text() == (second / "scenario.toml").read_text()
+    assert not (first / "response.png").exists()
+
+
+def test_overrides(scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    code, _, err = run(
+        capsys, "simulate", scenario_file, "--out", out, "--controller", "eso_backstepping",
+        "--duration", "0.3", "--dt", "1e-4", "--record-every", "5", "--no-plots",
+    )  # fmt: skip
+    assert code == 0, err
+    doc = strict_json(out / "metrics.json")
+    assert doc["controller"] == "eso_backstepping"
+    saved = load_scenario(out / "scenario.toml")
+    assert saved.controller.name == "eso_backstepping"
+    assert (saved.simulation.duration, saved.simulation.dt) == (0.3, 1e-4)
+    assert saved.simulation.record_every == 5
+    header = csv_header(out / "timeseries.csv")
+    assert "W_norm" not in header and "xhat2" in header
+    t = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)[:, 0]
+    assert t.size == 601 and t[1] == pytest.approx(5e-4)
+
+
+def test_record_every_zero_writes_online_metrics_only(
+    scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out, "--record-every", "0")
+    assert code == 0, err
+    doc = strict_json(out / "metrics.json")
+    assert doc["metrics"] == {}
+    assert doc["online_metrics"]["full"]["rms_acc"] > 0.0
+    assert not (out / "response.png").exists()
+    assert "no plots" in err and "rms_acc" in stdout
+
+
+# -- user mistakes: exit 2, a message naming the field, no traceback, nothing written ---------
+BAD_FIELDS = [
+    ({"plant.sprung_mass": -5}, ["plant.sprung_mass", "-5", "greater than 0"]),
+    ({"simulation.dt": 0}, ["simulation.dt", "= 0", "greater than 0"]),
+    ({"simulation.duration": "long"}, ["simulation.duration", "'long'", "valid number"]),
+    ({"simulation.dtt": 1e-4}, ["simulation.dtt", "unknown field"]),
+    ({"plant.sprung_mas": 550.0}, ["plant.sprung_mas"]),
+    ({"controller.ppf.kappa_upper": 0}, ["controller.ppf.kappa_upper", "greater than 0"]),
+    ({"controller.name": "fuzzy"}, ["'fuzzy'", "not a known controller", "proposed"]),
+    ({"initial_state.z_s": 0.2}, ["e1(0) = 0.2", "outside the prescribed performance funnel"]),
+]
+
+
+@pytest.mark.parametrize(("updates", "expected"), BAD_FIELDS, ids=lambda v: str(v)[:40])
+def test_bad_scenario_exit_2(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    updates: dict[str, Any],
+    expected: list[str],
+) -> None:
+    path = write_scenario(tmp_path / "bad.toml", updates)
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "simulate", path, "--out", out)
+    assert code == 2
+    assert err.startswith("error: ")
+    for text in expected:
+        assert text in err
+    assert "Traceback" not in err and stdout == ""
+    assert not out.exists()
+    # validate reports the same problem
+    code, stdout, err2 = run(capsys, "validate", path)
+    assert code == 2 and err2 == err and stdout == ""
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--dt", "0"], ["simulation.dt", "0.0", "greater than 0"]),
+        (["--duration", "-1"], ["simulation.duration", "-1.0", "greater than 0"]),
+        (["--record-every", "-1"], ["simulation.record_every", "greater than or equal to 0"]),
+        (["--controller", "nope"], ["'nope'", "not a known controller"]),
+    ],
+)
+def test_bad_override_exit_2(
+    scenario_file: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    argv: list[str],
+    expected: list[str],
+) -> None:
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "simulate", scenario_file, "--out", out, *argv)
+    assert code == 2
+    for text in expected:
+        assert text in err
+    assert "Traceback" not in err
+    assert not out.exists()
+
+
+def test_missing_and_invalid_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "simulate", tmp_path / "nowhere.toml", "--out", out)
+    assert code == 2 and "nowhere.toml: no such scenario file" in err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\nsprung_mass = = 5\n", encoding="utf-8")
+    code, _, err = run(capsys, "simulate", bad, "--out", out)
+    assert code == 2 and "bad.toml: not valid TOML" in err and "line 2" in err
+    assert not out.exists()
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    code, _, err = run(capsys, "simulate", write_scenario(tmp_path / "ok.toml"), "--out", a_file)
+    assert code == 2 and "not a directory" in err
+
+
+def test_usage_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "simulate")
+    assert code == 2 and "required" in err
+    code, _, err = run(capsys)
+    assert code == 2 and "COMMAND" in err
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and __version__ in out
+
+
+# -- runs that leave their valid region: exit 1, partial files ---------------------------------
+def test_run_stopping_midway_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # A 10 V valve cannot pull the body into the shrinking funnel: e1 crosses it later.
+    path = write_scenario(
+        tmp_path / "sat.toml", {"actuator.voltage_limit": 10.0, "simulation.duration": 1.0}
+    )
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "simulate", path, "--out", out)
+    assert code == 1
+    match = re.search(r"simulation stopped at t = ([0-9.]+) s: ppf", err)
+    assert match, err
+    t_stop = float(match.group(1))
+    assert 0.0 < t_stop < 1.0
+    assert "Traceback" not in err and "ppf" in stdout
+    for name in ("timeseries.csv", "metrics.json", "scenario.toml", "response.png",
+                 "controller.png"):  # fmt: skip
+        assert (out / name).is_file(), name
+    doc = strict_json(out / "metrics.json")
+    assert doc["status"] == "ppf" and doc["stop_time"] == pytest.approx(t_stop)
+    assert f"t = {match.group(1)} s" in doc["message"]
+    assert doc["metrics"]["full"]["ppf_violated"] is True
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert data[-1, 0] < t_stop <= data[-1, 0] + 5e-4 + 1e-12
+
+
+# -- validate, controllers, show-scenario -----------------------------------------------------
+def test_validate_ok(scenario_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "validate", scenario_file)
+    assert (code, out, err) == (0, "ok: paper (controller proposed)\n", "")
+
+
+def test_controllers(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "controllers")
+    assert code == 0
+    lines = out.splitlines()
+    assert [ln.split()[0] for ln in lines] == sorted(controller_names())
+    assert any(ln.startswith("proposed") and "PPF" in ln for ln in lines)
+
+
+def test_show_scenario(scenario_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "show-scenario", "--paper", "eso_backstepping")
+    assert code == 0
+    assert load_scenario(tomllib.loads(out)) == paper_scenario("eso_backstepping")
+    code, out, _ = run(capsys, "show-scenario", scenario_file)
+    assert code == 0 and tomllib.loads(out) == load_scenario(scenario_file).to_dict()
+    code, out, _ = run(capsys, "show-scenario")
+    assert code == 0 and tomllib.loads(out) == Scenario().to_dict()
+    code, _, err = run(capsys, "show-scenario", "--paper", "nope")
+    assert code == 2 and "nope" in err
+
+
+# -- reproduce (the study itself is another module's; here only the command) -----------------
+def test_reproduce_calls_the_study(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[tuple[Path, float, float]] = []
+
+    def fake(out_dir: Path, *, duration: float, dt: float) -> dict[str, Any]:
+        calls.append((out_dir, duration, dt))
+        out_dir.mkdir(parents=True)
+        (out_dir / "metrics.md").write_text("| controller | rms_acc |\n")
+        return {}
+
+    monkeypatch.setattr(paper, "reproduce", fake, raising=False)
+    out = tmp_path / "paper"
+    code, stdout, _ = run(capsys, "reproduce", "--out", out, "--duration", "0.5")
+    assert code == 0 and calls == [(out, 0.5, 1e-4)]
+    assert "| controller | rms_acc |" in stdout
+    code, _, err = run(capsys, "reproduce", "--dt", "0")
+    assert code == 2 and "greater than 0" in err
+
+
+# -- the central error policy and the command registry -----------------------------------------
+def fake_command(exc: BaseException) -> types.SimpleNamespace:
+    def register(subparsers: Any) -> None:
+        p = subparsers.add_parser("boom")
+
+        def func(args: Any) -> int:
+            raise exc
+
+        p.set_defaults(func=func)
+
+    return types.SimpleNamespace(register=register)
+
+
+@pytest.mark.parametrize(
+    ("exc", "code", "text"),
+    [
+        (ValueError("bad value\nsecond line"), 2, "error: bad value\nerror: second line\n"),
+        (KeyboardInterrupt(), 130, "interrupted\n"),
+    ],
+)
+def test_error_policy(
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    exc: BaseException,
+    code: int,
+    text: str,
+) -> None:
+    monkeypatch.setattr(cli, "_command_modules", lambda: [fake_command(exc)])
+    assert run(capsys, "boom") == (code, "", text)
+
+
+def test_a_bug_propagates(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(cli, "_command_modules", lambda: [fake_command(ZeroDivisionError("x"))])
+    with pytest.raises(ZeroDivisionError):
+        cli.main(["boom"])
+
+
+def test_missing_command_module_is_skipped(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(cli, "COMMAND_MODULES", ("simulate", "not_written_yet"))
+    assert {m.__name__ for m in cli._command_modules()} == {
+        "pneumatic_suspension.commands.simulate"
+    }
+    # ... but a module that exists and fails to import is a bug
+    sys.modules.pop("pneumatic_suspension.commands.broken_for_test", None)
+    real_import = cli.importlib.import_module
+
+    def fake_import(name: str) -> Any:
+        if name.endswith(".broken_for_test"):
+            raise ModuleNotFoundError("No module named 'not_installed'", name="not_installed")
+        return real_import(name)
+
+    monkeypatch.setattr(cli.importlib, "import_module", fake_import)
+    monkeypatch.setattr(cli, "COMMAND_MODULES", ("simulate", "broken_for_test"))
+    with pytest.raises(ModuleNotFoundError):
+        cli._command_modules()
+
+
+# -- examples --------------------------------------------------------------------------------
+def test_paper_example_is_the_paper_preset() -> None:
+    assert load_scenario(EXAMPLES / "paper.toml") == paper_scenario("proposed")
+
+
+@pytest.mark.parametrize("name", ["paper", "iso_c_highway", "bump"])
+def test_examples_validate(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "validate", EXAMPLES / f"{name}.toml")
+    assert code == 0, err
+    assert out.startswith(f"ok: {name} ")
+
+
+def test_example_highway(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sc = load_scenario(EXAMPLES / "iso_c_highway.toml")
+    assert (sc.road.type, sc.road.road_class, sc.road.speed) == ("iso8608", "C", 25.0)
+    assert sc.plant.sprung_mass == 600.0 and sc.disturbances.mass_variation.type == "zero"
+    assert sc.actuator.voltage_limit == 10.0 and sc.controller.name == "proposed"
+    code, _, err = run(
+        capsys, "simulate", EXAMPLES / "iso_c_highway.toml", "--out", tmp_path / "o",
+        "--duration", "1", "--dt", "5e-4", "--no-plots",
+    )  # fmt: skip
+    assert code == 0, err
+
+
+# -- the installed console script ---------------------------------------------------------------
+def script(*argv: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(SCRIPT), *map(str, argv)], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_console_script(scenario_file: Path, tmp_path: Path) -> None:
+    assert SCRIPT.is_file(), f"console script not installed at {SCRIPT}"
+    out = tmp_path / "run"
+    proc = script("simulate", scenario_file, "--out", out, "--duration", "0.5")
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "timeseries.csv").is_file() and (out / "response.png").is_file()
+    assert strict_json(out / "metrics.json")["stop_time"] == pytest.approx(0.5)
+
+    bad = write_scenario(tmp_path / "bad.toml", {"plant.sprung_mass": -5})
+    proc = script("simulate", bad, "--out", tmp_path / "bad_out")
+    assert proc.returncode == 2
+    assert "plant.sprung_mass = -5" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "bad_out").exists()
+
+
+def test_console_script_bump_example(tmp_path: Path) -> None:
+    # In a subprocess: the passive controller (see tests/conftest.py) may corrupt the heap.
+    proc = script("simulate", EXAMPLES / "bump.toml", "--out", tmp_path / "o", "--duration", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert strict_json(tmp_path / "o" / "metrics.json")["controller"] == "passive"

@@ -1,0 +1,282 @@
+"""The closed loop around the plant: stops, recorded signals, metrics, JIT and pure
+Python, user-written controllers."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import types
+import warnings
+from collections.abc import Iterator
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+from pydantic import ValidationError
+
+from conftest import STATE, number_after, scenario
+from pneumatic_suspension import SimulationError, paper_scenario, simulate
+from pneumatic_suspension.controllers._base import CompiledController, ControllerConfig
+from pneumatic_suspension.controllers._law import P_MASS
+from pneumatic_suspension.experiments.paper import PAPER_CONTROLLERS
+from pneumatic_suspension.parameters import QuarterCarParameters
+from pneumatic_suspension.result import SimulationResult
+from pneumatic_suspension.scenario import ScenarioError
+from pneumatic_suspension.simulator import build_model, compile_controller
+
+MODEL_BASED = ("backstepping", "eso_backstepping", "proposed")
+
+# -- 6. the air-spring volume ------------------------------------------------------------
+
+# A 0.5 m step up: the wheel follows the road, the body lags, the bellow (p = 0, no air
+# force) is crushed: z_as0 + z_s - z_u reaches 0 at ~0.09 s.
+CRUSH = scenario(
+    road={"type": "step", "height": 0.5, "start_time": 0.05, "rise_time": 0.05},
+    initial_state={"z_s": 0.0, "p_as": 0.0},
+)
+
+
+def _parse_state(message: str) -> dict[str, float]:
+    return {n: number_after(f" {n}=", message) for n in STATE}
+
+
+def test_volume_collapse_raises_naming_time_and_state() -> None:
+    with pytest.raises(SimulationError) as info:
+        simulate(CRUSH, duration=1.0)
+    err = info.value
+    res = err.result
+    msg = str(err)
+    assert "air-spring volume" in msg and "z_as0 + z_s - z_u <= 0" in msg
+    t_stop = number_after("stopped at t = ", msg)
+    assert t_stop == pytest.approx(res.stop_time, rel=1e-5)
+    assert 0.05 < res.stop_time < 1.0
+    state = _parse_state(msg)  # the offending state, 6 significant digits
+    height = CRUSH.plant.air_spring_height + state["z_s"] - state["z_u"]
+    assert height <= 1e-5, f"message state has a positive bellow height {height}"
+    # signals are kept up to the last valid step
+    dt = CRUSH.simulation.dt
+    assert res.status == "volume"
+    assert res.t.size == round(res.stop_time / dt)
+    assert res.t[-1] == pytest.approx(res.stop_time - dt)
+    heights = CRUSH.plant.air_spring_height + res["z_s"] - res["z_u"]
+    assert np.all(heights > 0.0)
+    assert heights[-1] < 0.01, "the recorded run should end just before the collapse"
+    assert all(v.size == res.t.size for v in res.signals.values())
+
+
+def test_volume_collapse_return_mode_keeps_the_partial_result() -> None:
+    res = simulate(CRUSH, duration=1.0, on_error="return")
+    assert res.status == "volume" and not res.completed
+    assert "air-spring volume" in res.message
+    with pytest.raises(SimulationError) as info:
+        simulate(CRUSH, duration=1.0)
+    assert res.message == info.value.result.message
+    for name, values in res.signals.items():
+        np.testing.assert_array_equal(values, info.value.result[name], err_msg=name)
+
+
+def test_initial_state_with_non_positive_volume_is_rejected() -> None:
+    with pytest.raises(ScenarioError) as info:
+        simulate(CRUSH, initial_state=[-0.1, 0.0, 0.1, 0.0, 0.0])
+    msg = str(info.value)
+    assert "initial_state" in msg and "z_as0 + z_s - z_u" in msg
+    assert "-0.02" in msg, msg  # 0.18 - 0.1 - 0.1
+
+
+# -- 7. time-varying sprung mass, invisible to controllers -------------------------------
+
+
+def test_recorded_sprung_mass_is_the_paper_variation() -> None:
+    r = simulate(paper_scenario("passive"), duration=2.0, record_every=10)
+    np.testing.assert_allclose(r["m_s"], 550.0 + 100.0 * np.sin(np.pi * r.t), rtol=1e-14)
+    np.testing.assert_allclose(r["x5"], 0.0047 * r["p_as"] / r["m_s"], rtol=1e-14)
+
+
+@pytest.mark.parametrize("name", MODEL_BASED)
+def test_controllers_pack_the_nominal_mass_only(name: str) -> None:
+    heavy = paper_scenario(name).with_updates(
+        {"plant.sprung_mass": 650.0, "plant.bellow_stiffness": 2000.0}
+    )
+    light = paper_scenario(name).with_updates(
+        {
+            "plant.sprung_mass": 450.0,
+            "plant.bellow_stiffness": 0.0,
+            "disturbances.mass_variation": {"type": "zero"},
+        }
+    )
+    packed = [compile_controller(sc, build_model(sc)) for sc in (heavy, light)]
+    np.testing.assert_array_equal(packed[0].params, packed[1].params)
+    np.testing.assert_array_equal(packed[0].initial_state, packed[1].initial_state)
+    assert packed[0].params[P_MASS] == 550.0
+    for bad in (650.0, 450.0, 2000.0):
+        assert bad not in packed[0].params, f"{bad} leaked into {name}'s parameters"
+    other = heavy.with_updates({"controller.nominal_sprung_mass": 600.0})
+    assert compile_controller(other, build_model(other)).params[P_MASS] == 600.0
+
+
+# -- 8. online metrics equal offline metrics --------------------------------------------
+
+
+def _assert_metrics_equal(online: dict[str, Any], offline: dict[str, Any], label: str) -> None:
+    missing = set(offline) - set(online) - {"ppf_violated"}
+    assert not missing, f"{label}: online metrics lack {missing}"
+    for key in offline:
+        if key == "ppf_violated":
+            continue
+        a, b = float(online[key]), float(offline[key])
+        if math.isnan(b) or math.isinf(b):
+            assert a == b or (math.isnan(a) and math.isnan(b)), f"{label} {key}: {a} vs {b}"
+        else:
+            assert a == pytest.approx(b, rel=1e-9, abs=1e-300), f"{label} {key}: {a} vs {b}"
+
+
+@pytest.mark.parametrize("name", PAPER_CONTROLLERS)
+def test_online_metrics_equal_offline_metrics(name: str) -> None:
+    sc = paper_scenario(name)
+    r = simulate(sc, duration=3.0)
+    assert r.completed
+    _assert_metrics_equal(r.online_metrics["full"], r.metrics(), f"{name} full")
+    steady = (sc.metrics.steady_start, math.inf)
+    _assert_metrics_equal(r.online_metrics["steady"], r.metrics(steady), f"{name} steady")
+    # metrics only (nothing recorded) and sparse recording: the same accumulators
+    for every in (0, 7):
+        other = simulate(sc, duration=3.0, record_every=every)
+        assert other.online_metrics == r.online_metrics, f"record_every={every}"
+
+
+# -- 9. NUMBA_DISABLE_JIT=1 runs the same source as plain Python -----------------------
+
+_PURE_PYTHON_RUN = """
+import json, sys
+import numba
+assert numba.config.DISABLE_JIT
+from pneumatic_suspension import paper_scenario, simulate
+out = {}
+for name in ("passive", "proposed"):
+    r = simulate(paper_scenario(name), duration=0.02)
+    out[name] = {"status": r.status, "signals": {k: v.tolist() for k, v in r.signals.items()},
+                 "online": r.online_metrics}
+json.dump(out, sys.stdout)
+"""
+
+
+def test_disable_jit_agrees_with_compiled() -> None:
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-c", _PURE_PYTHON_RUN],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    pure = json.loads(proc.stdout)
+    for name in ("passive", "proposed"):
+        r = simulate(paper_scenario(name), duration=0.02)
+        assert pure[name]["status"] == r.status == "ok"
+        assert set(pure[name]["signals"]) == set(r.signals)
+        for key, values in r.signals.items():
+            other = np.array(pure[name]["signals"][key], dtype=float)
+            scale = max(float(np.max(np.abs(values))), 1e-300)
+            np.testing.assert_allclose(
+                other, values, rtol=1e-9, atol=1e-9 * scale, err_msg=f"{name} {key}"
+            )
+        for window, metrics in r.online_metrics.items():
+            for key, value in metrics.items():
+                got = float(pure[name]["online"][window][key])
+                assert got == pytest.approx(float(value), rel=1e-9, nan_ok=True), (
+                    f"{name} {window} {key}"
+                )
+
+
+# -- 10. a user-written controller in plain Python --------------------------------------
+
+
+def skyhook_step(t, y, state, params, sample_period, diagnostics):
+    """u = -c z_s_dot (a proportional 'skyhook' on the body velocity), in plain Python."""
+    u = -params[0] * y[1]
+    diagnostics[0] = u
+    return u, 0
+
+
+_PYTHON_ONLY = types.SimpleNamespace(gain=40.0)  # numba cannot type this global
+
+
+def skyhook_step_python_only(t, y, state, params, sample_period, diagnostics):
+    u = -_PYTHON_ONLY.gain * y[1]
+    diagnostics[0] = u
+    return u, 0
+
+
+class SkyhookConfig(ControllerConfig):
+    name: Literal["test_skyhook"] = "test_skyhook"
+    gain: float = 40.0
+    python_only: bool = False
+
+    def build(
+        self,
+        plant: QuarterCarParameters,
+        sample_period: float,
+        y0: npt.NDArray[np.float64],
+        *,
+        voltage_limit: float = math.inf,
+    ) -> CompiledController:
+        step = skyhook_step_python_only if self.python_only else skyhook_step
+        return CompiledController(
+            self.name, step, np.array([self.gain]), np.zeros(1), diagnostic_names=("u_sky",)
+        )
+
+
+@pytest.fixture
+def skyhook() -> Iterator[type[SkyhookConfig]]:
+    from pneumatic_suspension import register_controller
+
+    register_controller(SkyhookConfig)
+    try:
+        yield SkyhookConfig
+    finally:
+        ControllerConfig.registry.pop("test_skyhook", None)
+
+
+def _check_skyhook(r: SimulationResult, gain: float) -> None:
+    assert r.completed
+    np.testing.assert_array_equal(r["u_sky"], -gain * r["z_s_dot"])
+    np.testing.assert_array_equal(r["u"], r["u_sky"])
+    assert np.max(np.abs(r["u"])) > 0.1 and np.max(np.abs(r["p_as"] - 5e4)) > 10.0
+
+
+def test_plain_python_controller_is_compiled_by_the_simulator(skyhook: type[SkyhookConfig]) -> None:
+    sc = paper_scenario("passive")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no fallback to the slow loop
+        r = simulate(sc, controller={"name": "test_skyhook", "gain": 40.0}, duration=0.2)
+    _check_skyhook(r, 40.0)
+    assert r.scenario.controller.name == "test_skyhook"
+
+
+def test_python_only_controller_falls_back_to_the_python_loop(skyhook: type[SkyhookConfig]) -> None:
+    sc = paper_scenario("passive")
+    with pytest.warns(RuntimeWarning, match="plain Python"):
+        slow = simulate(sc, controller=skyhook(python_only=True), duration=0.02)
+    _check_skyhook(slow, 40.0)
+    fast = simulate(sc, controller=skyhook(), duration=0.02)
+    for name, values in fast.signals.items():
+        np.testing.assert_allclose(slow[name], values, rtol=1e-12, atol=0, err_msg=name)
+
+
+# -- the documented range of dt -----------------------------------------------------------
+
+
+def test_every_dt_the_scenario_accepts_can_run() -> None:
+    try:
+        sc = paper_scenario("passive").with_updates({"simulation.dt": 4e-3})
+    except (ValidationError, ScenarioError) as exc:  # refusing it up front is fine too
+        assert "dt" in str(exc)
+        return
+    r = simulate(sc, duration=0.2)
+    assert r.completed
