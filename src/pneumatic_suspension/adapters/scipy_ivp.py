@@ -45,7 +45,8 @@ from ..controllers._law import (
     nominal_g,
     virtual_control,
 )
-from ..controllers.proposed import DIAG_W_NORM, N_HEAD, N_OBS, P_NET, P_W0, ProposedConfig
+from ..controllers.eso_backstepping import P_W0
+from ..controllers.proposed import DIAG_W_NORM, N_HEAD, N_OBS, P_NET, ProposedConfig
 from ..network import rbf_step, rbf_weight_rate
 from ..observer import eso_rhs
 from ..plant import N_STATES, STATE_NAMES, PlantModel, dynamics, plant_outputs, plant_rhs

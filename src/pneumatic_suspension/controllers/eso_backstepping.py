@@ -50,28 +50,46 @@ from .ppf import PrescribedPerformance
 P_W0, P_HOLD = N_LAW_PARAMS, N_LAW_PARAMS + 1  # observer bandwidth, first-order hold
 
 
-@njit(STEP_SIGNATURE, cache=True)
-def eso_backstepping_step(t, y, state, p, sample_period, diag):
+@njit(cache=True, inline="always")
+def observer_front(t, y, state, p, diag):
+    """What the observer-based controllers share before their compensation term:
+    the measured x1, x3, x4 (and x4'), the estimates ``xh``, their derivatives ``d``
+    and alpha1 (eq. 33) along ``(x1, xhat2, xhat2')``."""
     y1 = y[Y_ZS]
     x3 = y[Y_ZU]
     x4 = y[Y_ZU_DOT]
     x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
-    w0 = p[P_W0]
     xh = (state[0], state[1], state[2], state[3])
-    d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u
+    d = eso_rhs(xh, y1, x3, x4, 0.0, p[P_W0], p)  # xhat1', xhat2' do not depend on u
     alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
-    if status != 0:
-        return math.nan, status
-    f1 = nominal_f1(p, xh[0], xh[1], x3, x4)  # f1 hat of eq. (40)
-    f1_dot = nominal_f1_rate(p, d[0], d[1], x4, x4d)
+    return y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status
+
+
+@njit(cache=True, inline="always")
+def observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p, h, diag):
+    """Eq. (46) with the estimates, then the observer's step to the next sample."""
     f2 = nominal_f2(p, xh[0], xh[1], x3, x4, xh[2])
     g = nominal_g(p, xh[0], x3)
-    u = backstepping_voltage(alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, f1, f1_dot, p, diag)
+    u = backstepping_voltage(
+        alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
+    )
     diag[D_XHAT1] = xh[0]
     diag[D_XHAT2] = xh[1]
     diag[D_XHAT5] = xh[2]
     diag[D_XHAT6] = xh[3]
-    observer_step(state, y1, x3, x4, u, w0, p[P_HOLD], p, sample_period)
+    observer_step(state, y1, x3, x4, u, p[P_W0], p[P_HOLD], p, h)
+    return u
+
+
+@njit(STEP_SIGNATURE, cache=True)
+def eso_backstepping_step(t, y, state, p, sample_period, diag):
+    y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status = observer_front(t, y, state, p, diag)
+    if status != 0:
+        return math.nan, status
+    f1 = nominal_f1(p, xh[0], xh[1], x3, x4)  # f1 hat of eq. (40)
+    f1_dot = nominal_f1_rate(p, d[0], d[1], x4, x4d)
+    h = sample_period
+    u = observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, f1, f1_dot, state, p, h, diag)
     return u, 0
 
 

@@ -211,8 +211,9 @@ def paper_claims(metrics: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str
             + (
                 ""
                 if ok
-                else "It converges faster here: the funnel only bounds e1 from above, "
-                "and the gains (k1 = 100 on z1) drive it in well under a second."
+                else "It converges faster here: k1 = 100 acts on the transformed error z1, "
+                "which is large near the funnel's edge, so e1 enters the band in well under "
+                "a second; the paper does not say which band its 1.2 s refers to."
             ),
         }
     )
