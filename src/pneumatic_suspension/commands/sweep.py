@@ -1,0 +1,222 @@
+"""``sweep``, ``plot-sweep``, ``robustness`` and ``tune``.
+
+* ``sweep SWEEP.toml --out DIR [--workers N] [--scheduler ADDRESS] [--force]`` runs a
+  sweep file (:mod:`pneumatic_suspension.experiments.sweep`) into ``DIR`` (resumable:
+  run it again after an interruption and only the missing chunks run);
+* ``plot-sweep DIR [--window steady|full]`` writes ``DIR/summary.md``,
+  ``DIR/boxplots.png`` and ``DIR/heatmap_rms_acc_weighted.png``;
+* ``robustness [--out DIR] [--workers N] [--scheduler ADDRESS] [--duration S]`` runs the
+  shipped ``examples/sweeps/robustness.toml`` (the paper's four controllers over constant
+  sprung masses 450-650 kg on ISO 8608 roads A-C at 10-30 m/s) and plots it;
+* ``tune TUNE.toml --out DIR [--workers N] [--scheduler ADDRESS]`` tunes gains with
+  differential evolution and writes ``DIR/best_scenario.toml`` and ``DIR/tuning.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..experiments.sweep import (
+    SweepError,
+    load_sweep,
+    plot_sweep,
+    run_sweep,
+    run_tune,
+    summarize_sweep,
+)
+
+__all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
+
+#: The shipped robustness sweep (relative to the repository root).
+ROBUSTNESS_SWEEP = Path("examples") / "sweeps" / "robustness.toml"
+
+
+def robustness_sweep_path() -> Path:
+    """``examples/sweeps/robustness.toml`` of the source tree (or the working directory)."""
+    candidates = [
+        Path(__file__).resolve().parents[3] / ROBUSTNESS_SWEEP,
+        Path.cwd() / ROBUSTNESS_SWEEP,
+    ]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise SweepError(
+        f"cannot find {ROBUSTNESS_SWEEP} (looked in {', '.join(str(c) for c in candidates)}); "
+        "run `sweep` with a sweep file instead"
+    )
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{value} must be a finite number > 0")
+    return value
+
+
+def _add_execution(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers", metavar="N", type=_positive_int,
+        help="local threads (default: all cores); ignored with --scheduler",
+    )  # fmt: skip
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="run on an existing Dask cluster, e.g. tcp://host:8786 "
+        "(needs pneumatic-suspension[dask])",
+    )  # fmt: skip
+
+
+def register(subparsers: Any) -> None:
+    """Add ``sweep``, ``plot-sweep``, ``robustness`` and ``tune``."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a sweep file (grid x random samples) into a results table",
+        description="Expand SWEEP.toml, validate every scenario, then run them in chunks "
+        "and write DIR/sweep.json, DIR/chunks/*.parquet and DIR/results.parquet (one row "
+        "per scenario: varied fields, road seed, metrics, status). Running it again "
+        "resumes: finished chunks are kept.",
+    )
+    p.add_argument("sweep_file", metavar="SWEEP.toml", type=Path, help="sweep file")
+    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    _add_execution(p)
+    p.add_argument(
+        "--force", action="store_true", help="discard the results of a different sweep in DIR"
+    )
+    p.set_defaults(func=cmd_sweep)
+
+    p = subparsers.add_parser(
+        "plot-sweep",
+        help="box plots, heat maps and a summary table of a finished sweep",
+        description="Read DIR/results.parquet and write DIR/summary.md (per controller: "
+        "failure and PPF-violation rates, distributions of the weighted RMS acceleration, "
+        "max|RSD| and max|RTF|), DIR/boxplots.png and DIR/heatmap_rms_acc_weighted.png.",
+    )
+    p.add_argument("out", metavar="DIR", type=Path, help="folder of a sweep")
+    p.add_argument(
+        "--window", choices=("steady", "full"), default="steady",
+        help="metric window (default steady: after metrics.steady_start)",
+    )  # fmt: skip
+    p.set_defaults(func=cmd_plot_sweep)
+
+    p = subparsers.add_parser(
+        "robustness",
+        help="the paper's controllers under varying passenger loads (sweep + plots)",
+        description=f"Run {ROBUSTNESS_SWEEP} (4 controllers x 5 constant sprung masses "
+        "450-650 kg x ISO 8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller "
+        "the distribution of the weighted RMS acceleration, max|RSD|, max|RTF| and the rate "
+        "of PPF violations.",
+    )
+    p.add_argument(
+        "--out", metavar="DIR", type=Path, default=Path("robustness"),
+        help="output folder (default ./robustness)",
+    )  # fmt: skip
+    _add_execution(p)
+    p.add_argument(
+        "--duration", metavar="S", type=_positive_float, help="simulated time per run (s)"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="discard the results of a different sweep in DIR"
+    )
+    p.set_defaults(func=cmd_robustness)
+
+    p = subparsers.add_parser(
+        "tune",
+        help="tune controller gains with differential evolution over a small sweep",
+        description="Minimise the cost of TUNE.toml (a metric aggregated over its sweep) "
+        "under limits on metrics, over the parameter ranges it gives, and write "
+        "DIR/best_scenario.toml and DIR/tuning.json.",
+    )
+    p.add_argument("tune_file", metavar="TUNE.toml", type=Path, help="tuning file")
+    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    _add_execution(p)
+    p.set_defaults(func=cmd_tune)
+
+
+def _report(df: Any, out: Path) -> None:
+    n_failed = int(df["failed"].sum())
+    print(f"{len(df)} scenarios ({n_failed} failed) -> {out / 'results.parquet'}")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``sweep``: run a sweep file."""
+    spec = load_sweep(args.sweep_file)
+    df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
+    _report(df, args.out)
+    return 0
+
+
+def _print_summary(out: Path, window: str) -> None:
+    import pandas as pd
+
+    df = pd.read_parquet(out / "results.parquet")
+    table = summarize_sweep(df, window)
+    print(f"{'controller':<18}{'runs':>5}{'failed':>9}{'PPF viol.':>10}"
+          f"{'RMS a_w mean':>14}{'max|RSD| med':>14}{'max|RTF| med':>14}")  # fmt: skip
+    for r in table.to_dict("records"):
+        ppf = r["ppf_violation_rate"]
+        print(
+            f"{r['controller']:<18}{r['runs']:>5}{100 * r['failure_rate']:>8.1f}%"
+            + (f"{100 * ppf:>9.1f}%" if math.isfinite(ppf) else f"{'n/a':>10}")
+            + f"{r['rms_acc_weighted_mean']:>14.4g}{r['max_abs_rsd_median']:>14.4g}"
+            f"{r['max_abs_rtf_median']:>14.4g}"
+        )
+
+
+def cmd_plot_sweep(args: argparse.Namespace) -> int:
+    """``plot-sweep``: summary and plots of a finished sweep."""
+    written = plot_sweep(args.out, window=args.window)
+    _print_summary(args.out, args.window)
+    for path in written.values():
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """``robustness``: the shipped robustness sweep, then its plots."""
+    spec = load_sweep(robustness_sweep_path())
+    window = "steady"
+    if args.duration is not None:
+        spec = spec.with_fixed({"simulation.duration": args.duration})
+        steady_start = float(spec.base_dict()["metrics"]["steady_start"])
+        if args.duration <= steady_start:
+            window = "full"
+            print(
+                f"note: --duration {args.duration:g} s <= metrics.steady_start = "
+                f"{steady_start:g} s: summarising the 'full' window",
+                file=sys.stderr,
+            )
+    df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
+    _report(df, args.out)
+    written = plot_sweep(args.out, window=window)
+    _print_summary(args.out, window)
+    for path in written.values():
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``tune``: gain tuning with differential evolution."""
+    report = run_tune(args.tune_file, args.out, workers=args.workers, scheduler=args.scheduler)
+    best = ", ".join(f"{k} = {v:.6g}" for k, v in report["best_parameters"].items())
+    met = "met" if report["constraints_met"] else "NOT met"
+    print(f"best cost {report['best_cost']:.6g} ({report['n_evaluations']} evaluations): {best}")
+    print(f"constraints {met}")
+    print(f"wrote {args.out / 'best_scenario.toml'}")
+    print(f"wrote {args.out / 'tuning.json'}")
+    return 0
