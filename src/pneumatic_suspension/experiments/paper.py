@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..parameters import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN
+from ..result import atomic_write, jsonable, write_json
 
 PAPER_CONTROLLERS = ("passive", "backstepping", "eso_backstepping", "proposed")
 
@@ -281,18 +282,6 @@ def paper_claims(metrics: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str
     return claims
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
-
-
 def reproduce(
     out_dir: str | Path = "results/paper",
     *,
@@ -305,7 +294,7 @@ def reproduce(
     Returns the ``metrics.json`` content. ``duration`` (s) may be shortened (CI); the
     steady window is ``t >= 2 s`` (empty, then reported as null, if duration < 2 s).
     """
-    from ..result import atomic_write
+
     from ..scenario import load_scenario
     from ..simulator import run_scenario
 
@@ -350,11 +339,10 @@ def reproduce(
 
     figures = write_figures(results, out)
     report["figures"] = [p.name for p in figures]
-    text = json.dumps(_jsonable(report), indent=2, allow_nan=False)
-    atomic_write(out / "metrics.json", lambda f: f.write(text + "\n"))
+    write_json(out / "metrics.json", report)
     md = metrics_markdown(report)
     atomic_write(out / "metrics.md", lambda f: f.write(md))
-    return _jsonable(report)
+    return jsonable(report)
 
 
 MD_KEYS = (
@@ -399,7 +387,7 @@ def metrics_markdown(report: dict[str, Any]) -> str:
             "|---|---|---|---|---|",
         ]
         for c in report["claims"]:
-            this = json.dumps(_jsonable(c["this_run"]))
+            this = json.dumps(jsonable(c["this_run"]))
             yes = "yes" if c["reproduced"] else "**no**"
             lines.append(f"| {c['claim']} | {c['paper']} | `{this}` | {yes} | {c['why']} |")
         lines.append("")

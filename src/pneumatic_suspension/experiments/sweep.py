@@ -156,7 +156,7 @@ from pydantic import (
 
 from .. import __version__
 from ..controllers._base import ControllerConfig
-from ..result import WINDOW_NAMES, atomic_write
+from ..result import WINDOW_NAMES, atomic_write, jsonable
 from ..scenario import Scenario, ScenarioError, format_validation_error, load_scenario, set_dotted
 from ..simulator import run_scenario
 from .paper import PAPER_CONTROLLERS, controller_dict, paper_scenario_dict
@@ -1580,18 +1580,6 @@ def _evaluate(spec: TuneSpec, pool: _Pool, params: Mapping[str, Any]) -> dict[st
     return entry
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def run_tune(
     spec: TuneSpec | str | Path | Mapping[str, Any],
     out_dir: str | Path,
@@ -1704,6 +1692,6 @@ def run_tune(
         "runtime_s": time.perf_counter() - t0,
         "history": history,
     }
-    report = _jsonable(report)
+    report = jsonable(report)
     _write_json(out / "tuning.json", report)
     return report
