@@ -229,9 +229,11 @@ def breakdown(sc: ps.Scenario, repeat: int, n_steps: int) -> list[tuple[str, flo
     y0 = np.zeros(7)  # the equilibrium: stays inside the funnel for the whole run
     step = proposed_step if ctrl.name == "proposed" else ctrl.step
 
+    # the controller's initial state for a start at the equilibrium y0
+    state0 = sc.controller.build(sc.plant, dt, y0).initial_state
+
     def controller() -> None:
-        state = np.ascontiguousarray(ctrl.initial_state, dtype=np.float64).copy()
-        state[0] = 0.0
+        state = np.ascontiguousarray(state0, dtype=np.float64).copy()
         _controller_loop(step, p, state, diag, y0, dt, n_steps)
 
     controller()
@@ -250,9 +252,15 @@ def breakdown(sc: ps.Scenario, repeat: int, n_steps: int) -> list[tuple[str, flo
             var_p = np.ascontiguousarray(var.params, dtype=np.float64)
             var_diag = np.zeros(max(len(var.diagnostic_names), 1))
 
-            def run_var(v: CompiledController = var, vp: Any = var_p, vd: Any = var_diag) -> None:
-                state = np.ascontiguousarray(v.initial_state, dtype=np.float64).copy()
-                state[0] = 0.0
+            var_state0 = var_sc.controller.build(var_sc.plant, dt, y0).initial_state
+
+            def run_var(
+                v: CompiledController = var,
+                vp: Any = var_p,
+                vd: Any = var_diag,
+                vs: Any = var_state0,
+            ) -> None:
+                state = np.ascontiguousarray(vs, dtype=np.float64).copy()
                 _controller_loop(v.step, vp, state, vd, y0, dt, n_steps)
 
             run_var()

@@ -399,3 +399,36 @@ def test_console_script_bump_example(tmp_path: Path) -> None:
     proc = script("simulate", EXAMPLES / "bump.toml", "--out", tmp_path / "o", "--duration", "1")
     assert proc.returncode == 0, proc.stderr
     assert strict_json(tmp_path / "o" / "metrics.json")["controller"] == "passive"
+
+
+# -- extra windows and compare ----------------------------------------------------------------
+def test_window_option_and_compare(
+    scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    code, _, _ = run(capsys, "simulate", scenario_file, "--out", a, "--controller", "passive",
+                     "--window", "0.1", "0.3", "--no-plots")  # fmt: skip
+    assert code == 0
+    code, _, _ = run(capsys, "simulate", scenario_file, "--out", b, "--window", "0.1", "0.3",
+                     "--no-plots")  # fmt: skip
+    assert code == 0
+    doc_a, doc_b = strict_json(a / "metrics.json"), strict_json(b / "metrics.json")
+    win = doc_b["metrics"]["0.1-0.3"]
+    assert win["window_start"] == pytest.approx(0.1) and win["window_end"] == pytest.approx(0.3)
+    code, out, _ = run(capsys, "compare", a, b, "--window", "0.1-0.3")
+    assert code == 0
+    base, prop = doc_a["metrics"]["0.1-0.3"]["rms_acc"], win["rms_acc"]
+    row = next(line for line in out.splitlines() if line.startswith("| rms_acc |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert float(cells[-1]) == pytest.approx(100 * (prop - base) / abs(base), rel=1e-3)
+    assert "baseline a (passive)" in out
+
+
+def test_window_and_compare_errors(
+    scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "w"
+    code, _, err = run(capsys, "simulate", scenario_file, "--out", out, "--window", "2", "1")
+    assert code == 2 and "--window 2 1" in err and not out.exists()
+    code, _, err = run(capsys, "compare", tmp_path / "nothing")
+    assert code == 2 and "metrics.json: no such file" in err and "Traceback" not in err

@@ -60,8 +60,30 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--record-every", metavar="N", type=int, help="record every N-th step (0: metrics only)"
     )
+    p.add_argument(
+        "--window",
+        metavar=("T0", "T1"),
+        nargs=2,
+        type=float,
+        action="append",
+        default=[],
+        help="also report the metrics over [T0, T1] s (repeatable); 'full' and 'steady' "
+        "are always reported",
+    )
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     p.set_defaults(func=cmd_simulate)
+
+    p = subparsers.add_parser(
+        "compare",
+        help="tabulate the metrics of several simulate runs with the %% change vs a baseline",
+        description="Read DIR/metrics.json of several `simulate` outputs and print one "
+        "table (markdown): a column per run, and the %% change of each run against the "
+        "baseline run (by default the one whose controller is passive, else the first).",
+    )
+    p.add_argument("runs", metavar="DIR", type=Path, nargs="+", help="simulate output folders")
+    p.add_argument("--window", default="full", help="metrics window to compare (default full)")
+    p.add_argument("--baseline", metavar="DIR", type=Path, help="the baseline run's folder")
+    p.set_defaults(func=cmd_compare)
 
     p = subparsers.add_parser(
         "validate",
@@ -94,6 +116,9 @@ def register(subparsers: Any) -> None:
 # -- simulate ----------------------------------------------------------------------------
 def cmd_simulate(args: argparse.Namespace) -> int:
     out: Path = args.out
+    for t0, t1 in args.window:
+        if not (0.0 <= t0 < t1):
+            raise ValueError(f"--window {t0:g} {t1:g}: need 0 <= T0 < T1 (s)")
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out}: exists and is not a directory")
     scenario = load_scenario(args.scenario)
@@ -106,7 +131,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         record_every=args.record_every,
         on_error="return",
     )
-    written, notes = write_outputs(result, out, plots=not args.no_plots)
+    windows = [(float(t0), float(t1)) for t0, t1 in args.window]
+    written, notes = write_outputs(result, out, plots=not args.no_plots, windows=windows)
     print_summary(result, written)
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
@@ -115,7 +141,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_metrics(result: SimulationResult) -> tuple[dict[str, Any], list[str]]:
+def run_metrics(
+    result: SimulationResult, windows: list[tuple[float, float]] | None = None
+) -> tuple[dict[str, Any], list[str]]:
     """Offline metrics of the recorded signals: ``{"full": ..., "steady": ...}``.
 
     A window with fewer than 2 recorded samples is left out; a window whose metrics
@@ -125,8 +153,12 @@ def run_metrics(result: SimulationResult) -> tuple[dict[str, Any], list[str]]:
     notes: list[str] = []
     t = result.signals.get("t", np.empty(0))
     steady = result.scenario.metrics.steady_start
-    for name, window in (("full", (0.0, math.inf)), ("steady", (steady, math.inf))):
-        if int(np.count_nonzero(t >= window[0])) < 2:
+    named = [("full", (0.0, math.inf)), ("steady", (steady, math.inf))]
+    named += [(f"{t0:g}-{t1:g}", (t0, t1)) for t0, t1 in windows or []]
+    for name, window in named:
+        if int(np.count_nonzero((t >= window[0]) & (t <= window[1]))) < 2:
+            if name not in ("full", "steady"):
+                notes.append(f"window {name} s: fewer than 2 recorded samples, left out")
             continue
         try:
             out[name] = result.metrics(window)
@@ -136,9 +168,11 @@ def run_metrics(result: SimulationResult) -> tuple[dict[str, Any], list[str]]:
     return out, notes
 
 
-def metrics_document(result: SimulationResult) -> tuple[dict[str, Any], list[str]]:
+def metrics_document(
+    result: SimulationResult, windows: list[tuple[float, float]] | None = None
+) -> tuple[dict[str, Any], list[str]]:
     """The content of ``metrics.json`` and notes about metrics left out."""
-    offline, notes = run_metrics(result)
+    offline, notes = run_metrics(result, windows)
     doc = {
         "scenario": result.scenario.name,
         "controller": result.scenario.controller.name,
@@ -152,7 +186,11 @@ def metrics_document(result: SimulationResult) -> tuple[dict[str, Any], list[str
 
 
 def write_outputs(
-    result: SimulationResult, out: Path, *, plots: bool = True
+    result: SimulationResult,
+    out: Path,
+    *,
+    plots: bool = True,
+    windows: list[tuple[float, float]] | None = None,
 ) -> tuple[list[Path], list[str]]:
     """Write the files of one run into ``out`` (created); returns them and notes."""
     out.mkdir(parents=True, exist_ok=True)
@@ -162,7 +200,7 @@ def write_outputs(
     atomic_write(path, lambda f: f.write(toml_text))
     written.append(path)
     written.append(result.to_csv(out / "timeseries.csv"))
-    doc, notes = metrics_document(result)
+    doc, notes = metrics_document(result, windows)
     written.append(write_json(out / "metrics.json", doc))
     if plots:
         if result.t.size >= 2:
@@ -281,4 +319,40 @@ def cmd_show_scenario(args: argparse.Namespace) -> int:
     else:
         scenario = Scenario()
     sys.stdout.write(scenario.to_toml())
+    return 0
+
+
+# -- compare ------------------------------------------------------------------------------
+def cmd_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from ..metrics import comparison_markdown, comparison_table
+
+    docs: dict[str, dict[str, Any]] = {}
+    labels: dict[Path, str] = {}
+    for run in [*args.runs, *([args.baseline] if args.baseline else [])]:
+        if run in labels:
+            continue
+        path = run / "metrics.json"
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ValueError(f"{path}: no such file (is {run} a simulate output?)") from None
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: cannot read: {exc}") from None
+        metrics = (doc.get("metrics") or {}).get(args.window)
+        if not isinstance(metrics, dict):
+            have = ", ".join(sorted(doc.get("metrics") or {})) or "none"
+            raise ValueError(f"{path}: no metrics for window {args.window!r} (has: {have})")
+        label = f"{run.name} ({doc.get('controller', '?')})"
+        labels[run] = label
+        docs[label] = {k: v for k, v in metrics.items() if isinstance(v, int | float)}
+    if args.baseline is not None:
+        base = labels[args.baseline]
+    else:
+        passive = [lab for lab in docs if lab.endswith("(passive)")]
+        base = passive[0] if passive else next(iter(docs))
+    table = comparison_table(docs, baseline=base)
+    print(f"window {args.window}; baseline {base}\n")
+    print(comparison_markdown(table))
     return 0
