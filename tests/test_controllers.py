@@ -489,3 +489,37 @@ def test_proposed_keeps_e1_in_the_funnel_for_constant_masses(mass: float) -> Non
     print(f"m_s = {mass:g} kg: status {r.status}, min PPF margin {margin:.3g} m")
     assert r.completed, r.message
     assert margin > 0.0
+
+
+# == measured signals ====================================================================
+
+
+@pytest.mark.parametrize("name", ["eso_backstepping", "proposed"])
+@pytest.mark.parametrize("wheels", ["measured", "unmeasured"])
+def test_observer_controllers_read_only_their_measured_channels(name: str, wheels: str) -> None:
+    """x1 always; x3, x4 only when the wheel states are measured; never x2, P_as, x2''."""
+    sc = paper_scenario(name).with_updates({"controller.wheel_states": wheels})
+    ctrl = compile_controller(sc, build_model(sc))
+    y = np.array([0.02, 0.1, 0.01, 0.2, 6.0e4, 1.0, 2.0])
+
+    def u_of(yy: np.ndarray) -> float:
+        state = ctrl.initial_state.copy()
+        diag = np.zeros(len(ctrl.diagnostic_names))
+        u, status = ctrl.step(0.3, yy, state, ctrl.params, 1e-4, diag)
+        assert status == 0
+        return float(u)
+
+    base = u_of(y)
+    never = {1: 0.7, 4: 9.0e4, 6: -3.0}  # z_s_dot, p_as, z_s_ddot: not measured
+    wheel = {2: -0.01, 3: -0.4}  # z_u, z_u_dot
+    for i, v in never.items():
+        yy = y.copy()
+        yy[i] = v
+        assert u_of(yy) == base, (name, wheels, i)
+    for i, v in wheel.items():
+        yy = y.copy()
+        yy[i] = v
+        assert (u_of(yy) == base) == (wheels == "unmeasured"), (name, wheels, i)
+    yy = y.copy()
+    yy[0] = 0.021
+    assert u_of(yy) != base  # x1 is always used

@@ -45,7 +45,7 @@ from ..controllers._law import (
     nominal_g,
     virtual_control,
 )
-from ..controllers.eso_backstepping import P_W0
+from ..controllers.eso_backstepping import P_W0, P_WHEELS
 from ..controllers.proposed import DIAG_W_NORM, N_HEAD, N_OBS, P_NET, ProposedConfig
 from ..network import rbf_step, rbf_weight_rate
 from ..observer import eso_rhs
@@ -107,9 +107,14 @@ def _proposed_rhs(
     x = z[:N_STATES]
     outputs = plant_outputs(t, x, model)
     y1 = x[0]
-    x3 = x[2]
-    x4 = x[3]
-    x4d = outputs[5] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0  # z_u_ddot
+    if p[P_WHEELS] != 0.0:
+        x3 = x[2]
+        x4 = x[3]
+        x4d = outputs[5] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0  # z_u_ddot
+    else:  # wheel states unmeasured, as controllers.eso_backstepping.observer_front
+        x3 = 0.0
+        x4 = 0.0
+        x4d = 0.0
     w0 = p[P_W0]
     xh = (z[N_STATES], z[N_STATES + 1], z[N_STATES + 2], z[N_STATES + 3])
     d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u

@@ -47,7 +47,8 @@ from ._law import (
 )
 from .ppf import PrescribedPerformance
 
-P_W0, P_HOLD = N_LAW_PARAMS, N_LAW_PARAMS + 1  # observer bandwidth, first-order hold
+# observer bandwidth, first-order hold (1/0), wheel states measured (1/0)
+P_W0, P_HOLD, P_WHEELS = N_LAW_PARAMS, N_LAW_PARAMS + 1, N_LAW_PARAMS + 2
 
 
 @njit(cache=True, inline="always")
@@ -56,9 +57,14 @@ def observer_front(t, y, state, p, diag):
     the measured x1, x3, x4 (and x4'), the estimates ``xh``, their derivatives ``d``
     and alpha1 (eq. 33) along ``(x1, xhat2, xhat2')``."""
     y1 = y[Y_ZS]
-    x3 = y[Y_ZU]
-    x4 = y[Y_ZU_DOT]
-    x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
+    if p[P_WHEELS] != 0.0:
+        x3 = y[Y_ZU]
+        x4 = y[Y_ZU_DOT]
+        x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
+    else:  # only the body displacement is measured: the nominal model sees a still wheel
+        x3 = 0.0
+        x4 = 0.0
+        x4d = 0.0
     xh = (state[0], state[1], state[2], state[3])
     d = eso_rhs(xh, y1, x3, x4, 0.0, p[P_W0], p)  # xhat1', xhat2' do not depend on u
     alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
@@ -98,6 +104,16 @@ class FunnelConfig(LawConfig):
 
     ppf: PrescribedPerformance = Field(default_factory=PrescribedPerformance)
     observer: ObserverSettings = Field(default_factory=ObserverSettings)
+    wheel_states: Literal["measured", "unmeasured"] = Field(
+        "measured",
+        description="measured: x3, x4 (wheel displacement, velocity) are measured and used "
+        "in f1, f2, g; unmeasured: only x1 is, the nominal model takes x3 = x4 = 0 and the "
+        "observer absorbs the wheel's effect",
+    )
+
+    def observer_params(self) -> list[float]:
+        """Bandwidth, hold and wheel-measurement flags, packed after the law's."""
+        return [*self.observer.pack(), 1.0 if self.wheel_states == "measured" else 0.0]
 
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
         self.ppf.check_initial(float(y0[Y_ZS]), 0.0)
@@ -121,7 +137,7 @@ class EsoBacksteppingConfig(FunnelConfig):
         *,
         voltage_limit: float = math.inf,
     ) -> CompiledController:
-        params = np.append(self.law_params(plant, self.ppf, voltage_limit), self.observer.pack())
+        params = np.append(self.law_params(plant, self.ppf, voltage_limit), self.observer_params())
         return CompiledController(
             name=self.name,
             step=eso_backstepping_step,

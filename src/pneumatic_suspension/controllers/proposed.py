@@ -34,7 +34,7 @@ from ._law import (
 )
 from .eso_backstepping import FunnelConfig, observer_front, observer_voltage
 
-P_NET = N_LAW_PARAMS + 2  # the network's packed parameters start here
+P_NET = N_LAW_PARAMS + 3  # the network's packed parameters start here
 N_OBS = N_OBSERVER  # state: the observer's estimates, its held samples, then the weights
 N_HEAD = N_OBSERVER + N_HELD
 DIAG_W_NORM = len(DIAGNOSTICS)
@@ -76,7 +76,7 @@ class ProposedConfig(FunnelConfig):
         params = np.concatenate(
             [
                 self.law_params(plant, self.ppf, voltage_limit),
-                self.observer.pack(),
+                self.observer_params(),
                 self.network.pack(),
             ]
         )
