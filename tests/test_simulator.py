@@ -280,3 +280,11 @@ def test_every_dt_the_scenario_accepts_can_run() -> None:
         return
     r = simulate(sc, duration=0.2)
     assert r.completed
+
+
+def test_online_metric_keys_name_every_online_metric() -> None:
+    from pneumatic_suspension.simulator import ONLINE_METRIC_KEYS
+
+    r = simulate(paper_scenario("proposed"), duration=3.0, record_every=0)
+    for window in ("full", "steady"):
+        assert tuple(r.online_metrics[window]) == ONLINE_METRIC_KEYS, window

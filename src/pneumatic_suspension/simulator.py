@@ -120,6 +120,14 @@ def _status_text(code: int, ctrl: CompiledController) -> tuple[str, str]:
     return short, text
 
 
+ONLINE_METRIC_KEYS: tuple[str, ...] = (
+    "rms_acc", "peak_acc", "rms_acc_weighted", "rms_acc_wk", "vdv", "max_abs_rsd",
+    "rsd_within_limit", "max_abs_rtf", "rtf_within_limit", "rms_u", "max_abs_u",
+    "settling_time", "ppf_min_margin", "window_start", "window_end", "n_samples",
+)  # fmt: skip
+"""Keys of each window of ``SimulationResult.online_metrics`` (in this order)."""
+
+
 def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for w, name in enumerate(WINDOW_NAMES[: acc.shape[0]]):

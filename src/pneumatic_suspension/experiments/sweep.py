@@ -158,7 +158,7 @@ from .. import __version__
 from ..controllers._base import ControllerConfig
 from ..result import WINDOW_NAMES, atomic_write, jsonable
 from ..scenario import Scenario, ScenarioError, format_validation_error, load_scenario, set_dotted
-from ..simulator import run_scenario
+from ..simulator import ONLINE_METRIC_KEYS, run_scenario
 from .paper import PAPER_CONTROLLERS, controller_dict, paper_scenario_dict
 
 __all__ = [
@@ -189,24 +189,7 @@ FORMAT_VERSION = 1
 
 #: Online metrics of one window, in the order of the result columns (see
 #: :func:`pneumatic_suspension.simulator.run_scenario`).
-METRIC_NAMES: tuple[str, ...] = (
-    "rms_acc",
-    "peak_acc",
-    "rms_acc_weighted",
-    "rms_acc_wk",
-    "vdv",
-    "max_abs_rsd",
-    "rsd_within_limit",
-    "max_abs_rtf",
-    "rtf_within_limit",
-    "rms_u",
-    "max_abs_u",
-    "settling_time",
-    "ppf_min_margin",
-    "window_start",
-    "window_end",
-    "n_samples",
-)
+METRIC_NAMES: tuple[str, ...] = ONLINE_METRIC_KEYS
 
 #: Fields of the scenario as run that every results table has (unless varied).
 DESCRIPTOR_FIELDS: tuple[str, ...] = (
