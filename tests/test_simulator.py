@@ -288,3 +288,28 @@ def test_online_metric_keys_name_every_online_metric() -> None:
     r = simulate(paper_scenario("proposed"), duration=3.0, record_every=0)
     for window in ("full", "steady"):
         assert tuple(r.online_metrics[window]) == ONLINE_METRIC_KEYS, window
+
+
+def test_sensor_noise_is_seeded_and_reaches_only_the_measurement() -> None:
+    base = paper_scenario("proposed").with_updates({"simulation.duration": 0.5})
+    noisy = base.with_updates({"sensors.z_s": 1e-4, "sensors.seed": 3})
+    a, b = simulate(noisy), simulate(noisy)
+    c = simulate(noisy.with_updates({"sensors.seed": 4}))
+    clean = simulate(base)
+    assert np.array_equal(a["u"], b["u"]) and np.array_equal(a["z_s"], b["z_s"])
+    assert not np.array_equal(a["u"], c["u"])
+    assert not np.array_equal(a["u"], clean["u"])
+    # the passive controller reads no measurement: noise cannot change its run
+    passive = paper_scenario("passive").with_updates({"simulation.duration": 0.5})
+    p_noisy = simulate(passive.with_updates({"sensors.z_s": 1e-3, "sensors.p_as": 100.0}))
+    assert np.array_equal(p_noisy["z_s"], simulate(passive)["z_s"])
+
+
+def test_valve_limit_clips_the_applied_voltage() -> None:
+    sc = paper_scenario("backstepping").with_updates(
+        {"simulation.duration": 0.5, "actuator.voltage_limit": 10.0}
+    )
+    r = simulate(sc)
+    assert np.max(np.abs(r["u"])) <= 10.0
+    assert np.max(np.abs(r["u"])) == pytest.approx(10.0)  # the limit is reached
+    assert np.array_equal(r["u"], np.clip(r["u_cmd"], -10.0, 10.0))
