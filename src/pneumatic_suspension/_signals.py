@@ -34,15 +34,6 @@ BUMP = 3
 STEP = 4
 TABLE = 5
 
-KIND_NAMES = {
-    ZERO: "zero",
-    CONSTANT: "constant",
-    SINE: "sine",
-    BUMP: "bump",
-    STEP: "step",
-    TABLE: "table",
-}
-
 
 class Signal(NamedTuple):
     """A compiled signal of time (see the module docstring for the kinds)."""

@@ -170,18 +170,17 @@ class ProposedClosedLoop:
         self._diag = np.zeros(_N_DIAG)
         self._w = np.zeros(max(self.n_weights, 1))
 
-    def __call__(self, t: float, z: FloatArray) -> FloatArray:
+    def _evaluate(
+        self, t: float, z: FloatArray, diag: FloatArray, w: FloatArray
+    ) -> tuple[FloatArray, int, float]:
+        """``(dz, status, u)`` of the compiled right-hand side at ``(t, z)``."""
         dz = np.empty(self.n_states)
-        status, _ = _proposed_rhs(
-            float(t),
-            np.ascontiguousarray(z, dtype=np.float64),
-            self.model,
-            self.params,
-            self.u_max,
-            dz,
-            self._diag,
-            self._w,
-        )
+        z = np.ascontiguousarray(z, dtype=np.float64)
+        status, u = _proposed_rhs(float(t), z, self.model, self.params, self.u_max, dz, diag, w)
+        return dz, status, u
+
+    def __call__(self, t: float, z: FloatArray) -> FloatArray:
+        dz, status, _ = self._evaluate(t, z, self._diag, self._w)
         if status != 0:
             raise ClosedLoopError(self._message(t, status))
         return dz
@@ -192,18 +191,8 @@ class ProposedClosedLoop:
 
     def voltage(self, t: float, z: FloatArray) -> tuple[float, dict[str, float]]:
         """The valve voltage (V) at ``(t, z)`` and the controller's diagnostics."""
-        dz = np.empty(self.n_states)
         diag = np.zeros(_N_DIAG)
-        _, u = _proposed_rhs(
-            float(t),
-            np.ascontiguousarray(z, dtype=np.float64),
-            self.model,
-            self.params,
-            self.u_max,
-            dz,
-            diag,
-            np.zeros(max(self.n_weights, 1)),
-        )
+        _, _, u = self._evaluate(t, z, diag, np.zeros(max(self.n_weights, 1)))
         return float(u), dict(zip(self.diagnostic_names, map(float, diag), strict=True))
 
     def ppf_margin(self, t: float, z: FloatArray) -> float:

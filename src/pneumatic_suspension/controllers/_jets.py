@@ -16,11 +16,6 @@ Jet = tuple[float, float, float]
 
 
 @njit(cache=True, inline="always")
-def jconst(c: float) -> Jet:
-    return c, 0.0, 0.0
-
-
-@njit(cache=True, inline="always")
 def jadd(a: Jet, b: Jet) -> Jet:
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 

@@ -161,53 +161,6 @@ def nominal_g(p: npt.NDArray[np.float64], x1: float, x3: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def _alpha1_jets(
-    t: float, x1: Jet, p: npt.NDArray[np.float64], diag: npt.NDArray[np.float64]
-) -> tuple[Jet, Jet, float, int]:
-    """alpha1 (eq. 33) and z1*zeta as jets; also writes the funnel diagnostics.
-
-    Returns ``(alpha1, z1_zeta, z1, status)``.
-    """
-    k1 = p[P_K1]
-    if p[P_USE_PPF] == 0.0:
-        diag[D_E1] = x1[0]
-        diag[D_RHO] = math.inf
-        diag[D_LOWER] = -math.inf
-        diag[D_UPPER] = math.inf
-        diag[D_MARGIN] = math.inf
-        diag[D_Z1] = x1[0]
-        return jscale(-k1, x1), x1, x1[0], 0
-    kl = p[P_KL]
-    ku = p[P_KU]
-    r = rho(t, p[P_RHO0], p[P_RHO_INF], p[P_PHI])
-    rd = rho_dot(t, p[P_RHO0], p[P_RHO_INF], p[P_PHI])
-    e1 = x1[0]
-    margin = min(ku * r[0] - e1, e1 + kl * r[0])
-    diag[D_E1] = e1
-    diag[D_RHO] = r[0]
-    diag[D_LOWER] = -kl * r[0]
-    diag[D_UPPER] = ku * r[0]
-    diag[D_MARGIN] = margin
-    mu = jdiv(x1, r)
-    status = 0
-    violated = 0.0
-    if margin <= 0.0:
-        if p[P_CONTINUE] == 0.0:
-            return mu, mu, math.nan, 1
-        violated = 1.0
-        # saturate just inside the funnel; the derivative along the bound is kept
-        eps = 1.0e-6 * (kl + ku)
-        mu = (min(max(mu[0], -kl + eps), ku - eps), mu[1], mu[2])
-        status = 0
-    diag[D_VIOLATED] = violated  # 1 at the samples where e1 is outside the funnel
-    z1, dz1 = transform(mu, kl, ku)
-    zeta = jdiv(dz1, r)  # eq. (28)
-    alpha1 = jsub(jmul(x1, jdiv(rd, r)), jscale(k1, jdiv(z1, zeta)))  # eq. (33)
-    diag[D_Z1] = z1[0]
-    return alpha1, jmul(z1, zeta), z1[0], status
-
-
-@njit(cache=True, inline="always")
 def virtual_control(
     t: float,
     x1: float,
@@ -216,14 +169,48 @@ def virtual_control(
     p: npt.NDArray[np.float64],
     diag: npt.NDArray[np.float64],
 ) -> tuple[Jet, Jet, int]:
-    """alpha1 of eq. (33) and z1*zeta, as jets along the path (x1, v, a).
+    """alpha1 of eq. (33) and z1*zeta, as jets along the path (x1, v, a); also writes
+    the funnel diagnostics.
 
     ``x1``: measured body displacement (m); ``v``: the body velocity the controller has
     (m/s) and ``a`` its time derivative (m/s^2). Returns ``(alpha1, z1_zeta, status)``;
     status 1 when e1 left the funnel in "stop" mode. ``z2 = v - alpha1[0]`` (eq. 29).
     """
-    alpha1, z1zeta, _, status = _alpha1_jets(t, (x1, v, a), p, diag)
-    return alpha1, z1zeta, status
+    x = (x1, v, a)
+    k1 = p[P_K1]
+    if p[P_USE_PPF] == 0.0:
+        diag[D_E1] = x1
+        diag[D_RHO] = math.inf
+        diag[D_LOWER] = -math.inf
+        diag[D_UPPER] = math.inf
+        diag[D_MARGIN] = math.inf
+        diag[D_Z1] = x1
+        return jscale(-k1, x), x, 0
+    kl = p[P_KL]
+    ku = p[P_KU]
+    r = rho(t, p[P_RHO0], p[P_RHO_INF], p[P_PHI])
+    rd = rho_dot(t, p[P_RHO0], p[P_RHO_INF], p[P_PHI])
+    margin = min(ku * r[0] - x1, x1 + kl * r[0])
+    diag[D_E1] = x1
+    diag[D_RHO] = r[0]
+    diag[D_LOWER] = -kl * r[0]
+    diag[D_UPPER] = ku * r[0]
+    diag[D_MARGIN] = margin
+    mu = jdiv(x, r)
+    violated = 0.0
+    if margin <= 0.0:
+        if p[P_CONTINUE] == 0.0:
+            return mu, mu, STATUS_PPF
+        violated = 1.0
+        # saturate just inside the funnel; the derivative along the bound is kept
+        eps = 1.0e-6 * (kl + ku)
+        mu = (min(max(mu[0], -kl + eps), ku - eps), mu[1], mu[2])
+    diag[D_VIOLATED] = violated  # 1 at the samples where e1 is outside the funnel
+    z1, dz1 = transform(mu, kl, ku)
+    zeta = jdiv(dz1, r)  # eq. (28)
+    alpha1 = jsub(jmul(x, jdiv(rd, r)), jscale(k1, jdiv(z1, zeta)))  # eq. (33)
+    diag[D_Z1] = z1[0]
+    return alpha1, jmul(z1, zeta), 0
 
 
 @njit(cache=True, inline="always")
