@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -422,6 +423,12 @@ def test_window_option_and_compare(
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert float(cells[-1]) == pytest.approx(100 * (prop - base) / abs(base), rel=1e-3)
     assert "baseline a (passive)" in out
+    # two folders of the same name and controller are both shown (by path)
+    twin = tmp_path / "x" / "a"
+    shutil.copytree(a, twin)
+    code, out, _ = run(capsys, "compare", a, b, twin, "--window", "0.1-0.3")
+    header = out.splitlines()[2]
+    assert code == 0 and "| a (passive) |" in header and f"| {twin} (passive) |" in header
 
 
 def test_window_and_compare_errors(

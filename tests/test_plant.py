@@ -55,9 +55,14 @@ def linear_quarter_car() -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
-def static_load(result: SimulationResult) -> np.ndarray:
+def static_load(result: SimulationResult) -> float:
+    """The contact force at the state 0 (N): the preload of the *mean* sprung mass.
+
+    The coordinates are measured from the mean mass's equilibrium, so the contact force
+    is ``static_load - F_t`` whatever the mass variation does.
+    """
     p = result.scenario.plant
-    return (result["m_s"] + p.unsprung_mass) * p.gravity
+    return (p.sprung_mass + p.unsprung_mass) * p.gravity
 
 
 def linear_tire_force(result: SimulationResult) -> np.ndarray:
@@ -82,7 +87,7 @@ def test_sine_steady_state_matches_transfer_function(frequency: float) -> None:
     r = simulate(sc, duration=12.0)
     assert r.completed
     assert np.all(r["p_as"] == 0.0), "the pressure left 0 with u = 0 and p(0) = 0"
-    assert np.max(r["F_t"]) < np.min(static_load(r)), "lift-off would make it nonlinear"
+    assert np.max(r["F_t"]) < static_load(r), "lift-off would make it nonlinear"
     np.testing.assert_array_equal(r["F_t"], linear_tire_force(r))
 
     a, b = linear_quarter_car()
@@ -113,7 +118,7 @@ def test_free_response_matches_matrix_exponential() -> None:
     )
     r = simulate(sc, duration=1.0, record_every=10)
     assert r.completed
-    assert np.max(r["F_t"]) < np.min(static_load(r))
+    assert np.max(r["F_t"]) < static_load(r)
     a, _ = linear_quarter_car()
     sim = np.column_stack([r[n] for n in STATE[:4]])
     exact = np.array([expm(a * t) @ x0 for t in r.t])
@@ -128,7 +133,7 @@ def test_free_response_matches_matrix_exponential() -> None:
 def test_rk4_convergence_order() -> None:
     sc = paper_scenario("passive")  # pressure, mass variation, d(t), p(t): all smooth
     ref = simulate(sc, duration=1.0, dt=2.5e-5)
-    assert np.max(ref["F_t"]) < np.min(static_load(ref)), "lift-off kink would spoil order"
+    assert np.max(ref["F_t"]) < static_load(ref), "lift-off kink would spoil order"
     scale = np.array([np.max(np.abs(ref[n])) for n in STATE])
     dts = (2e-3, 1e-3, 5e-4)
     errors = []
@@ -184,7 +189,10 @@ def test_recorded_accelerations_follow_equation_1(weight_change: bool) -> None:
     np.testing.assert_allclose(r["z_s_ddot"], a_s, rtol=0, atol=1e-12 * np.max(np.abs(a_s)))
     np.testing.assert_allclose(r["z_u_ddot"], a_u, rtol=0, atol=1e-12 * np.max(np.abs(a_u)))
     np.testing.assert_allclose(r["RSD"], deflection / p.rattle_space, rtol=1e-14, atol=0)
-    np.testing.assert_allclose(r["RTF"], r["F_t"] / static_load(r), rtol=1e-14, atol=0)
+    # RTF: dynamic load over the static load of the weight the tire carries (eq. 12)
+    dw = (m_s - p.sprung_mass) * p.gravity if weight_change else 0.0
+    rtf = (r["F_t"] + dw) / (static_load(r) + dw)
+    np.testing.assert_allclose(r["RTF"], rtf, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(r["x5"], f_air / m_s, rtol=1e-14, atol=1e-300)
 
 
@@ -231,21 +239,30 @@ def test_plant_rhs_is_equations_1_to_11() -> None:
 
 # -- 5. tire lift-off -------------------------------------------------------------------
 
-POTHOLE = {"type": "step", "height": -0.1, "start_time": 0.05, "rise_time": 0.02}
+# at t = 0.4 s the paper's sprung mass is 550 + 100 sin(0.4 pi) = 645 kg, far from its
+# mean: the contact force must still be measured against the mean mass's preload
+POTHOLE = {"type": "step", "height": -0.1, "start_time": 0.4, "rise_time": 0.02}
 
 
-def test_tire_liftoff_caps_the_dynamic_force_at_the_static_load() -> None:
-    sc = paper_scenario("passive").with_updates({"road": POTHOLE})
-    r = simulate(sc, duration=0.6)
+@pytest.mark.parametrize("weight_change", [False, True])
+def test_tire_liftoff_caps_the_dynamic_force_at_the_static_load(weight_change: bool) -> None:
+    sc = paper_scenario("passive").with_updates(
+        {"road": POTHOLE, "plant.load_weight_change": weight_change}
+    )
+    r = simulate(sc, duration=1.0)
     assert r.completed
     load = static_load(r)
     linear = linear_tire_force(r)
     lifted = linear > load  # the contact force load - F_lin would be negative
     assert 50 < np.count_nonzero(lifted) < r.t.size - 50, "need both contact and lift-off"
-    assert np.all(r["F_t"] <= load)
+    contact = load - r["F_t"]
+    assert np.min(contact) == 0.0, "the contact force is never negative and 0 in the air"
     # exactly the linear force while in contact, exactly the static load when lifted
     np.testing.assert_array_equal(r["F_t"][~lifted], linear[~lifted])
-    np.testing.assert_array_equal(r["F_t"][lifted], load[lifted])
+    np.testing.assert_array_equal(r["F_t"][lifted], load)
+    # the relative tire force reaches its limit 1 exactly at lift-off
+    np.testing.assert_allclose(r["RTF"][lifted], 1.0, rtol=0, atol=1e-14)
+    assert np.all(r["RTF"][~lifted] < 1.0)
 
 
 def test_without_liftoff_the_tire_force_is_linear() -> None:

@@ -124,6 +124,7 @@ def test_step_invalid() -> None:
 ISO_SPEED = 20.0
 ISO_DURATION = 300.0
 ISO_DT = 0.005  # dx = speed*dt/2 = 0.05 m: Nyquist 10 cycles/m
+ISO_LENGTH = 6000.0  # the road driven in ISO_DURATION: no repetition
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +132,7 @@ def iso_psd() -> tuple[np.ndarray, np.ndarray, ISO8608Road]:
     """Welch PSD over distance of a class-C road, averaged over 3 seeds."""
     dx = ISO_SPEED * ISO_DT / 2
     psds = []
-    road = ISO8608Road(road_class="C", speed=ISO_SPEED)
+    road = ISO8608Road(road_class="C", speed=ISO_SPEED, length=ISO_LENGTH)
     for seed in range(3):
         _, z, _ = road.model_copy(update={"seed": seed}).profile(ISO_DURATION, ISO_DT)
         f, p = welch(z, fs=1.0 / dx, nperseg=4096)
@@ -157,7 +158,7 @@ def test_iso_psd_slope(iso_psd: tuple[np.ndarray, np.ndarray, ISO8608Road]) -> N
 
 
 def test_iso_waviness_changes_slope() -> None:
-    road = ISO8608Road(road_class="C", speed=ISO_SPEED, waviness=3.0)
+    road = ISO8608Road(road_class="C", speed=ISO_SPEED, waviness=3.0, length=ISO_LENGTH)
     _, z, _ = road.profile(ISO_DURATION, ISO_DT)
     f, p = welch(z, fs=1.0 / (ISO_SPEED * ISO_DT / 2), nperseg=4096)
     band = (f >= 0.05) & (f <= 5.0)
@@ -166,7 +167,7 @@ def test_iso_waviness_changes_slope() -> None:
 
 
 def test_iso_band_limits() -> None:
-    road = ISO8608Road(road_class="C", speed=ISO_SPEED, n_min=0.2, n_max=2.0)
+    road = ISO8608Road(road_class="C", speed=ISO_SPEED, n_min=0.2, n_max=2.0, length=ISO_LENGTH)
     _, z, _ = road.profile(ISO_DURATION, ISO_DT)
     f, p = welch(z, fs=1.0 / (ISO_SPEED * ISO_DT / 2), nperseg=4096)
     inside = (f > 0.3) & (f < 1.5)
@@ -193,7 +194,9 @@ def test_iso_variance_and_class_ratio() -> None:
     for cls in "AB":
         v = []
         for seed in range(4):
-            road = ISO8608Road.model_validate({"road_class": cls, "speed": ISO_SPEED, "seed": seed})
+            road = ISO8608Road.model_validate(
+                {"road_class": cls, "speed": ISO_SPEED, "seed": seed, "length": ISO_LENGTH}
+            )
             _, z, _ = road.profile(ISO_DURATION, ISO_DT)
             v.append(np.var(z))
         var[cls] = float(np.mean(v))
@@ -214,14 +217,64 @@ def test_iso_velocity_is_derivative_of_height() -> None:
     t, z, zd = road.profile(20.0, dt)
     h = t[1] - t[0]
     assert h == pytest.approx(dt / 2)
-    # 4th-order central difference; its error at n_max is (2 pi n_max dx)^4/30 ~ 3e-4
+    # 4th-order central difference of the heights: its own error at n_max is
+    # (2 pi n_max h)^4/30 ~ 3e-4 of a component, plus the jumps of z'' at the Hermite knots
+    # (the profile is C1 between its 1/(8 n_max) grid points), ~ h^2 |z'' jump|
     fd = (-z[4:] + 8 * z[3:-1] - 8 * z[1:-3] + z[:-4]) / (12 * h)
     rms = np.sqrt(np.mean(zd**2))
-    assert np.max(np.abs(fd - zd[2:-2])) < 2e-3 * rms
+    assert np.max(np.abs(fd - zd[2:-2])) < 5e-3 * rms
+    assert np.sqrt(np.mean((fd - zd[2:-2]) ** 2)) < 1e-3 * rms
     # zd is a velocity (m/s), not a slope: var = speed^2 * integral of (2 pi n)^2 Gd(n) dn,
     # which for w = 2 is speed^2 (2 pi)^2 Gd0 n0^2 (n_max - n_min)
     var = speed**2 * (2 * np.pi) ** 2 * road.gd0 * road.n0**2 * (road.n_max - road.n_min)
     assert rms == pytest.approx(math.sqrt(var), rel=0.05)
+
+
+def test_iso_profile_is_the_harmonic_sum() -> None:
+    """Heights and slopes between the grid points against the sum of cosines itself."""
+    road = ISO8608Road(road_class="C", seed=4, length=300.0, lead_in=0.0)
+    h, _, dx = road.heights()
+    k = np.arange(h.size // 2 + 1)
+    n = k / road.length
+    sel = (k > 0) & (n >= road.n_min) & (n <= road.n_max) & (k < h.size / 2)
+    phases = np.random.default_rng(4).uniform(0.0, 2 * np.pi, size=int(sel.sum()))
+    amp = np.sqrt(2.0 * road.gd(n[sel]) / road.length)
+    x = np.random.default_rng(0).uniform(0.0, 2 * road.length, size=400)  # two periods
+    arg = 2 * np.pi * np.outer(x, n[sel]) + phases
+    exact_z = np.cos(arg) @ amp
+    exact_slope = -np.sin(arg) @ (amp * 2 * np.pi * n[sel])
+    z, slope = road.at_distance(x)
+    np.testing.assert_allclose(z, exact_z, rtol=0, atol=2e-4 * np.std(exact_z))
+    np.testing.assert_allclose(slope, exact_slope, rtol=0, atol=1e-2 * np.std(exact_slope))
+    assert dx <= 1.0 / (8 * road.n_max)
+
+
+def test_iso_seed_fixes_a_spatial_road() -> None:
+    """Same seed: the same heights at the same distance whatever speed, duration and dt."""
+    road = ISO8608Road(road_class="C", seed=11, speed=10.0)
+    t10, z10, zd10 = road.profile(8.0, 1e-3)  # x = 10 t
+    fast = road.model_copy(update={"speed": 20.0})
+    t20, z20, zd20 = fast.profile(2.0, 5e-4)  # x = 20 t: the same distances, a shorter run
+    m = t20.size
+    np.testing.assert_allclose(20.0 * t20, 10.0 * t10[:m], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(z20, z10[:m], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(zd20, 2.0 * zd10[:m], rtol=1e-9, atol=1e-15)
+    # a longer run drives the same road first
+    _, z_long, _ = road.profile(16.0, 1e-3)
+    np.testing.assert_array_equal(z_long[: z10.size - 1], z10[:-1])
+
+
+def test_iso_road_starts_flat_at_zero_and_repeats_after_its_length() -> None:
+    road = ISO8608Road(road_class="H", seed=3, speed=20.0, length=100.0)
+    z, slope = road.at_distance(np.array([0.0, road.lead_in, 37.0, 137.0, 237.0]))
+    assert z[0] == 0.0 and slope[0] == 0.0
+    np.testing.assert_allclose(z[2:], z[2], rtol=1e-12)  # periodic with period length
+    unfaded = road.model_copy(update={"lead_in": 0.0})
+    z0, _ = unfaded.at_distance(np.array([0.0, road.lead_in, 37.0]))
+    assert z0[0] != 0.0
+    np.testing.assert_allclose(z[1:3], z0[1:3], rtol=1e-12)  # faded in by lead_in only
+    with pytest.warns(UserWarning, match="repeats"):
+        road.profile(6.0, 1e-3)  # 120 m of a 100 m road
 
 
 def test_iso_build_matches_profile_and_grid() -> None:

@@ -16,7 +16,6 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 import pytest
-from pydantic import ValidationError
 
 from conftest import STATE, number_after, scenario
 from pneumatic_suspension import SimulationError, paper_scenario, simulate
@@ -272,14 +271,29 @@ def test_python_only_controller_falls_back_to_the_python_loop(skyhook: type[Skyh
 # -- the documented range of dt -----------------------------------------------------------
 
 
-def test_every_dt_the_scenario_accepts_can_run() -> None:
-    try:
-        sc = paper_scenario("passive").with_updates({"simulation.dt": 4e-3})
-    except (ValidationError, ScenarioError) as exc:  # refusing it up front is fine too
-        assert "dt" in str(exc)
-        return
-    r = simulate(sc, duration=0.2)
-    assert r.completed
+def test_the_largest_dt_the_scenario_accepts_runs_and_a_larger_one_is_refused() -> None:
+    with pytest.raises(ScenarioError, match=r"simulation\.dt = 0\.004.*0 < dt < 0\.0025"):
+        paper_scenario("passive").with_updates({"simulation.dt": 4e-3})
+    for controller in ("passive", "proposed"):
+        sc = paper_scenario(controller).with_updates({"simulation.dt": 2.49e-3})
+        r = simulate(sc, duration=0.5)
+        assert r.completed and np.all(np.isfinite(r["z_s"]))
+
+
+def test_zero_order_hold_holds_the_voltage_over_each_sample_period() -> None:
+    """sample_period = 10 dt: u changes only at the samples, and the controller sees the
+    plant at those samples (the run differs from sampling every step)."""
+    sc = paper_scenario("proposed")
+    held = simulate(sc, duration=0.2, dt=1e-4, sample_period=1e-3)
+    every = simulate(sc, duration=0.2, dt=1e-4)
+    u = held["u"]
+    k = np.arange(u.size)
+    changes = np.flatnonzero(np.diff(u) != 0.0) + 1
+    assert changes.size > 100
+    assert np.all(k[changes] % 10 == 0), "u may change only at a sample (every 10 steps)"
+    blocks = u[: (u.size - 1) // 10 * 10].reshape(-1, 10)
+    assert np.all(blocks == blocks[:, :1])
+    assert not np.allclose(u, every["u"])
 
 
 def test_online_metric_keys_name_every_online_metric() -> None:

@@ -19,7 +19,7 @@ from numba import njit, types
 from ._signals import zero_signal
 from .controllers._base import N_MEASUREMENTS, STEP_TYPE
 from .parameters import PlantParams
-from .plant import N_STATES, Exogenous, PlantModel, exogenous, forces, rhs
+from .plant import N_STATES, Exogenous, PlantModel, exogenous, forces, relative_tire_force, rhs
 
 # Recorded columns (the controller's diagnostics follow them).
 RECORD_COLUMNS = (
@@ -214,7 +214,7 @@ def _loop(
                 return NON_FINITE, k, n_rows
             u = min(max(u_cmd, u_min), u_max)
         rsd = (x[0] - x[2]) / p.rattle_space
-        rtf = f_t / ((m_s + p.unsprung_mass) * p.gravity)
+        rtf = relative_tire_force(f_t, exo[1], p)
         aw = sos_step(sos_paper, zi_p, a_s)
         awk = sos_step(sos_wk, zi_k, a_s)
         margin = diag[margin_index] if margin_index >= 0 else math.inf

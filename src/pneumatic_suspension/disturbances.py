@@ -46,6 +46,10 @@ class NoDisturbance(_Spec):
         _check_run(duration, dt)
         return zero_signal()
 
+    def lowest(self, duration: float, dt: float) -> float:
+        """The lowest value the signal takes over a run of ``duration`` s: 0."""
+        return 0.0
+
 
 class ConstantDisturbance(_Spec):
     """A constant ``value`` (unit of the disturbed quantity), derivative 0."""
@@ -59,6 +63,10 @@ class ConstantDisturbance(_Spec):
         """The constant signal (``duration``, ``dt`` in s are only validated)."""
         _check_run(duration, dt)
         return constant_signal(self.value)
+
+    def lowest(self, duration: float, dt: float) -> float:
+        """The lowest value the signal takes over a run of ``duration`` s: ``value``."""
+        return self.value
 
 
 class SineDisturbance(_Spec):
@@ -87,6 +95,10 @@ class SineDisturbance(_Spec):
         return sine_signal(
             self.amplitude, 2.0 * math.pi * self.frequency, self.phase, self.offset, 0.0
         )
+
+    def lowest(self, duration: float, dt: float) -> float:
+        """``offset - |amplitude|``, a bound the sine reaches within one period (s)."""
+        return self.offset - abs(self.amplitude)
 
 
 class SeriesDisturbance(_Spec):
@@ -144,6 +156,10 @@ class SeriesDisturbance(_Spec):
         """Spline-tabulated signal on ``t_i = i*dt/2`` (see the class docstring)."""
         t, v = self.load()
         return _spline_signal(t, v, duration, dt, 1.0)
+
+    def lowest(self, duration: float, dt: float) -> float:
+        """The lowest tabulated value over a run of ``duration`` s (spline overshoot included)."""
+        return float(np.min(self.build(duration, dt).table[:, 0]))
 
 
 Disturbance = Annotated[

@@ -222,6 +222,8 @@ def compute_metrics(
         raise ValueError(f"window must be a (start, end) pair of floats, got {window!r}") from exc
     if math.isnan(w0) or math.isnan(w1):
         raise ValueError(f"window must not contain NaN, got {window!r}")
+    if w0 > w1:
+        raise ValueError(f"window = {window!r}: its start must not be after its end (s)")
     band = float(settling_band)
     if not (band >= 0.0):
         raise ValueError(f"settling_band must be >= 0, got {settling_band!r}")

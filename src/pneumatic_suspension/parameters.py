@@ -8,7 +8,8 @@ Sign conventions: every displacement is positive up and measured from the static
 equilibrium (gravity is balanced by the static preload, as in the paper's eq. 1);
 suspension deflection is ``z_s - z_u``; the dynamic tire force
 ``F_t = k_t (z_u - z_r) + c_t (z_u_dot - z_r_dot)`` is positive when the tire is
-unloaded (eq. 2), so the physical contact force is ``(m_s + m_u) g - F_t``.
+unloaded (eq. 2), so the physical contact force is ``(m_s + m_u) g - F_t`` with the mean
+sprung mass ``m_s`` (``plant.static_tire_load``).
 """
 
 from __future__ import annotations
@@ -79,21 +80,47 @@ class QuarterCarParameters:
             vary in the inertia only.
     """
 
-    sprung_mass: float = Field(default=550.0, gt=0.0, le=1.0e5)
-    unsprung_mass: float = Field(default=60.0, gt=0.0, le=1.0e4)
-    spring_stiffness: float = Field(default=16000.0, ge=0.0, le=1.0e8)
-    damper_coefficient: float = Field(default=2300.0, ge=0.0, le=1.0e7)
-    tire_stiffness: float = Field(default=145000.0, gt=0.0, le=1.0e9)
-    tire_damping: float = Field(default=1100.0, ge=0.0, le=1.0e7)
-    rattle_space: float = Field(default=0.04, gt=0.0, le=10.0)
-    air_spring_height: float = Field(default=0.18, gt=0.0, le=10.0)
-    gas_constant: float = Field(default=287.5, gt=0.0, le=1.0e5)
-    effective_area: float = Field(default=0.0047, gt=0.0, le=10.0)
-    polytropic_index: float = Field(default=1.4, ge=1.0, le=2.0)
-    gas_temperature: float = Field(default=293.15, gt=0.0, le=2000.0)
-    valve_gain: float = Field(default=PAPER_VALVE_GAIN, gt=0.0, le=10.0)
-    bellow_stiffness: float = Field(default=0.0, ge=-1.0e7, le=1.0e8)
-    gravity: float = Field(default=9.81, gt=0.0, le=100.0)
+    sprung_mass: float = Field(
+        default=550.0, gt=0.0, le=1.0e5, description="mean sprung mass m_s (kg)"
+    )
+    unsprung_mass: float = Field(
+        default=60.0, gt=0.0, le=1.0e4, description="unsprung mass m_u (kg)"
+    )
+    spring_stiffness: float = Field(
+        default=16000.0, ge=0.0, le=1.0e8, description="mechanical spring k_s (N/m)"
+    )
+    damper_coefficient: float = Field(
+        default=2300.0, ge=0.0, le=1.0e7, description="passive damper c_a (N s/m)"
+    )
+    tire_stiffness: float = Field(
+        default=145000.0, gt=0.0, le=1.0e9, description="tire stiffness k_t (N/m)"
+    )
+    tire_damping: float = Field(
+        default=1100.0, ge=0.0, le=1.0e7, description="tire damping c_t (N s/m)"
+    )
+    rattle_space: float = Field(default=0.04, gt=0.0, le=10.0, description="rattle space z_R (m)")
+    air_spring_height: float = Field(
+        default=0.18, gt=0.0, le=10.0, description="bellow height at rest z_as0 (m)"
+    )
+    gas_constant: float = Field(
+        default=287.5, gt=0.0, le=1.0e5, description="gas constant R (J/(kg K))"
+    )
+    effective_area: float = Field(
+        default=0.0047, gt=0.0, le=10.0, description="effective area A_as (m^2)"
+    )
+    polytropic_index: float = Field(
+        default=1.4, ge=1.0, le=2.0, description="polytropic index kappa (-)"
+    )
+    gas_temperature: float = Field(
+        default=293.15, gt=0.0, le=2000.0, description="gas temperature T (K)"
+    )
+    valve_gain: float = Field(
+        default=PAPER_VALVE_GAIN, gt=0.0, le=10.0, description="valve gain sigma_pc q_as (kg/(s V))"
+    )
+    bellow_stiffness: float = Field(
+        default=0.0, ge=-1.0e7, le=1.0e8, description="bellow stiffness k_ap (N/m)"
+    )
+    gravity: float = Field(default=9.81, gt=0.0, le=100.0, description="gravity g (m/s^2)")
     tire_liftoff: bool = True
     load_weight_change: bool = False
 

@@ -67,6 +67,31 @@ def exogenous(t: float, model: PlantModel) -> Exogenous:
 
 
 @njit(cache=True, inline="always")
+def static_tire_load(p: PlantParams) -> float:
+    """``(m_s + m_u) g`` (N) with the *mean* sprung mass: the contact force at the state 0.
+
+    The coordinates are measured from the equilibrium of the mean mass, so the contact
+    force is ``static_tire_load - F_t`` whatever the mass variation does (it changes
+    the inertia, and with ``load_weight_change`` the weight, which moves the wheel and
+    so changes F_t itself).
+    """
+    return (p.sprung_mass + p.unsprung_mass) * p.gravity
+
+
+@njit(cache=True, inline="always")
+def relative_tire_force(f_tire: float, dm: float, p: PlantParams) -> float:
+    """RTF (eq. 12): the dynamic tire load over the static load of the current weight.
+
+    ``dm`` (kg) is the sprung-mass variation. The weight the tire carries statically is
+    ``(m_s + m_u) g``, plus ``dm g`` if ``load_weight_change`` is on; the dynamic load is
+    that static load minus the contact force ``static_tire_load - F_t``. So RTF = 1
+    exactly when the contact force is zero (lift-off), with or without the weight change.
+    """
+    dw = dm * p.gravity if p.load_weight_change != 0.0 else 0.0
+    return (f_tire + dw) / (static_tire_load(p) + dw)
+
+
+@njit(cache=True, inline="always")
 def forces(
     x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous
 ) -> tuple[float, float, float, float]:
@@ -81,7 +106,7 @@ def forces(
     # eq. (2): dynamic tire force, positive when the tire unloads
     f_tire = p.tire_stiffness * (x[2] - z_r) + p.tire_damping * (x[3] - z_r_dot)
     if p.tire_liftoff != 0.0:
-        static_load = (m_s + p.unsprung_mass) * p.gravity
+        static_load = static_tire_load(p)
         if f_tire > static_load:  # contact force (static_load - f_tire) never negative
             f_tire = static_load
     # eq. (1) with F_sp including k_ap (eq. 10) and F_a = A_as P_as (eq. 4)

@@ -47,6 +47,10 @@ SIGNAL_UNITS = {
 WINDOW_NAMES = ("full", "steady")
 
 
+#: The signals :meth:`SimulationResult.plot` shows by default.
+PLOT_SIGNALS = ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r")
+
+
 @dataclasses.dataclass
 class SimulationResult:
     """Named signals of one run (each a 1-D array over ``t``) and how it ended.
@@ -125,15 +129,17 @@ class SimulationResult:
 
     def plot(
         self,
-        signals: Sequence[str] = ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r"),
+        signals: Sequence[str] = PLOT_SIGNALS,
         *,
         fig: Figure | None = None,
     ) -> Figure:
-        """One panel per signal over time; returns the matplotlib Figure."""
-        import matplotlib
+        """One panel per signal over time; returns the matplotlib Figure.
 
+        Without ``fig`` a pyplot figure is made (``plt.show()`` shows it; the backend is
+        matplotlib's choice, left alone); pass a ``matplotlib.figure.Figure`` to draw into
+        it instead.
+        """
         if fig is None:
-            matplotlib.use("Agg", force=False)
             import matplotlib.pyplot as plt
 
             fig = plt.figure(figsize=(8, 1.9 * len(signals)), constrained_layout=True)

@@ -29,12 +29,14 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 from numpy.fft import irfft
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 from scipy.fft import next_fast_len
@@ -75,6 +77,7 @@ ISO8608_GD0: dict[str, float] = {
 
 # Largest table a tabulated signal may have (points); 2 columns of float64 -> 800 MB.
 _MAX_TABLE_POINTS = 50_000_000
+_MAX_ROAD_POINTS = 2**24  # spatial grid points of an ISO 8608 road
 _MIN_SERIES_POINTS = 4
 _TWO_PI = 2.0 * math.pi
 
@@ -390,6 +393,50 @@ class StepRoad(_Spec):
 # ---------------------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def _faded_hermite(
+    h: FloatArray, slope: FloatArray, dx: float, lead_in: float, x: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Periodic cubic Hermite interpolation of heights/slopes on ``j*dx``, faded in.
+
+    Returns ``(z, dz/dx)`` at the distances ``x`` (m), shape of ``x``: the Hermite
+    cubic through ``h[j], slope[j]`` and ``h[j+1], slope[j+1]`` (indices modulo
+    ``h.size``), times the fade-in ``w = 3s^2 - 2s^3``, ``s = min(x/lead_in, 1)``, and
+    the exact derivative of that product.
+    """
+    m = h.size
+    z = np.empty(x.size)
+    dz = np.empty(x.size)
+    for i in range(x.size):
+        pos = x[i] / dx
+        jf = math.floor(pos)
+        f = pos - jf
+        j0 = int(jf) % m
+        j1 = (j0 + 1) % m
+        f2 = f * f
+        f3 = f2 * f
+        v = (
+            (2.0 * f3 - 3.0 * f2 + 1.0) * h[j0]
+            + (f3 - 2.0 * f2 + f) * dx * slope[j0]
+            + (3.0 * f2 - 2.0 * f3) * h[j1]
+            + (f3 - f2) * dx * slope[j1]
+        )
+        d = (
+            (6.0 * f2 - 6.0 * f) * (h[j0] - h[j1]) / dx
+            + (3.0 * f2 - 4.0 * f + 1.0) * slope[j0]
+            + (3.0 * f2 - 2.0 * f) * slope[j1]
+        )
+        if lead_in > 0.0 and x[i] < lead_in:
+            sl = max(x[i], 0.0) / lead_in
+            w = sl * sl * (3.0 - 2.0 * sl)
+            dw = 6.0 * sl * (1.0 - sl) / lead_in
+            d = dw * v + w * d
+            v = w * v
+        z[i] = v
+        dz[i] = d
+    return z, dz
+
+
 class ISO8608Road(_Spec):
     """Random road of an ISO 8608 class driven at constant ``speed``.
 
@@ -397,30 +444,27 @@ class ISO8608Road(_Spec):
     ``Gd(n) = Gd(n0) * (n/n0)**(-waviness)`` (m^3), ``Gd(n0) = ISO8608_GD0[road_class]``
     (the class geometric mean), band-limited to ``n_min <= n <= n_max``.
 
-    Generation (harmonic superposition on an inverse-real-FFT grid): the road is tabulated
-    on ``t_i = i*dt/2`` (``N`` points), i.e. at distances ``x_i = speed*t_i`` with spacing
-    ``dx = speed*dt/2``. With the FFT length ``M = next_fast_len(N) >= N`` the spatial
-    frequencies are ``n_k = k/(M*dx)`` (spacing ``dn = 1/(M*dx)``), and
-    ``z(x_i) = sum_k A_k cos(2*pi*n_k*x_i + phi_k)`` over ``n_min <= n_k <= n_max`` with
-    deterministic amplitudes ``A_k = sqrt(2*Gd(n_k)*dn)`` and phases ``phi_k`` uniform on
-    ``[0, 2*pi)`` drawn (in increasing ``k``) from ``np.random.default_rng(seed)``. Heights
-    and velocities ``z_dot = speed * dz/dx`` (the spectrum times ``j*2*pi*n_k*speed``) are
-    computed with ``numpy.fft.irfft``, so both are exact sums of
-    cosines at the grid points and the velocity is the exact derivative of the height.
+    The road is a *spatial* profile fixed by its fields other than ``speed`` (class,
+    seed, band, ``length``, ``lead_in``): the same seed gives the same road whatever the
+    speed, the run length or the step, so a speed sweep drives one road at several
+    speeds. Generation (:meth:`heights`), harmonic superposition on an inverse-real-FFT
+    grid of the road's ``length`` L: ``h(x) = sum_k A_k cos(2*pi*n_k*x + phi_k)`` with
+    ``n_k = k/L`` in ``[n_min, n_max]``, deterministic amplitudes ``A_k = sqrt(2*Gd(n_k)/L)``
+    and phases ``phi_k`` uniform on ``[0, 2*pi)`` drawn (in increasing ``k``) from
+    ``np.random.default_rng(seed)``. Heights and slopes are computed with
+    ``numpy.fft.irfft`` on ``M = next_fast_len(8*n_max*L)`` points (spacing
+    ``dx = L/M <= 1/(8*n_max)``), both exact sums of cosines there; between the points the
+    profile is the cubic Hermite interpolant of those heights and slopes (relative error
+    about 1e-3 at ``n_max``, far less below). The profile is periodic: it repeats after
+    ``length`` m (a warning says so when a run drives further).
 
-    Notes:
-        * The same seed with the same ``duration``, ``dt`` and fields gives the same road
-          bit for bit; changing the run length or step changes the frequency grid and
-          therefore the road.
-        * The lowest represented spatial frequency is ``dn = 1/(speed*T_fft)`` with
-          ``T_fft = M*dt/2 >= duration``: for a short run the content below ``dn``
-          (long wavelengths) is absent, so the realised variance is below the integral of
-          ``Gd`` over ``[n_min, n_max]``.
-        * Frequencies above the grid's Nyquist frequency ``1/(2*dx) = 1/(speed*dt)``
-          cannot be represented and are absent as well (as is the Nyquist bin itself); the
-          effective upper limit is ``min(n_max, 1/(speed*dt))``.
-        * The road has zero mean and starts wherever the random phases put it (not
-          necessarily at ``z = 0`` at ``t = 0``).
+    ``lead_in`` (m): the profile is faded in by ``w(x) = 3s^2 - 2s^3``, ``s = x/lead_in``,
+    so the road starts at height 0 with slope 0 under the wheel at rest in its static
+    equilibrium (no step into the tire at ``t = 0``); ``lead_in = 0`` starts wherever the
+    phases put it.
+
+    Time signal: ``z_r(t) = w h`` at ``x = speed*t``, ``z_r_dot = speed * d(w h)/dx``, the
+    exact derivative of the tabulated height, tabulated on ``t_i = i*dt/2``.
     """
 
     type: Literal["iso8608"] = "iso8608"
@@ -443,6 +487,15 @@ class ISO8608Road(_Spec):
     n_max: float = Field(
         default=10.0, gt=0.0, le=100.0, description="highest generated spatial frequency (cycles/m)"
     )
+    length: float = Field(
+        default=2000.0,
+        gt=0.0,
+        le=1.0e5,
+        description="road length (m); the profile repeats after it",
+    )
+    lead_in: float = Field(
+        default=5.0, ge=0.0, le=1000.0, description="fade-in distance from height 0 (m)"
+    )
 
     @field_validator("n_max")
     @classmethod
@@ -451,6 +504,22 @@ class ISO8608Road(_Spec):
         if n_min is not None and not v > n_min:
             raise ValueError(f"n_max ({v} cycles/m) must be > n_min ({n_min} cycles/m)")
         return v
+
+    @model_validator(mode="after")
+    def _grid(self) -> ISO8608Road:
+        points = 8.0 * self.n_max * self.length
+        if points > _MAX_ROAD_POINTS:
+            raise ValueError(
+                f"length * n_max = {self.length * self.n_max:.4g} needs {points:.3g} grid "
+                f"points, more than {_MAX_ROAD_POINTS}; shorten length or lower n_max"
+            )
+        k_lo = max(1, math.ceil(self.n_min * self.length))
+        if k_lo > math.floor(self.n_max * self.length):
+            raise ValueError(
+                f"length = {self.length} m holds no spatial frequency k/length in [n_min, "
+                f"n_max] = [{self.n_min}, {self.n_max}] cycles/m; make the road longer"
+            )
+        return self
 
     @property
     def gd0(self) -> float:
@@ -467,39 +536,55 @@ class ISO8608Road(_Spec):
         n_arr = np.asarray(n, dtype=np.float64)
         return np.asarray(self.gd0 * (n_arr / self.n0) ** (-self.waviness), dtype=np.float64)
 
-    def profile(self, duration: float, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The tabulated road ``(t, z, z_dot)``: times (s), heights (m), velocities (m/s).
+    def heights(self) -> tuple[FloatArray, FloatArray, float]:
+        """The unfaded profile on its grid: ``(h, dh/dx, dx)``, shapes ``(M,)``, m, 1, m.
 
-        All three have shape ``(N,)``, ``N = ceil(duration/(dt/2)) + 2``, ``t_i = i*dt/2``
-        (the run plus one guard point).
+        ``h[j]`` is the height at ``x = j*dx`` (one period, ``M*dx = length``).
         """
-        t, h = _time_grid(duration, dt)
-        n_pts = t.size
-        m = int(next_fast_len(n_pts, real=True))
-        dx = self.speed * h
-        dn = 1.0 / (m * dx)
+        m = int(next_fast_len(math.ceil(8.0 * self.n_max * self.length), real=True))
+        dx = self.length / m
         k = np.arange(m // 2 + 1)
-        n = k * dn
+        n = k / self.length
         sel = (k > 0) & (n >= self.n_min) & (n <= self.n_max)
         if m % 2 == 0:
             sel[-1] = False  # the Nyquist bin cannot carry an arbitrary phase
         idx = np.flatnonzero(sel)
-        if idx.size == 0:
-            raise ValueError(
-                f"no spatial frequency of the generation grid (spacing {dn:.4g} cycles/m, "
-                f"Nyquist {0.5 / dx:.4g} cycles/m) lies in [n_min, n_max] = "
-                f"[{self.n_min}, {self.n_max}] cycles/m; use a longer run or a smaller dt"
-            )
         rng = np.random.default_rng(self.seed)
         phases = rng.uniform(0.0, _TWO_PI, size=idx.size)
-        amplitudes = np.sqrt(2.0 * self.gd(n[idx]) * dn)
+        amplitudes = np.sqrt(2.0 * self.gd(n[idx]) / self.length)
         spectrum = np.zeros(m // 2 + 1, dtype=np.complex128)
-        # irfft(X)[i] = (1/M) sum_k 2 Re(X_k e^{j 2 pi k i / M}) for 0 < k < M/2.
+        # irfft(X)[j] = (1/M) sum_k 2 Re(X_k e^{j 2 pi k j / M}) for 0 < k < M/2.
         spectrum[idx] = 0.5 * m * amplitudes * np.exp(1j * phases)
-        z = np.asarray(irfft(spectrum, m)[:n_pts], dtype=np.float64)
-        rate = 1j * _TWO_PI * n * self.speed
-        z_dot = np.asarray(irfft(spectrum * rate, m)[:n_pts], dtype=np.float64)
-        return t, z, z_dot
+        h = np.asarray(irfft(spectrum, m), dtype=np.float64)
+        slope = np.asarray(irfft(spectrum * (1j * _TWO_PI * n), m), dtype=np.float64)
+        return h, slope, dx
+
+    def at_distance(self, x: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Height (m) and slope dz/dx (1) of the faded-in road at distances ``x`` (m, >= 0).
+
+        ``x`` may have any shape; both results have its shape.
+        """
+        xa = np.asarray(x, dtype=np.float64)
+        h, slope, dx = self.heights()
+        z, dz = _faded_hermite(h, slope, dx, self.lead_in, np.ascontiguousarray(xa.ravel()))
+        return z.reshape(xa.shape), dz.reshape(xa.shape)
+
+    def profile(self, duration: float, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The tabulated road ``(t, z, z_dot)``: times (s), heights (m), velocities (m/s).
+
+        All three have shape ``(N,)``, ``N = ceil(duration/(dt/2)) + 2``, ``t_i = i*dt/2``
+        (the run plus one guard point); ``z`` at ``x = speed*t``.
+        """
+        t, _ = _time_grid(duration, dt)
+        distance = self.speed * duration
+        if distance > self.length:
+            warnings.warn(
+                f"the ISO 8608 road ({self.length:g} m long) repeats: this run drives "
+                f"{distance:.0f} m; raise road.length for a road that does not repeat",
+                stacklevel=2,
+            )
+        z, slope = self.at_distance(self.speed * t)
+        return t, z, self.speed * slope
 
     def build(self, duration: float, dt: float) -> Signal:
         """Tabulated road signal on ``t_i = i*dt/2`` (see :meth:`profile`)."""

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import math
 import tomllib
+import types
+import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import annotated_types
 import numpy as np
 import numpy.typing as npt
 import tomli_w
@@ -26,6 +29,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from pydantic.fields import FieldInfo
 
 from . import controllers as _controllers  # noqa: F401  (registers the built-ins)
 from .controllers._base import ControllerConfig, controller_from_dict
@@ -105,14 +109,14 @@ class Actuator(_Frozen):
 class Sensors(_Frozen):
     """Gaussian measurement noise (standard deviation per channel, SI) and its seed."""
 
-    z_s: float = Field(0.0, ge=0.0, le=1.0)
-    z_s_dot: float = Field(0.0, ge=0.0, le=10.0)
-    z_u: float = Field(0.0, ge=0.0, le=1.0)
-    z_u_dot: float = Field(0.0, ge=0.0, le=10.0)
-    p_as: float = Field(0.0, ge=0.0, le=1.0e6)
-    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0)
-    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0)
-    seed: int = Field(0, ge=0, le=2**63 - 1)
+    z_s: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_s (m)")
+    z_s_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_s_dot (m/s)")
+    z_u: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_u (m)")
+    z_u_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_u_dot (m/s)")
+    p_as: float = Field(0.0, ge=0.0, le=1.0e6, description="noise std of p_as (Pa)")
+    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_u_ddot (m/s^2)")
+    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_s_ddot (m/s^2)")
+    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of the sensor noise")
 
     def noise_std(self) -> npt.NDArray[np.float64]:
         return np.array(
@@ -183,6 +187,16 @@ class Scenario(_Frozen):
                 "initial_state: air-spring height z_as0 + z_s - z_u = "
                 f"{height:.4g} m must be > 0 (the volume of eq. 6 must be positive)"
             )
+        variation = self.disturbances.mass_variation
+        if variation.type != "zero":
+            lowest = variation.lowest(self.simulation.duration, self.simulation.dt)
+            if self.plant.sprung_mass + lowest <= 0.0:
+                raise ValueError(
+                    f"disturbances.mass_variation: the true sprung mass plant.sprung_mass + "
+                    f"variation reaches {self.plant.sprung_mass + lowest:.4g} kg during the run "
+                    f"(lowest variation {lowest:.4g} kg, plant.sprung_mass = "
+                    f"{self.plant.sprung_mass:.4g} kg); it must stay > 0 kg"
+                )
         return self
 
     # -- conversions ---------------------------------------------------------------
@@ -194,17 +208,18 @@ class Scenario(_Frozen):
         return tomli_w.dumps(self.to_dict())
 
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with top-level fields replaced (validated)."""
+        """A copy with top-level fields replaced (validated; :class:`ScenarioError`)."""
         data = self.model_dump()
         data.update(changes)
-        return Scenario.model_validate(data)
+        return load_scenario(data)
 
     def with_updates(self, updates: Mapping[str, Any]) -> Scenario:
-        """A copy with dotted fields set, e.g. ``{"plant.sprung_mass": 600}`` (validated)."""
+        """A copy with dotted fields set, e.g. ``{"plant.sprung_mass": 600}`` (validated;
+        a bad value raises :class:`ScenarioError` naming the field and its range)."""
         data = self.model_dump()
         for dotted, value in updates.items():
             set_dotted(data, dotted, value)
-        return Scenario.model_validate(data)
+        return load_scenario(data)
 
 
 def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
@@ -234,22 +249,134 @@ class ScenarioError(ValueError):
     """A scenario that cannot be read or does not validate (message is user-facing)."""
 
 
-def format_validation_error(err: ValidationError, source: str = "scenario") -> str:
-    """One line per problem: ``source: field.path = value: what is allowed``."""
+def _fields_of(cls: Any) -> dict[str, FieldInfo] | None:
+    """The pydantic fields of a model or pydantic dataclass (None for anything else)."""
+    if isinstance(cls, type) and issubclass(cls, BaseModel):
+        return dict(cls.model_fields)
+    fields = getattr(cls, "__pydantic_fields__", None)
+    return dict(fields) if isinstance(fields, dict) else None
+
+
+def _models_in(annotation: Any) -> list[Any]:
+    """The model classes an annotation admits (``A | B | None`` -> ``[A, B]``)."""
+    args = typing.get_args(annotation)
+    members = args if typing.get_origin(annotation) in (typing.Union, types.UnionType) else ()
+    candidates = members or (annotation,)
+    return [m for m in candidates if _fields_of(m) is not None]
+
+
+def _tag_of(cls: Any) -> Any:
+    fields = _fields_of(cls) or {}
+    tag = fields.get("type") or fields.get("name")
+    return tag.default if tag is not None else None
+
+
+def _locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, FieldInfo | None]:
+    """The dotted path of ``loc`` without union tags, and the field it ends on.
+
+    ``data`` (the validated input, if known) names the controller, whose config class
+    is chosen by ``controller.name`` rather than by a tag in the location.
+    """
+    shown: list[str] = []
+    cls: Any = root
+    info: FieldInfo | None = None
+    node = data
+    i = 0
+    while i < len(loc):
+        part = loc[i]
+        fields = _fields_of(cls) if cls is not None else None
+        if fields is None or not isinstance(part, str) or part not in fields:
+            shown.extend(str(p) for p in loc[i:])
+            return ".".join(shown), None
+        info = fields[part]
+        shown.append(part)
+        node = node.get(part) if isinstance(node, Mapping) else None
+        models = _models_in(info.annotation)
+        cls = None
+        if len(models) == 1 and models[0] is ControllerConfig:
+            name = node.get("name") if isinstance(node, Mapping) else node
+            cls = ControllerConfig.registry.get(name) if isinstance(name, str) else None
+        elif len(models) == 1:
+            cls = models[0]
+        elif models and i + 1 < len(loc):
+            tagged = [m for m in models if _tag_of(m) == loc[i + 1]]
+            if tagged:  # a discriminated union puts the tag into the location: skip it
+                cls = tagged[0]
+                i += 1
+        i += 1
+    return ".".join(shown), info
+
+
+_BOUNDS: tuple[tuple[type, str, str], ...] = (
+    (annotated_types.Gt, "gt", "<"),
+    (annotated_types.Ge, "ge", "<="),
+)
+_UPPER: tuple[tuple[type, str, str], ...] = (
+    (annotated_types.Lt, "lt", "<"),
+    (annotated_types.Le, "le", "<="),
+)
+
+
+def _valid_range(name: str, info: FieldInfo | None) -> str:
+    """``"0 < sprung_mass <= 1e+05"`` from a field's bounds ("" if it has none)."""
+    if info is None:
+        return ""
+    low = high = ""
+    for item in info.metadata:
+        for kind, attr, op in _BOUNDS:
+            if isinstance(item, kind):
+                low = f"{getattr(item, attr):.6g} {op} "
+        for kind, attr, op in _UPPER:
+            if isinstance(item, kind):
+                high = f" {op} {getattr(item, attr):.6g}"
+    if not (low or high):
+        return ""
+    return f"valid: {low}{name}{high}"
+
+
+def format_validation_error(
+    err: ValidationError,
+    source: str = "scenario",
+    *,
+    model: Any = None,
+    data: Any = None,
+) -> str:
+    """One line per problem: ``source: field.path = value: what is wrong; valid range``.
+
+    ``model`` is the class that was validated (default: :class:`Scenario` if the error
+    is one of its) and ``data`` the input; with them the line names the field by its
+    dotted path (union tags left out) and gives the field's valid range and description.
+    """
+    if model is None and err.title == "Scenario":
+        model = Scenario
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        path, info = (
+            _locate(model, tuple(e["loc"]), data)
+            if model is not None
+            else (".".join(str(p) for p in e["loc"]), None)
+        )
         value = e.get("input")
-        if isinstance(value, dict):
-            shown = "{...}"
-        else:
-            shown = repr(value)
-            if len(shown) > 60:
-                shown = shown[:57] + "..."
         msg = e["msg"]
-        if e["type"] in ("extra_forbidden", "unexpected_keyword_argument"):
+        kind = e["type"]
+        if kind in ("extra_forbidden", "unexpected_keyword_argument"):
             msg = "unknown field (check its spelling)"
-        lines.append(f"{source}: {loc} = {shown}: {msg}")
+        elif kind == "value_error" and msg.startswith("Value error, "):
+            msg = msg[len("Value error, ") :]
+        elif kind == "missing":
+            msg = "missing: this field is required"
+        extra = [x for x in (_valid_range(path.rsplit(".", 1)[-1], info),) if x]
+        if info is not None and info.description:
+            extra.append(info.description)
+        tail = f" ({'; '.join(extra)})" if extra else ""
+        if kind == "missing" or isinstance(value, Mapping):  # nothing useful to show
+            where = f"{path}: " if path else ""
+            lines.append(f"{source}: {where}{msg}{tail}")
+            continue
+        shown = repr(value)
+        if len(shown) > 60:
+            shown = shown[:57] + "..."
+        lines.append(f"{source}: {path or '(top level)'} = {shown}: {msg}{tail}")
     return "\n".join(lines)
 
 
@@ -288,7 +415,7 @@ def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(format_validation_error(exc, label)) from None
+        raise ScenarioError(format_validation_error(exc, label, data=data)) from None
 
 
 def paper_scenario(controller: str = "proposed", **overrides: Any) -> Scenario:

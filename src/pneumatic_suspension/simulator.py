@@ -8,6 +8,7 @@ loop of :mod:`._core`; this module validates, packs and unpacks.
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal
@@ -209,10 +210,33 @@ def simulate(
     if controller is not None:
         changes["controller"] = controller_from_dict(controller)
     if initial_state is not None:
+        initial_state = list(initial_state)
+        if len(initial_state) != len(STATE_NAMES):
+            raise ValueError(
+                f"initial_state: expected {len(STATE_NAMES)} values ({', '.join(STATE_NAMES)}),"
+                f" got {len(initial_state)}"
+            )
         changes["initial_state"] = dict(zip(STATE_NAMES, map(float, initial_state), strict=True))
     if changes:
         sc = load_scenario({**sc.model_dump(), **changes})
     return run_scenario(sc, on_error=on_error)
+
+
+def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:
+    """Refuse (ValueError) a recording larger than half of this machine's memory."""
+    need = 8.0 * n_signals * n_rows
+    try:
+        memory = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        memory = 16.0 * 2**30
+    if need > 0.5 * memory:
+        every = math.ceil(need / (0.1 * memory))
+        raise ValueError(
+            f"simulation: recording {n_signals} signals at {n_rows} time steps needs "
+            f"{need / 2**30:.1f} GiB, more than half of this machine's "
+            f"{memory / 2**30:.1f} GiB; record every n-th step (simulation.record_every = "
+            f"{every} or more) or metrics only (record_every = 0); {n_steps} RK4 steps"
+        )
 
 
 def run_scenario(
@@ -230,6 +254,7 @@ def run_scenario(
     every = sim.record_every if record else 0
     n_rec = n_steps // every + 1 if every > 0 else 0
     n_diag = len(ctrl.diagnostic_names)
+    _check_recording_fits(_core.N_RECORD + n_diag, n_rec, n_steps)
     rec = np.zeros((_core.N_RECORD + n_diag, n_rec))  # one row per signal
     x = np.ascontiguousarray(sc.initial_state.as_array())
     windows = metric_windows(sc)

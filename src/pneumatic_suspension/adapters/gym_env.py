@@ -15,8 +15,8 @@ imported by this module only.
       r = -z_s_ddot^2 - rsd_penalty * [|RSD| > 1] - rtf_penalty * [|RTF| > 1]
           - failure_penalty * [terminated]
 
-  ``RSD = (z_s - z_u)/z_R`` (rattle-space use, eq. 13), ``RTF = F_t/((m_s + m_u) g)``
-  (relative dynamic tire load); defaults 10, 10 and 1000.
+  ``RSD = (z_s - z_u)/z_R`` (rattle-space use, eq. 13), RTF the relative dynamic tire
+  load (eq. 12, ``plant.relative_tire_force``: 1 at lift-off); defaults 10, 10 and 1000.
 * **terminated** - the air-spring volume left its valid region (``z_as0 + z_s - z_u <=
   0``, eq. 6) or the state became non-finite (the last finite state is returned);
   **truncated** - ``max_time`` (s) reached.
@@ -43,7 +43,7 @@ from numba import njit
 
 from .._core import rk4_step
 from ..controllers._base import N_MEASUREMENTS
-from ..plant import N_STATES, PlantModel, exogenous, forces
+from ..plant import N_STATES, PlantModel, exogenous, forces, relative_tire_force
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import build_model
@@ -111,7 +111,7 @@ def _advance(
     y[5] = a_u
     y[6] = a_s
     rsd = (x[0] - x[2]) / p.rattle_space
-    rtf = f_t / ((exo[0] + p.unsprung_mass) * p.gravity)
+    rtf = relative_tire_force(f_t, exo[1], p)
     return status, done, rsd, rtf
 
 

@@ -13,6 +13,28 @@ NaN and inf as ``null``, written atomically).
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from ..result import jsonable, write_json
 
-__all__ = ["jsonable", "write_json"]
+__all__ = ["check_output_folder", "jsonable", "write_json"]
+
+
+def check_output_folder(out: Path, option: str = "--out") -> None:
+    """Refuse (ValueError) an output folder that cannot be created or written, before
+    any work: ``out`` is a file, or its nearest existing ancestor is not a writable
+    directory."""
+    if out.exists():
+        if not out.is_dir():
+            raise ValueError(f"{option} {out}: exists and is not a directory")
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise ValueError(f"{option} {out}: the folder is not writable")
+        return
+    parent = out.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{option} {out}: cannot create it, {parent} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {out}: cannot create it, {parent} is not writable")

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import check_output_folder
+
 __all__ = ["positive_float", "register"]
 
 
@@ -62,8 +64,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print("error: reproduce is not available in this version", file=sys.stderr)
         return 1
     out: Path = args.out
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a directory")
+    check_output_folder(out)
     reproduce(out, duration=args.duration, dt=args.dt)
     table = out / "metrics.md"
     if table.is_file():

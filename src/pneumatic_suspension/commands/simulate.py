@@ -13,10 +13,10 @@ import numpy as np
 from .._core import RECORD_COLUMNS
 from ..controllers import controller_names
 from ..controllers._base import ControllerConfig
-from ..result import SIGNAL_UNITS, SimulationResult, atomic_write
+from ..result import PLOT_SIGNALS, SIGNAL_UNITS, SimulationResult, atomic_write
 from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, build_model, compile_controller, simulate
-from . import write_json
+from . import check_output_folder, write_json
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -119,8 +119,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for t0, t1 in args.window:
         if not (0.0 <= t0 < t1):
             raise ValueError(f"--window {t0:g} {t1:g}: need 0 <= T0 < T1 (s)")
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a directory")
+    check_output_folder(out)
     scenario = load_scenario(args.scenario)
     # Validates the overrides and the initial state before anything is written.
     result = simulate(
@@ -211,33 +210,26 @@ def write_outputs(
 
 
 def _save_figure(fig: Figure, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    try:
-        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
-    finally:
-        plt.close(fig)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
     return path
 
 
 def write_plots(result: SimulationResult, out: Path) -> list[Path]:
     """``response.png`` and, if the controller recorded internals, ``controller.png``."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    written = [_save_figure(result.plot(), out / "response.png")]
-    fig = controller_figure(result)
-    if fig is not None:
-        written.append(_save_figure(fig, out / "controller.png"))
+    # Figure objects, not pyplot: nothing global, no backend switch for a Python caller
+    response = Figure(figsize=(8, 1.9 * len(PLOT_SIGNALS)), layout="constrained")
+    written = [_save_figure(result.plot(fig=response), out / "response.png")]
+    internals = controller_figure(result)
+    if internals is not None:
+        written.append(_save_figure(internals, out / "controller.png"))
     return written
 
 
 def controller_figure(result: SimulationResult) -> Figure | None:
     """The controller's internals over time, or ``None`` if it recorded none."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     sig = result.signals
     diagnostics = [n for n in sig if n not in RECORD_COLUMNS]
@@ -249,7 +241,7 @@ def controller_figure(result: SimulationResult) -> Figure | None:
             panels.append((title, [ln for ln in known if ln[0] in sig]))
     if not panels:  # a user's controller: its first diagnostics, one panel each
         panels = [(n, [(n, n, "-")]) for n in diagnostics[:6]]
-    fig = plt.figure(figsize=(8, 1.9 * len(panels)), constrained_layout=True)
+    fig = Figure(figsize=(8, 1.9 * len(panels)), layout="constrained")
     axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (title, lines) in zip(axes, panels, strict=True):
         for name, label, style in lines:
@@ -345,6 +337,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             have = ", ".join(sorted(doc.get("metrics") or {})) or "none"
             raise ValueError(f"{path}: no metrics for window {args.window!r} (has: {have})")
         label = f"{run.name} ({doc.get('controller', '?')})"
+        if label in docs:  # two folders of the same name and controller: use the path
+            label = f"{run} ({doc.get('controller', '?')})"
         labels[run] = label
         docs[label] = {k: v for k, v in metrics.items() if isinstance(v, int | float)}
     if args.baseline is not None:

@@ -28,6 +28,7 @@ from ..experiments.sweep import (
     run_tune,
     summarize_sweep,
 )
+from . import check_output_folder
 
 __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 
@@ -156,6 +157,7 @@ def _report(df: Any, out: Path) -> None:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``sweep``: run a sweep file."""
     spec = load_sweep(args.sweep_file)
+    check_output_folder(args.out)
     df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     _report(df, args.out)
     return 0
@@ -201,6 +203,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                 f"{steady_start:g} s: summarising the 'full' window",
                 file=sys.stderr,
             )
+    check_output_folder(args.out)
     df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     _report(df, args.out)
     written = plot_sweep(args.out, window=window)
@@ -212,6 +215,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """``tune``: gain tuning with differential evolution."""
+    check_output_folder(args.out)
     report = run_tune(args.tune_file, args.out, workers=args.workers, scheduler=args.scheduler)
     best = ", ".join(f"{k} = {v:.6g}" for k, v in report["best_parameters"].items())
     met = "met" if report["constraints_met"] else "NOT met"

@@ -29,10 +29,9 @@ ZOOM_START = 0.5  # s: lower panels show t >= 0.5 s, past the first transient
 
 def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Path]:
     """Write the eleven PNGs into ``out``; returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # Figure objects, not pyplot: no global state and no backend switch in the caller's
+    # session (the PNGs are drawn by the Agg canvas Figure.savefig attaches).
+    from matplotlib.figure import Figure
 
     from .paper import COLOURS, LABELS, PAPER_PPF, _funnel
 
@@ -41,7 +40,6 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
     def save(fig: Any, stem: str) -> None:
         path = out / f"{stem}.png"
         atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
-        plt.close(fig)
         paths.append(path)
 
     def compare(
@@ -52,7 +50,8 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
         names: tuple[str, ...] = tuple(results),
         extra: Callable[[Any, bool], None] | None = None,
     ) -> None:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), constrained_layout=True)
+        fig = Figure(figsize=(8, 6), layout="constrained")
+        axes = fig.subplots(2, 1)
         for ax, zoom in zip(axes, (False, True), strict=True):
             for name in names:
                 r = results[name]
@@ -101,7 +100,8 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
     compare("fig08_control_signal", titles["fig08_control_signal"], "u", "u [V]", ppf_names)
 
     r0 = next(iter(results.values()))
-    fig, ax = plt.subplots(figsize=(8, 3), constrained_layout=True)
+    fig = Figure(figsize=(8, 3), layout="constrained")
+    ax = fig.subplots()
     ax.plot(r0.t, r0["z_r"], color="k", lw=1.0)
     ax.set(title=titles["fig09_road_profile"], xlabel="t [s]", ylabel="z_r [m]")
     ax.grid(True, alpha=0.3)
@@ -113,7 +113,8 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
         ("fig11_estimation_x2", "z_s_dot", "xhat2", "x2 [m/s]"),
         ("fig12_estimation_x5", "x5", "xhat5", "x5 [m/s^2]"),
     ):
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), constrained_layout=True, sharex=True)
+        fig = Figure(figsize=(8, 6), layout="constrained")
+        axes = fig.subplots(2, 1, sharex=True)
         for name in est:
             r = results[name]
             axes[0].plot(
@@ -139,7 +140,8 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
             ax.legend(fontsize=8)
         save(fig, stem)
 
-    fig, ax = plt.subplots(figsize=(8, 3), constrained_layout=True)
+    fig = Figure(figsize=(8, 3), layout="constrained")
+    ax = fig.subplots()
     if "proposed" in results and "W_norm" in results["proposed"].signals:
         r = results["proposed"]
         ax.plot(r.t, r["W_norm"], color=COLOURS["proposed"], lw=1.0)

@@ -545,7 +545,7 @@ def sweep_from_dict(data: Mapping[str, Any], *, root: Path | None = None,
     try:
         spec = SweepSpec.model_validate(dict(data))
     except ValidationError as exc:
-        raise SweepError(format_validation_error(exc, label)) from None
+        raise SweepError(format_validation_error(exc, label, model=SweepSpec, data=data)) from None
     return spec.with_root(root)
 
 
@@ -795,7 +795,7 @@ def expand_sweep(
                 n_invalid += 1
                 if len(errors) < _MAX_REPORTED:
                     where = f"scenario {sid} (#{index}: {_describe(values)})"
-                    errors.append(format_validation_error(exc, where))
+                    errors.append(format_validation_error(exc, where, data=data))
                 index += 1
                 continue
             full = sc.to_dict()
@@ -1520,7 +1520,7 @@ def load_tune(source: str | Path | Mapping[str, Any], *, root: Path | None = Non
     try:
         spec = TuneSpec.model_validate(data)
     except ValidationError as exc:
-        raise SweepError(format_validation_error(exc, label)) from None
+        raise SweepError(format_validation_error(exc, label, model=TuneSpec, data=data)) from None
     out = spec.model_copy(update={"sweep": spec.sweep.with_root(root)})
     return out
 
