@@ -70,18 +70,20 @@ def test_series_from_arrays() -> None:
     dt = 2e-3
     sig = series.build(4.0, dt)
     assert sig.kind == TABLE and sig.t0 == 0.0 and sig.dt == dt / 2
-    grid = np.arange(sig.table.shape[0]) * dt / 2
-    assert grid[-2] >= 4.0
+    # the table ends one point past the data, not at the end of the 4 s run
+    assert sig.table.shape[0] == round(3.0 / (dt / 2)) + 2
+    grid = np.arange(round(4.0 / (dt / 2)) + 1) * dt / 2  # every RK4 stage time of the run
+    value, rate = evaluate(sig, grid)
     inside = grid <= 3.0
     np.testing.assert_allclose(
-        sig.table[inside, 0], 50.0 * np.cos(np.pi * grid[inside]), rtol=0, atol=1e-5
+        value[inside], 50.0 * np.cos(np.pi * grid[inside]), rtol=0, atol=1e-5
     )
     np.testing.assert_allclose(
-        sig.table[inside, 1], -50.0 * np.pi * np.sin(np.pi * grid[inside]), rtol=0, atol=1e-3
+        rate[inside], -50.0 * np.pi * np.sin(np.pi * grid[inside]), rtol=0, atol=1e-3
     )
     # held after the end: value at t = 3 (cos(3 pi) = -1), derivative 0
-    np.testing.assert_allclose(sig.table[~inside, 0], -50.0, atol=1e-9)
-    np.testing.assert_array_equal(sig.table[~inside, 1], 0.0)
+    np.testing.assert_allclose(value[~inside], -50.0, atol=1e-9)
+    np.testing.assert_array_equal(rate[grid > 3.0 + dt], 0.0)
 
 
 def test_series_linear_data_exact() -> None:

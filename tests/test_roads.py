@@ -11,7 +11,7 @@ import pytest
 from pydantic import BaseModel, TypeAdapter, ValidationError
 from scipy.signal import welch
 
-from pneumatic_suspension._signals import TABLE, evaluate
+from pneumatic_suspension._signals import SPATIAL, evaluate
 from pneumatic_suspension.roads import (
     ISO8608_GD0,
     BumpRoad,
@@ -277,7 +277,7 @@ def test_iso_road_starts_flat_at_zero_and_repeats_after_its_length() -> None:
         road.profile(6.0, 1e-3)  # 120 m of a 100 m road
 
 
-def test_iso_build_matches_profile_and_grid() -> None:
+def test_iso_build_is_a_spatial_signal_and_profile_samples_it() -> None:
     road = ISO8608Road(road_class="B", speed=15.0, seed=1)
     duration, dt = 2.0003, 1e-3
     t, z, zd = road.profile(duration, dt)
@@ -286,18 +286,20 @@ def test_iso_build_matches_profile_and_grid() -> None:
     assert t[last] >= duration > t[last - 1]
     np.testing.assert_array_equal(t, np.arange(t.size) * (dt / 2))
     sig = road.build(duration, dt)
-    assert sig.kind == TABLE
-    assert sig.t0 == 0.0 and sig.dt == dt / 2
-    np.testing.assert_array_equal(sig.table[:, 0], z)
-    np.testing.assert_array_equal(sig.table[:, 1], zd)
-    # evaluated at RK4 stage times the table values come back
-    idx = np.array([0, 1, 2, 777, last])
-    ze, zde = evaluate(sig, idx * (dt / 2))
-    np.testing.assert_allclose(ze, z[idx], rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(zde, zd[idx], rtol=1e-9, atol=1e-10)
-    # the final RK4 stage at t = duration (here a bit before the last point) is interior
-    ze, zde = evaluate(sig, np.array([duration]))
-    assert zde[0] != 0.0
+    assert sig.kind == SPATIAL and sig.p[0] == 15.0
+    h, slope, dx = road.heights()
+    np.testing.assert_array_equal(sig.table[:, 0], h)  # the road, whatever the run length
+    np.testing.assert_array_equal(sig.table[:, 1], slope)
+    with pytest.warns(UserWarning, match="repeats"):  # 3000 m of a 2000 m road
+        assert road.build(100 * duration, dt).table.shape == sig.table.shape
+    ze, zde = evaluate(sig, t)
+    np.testing.assert_array_equal(ze, z)
+    np.testing.assert_array_equal(zde, zd)
+    # on the road's own grid points (past the lead-in) the heights are the table's
+    j = np.array([400, 401, 5000])
+    ze, zde = evaluate(sig, j * dx / 15.0)
+    np.testing.assert_allclose(ze, h[j], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(zde, 15.0 * slope[j], rtol=1e-6, atol=1e-12)
 
 
 def test_iso_seed_reproducibility() -> None:
@@ -362,18 +364,18 @@ def test_profile_time_axis(sine_csv: Path) -> None:
     road = ProfileRoad(path=sine_csv)
     dt = 1e-3
     sig = road.build(2.5, dt)
-    tab = sig.table
-    t = np.arange(tab.shape[0]) * dt / 2
-    assert sig.dt == dt / 2 and t[-1] >= 2.5
+    assert sig.dt == dt / 2
+    assert sig.table.shape[0] == round(2.0 / (dt / 2)) + 2  # one point past the data
+    t = np.arange(round(2.5 / (dt / 2)) + 1) * dt / 2  # every RK4 stage time of the run
+    z, z_dot = evaluate(sig, t)
     inside = t <= 2.0
-    np.testing.assert_allclose(tab[inside, 0], 0.01 * np.sin(2 * np.pi * t[inside]), atol=1e-7)
+    np.testing.assert_allclose(z[inside], 0.01 * np.sin(2 * np.pi * t[inside]), atol=1e-7)
     np.testing.assert_allclose(
-        tab[inside, 1], 0.01 * 2 * np.pi * np.cos(2 * np.pi * t[inside]), atol=1e-5
+        z_dot[inside], 0.01 * 2 * np.pi * np.cos(2 * np.pi * t[inside]), atol=1e-5
     )
     # after the measured range: end height held, zero velocity
-    after = t > 2.0
-    np.testing.assert_allclose(tab[after, 0], 0.01 * np.sin(4 * np.pi), atol=1e-15)
-    np.testing.assert_array_equal(tab[after, 1], 0.0)
+    np.testing.assert_allclose(z[t > 2.0], 0.01 * np.sin(4 * np.pi), atol=1e-15)
+    np.testing.assert_array_equal(z_dot[t > 2.0 + dt], 0.0)
 
 
 def test_profile_hold_before_start(tmp_path: Path) -> None:

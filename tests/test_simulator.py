@@ -327,3 +327,26 @@ def test_valve_limit_clips_the_applied_voltage() -> None:
     assert np.max(np.abs(r["u"])) <= 10.0
     assert np.max(np.abs(r["u"])) == pytest.approx(10.0)  # the limit is reached
     assert np.array_equal(r["u"], np.clip(r["u_cmd"], -10.0, 10.0))
+
+
+def test_a_metrics_only_run_takes_the_same_memory_for_any_duration() -> None:
+    """record=False on an ISO 8608 road: no array grows with the run's length (the road
+    is a spatial profile, the metrics are accumulated online)."""
+    import tracemalloc
+
+    from pneumatic_suspension.simulator import run_scenario
+
+    base = paper_scenario("proposed").with_updates(
+        {"road": {"type": "iso8608", "road_class": "A", "speed": 10.0},
+         "controller.ppf.rho_inf": 0.05}
+    )  # fmt: skip
+    peaks = []
+    for duration in (1.0, 40.0):
+        sc = base.with_updates({"simulation.duration": duration})
+        run_scenario(sc, record=False)  # warm (compiled, caches filled)
+        tracemalloc.start()
+        run_scenario(sc, record=False)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    # 40x the steps; a table on the run's time grid would add 40 s / 5e-5 s * 16 B = 12.8 MB
+    assert peaks[1] - peaks[0] < 200_000, peaks

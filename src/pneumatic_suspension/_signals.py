@@ -16,6 +16,13 @@ Kinds (``Signal.kind``) and their parameter vector ``p``:
 ``TABLE``     uniform table ``table[:, 0]`` values and ``table[:, 1]`` derivatives at
               ``t0 + i*dt``; linear interpolation of each column; the end values are held
               (derivative 0) outside the table.
+``SPATIAL``   a periodic profile over distance driven at constant speed:
+              ``p = [speed (m/s), dx (m), lead_in (m)]``, ``table[:, 0]`` heights and
+              ``table[:, 1]`` slopes at ``x_j = j*dx`` (one period, ``M*dx``); at
+              ``x = speed*t`` the cubic Hermite interpolant of heights and slopes, faded in
+              by ``3s^2 - 2s^3`` (``s = x/lead_in``) over the first ``lead_in`` m; the time
+              derivative is ``speed`` times the exact x-derivative. Its size is the road's,
+              not the run's.
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ SINE = 2
 BUMP = 3
 STEP = 4
 TABLE = 5
+SPATIAL = 6
 
 
 class Signal(NamedTuple):
@@ -99,6 +107,50 @@ def table_signal(values: npt.ArrayLike, derivatives: npt.ArrayLike, t0: float, d
     return Signal(TABLE, _NO_PARAMS, table, float(t0), float(dt))
 
 
+def spatial_signal(
+    heights: npt.ArrayLike, slopes: npt.ArrayLike, dx: float, speed: float, lead_in: float
+) -> Signal:
+    """A periodic spatial profile (heights in m, slopes dz/dx) on ``j*dx`` driven at
+    ``speed`` m/s, faded in over ``lead_in`` m (see the module docstring)."""
+    h = np.asarray(heights, dtype=np.float64)
+    d = np.asarray(slopes, dtype=np.float64)
+    if h.ndim != 1 or h.shape != d.shape or h.size < 2:
+        raise ValueError("spatial signal needs two 1-D arrays of equal length >= 2")
+    if not (dx > 0.0 and speed > 0.0 and lead_in >= 0.0):
+        raise ValueError(
+            f"spatial signal: need dx > 0, speed > 0, lead_in >= 0 ({dx}, {speed}, {lead_in})"
+        )
+    table = np.ascontiguousarray(np.stack([h, d], axis=1))
+    return Signal(SPATIAL, _params(speed, dx, lead_in), table, 0.0, float(dx))
+
+
+@njit(cache=True, inline="always")
+def _spatial_eval(
+    table: npt.NDArray[np.float64], dx: float, lead_in: float, x: float
+) -> tuple[float, float]:
+    """Height and x-slope of the faded periodic Hermite profile at distance x >= 0 (m)."""
+    m = table.shape[0]
+    pos = x / dx
+    jf = math.floor(pos)
+    f = pos - jf
+    j0 = int(jf) % m
+    j1 = (j0 + 1) % m
+    h0, s0 = table[j0, 0], table[j0, 1]
+    h1, s1 = table[j1, 0], table[j1, 1]
+    f2 = f * f
+    f3 = f2 * f
+    v = (2.0 * f3 - 3.0 * f2 + 1.0) * h0 + (f3 - 2.0 * f2 + f) * dx * s0
+    v += (3.0 * f2 - 2.0 * f3) * h1 + (f3 - f2) * dx * s1
+    d = (6.0 * f2 - 6.0 * f) * (h0 - h1) / dx
+    d += (3.0 * f2 - 4.0 * f + 1.0) * s0 + (3.0 * f2 - 2.0 * f) * s1
+    if x < lead_in:
+        sl = x / lead_in
+        w = sl * sl * (3.0 - 2.0 * sl)
+        d = 6.0 * sl * (1.0 - sl) / lead_in * v + w * d
+        v = w * v
+    return v, d
+
+
 @njit(cache=True, inline="always")
 def signal_eval(s: Signal, t: float) -> tuple[float, float]:
     """Value and time derivative of signal ``s`` at time ``t`` (s)."""
@@ -127,6 +179,10 @@ def signal_eval(s: Signal, t: float) -> tuple[float, float]:
             return p[0], 0.0
         w = math.pi / p[2]
         return 0.5 * p[0] * (1.0 - math.cos(w * tau)), 0.5 * p[0] * w * math.sin(w * tau)
+    if kind == SPATIAL:
+        speed = p[0]
+        z, slope = _spatial_eval(s.table, p[1], p[2], speed * t if t > 0.0 else 0.0)
+        return z, speed * slope
     # TABLE
     table = s.table
     n = table.shape[0]

@@ -8,13 +8,14 @@ velocity is always the derivative of the height that is returned, never an indep
 approximation.
 
 Closed-form roads (:class:`SineRoad`, :class:`BumpRoad`, :class:`StepRoad`) are evaluated
-analytically by the compiled evaluator at any time. Tabulated roads
-(:class:`ISO8608Road`, :class:`ProfileRoad`) are sampled on the grid ``t_i = i*dt/2``,
-``i = 0 .. ceil(duration/(dt/2)) + 1`` (``N = ceil(duration/(dt/2)) + 2`` points: the
-run plus one guard point, see :func:`_time_grid`), i.e. exactly at the RK4 stage times
-``t_k``, ``t_k + dt/2``, ``t_k + dt``, so the simulator sees the tabulated values
-themselves, not interpolants. After the end of the table the last height is held with
-zero velocity.
+analytically by the compiled evaluator at any time. The ISO 8608 road
+(:class:`ISO8608Road`) is a spatial profile the compiled evaluator interpolates at
+``x = speed*t`` (memory: the road's length, not the run's). A measured profile
+(:class:`ProfileRoad`) is sampled on the grid ``t_i = i*dt/2`` (see :func:`_time_grid`),
+i.e. exactly at the RK4 stage times ``t_k``, ``t_k + dt/2``, ``t_k + dt``, so the
+simulator sees the tabulated values themselves, not interpolants, up to one point past
+the end of its data or of the run; after the end of the table the last height is held
+with zero velocity.
 
 :data:`Road` is the discriminated union to embed in a bigger scenario model::
 
@@ -36,7 +37,6 @@ from typing import Annotated, Literal
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 from numpy.fft import irfft
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 from scipy.fft import next_fast_len
@@ -45,7 +45,9 @@ from scipy.interpolate import CubicSpline
 from pneumatic_suspension._signals import (
     Signal,
     bump_signal,
+    evaluate,
     sine_signal,
+    spatial_signal,
     step_signal,
     table_signal,
 )
@@ -285,9 +287,15 @@ def _spline_signal(
     The spline argument at time ``t`` is ``s = scale*t`` (``scale = 1`` for a time axis,
     the speed in m/s for a distance axis); the tabulated value is ``spline(s)`` and the
     tabulated time derivative ``scale * spline'(s)``. Outside ``[axis[0], axis[-1]]`` the
-    end value is held with derivative 0.
+    end value is held with derivative 0; the table ends one point past the data (or the
+    run, whichever is first), the evaluator holding its last point beyond.
     """
     t, h = _time_grid(duration, dt)
+    # past the data the end value is held: the table need not outlast the data (its
+    # memory is the data's, not the run's); the evaluator holds its last point
+    data_end = axis[-1] / scale
+    if data_end < t[-1]:
+        t = t[: max(2, math.ceil(data_end / h) + 2)]
     spline = CubicSpline(axis, values, bc_type="not-a-knot", extrapolate=False)
     s = scale * t
     inside = (s >= axis[0]) & (s <= axis[-1])
@@ -393,50 +401,6 @@ class StepRoad(_Spec):
 # ---------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def _faded_hermite(
-    h: FloatArray, slope: FloatArray, dx: float, lead_in: float, x: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Periodic cubic Hermite interpolation of heights/slopes on ``j*dx``, faded in.
-
-    Returns ``(z, dz/dx)`` at the distances ``x`` (m), shape of ``x``: the Hermite
-    cubic through ``h[j], slope[j]`` and ``h[j+1], slope[j+1]`` (indices modulo
-    ``h.size``), times the fade-in ``w = 3s^2 - 2s^3``, ``s = min(x/lead_in, 1)``, and
-    the exact derivative of that product.
-    """
-    m = h.size
-    z = np.empty(x.size)
-    dz = np.empty(x.size)
-    for i in range(x.size):
-        pos = x[i] / dx
-        jf = math.floor(pos)
-        f = pos - jf
-        j0 = int(jf) % m
-        j1 = (j0 + 1) % m
-        f2 = f * f
-        f3 = f2 * f
-        v = (
-            (2.0 * f3 - 3.0 * f2 + 1.0) * h[j0]
-            + (f3 - 2.0 * f2 + f) * dx * slope[j0]
-            + (3.0 * f2 - 2.0 * f3) * h[j1]
-            + (f3 - f2) * dx * slope[j1]
-        )
-        d = (
-            (6.0 * f2 - 6.0 * f) * (h[j0] - h[j1]) / dx
-            + (3.0 * f2 - 4.0 * f + 1.0) * slope[j0]
-            + (3.0 * f2 - 2.0 * f) * slope[j1]
-        )
-        if lead_in > 0.0 and x[i] < lead_in:
-            sl = max(x[i], 0.0) / lead_in
-            w = sl * sl * (3.0 - 2.0 * sl)
-            dw = 6.0 * sl * (1.0 - sl) / lead_in
-            d = dw * v + w * d
-            v = w * v
-        z[i] = v
-        dz[i] = d
-    return z, dz
-
-
 class ISO8608Road(_Spec):
     """Random road of an ISO 8608 class driven at constant ``speed``.
 
@@ -463,8 +427,9 @@ class ISO8608Road(_Spec):
     equilibrium (no step into the tire at ``t = 0``); ``lead_in = 0`` starts wherever the
     phases put it.
 
-    Time signal: ``z_r(t) = w h`` at ``x = speed*t``, ``z_r_dot = speed * d(w h)/dx``, the
-    exact derivative of the tabulated height, tabulated on ``t_i = i*dt/2``.
+    Time signal (:meth:`build`, kind ``SPATIAL``): ``z_r(t) = w h`` at ``x = speed*t``,
+    ``z_r_dot = speed * d(w h)/dx``, the exact derivative of the height, evaluated by the
+    compiled simulator at every RK4 stage; its memory is the road's, not the run's.
     """
 
     type: Literal["iso8608"] = "iso8608"
@@ -562,20 +527,31 @@ class ISO8608Road(_Spec):
     def at_distance(self, x: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Height (m) and slope dz/dx (1) of the faded-in road at distances ``x`` (m, >= 0).
 
-        ``x`` may have any shape; both results have its shape.
+        ``x`` may have any shape; both results have its shape. The same compiled
+        evaluator as the simulator's (the road driven at 1 m/s).
         """
         xa = np.asarray(x, dtype=np.float64)
         h, slope, dx = self.heights()
-        z, dz = _faded_hermite(h, slope, dx, self.lead_in, np.ascontiguousarray(xa.ravel()))
+        z, dz = evaluate(spatial_signal(h, slope, dx, 1.0, self.lead_in), xa.ravel())
         return z.reshape(xa.shape), dz.reshape(xa.shape)
 
     def profile(self, duration: float, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The tabulated road ``(t, z, z_dot)``: times (s), heights (m), velocities (m/s).
+        """The road along a run ``(t, z, z_dot)``: times (s), heights (m), velocities (m/s).
 
         All three have shape ``(N,)``, ``N = ceil(duration/(dt/2)) + 2``, ``t_i = i*dt/2``
-        (the run plus one guard point); ``z`` at ``x = speed*t``.
+        (the RK4 stage times plus one guard point), evaluated from :meth:`build`.
         """
         t, _ = _time_grid(duration, dt)
+        z, z_dot = evaluate(self.build(duration, dt), t)
+        return t, z, z_dot
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """The compiled road: the spatial profile driven at ``speed`` (kind ``SPATIAL``).
+
+        Its memory is the road's (``M`` points), whatever the run's ``duration`` (s);
+        ``dt`` (s) is only validated. Warns if the run drives past ``length``.
+        """
+        _check_run(duration, dt)
         distance = self.speed * duration
         if distance > self.length:
             warnings.warn(
@@ -583,13 +559,8 @@ class ISO8608Road(_Spec):
                 f"{distance:.0f} m; raise road.length for a road that does not repeat",
                 stacklevel=2,
             )
-        z, slope = self.at_distance(self.speed * t)
-        return t, z, self.speed * slope
-
-    def build(self, duration: float, dt: float) -> Signal:
-        """Tabulated road signal on ``t_i = i*dt/2`` (see :meth:`profile`)."""
-        t, z, z_dot = self.profile(duration, dt)
-        return table_signal(z, z_dot, 0.0, 0.5 * dt)
+        h, slope, dx = self.heights()
+        return spatial_signal(h, slope, dx, self.speed, self.lead_in)
 
 
 # ---------------------------------------------------------------------------------------
