@@ -242,7 +242,7 @@ def test_run_stopping_midway_exit_1(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert f"t = {match.group(1)} s" in doc["message"]
     assert doc["metrics"]["full"]["ppf_violated"] is True
     data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
-    assert data[-1, 0] < t_stop <= data[-1, 0] + 5e-4 + 1e-12
+    assert data[-1, 0] == pytest.approx(t_stop, abs=1e-9)  # the crossing sample is kept
 
 
 # -- validate, controllers, show-scenario -----------------------------------------------------

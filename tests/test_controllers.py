@@ -338,8 +338,12 @@ def test_a_funnel_crossing_stops_the_run_naming_time_and_margin() -> None:
     upper = number_after("ppf_upper=", msg)
     lower = number_after("ppf_lower=", msg)
     assert margin <= 0.0 and not lower < e1 < upper, msg
-    # recorded up to the last sample inside the funnel
-    assert res.t[-1] < res.stop_time and np.all(res["ppf_margin"] > 0.0)
+    # recorded up to and including the crossing sample, which the metrics count too
+    assert res.t[-1] == pytest.approx(res.stop_time, abs=1e-12)
+    last = res["ppf_margin"][-1]  # the message rounds it to 6 digits
+    assert np.all(res["ppf_margin"][:-1] > 0.0) and last == pytest.approx(margin, rel=1e-5)
+    assert res.online_metrics["full"]["ppf_min_margin"] == last < 0.0
+    assert res.metrics()["ppf_min_margin"] == last and res.metrics()["ppf_violated"]
 
 
 def test_with_on_violation_continue_the_run_goes_on_and_flags_it() -> None:

@@ -173,8 +173,10 @@ def _loop(
 
     Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
-    recorded rows. ``x`` holds the state at ``k*dt`` on return (the offending state if
-    the run stopped).
+    recorded rows. A sample at which the controller stops the run (status, or a
+    non-finite voltage) still enters the metrics and the record (the voltage held from
+    before), so e.g. the funnel crossing shows in ``ppf_min_margin``. ``x`` holds the
+    state at ``k*dt`` on return (the offending state if the run stopped).
     """
     p = model.params
     kbuf = np.empty((4, N_STATES))
@@ -194,6 +196,7 @@ def _loop(
     n_diag = min(diag.shape[0], rec.shape[0] - N_RECORD)  # diag may be padded to 1
     sample_period = n_sub * dt
     exo = exogenous(0.0, model)
+    stop = OK
     for k in range(n_steps + 1):
         t = k * dt
         m_s = exo[0]
@@ -209,17 +212,19 @@ def _loop(
                         y[i] += noise_std[i] * np.random.standard_normal()  # noqa: NPY002
             u_cmd, status = step(t, y, cstate, cparams, sample_period, diag)
             if status != 0:
-                return CONTROLLER + status, k, n_rows
-            if not math.isfinite(u_cmd):
-                return NON_FINITE, k, n_rows
-            u = min(max(u_cmd, u_min), u_max)
+                stop = CONTROLLER + status
+            elif not math.isfinite(u_cmd):
+                stop = NON_FINITE
+            else:
+                u = min(max(u_cmd, u_min), u_max)
         rsd = (x[0] - x[2]) / p.rattle_space
         rtf = relative_tire_force(f_t, exo[1], p)
         aw = sos_step(sos_paper, zi_p, a_s)
         awk = sos_step(sos_wk, zi_k, a_s)
         margin = diag[margin_index] if margin_index >= 0 else math.inf
         _accumulate(acc, windows, t, a_s, aw, awk, rsd, rtf, u, x[0], settle_band, margin)
-        if record_every > 0 and k % record_every == 0 and n_rows < rec.shape[1]:
+        # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
+        if record_every > 0 and (k % record_every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
             rec[0, j] = t
             for i in range(N_STATES):
@@ -238,6 +243,8 @@ def _loop(
             for i in range(n_diag):
                 rec[N_RECORD + i, j] = diag[i]
             n_rows += 1
+        if stop != OK:
+            return stop, k, n_rows
         if k == n_steps:
             break
         exo_mid = exogenous(t + 0.5 * dt, model)

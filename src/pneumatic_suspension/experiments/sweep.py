@@ -1132,18 +1132,24 @@ def run_sweep(
         spec = load_sweep(spec)
     out = Path(out_dir)
     plan = expand_sweep(spec)
-    _prepare_dir(out, plan, force)
-    ids = [s.scenario_id for s in plan.scenarios]
-    todo = [k for k in range(plan.n_chunks)
-            if not _chunk_done(_chunk_path(out, k), [ids[i] for i in plan.chunk(k)])]  # fmt: skip
-    done_chunks = plan.n_chunks - len(todo)
-    done = plan.n_scenarios - sum(len(plan.chunk(k)) for k in todo)
-    bar = _progress_bar(progress, plan.n_scenarios, done, spec.name)
-    t0 = time.perf_counter()
-    try:
-        if todo:
-            payloads = {k: [(ids[i], plan.scenario_dict(i)) for i in plan.chunk(k)] for k in todo}
-            with _Pool(workers, scheduler) as pool:
+    # connect (to a scheduler) before anything is written: an unreachable one leaves no files
+    with _Pool(workers, scheduler) as pool:
+        _prepare_dir(out, plan, force)
+        ids = [s.scenario_id for s in plan.scenarios]
+        todo = [
+            k
+            for k in range(plan.n_chunks)
+            if not _chunk_done(_chunk_path(out, k), [ids[i] for i in plan.chunk(k)])
+        ]
+        done_chunks = plan.n_chunks - len(todo)
+        done = plan.n_scenarios - sum(len(plan.chunk(k)) for k in todo)
+        bar = _progress_bar(progress, plan.n_scenarios, done, spec.name)
+        t0 = time.perf_counter()
+        try:
+            if todo:
+                payloads = {
+                    k: [(ids[i], plan.scenario_dict(i)) for i in plan.chunk(k)] for k in todo
+                }
                 for k, rows in pool.run(payloads):
                     chunk = plan.chunk(k)
                     _write_parquet(_frame(plan, list(chunk), rows), _chunk_path(out, k))
@@ -1156,9 +1162,9 @@ def run_sweep(
                             SweepProgress(k, done_chunks, plan.n_chunks, done,
                                           plan.n_scenarios, time.perf_counter() - t0)
                         )  # fmt: skip
-    finally:
-        if bar is not None:
-            bar.close()
+        finally:
+            if bar is not None:
+                bar.close()
     return _combine(out, plan)
 
 
@@ -1213,7 +1219,10 @@ def summarize_sweep(df: pd.DataFrame, window: str = "steady") -> pd.DataFrame:
             "runs": n,
             "failed": int(sub["failed"].sum()),
             "failure_rate": float(sub["failed"].mean()) if n else math.nan,
-            "ppf_violation_rate": float((sub["status"] == "ppf").mean()) if has_ppf else math.nan,
+            # stopped at a crossing, or crossed in the opt-in 'continue' mode (margin <= 0)
+            "ppf_violation_rate": float(((sub["status"] == "ppf") | (margin <= 0.0)).mean())
+            if has_ppf
+            else math.nan,
             "rejected_rate": float((sub["status"] == "rejected").mean()) if n else math.nan,
         }
         for metric, _, _ in _SUMMARY_METRICS:
