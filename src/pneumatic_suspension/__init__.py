@@ -4,6 +4,7 @@ Compiled (numba) plant, roads, observer and controllers; one entry function,
 :func:`simulate`; validated scenarios; comfort and safety metrics.
 """
 
+from . import _numba_cache  # noqa: F401  (first: keys numba's cache on all the sources)
 from .controllers import (
     BacksteppingConfig,
     ControllerConfig,

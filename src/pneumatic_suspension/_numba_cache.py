@@ -1,0 +1,85 @@
+"""Numba's on-disk cache, invalidated by any change to the package's sources.
+
+Every compiled function here is ``@njit(cache=True)``, and most of them inline functions
+of other modules (the controller steps inline ``_law``, ``observer``, ``network``,
+``ppf``, ``_jets``; the loop inlines the plant and the signals). Numba keys a cache
+entry on the defining file's modification time and size only, so after an edit of an
+inlined module (or an upgrade that leaves one file's stamp unchanged) it would load the
+*old* machine code.
+
+Importing this module (``pneumatic_suspension/__init__.py`` does, first) puts a cache
+locator in front of numba's own for the files of this package: the same ``__pycache__``
+folders (or ``$NUMBA_CACHE_DIR``), but the source stamp of every entry is a digest of
+*all* the package's ``.py`` files, so any change anywhere recompiles everything once.
+Functions outside the package are left to numba's own locators. The locator list is a
+private numba attribute; if it is missing the package still works, with numba's
+per-file behaviour.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+from pathlib import Path
+from typing import Any
+
+from numba.core import caching, config
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def source_digest(root: Path = PACKAGE_DIR) -> str:
+    """sha256 (hex) over the relative paths and contents of every ``.py`` file under root."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(path.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+@functools.cache
+def package_digest() -> str:
+    """:func:`source_digest` of this package, computed once per process."""
+    return source_digest(PACKAGE_DIR)
+
+
+def _inside_package(py_file: str) -> bool:
+    try:
+        return Path(py_file).resolve().is_relative_to(PACKAGE_DIR)
+    except OSError:  # pragma: no cover - unreadable path
+        return False
+
+
+class PackageSourceLocator(caching.InTreeCacheLocator):
+    """numba's in-tree locator with the package digest as every entry's source stamp."""
+
+    def __init__(self, py_func: Any, py_file: str) -> None:
+        super().__init__(py_func, py_file)
+        user_dir = getattr(config, "CACHE_DIR", "")
+        if user_dir:  # the user's NUMBA_CACHE_DIR, as numba's own locator does
+            self._cache_path = os.path.join(user_dir, self.get_suitable_cache_subpath(py_file))
+
+    def get_source_stamp(self) -> Any:
+        return ("pneumatic_suspension", package_digest())
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if not _inside_package(py_file):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+def install() -> bool:
+    """Put :class:`PackageSourceLocator` first in numba's locator list (idempotent)."""
+    locators = getattr(caching.CacheImpl, "_locator_classes", None)
+    if not isinstance(locators, list):  # pragma: no cover - a numba without it
+        return False
+    if PackageSourceLocator not in locators:
+        locators.insert(0, PackageSourceLocator)
+    return True
+
+
+install()

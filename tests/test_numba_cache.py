@@ -1,0 +1,44 @@
+"""numba's cache is keyed on every source of the package, not on each defining file."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from numba import njit
+
+from pneumatic_suspension import _core, _numba_cache, observer
+from pneumatic_suspension.controllers import proposed
+
+
+@pytest.mark.parametrize(
+    "func",
+    [_core.run_closed_loop, proposed.proposed_step, observer.eso_rhs],
+    ids=["loop", "proposed_step", "eso_rhs"],
+)
+def test_package_functions_are_cached_under_the_package_digest(func: object) -> None:
+    locator = func._cache._impl.locator  # type: ignore[attr-defined]
+    assert isinstance(locator, _numba_cache.PackageSourceLocator)
+    assert locator.get_source_stamp() == ("pneumatic_suspension", _numba_cache.package_digest())
+
+
+def test_the_digest_changes_with_any_inlined_module(tmp_path: Path) -> None:
+    copy = tmp_path / "pkg"
+    shutil.copytree(_numba_cache.PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = _numba_cache.source_digest(copy)
+    assert before == _numba_cache.package_digest()
+    (copy / "notes.txt").write_text("not a source")
+    assert _numba_cache.source_digest(copy) == before
+    law = copy / "controllers" / "_law.py"  # inlined into every controller step
+    law.write_text(law.read_text() + "\n# edited\n")
+    assert _numba_cache.source_digest(copy) != before
+
+
+def test_functions_outside_the_package_keep_numbas_own_locator() -> None:
+    @njit(cache=True)
+    def outside(x: float) -> float:
+        return 2.0 * x
+
+    assert _numba_cache.PackageSourceLocator.from_function(outside.py_func, __file__) is None
+    assert not isinstance(outside._cache._impl.locator, _numba_cache.PackageSourceLocator)
