@@ -271,6 +271,12 @@ def print_summary(result: SimulationResult, written: list[Path]) -> None:
         metrics = {}
     span = f"t = 0 .. {_fmt(result.stop_time, 's')}"
     print(f"{sc.name} ({sc.controller.name}): {result.status}, {span}")
+    margin = metrics.get("ppf_min_margin")
+    if result.completed and margin is not None and math.isfinite(margin) and margin <= 0.0:
+        print(
+            f"  funnel VIOLATED: e1 left the prescribed performance bounds (min margin "
+            f"{_fmt(margin, 'm')}; ppf.on_violation = 'continue' kept the run going)"
+        )
     print(f"  rms_acc    {_fmt(metrics.get('rms_acc'), 'm/s^2')}")
     print(f"  max |RSD|  {_fmt(metrics.get('max_abs_rsd'))}")
     print(f"  max |RTF|  {_fmt(metrics.get('max_abs_rtf'))}")

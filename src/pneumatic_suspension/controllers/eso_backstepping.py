@@ -1,7 +1,8 @@
 """ESO backstepping with prescribed performance (paper section 3.3, eqs. 28-46).
 
-Measured: the body displacement x1 and the wheel states x3, x4 (and the wheel
-acceleration for the exact derivatives); the body velocity x2, the acceleration state
+Measured: the body displacement x1 and the wheel states x3, x4 (and, only with
+``use_wheel_acceleration = true``, the wheel acceleration, for the term of the exact
+derivatives that eq. 41 leaves out; off by default); the body velocity x2, the acceleration state
 x5 and the lumped disturbance x6 come from the extended state observer (eq. 24). The
 nominal model term f1 is compensated with the observer's estimates (eq. 40).
 """

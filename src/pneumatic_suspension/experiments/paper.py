@@ -371,6 +371,13 @@ def metrics_markdown(report: dict[str, Any]) -> str:
         f"{report['dt_s']:g} s. `full` = the whole run, `steady` = t >= {STEADY_START:g} s. "
         "Units: m/s^2 (acceleration), m/s^1.75 (VDV), V (u), m (margin), s (settling).",
         "",
+        f"`e1_settling_time`: the time from which |e1| stays within {_SETTLING_BAND:g} m "
+        "(rho_inf) up to the end of the window; a value equal to the window's start means "
+        "e1 is inside the band throughout the window (in `steady`: "
+        f"{STEADY_START:g} = settled before the window began). `ppf_min_margin`: the "
+        "smallest distance of e1 to the paper's funnel (negative: outside; for passive "
+        "and backstepping, which have no funnel, measured against the paper's).",
+        "",
     ]
     ctrl = report["controllers"]
     for window in ("full", "steady"):
