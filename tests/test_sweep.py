@@ -160,6 +160,9 @@ def test_sweep_file_is_validated_like_a_scenario(tmp_path: Path) -> None:
     bad["random"]["road.speed"] = {"uniform": [10.0, 30.0]}
     assert "'road.speed' is in both [fixed] and [random]" in error_of(bad)
     assert "paper:nonsense" in error_of(small_spec(base="paper:nonsense"))
+    bad = small_spec()
+    bad["random"]["sample"] = 3  # a misspelt own field, not a scenario field
+    assert "sample = 3: unknown field (did you mean 'samples'?" in error_of(bad)
     # a file: its path names the source; an unreadable base is reported
     path = tmp_path / "bad.toml"
     path.write_text('name = "x"\nseed = -1\n', encoding="utf-8")
@@ -398,6 +401,13 @@ def test_tune_file_is_validated(tmp_path: Path) -> None:
         load_tune(path)
     path.write_text(text.replace('"controller.k1" = [50.0, 150.0]', '"controller.k1" = [9, 1]'))
     with pytest.raises(SweepError, match="needs lo < hi"):
+        load_tune(path)
+    # a bound outside the field's own range is refused up front, naming both
+    path.write_text(text.replace('"controller.k1" = [50.0, 150.0]', '"controller.k1" = [-5, 1]'))
+    with pytest.raises(SweepError, match=r"parameters\.controller\.k1 = \[-5, 1\].*0 < k1"):
+        load_tune(path)
+    path.write_text(text.replace("[optimizer]\n", '[optimizer]\nstrategy = "best9bin"\n'))
+    with pytest.raises(SweepError, match="optimizer.strategy = 'best9bin'.*'best1bin'"):
         load_tune(path)
 
 

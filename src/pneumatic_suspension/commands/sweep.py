@@ -20,6 +20,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..experiments.sweep import (
     SweepError,
     load_sweep,
@@ -168,6 +170,12 @@ def _print_summary(out: Path, window: str) -> None:
 
     df = pd.read_parquet(out / "results.parquet")
     table = summarize_sweep(df, window)
+    if window == "steady" and not np.isfinite(table["rms_acc_weighted_mean"]).any():
+        print(
+            "note: no finished run has samples in the 'steady' window (t >= "
+            "metrics.steady_start): the runs are too short or all failed; try --window full",
+            file=sys.stderr,
+        )
     print(f"{'controller':<18}{'runs':>5}{'failed':>9}{'PPF viol.':>10}"
           f"{'RMS a_w mean':>14}{'max|RSD| med':>14}{'max|RTF| med':>14}")  # fmt: skip
     for r in table.to_dict("records"):

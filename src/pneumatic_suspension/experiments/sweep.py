@@ -139,7 +139,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union, get_args, get_origin
+from typing import Annotated, Any, Literal, NamedTuple, Union, get_args, get_origin
 
 import numpy as np
 import numpy.typing as npt
@@ -392,6 +392,16 @@ class RandomSpec(BaseModel):
     @classmethod
     def _quoted(cls, data: Any) -> Any:
         _no_nested_tables("random", data, lambda item: any(k in item for k in _DISTRIBUTIONS))
+        if isinstance(data, Mapping):
+            own = ("samples", "method")
+            for key, item in data.items():
+                if key not in own and "." not in key and not isinstance(item, Mapping):
+                    near = difflib.get_close_matches(key, own, n=1)
+                    hint = f"did you mean {near[0]!r}?" if near else f"valid: {', '.join(own)}"
+                    raise ValueError(
+                        f"{key} = {item!r}: unknown field ({hint}; a random scenario "
+                        "field is a quoted dotted name with a distribution table)"
+                    )
         return data
 
     @model_validator(mode="after")
@@ -794,7 +804,11 @@ def expand_sweep(
             except ValidationError as exc:
                 n_invalid += 1
                 if len(errors) < _MAX_REPORTED:
-                    where = f"scenario {sid} (#{index}: {_describe(values)})"
+                    where = (
+                        f"scenario {sid} (#{index}: {_describe(values)})"
+                        if values
+                        else "the base scenario with [fixed]"
+                    )
                     errors.append(format_validation_error(exc, where, data=data))
                 index += 1
                 continue
@@ -1239,8 +1253,27 @@ def summarize_sweep(df: pd.DataFrame, window: str = "steady") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _heat_table(df: pd.DataFrame, window: str) -> dict[str, pd.DataFrame]:
-    """Mean weighted RMS acceleration (m/s^2) of finished runs: road class x sprung mass."""
+class _HeatCells(NamedTuple):
+    """Per controller, over road class (rows) x sprung mass (columns): the mean weighted
+    RMS acceleration of the finished runs (m/s^2), and the run and failure counts."""
+
+    mean: pd.DataFrame
+    runs: pd.DataFrame
+    failed: pd.DataFrame
+
+    def label(self, i: int, j: int) -> str:
+        """A cell's text: the mean, and 'k/n failed' when some run of it failed."""
+        n = int(self.runs.to_numpy(float)[i, j])
+        k = int(self.failed.to_numpy(float)[i, j])
+        v = float(self.mean.to_numpy(float)[i, j])
+        if n == 0:
+            return "-"
+        head = "all failed" if k == n else f"{v:.3g}"
+        return head if k == 0 or k == n else f"{head} ({k}/{n} failed)"
+
+
+def _heat_table(df: pd.DataFrame, window: str) -> dict[str, _HeatCells]:
+    """:class:`_HeatCells` by controller, road class x sprung mass."""
     ctrl = _controllers(df)
     mass: pd.Series[Any] = df["plant.sprung_mass"].astype(float)
     if mass.nunique() > 12:
@@ -1249,14 +1282,22 @@ def _heat_table(df: pd.DataFrame, window: str) -> dict[str, pd.DataFrame]:
     value = df[f"{window}.rms_acc_weighted"].where(~df["failed"])
     frame = pd.DataFrame(
         {"controller": ctrl, "mass": mass, "road_class": cls if cls is not None else "-",
-         "value": value}
+         "value": value, "failed": df["failed"].astype(float), "one": 1.0}
     )  # fmt: skip
     out = {}
     for name in _controller_order(ctrl.unique().tolist()):
         sub = frame[frame["controller"] == name]
-        out[name] = sub.pivot_table(
-            index="road_class", columns="mass", values="value", aggfunc="mean", dropna=False
-        )
+
+        def pivot(
+            column: str, how: Literal["mean", "sum"], sub: pd.DataFrame = sub
+        ) -> pd.DataFrame:
+            return sub.pivot_table(index="road_class", columns="mass", values=column,
+                                   aggfunc=how, dropna=False)  # fmt: skip
+
+        mean = pivot("value", "mean")
+        runs = pivot("one", "sum").reindex_like(mean).fillna(0.0)
+        failed = pivot("failed", "sum").reindex_like(mean).fillna(0.0)
+        out[name] = _HeatCells(mean, runs, failed)
     return out
 
 
@@ -1273,7 +1314,7 @@ def _pct(value: float) -> str:
 
 
 def _summary_markdown(
-    name: str, df: pd.DataFrame, summary: pd.DataFrame, heat: Mapping[str, pd.DataFrame],
+    name: str, df: pd.DataFrame, summary: pd.DataFrame, heat: Mapping[str, _HeatCells],
     window: str, images: Sequence[str],
 ) -> str:  # fmt: skip
     lines = [
@@ -1303,12 +1344,13 @@ def _summary_markdown(
               "controller has no funnel); rejected: runs refused before the start (e.g. the "
               "initial error outside the funnel).", ""]  # fmt: skip
     lines += ["## Mean weighted RMS acceleration (m/s^2) by road class x sprung mass (kg)", ""]
-    for ctrl, table in heat.items():
-        cols = [str(c) for c in table.columns]
+    for ctrl, cells in heat.items():
+        cols = [str(c) for c in cells.mean.columns]
         lines += [f"### {ctrl}", "", "| class | " + " | ".join(cols) + " |",
                   "|---|" + "---:|" * len(cols)]  # fmt: skip
-        for cls, row in table.iterrows():
-            lines.append(f"| {cls} | " + " | ".join(_fmt(float(v)) for v in row) + " |")
+        for i, cls in enumerate(cells.mean.index):
+            row = [cells.label(i, j) for j in range(len(cols))]
+            lines.append(f"| {cls} | " + " | ".join(row) + " |")
         lines.append("")
     status = df["status"].value_counts()
     lines += ["## Status", "", "| status | runs |", "|---|---:|"]
@@ -1362,29 +1404,28 @@ def plot_sweep(out_dir: str | Path, *, window: str = "steady") -> dict[str, Path
         ax.tick_params(axis="x", labelrotation=20)
     save(fig, "boxplots.png")
 
-    fig = Figure(figsize=(4.0 * max(1, len(heat)), 3.6), layout="constrained")
+    # one colour scale per controller: their levels differ by orders of magnitude, and a
+    # shared scale would hide the load and road effect within each
+    fig = Figure(figsize=(4.4 * max(1, len(heat)), 3.8), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, max(1, len(heat))))
-    finite = [t.to_numpy(float) for t in heat.values()]
-    vals = np.concatenate([a[np.isfinite(a)] for a in finite]) if finite else np.array([])
-    vmin, vmax = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
-    image = None
-    for ax, (c, table) in zip(axes, heat.items(), strict=False):
-        arr = table.to_numpy(float)
+    for ax, (c, cells) in zip(axes, heat.items(), strict=False):
+        arr = cells.mean.to_numpy(float)
+        ok = arr[np.isfinite(arr)]
+        vmin, vmax = (float(ok.min()), float(ok.max())) if ok.size else (0.0, 1.0)
         image = ax.imshow(np.ma.masked_invalid(arr), aspect="auto", origin="lower",
                           vmin=vmin, vmax=vmax, cmap="viridis")  # fmt: skip
-        ax.set_xticks(range(arr.shape[1]), [str(x) for x in table.columns], rotation=30)
-        ax.set_yticks(range(arr.shape[0]), [str(y) for y in table.index])
+        ax.set_xticks(range(arr.shape[1]), [str(x) for x in cells.mean.columns], rotation=30)
+        ax.set_yticks(range(arr.shape[0]), [str(y) for y in cells.mean.index])
         ax.set_xlabel("sprung mass (kg)")
         ax.set_ylabel("ISO 8608 class")
         ax.set_title(c)
         ax.set_facecolor("0.85")
         for (i, j), v in np.ndenumerate(arr):
             light = math.isfinite(v) and (v - vmin) > 0.6 * (vmax - vmin)
-            ax.text(j, i, "all failed" if not math.isfinite(v) else f"{v:.3g}", ha="center",
-                    va="center", fontsize=7,
+            text = cells.label(i, j).replace(" (", "\n(")
+            ax.text(j, i, text, ha="center", va="center", fontsize=7,
                     color="black" if light or not math.isfinite(v) else "white")  # fmt: skip
-    if image is not None:
-        fig.colorbar(image, ax=list(axes), label=f"mean weighted RMS acc. ({window}) m/s^2")
+        fig.colorbar(image, ax=ax, label=f"mean weighted RMS acc. ({window}) m/s^2")
     save(fig, "heatmap_rms_acc_weighted.png")
 
     text = _summary_markdown(name, df, summary, heat, window, list(written))
@@ -1431,7 +1472,11 @@ class OptimizerSpec(_Strict):
     tol: float = Field(0.01, ge=0.0, description="relative convergence tolerance")
     mutation: float | tuple[float, float] = (0.5, 1.0)
     recombination: float = Field(0.7, ge=0.0, le=1.0)
-    strategy: str = "best1bin"
+    strategy: Literal[
+        "best1bin", "best1exp", "rand1bin", "rand1exp", "rand2bin", "rand2exp",
+        "randtobest1bin", "randtobest1exp", "currenttobest1bin", "currenttobest1exp",
+        "best2bin", "best2exp",
+    ] = Field("best1bin", description="scipy differential_evolution strategy")  # fmt: skip
     init: Literal["latinhypercube", "sobol", "halton", "random"] = "latinhypercube"
     polish: bool = False
 
@@ -1531,7 +1576,28 @@ def load_tune(source: str | Path | Mapping[str, Any], *, root: Path | None = Non
     except ValidationError as exc:
         raise SweepError(format_validation_error(exc, label, model=TuneSpec, data=data)) from None
     out = spec.model_copy(update={"sweep": spec.sweep.with_root(root)})
+    _check_bounds(out, label)
     return out
+
+
+def _check_bounds(spec: TuneSpec, label: str) -> None:
+    """Each parameter's bounds must be valid values of its field (the others at their
+    midpoints): a bound outside the field's range is an error now, not a silent
+    infeasible candidate later."""
+    ranges = {
+        k: (r.bounds if isinstance(r, ParameterRange) else r) for k, r in spec.parameters.items()
+    }
+    mid = {k: 0.5 * (lo + hi) for k, (lo, hi) in ranges.items()}
+    for key, (lo, hi) in ranges.items():
+        for bound in (lo, hi):
+            try:
+                expand_sweep(spec.sweep, extra_fixed={**mid, key: bound})
+            except ScenarioError as exc:
+                detail = str(exc).splitlines()[-1]
+                raise SweepError(
+                    f"{label}: parameters.{key} = [{lo:g}, {hi:g}]: the bound {bound:g} is "
+                    f"not a valid value of {key}: {detail}"
+                ) from None
 
 
 def _evaluate(spec: TuneSpec, pool: _Pool, params: Mapping[str, Any]) -> dict[str, Any]:
