@@ -261,16 +261,17 @@ def test_resume_after_an_interruption(tmp_path: Path, monkeypatch: pytest.Monkey
         if p.chunks_done == 2:
             raise Stop
 
+    ids = [s.scenario_id for s in expand_sweep(spec).scenarios]
     with pytest.raises(Stop):
         run_sweep(spec, out, workers=1, progress=stop_after_two)
-    assert len(calls) == 2 and not (out / "results.parquet").exists()
+    ran = [sid for c in calls for sid in c]  # one task per scenario; more may have started
+    assert ran[:4] == ids[:4] and not (out / "results.parquet").exists()
     written = sorted((out / "chunks").glob("chunk-*.parquet"))
     assert len(written) == 2
     mtimes = {p.name: p.stat().st_mtime_ns for p in written}
 
     calls.clear()
     df = run_sweep(spec, out, workers=2, progress=False)
-    ids = [s.scenario_id for s in expand_sweep(spec).scenarios]
     assert sorted(sid for c in calls for sid in c) == sorted(ids[4:])  # the missing chunks
     assert {p.name: p.stat().st_mtime_ns for p in written} == mtimes
     assert df["scenario_id"].tolist() == ids  # every scenario once, in order
@@ -279,7 +280,7 @@ def test_resume_after_an_interruption(tmp_path: Path, monkeypatch: pytest.Monkey
     (out / "chunks" / "chunk-000001.parquet").unlink()
     calls.clear()
     again = run_sweep(spec, out, workers=1, progress=False)
-    assert calls == [ids[2:4]]
+    assert [sid for c in calls for sid in c] == ids[2:4]
     pd.testing.assert_frame_equal(without_runtime(again), without_runtime(df))
 
     # the whole table once more from the same dir: nothing runs
@@ -465,3 +466,59 @@ def test_no_dask_import_without_a_scheduler(tmp_path: Path) -> None:
 
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=120)
+
+
+def test_ctrl_c_and_kill_9_midway_then_resume_gives_every_scenario_once(tmp_path: Path) -> None:
+    """The real signals, on the command line: Ctrl-C (SIGINT) stops a sweep at once with
+    exit code 130 and no traceback, SIGKILL leaves no partial chunk, and rerunning the
+    same command recomputes no finished chunk and ends with every scenario exactly once."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    sweep_file = tmp_path / "long.toml"
+    sweep_file.write_text(
+        'name = "long"\nbase = "paper:passive"\nchunk_size = 1\n'
+        '[grid]\n"plant.sprung_mass" = [450.0, 500.0, 550.0, 600.0, 650.0, 700.0]\n'
+        '[fixed]\n"simulation.duration" = 400.0\n"simulation.dt" = 1.0e-4\n'
+        '"simulation.record_every" = 0\n',  # about 1 s of compute per scenario
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pneumatic_suspension.cli", "sweep", str(sweep_file),
+           "--out", str(out), "--workers", "2"]  # fmt: skip
+
+    def chunks() -> dict[str, int]:
+        return {p.name: p.stat().st_mtime_ns for p in (out / "chunks").glob("*.parquet")}
+
+    def start_and_signal(sig: int, more_than: int) -> tuple[subprocess.Popen[str], float]:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120.0
+        while (out / "chunks").is_dir() is False or len(chunks()) <= more_than:
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr
+            time.sleep(0.02)
+        proc.send_signal(sig)
+        return proc, time.monotonic()
+
+    proc, sent = start_and_signal(signal.SIGINT, 0)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    assert time.monotonic() - sent < 5.0  # the running 1 s scenarios are aborted, not awaited
+    first = chunks()
+    assert 1 <= len(first) < 6
+
+    proc, _ = start_and_signal(signal.SIGKILL, len(first))
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    second = chunks()
+    assert all(second[name] == first[name] for name in first)  # not rewritten
+
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    # no partial file: a write the kill cut short (a hidden temporary) is removed
+    assert sorted(p.name for p in (out / "chunks").iterdir()) == sorted(chunks())
+    assert all(chunks()[name] == mtime for name, mtime in second.items())  # resumed
+    table = pd.read_parquet(out / "results.parquet")
+    assert len(table) == 6 and table["scenario_id"].is_unique and not table["failed"].any()
+    assert sorted(table["plant.sprung_mass"]) == [450.0, 500.0, 550.0, 600.0, 650.0, 700.0]

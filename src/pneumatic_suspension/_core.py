@@ -53,6 +53,7 @@ N_ACC = 15
 OK = 0
 NON_FINITE = 1
 VOLUME = 2
+INTERRUPTED = 3  # abort[0] set from outside
 CONTROLLER = 100  # + the controller's own status
 
 
@@ -162,6 +163,7 @@ def _loop(
     sos_paper,
     sos_wk,
     acc,
+    abort,
 ):
     """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0.
 
@@ -169,7 +171,9 @@ def _loop(
     clipped to [u_min, u_max] and held. Column ``j`` of ``rec`` (one row per recorded
     signal, so each signal is contiguous) gets the signals at step ``j*record_every``
     (no recording if ``record_every <= 0``); each row of ``windows`` (t_start, t_end)
-    accumulates metrics into the same row of ``acc``.
+    accumulates metrics into the same row of ``acc``. ``abort[0] != 0`` (set by another
+    thread, e.g. a sweep on Ctrl-C) stops the run within 1024 steps (status
+    ``INTERRUPTED``).
 
     Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
@@ -199,6 +203,8 @@ def _loop(
     stop = OK
     for k in range(n_steps + 1):
         t = k * dt
+        if (k & 1023) == 0 and abort[0] != 0.0:
+            return INTERRUPTED, k, n_rows
         m_s = exo[0]
         f_t, a_s, a_u, _ = forces(x, p, exo)
         if k % n_sub == 0:
@@ -291,6 +297,7 @@ LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     _A2,
     _A2,
     _A2,
+    _A1,
 )
 
 run_closed_loop = njit(LOOP_SIGNATURE, cache=True, nogil=True)(_loop)

@@ -222,6 +222,12 @@ def simulate(
     return run_scenario(sc, on_error=on_error)
 
 
+#: Set ``ABORT[0] = 1`` (from any thread) to stop every running simulation within 1024
+#: RK4 steps: :func:`run_scenario` then raises ``KeyboardInterrupt``. A sweep does so on
+#: Ctrl-C so that its worker threads stop at once; it clears it afterwards.
+ABORT = np.zeros(1)
+
+
 def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:
     """Refuse (ValueError) a recording larger than half of this machine's memory."""
     need = 8.0 * n_signals * n_rows
@@ -288,7 +294,10 @@ def run_scenario(
         sos_paper,
         sos_wk,
         acc,
+        ABORT,
     )
+    if status == _core.INTERRUPTED:
+        raise KeyboardInterrupt(f"simulation interrupted at t = {k_stop * sim.dt:.6g} s")
     names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
     signals = {name: rec[i, :n_rows] for i, name in enumerate(names)}
     result = SimulationResult(

@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from ..experiments.sweep import (
-    SweepError,
     load_sweep,
     plot_sweep,
     run_sweep,
@@ -39,18 +38,10 @@ ROBUSTNESS_SWEEP = Path("examples") / "sweeps" / "robustness.toml"
 
 
 def robustness_sweep_path() -> Path:
-    """``examples/sweeps/robustness.toml`` of the source tree (or the working directory)."""
-    candidates = [
-        Path(__file__).resolve().parents[3] / ROBUSTNESS_SWEEP,
-        Path.cwd() / ROBUSTNESS_SWEEP,
-    ]
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise SweepError(
-        f"cannot find {ROBUSTNESS_SWEEP} (looked in {', '.join(str(c) for c in candidates)}); "
-        "run `sweep` with a sweep file instead"
-    )
+    """The shipped robustness sweep: package data ``pneumatic_suspension/data/
+    robustness.toml`` (``examples/sweeps/robustness.toml`` of the source tree links to
+    it), so ``robustness`` works from any installation and folder."""
+    return Path(__file__).resolve().parents[1] / "data" / "robustness.toml"
 
 
 def _positive_int(text: str) -> int:

@@ -106,18 +106,20 @@ Execution
 =========
 
 Locally the scenarios run on a ``ThreadPoolExecutor`` (``workers`` threads, default all
-cores; ``workers=1`` runs inline): the compiled loop is compiled with ``nogil=True`` and
-the Python around it (validation, road tabulation, packing: about 10 % of a 10 s run at
-dt = 1e-4 s) is small, so threads scale (2 threads: about 1.8-1.9x the throughput of 1
-on a 2-core machine) without the start-up, import and pickling costs of processes. With
-``scheduler="tcp://host:port"`` the work is submitted with ``distributed.Client.map`` to
-an existing Dask cluster (the task is the top-level :func:`run_chunk` with plain
-scenario dicts as arguments, so it pickles) and the client process writes the chunk
-files. On threads and on Dask every scenario is its own task and a chunk is written when
-its scenarios are all done: the workers stay balanced whatever ``chunk_size`` is (the
-chunk is the unit of storage and resume, not of scheduling). Results are identical
-(except ``runtime_s``) for any worker count and on Dask: every scenario is run from its
-own dict, independently.
+cores; also for ``workers=1``, so that the main thread stays free to take Ctrl-C: it
+then sets ``simulator.ABORT``, which stops the running scenarios within 1024 RK4 steps,
+and discards them; finished chunks stay on disk): the compiled loop is compiled with
+``nogil=True`` and the Python around it (validation, road tabulation, packing: about 10
+% of a 10 s run at dt = 1e-4 s) is small, so threads scale (2 threads: about 1.8-1.9x
+the throughput of 1 on a 2-core machine) without the start-up, import and pickling costs
+of processes. With ``scheduler="tcp://host:port"`` the work is submitted with
+``distributed.Client.map`` to an existing Dask cluster (the task is the top-level
+:func:`run_chunk` with plain scenario dicts as arguments, so it pickles) and the client
+process writes the chunk files. On threads and on Dask every scenario is its own task
+and a chunk is written when its scenarios are all done: the workers stay balanced
+whatever ``chunk_size`` is (the chunk is the unit of storage and resume, not of
+scheduling). Results are identical (except ``runtime_s``) for any worker count and on
+Dask: every scenario is run from its own dict, independently.
 """
 
 from __future__ import annotations
@@ -128,6 +130,7 @@ import difflib
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
 import shutil
@@ -158,7 +161,7 @@ from .. import __version__
 from ..controllers._base import ControllerConfig
 from ..result import WINDOW_NAMES, atomic_write, jsonable
 from ..scenario import Scenario, ScenarioError, format_validation_error, load_scenario, set_dotted
-from ..simulator import ONLINE_METRIC_KEYS, run_scenario
+from ..simulator import ABORT, ONLINE_METRIC_KEYS, run_scenario
 from .paper import PAPER_CONTROLLERS, controller_dict, paper_scenario_dict
 
 __all__ = [
@@ -904,7 +907,7 @@ Payload = list[tuple[str, dict[str, Any]]]
 
 
 class _Pool:
-    """Where chunks run: inline (1 worker), a thread pool, or a Dask cluster."""
+    """Where chunks run: a thread pool (``workers`` threads) or a Dask cluster."""
 
     def __init__(self, workers: int | None, scheduler: Any | None) -> None:
         if workers is not None and workers < 1:
@@ -930,16 +933,28 @@ class _Pool:
                 raise SweepError(
                     f"cannot connect to the Dask scheduler {address!r}: {exc}"
                 ) from None
-        elif self.workers > 1:
+        else:
+            ABORT[0] = 0.0
             self._threads = ThreadPoolExecutor(self.workers, thread_name_prefix="sweep")
         return self
 
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
         self.cancel()
         if self._threads is not None:
-            self._threads.shutdown(wait=exc_type is not KeyboardInterrupt, cancel_futures=True)
-            self._threads = None
+            interrupted = exc_type is not None and issubclass(exc_type, KeyboardInterrupt)
+            if interrupted:  # stop the running scenarios now (their rows are discarded)
+                ABORT[0] = 1.0
+            threads, self._threads = self._threads, None
+            threads.shutdown(wait=True, cancel_futures=True)
+            # (a second Ctrl-C during that short wait leaves ABORT set, so the threads
+            # still stop before the interpreter exits; the next sweep clears it)
+            ABORT[0] = 0.0
         if self._client is not None:
+            if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
+                # the client's event loop, cut off mid-call, logs tracebacks of its own
+                # while closing; the user pressed Ctrl-C and needs none of them
+                for name in ("tornado.application", "distributed", "asyncio"):
+                    logging.getLogger(name).setLevel(logging.CRITICAL)
             with contextlib.suppress(Exception):
                 self._client.close()
             self._client = None
@@ -961,10 +976,6 @@ class _Pool:
         scenario), so the workers stay busy whatever the chunk size and however long
         each run is; a chunk is yielded when all of its scenarios are done.
         """
-        if self._client is None and self._threads is None:
-            for k, payload in payloads.items():
-                yield k, run_chunk(payload)
-            return
         keys = [(k, j) for k, p in payloads.items() for j in range(len(p))]
         tasks = [[payloads[k][j]] for k, j in keys]
         rows: dict[int, list[dict[str, Any] | None]] = {
@@ -1097,6 +1108,9 @@ def _prepare_dir(out_dir: Path, plan: SweepPlan, force: bool) -> None:
         _clear(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     chunks.mkdir(exist_ok=True)
+    for stale in chunks.glob(".*.tmp"):  # a write cut short by a killed process
+        with contextlib.suppress(OSError):
+            stale.unlink()
     _write_json(manifest_path, plan.manifest())
 
 
