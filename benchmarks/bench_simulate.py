@@ -50,6 +50,7 @@ from pneumatic_suspension.simulator import (
     build_model,
     compile_controller,
     metric_windows,
+    nominal_plant,
     weighting_filters,
 )
 
@@ -230,7 +231,7 @@ def breakdown(sc: ps.Scenario, repeat: int, n_steps: int) -> list[tuple[str, flo
     step = proposed_step if ctrl.name == "proposed" else ctrl.step
 
     # the controller's initial state for a start at the equilibrium y0
-    state0 = sc.controller.build(sc.plant, dt, y0).initial_state
+    state0 = sc.controller.build(nominal_plant(sc), dt, y0).initial_state
 
     def controller() -> None:
         state = np.ascontiguousarray(state0, dtype=np.float64).copy()
@@ -252,7 +253,7 @@ def breakdown(sc: ps.Scenario, repeat: int, n_steps: int) -> list[tuple[str, flo
             var_p = np.ascontiguousarray(var.params, dtype=np.float64)
             var_diag = np.zeros(max(len(var.diagnostic_names), 1))
 
-            var_state0 = var_sc.controller.build(var_sc.plant, dt, y0).initial_state
+            var_state0 = var_sc.controller.build(nominal_plant(var_sc), dt, y0).initial_state
 
             def run_var(
                 v: CompiledController = var,

@@ -527,3 +527,23 @@ def test_observer_controllers_read_only_their_measured_channels(name: str, wheel
     yy = y.copy()
     yy[0] = 0.021
     assert u_of(yy) != base  # x1 is always used
+
+
+def test_controllers_are_built_from_the_nominal_plant(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The true mean mass and k_ap never reach a controller: it gets its nominal mass."""
+    sc = paper_scenario("proposed").with_updates({"plant.sprung_mass": 640.0})
+    assert sc.plant.bellow_stiffness == 2000.0
+    cls = type(sc.controller)
+    real = cls.build
+    seen: list[Any] = []
+
+    def spy(self: Any, plant: Any, *args: Any, **kwargs: Any) -> Any:
+        seen.append(plant)
+        return real(self, plant, *args, **kwargs)
+
+    monkeypatch.setattr(cls, "build", spy)
+    simulate(sc, duration=0.01)
+    assert len(seen) == 1
+    assert seen[0].sprung_mass == sc.controller.nominal_sprung_mass == 550.0
+    assert seen[0].bellow_stiffness == 0.0
+    assert seen[0].spring_stiffness == sc.plant.spring_stiffness  # the known model stays

@@ -7,6 +7,7 @@ loop of :mod:`._core`; this module validates, packs and unpacks.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import warnings
@@ -25,6 +26,7 @@ from .controllers._base import (
     ControllerConfig,
     controller_from_dict,
 )
+from .parameters import QuarterCarParameters
 from .plant import STATE_NAMES, PlantModel
 from .result import WINDOW_NAMES, SimulationResult
 from .scenario import Scenario, load_scenario
@@ -69,7 +71,18 @@ def compile_controller(scenario: Scenario, model: PlantModel) -> CompiledControl
     ts = scenario.simulation.dt * scenario.simulation.steps_per_sample
     limit = scenario.actuator.voltage_limit
     return cfg.build(
-        scenario.plant, ts, y0, voltage_limit=math.inf if limit is None else float(limit)
+        nominal_plant(scenario), ts, y0, voltage_limit=math.inf if limit is None else float(limit)
+    )
+
+
+def nominal_plant(scenario: Scenario) -> QuarterCarParameters:
+    """What a controller may know of the plant: the scenario's parameters with the
+    controller's ``nominal_sprung_mass`` and without the bellow stiffness k_ap (eq. 10,
+    unknown to every design); the mass variation and the disturbances are not in it."""
+    return dataclasses.replace(
+        scenario.plant,
+        sprung_mass=scenario.controller.nominal_sprung_mass,
+        bellow_stiffness=0.0,
     )
 
 

@@ -93,11 +93,13 @@ class ControllerConfig(BaseModel):
     ) -> CompiledController:
         """Pack this configuration for the compiled loop.
 
-        ``plant`` is the *nominal* model the controller may know (its sprung mass must be
-        replaced by ``nominal_sprung_mass`` and unknown terms such as ``bellow_stiffness``
-        ignored); ``y0`` the first measurement, for initialising observers;
-        ``voltage_limit`` (V) the valve's saturation, which the controller applies itself
-        so that its observer sees the voltage actually applied.
+        ``plant`` is the *nominal* model the controller may know
+        (:func:`~pneumatic_suspension.simulator.nominal_plant`: ``sprung_mass`` is this
+        config's ``nominal_sprung_mass``, ``bellow_stiffness`` is 0; the true mass, its
+        variation and the disturbances are never passed); ``y0`` the first measurement,
+        for initialising observers; ``voltage_limit`` (V) the valve's saturation, which
+        the controller applies itself so that its observer sees the voltage actually
+        applied.
         """
         raise NotImplementedError
 
