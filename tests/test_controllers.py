@@ -430,7 +430,8 @@ def test_alpha2c_dot_matches_the_finite_difference_of_alpha2c(paper_run: PaperRu
         f"acceleration xhat2'(t_k) vs FD(xhat2): rel RMS {a_mismatch:.3g}"
     )
     print(msg)
-    assert mismatch < 0.15, msg
+    assert mismatch < 0.02, msg  # measured 0.0053; tests/test_law_equations.py checks it
+    # exactly at frozen states, and for ESO backstepping (whose f1-hat term this misses)
 
 
 # == 14. the contract every registered controller keeps ================================

@@ -15,9 +15,12 @@ Steps (with e1 = x1, the reference being the static equilibrium):
   ``alpha2 = alpha2c - k2 z2``;  eq. (35): ``z3 = x5 - alpha2``;
 * eq. (46): ``u = [-f2 - z2 - x6 + alpha2c_dot - k3 z3] / g``.
 
-``alpha1_dot`` and ``alpha2c_dot`` are exact: the law runs on jets along the path
-``(x1, v, a)`` (eq. 41 with ``dx1/dt`` replaced by the velocity ``v`` the controller has,
-``dv/dt = a``). By default (``full_alpha2_dot``) the feedforward is the whole
+``alpha1_dot`` and ``alpha2c_dot`` are exact derivatives along the path the law assumes:
+it runs on jets along ``(x1, v, a)`` (eq. 41 with ``dx1/dt`` replaced by the velocity
+``v`` the controller has, ``dv/dt = a``; the wheel moves with ``x3' = x4`` and, unless
+``use_wheel_acceleration``, ``x4' = 0``, so the term ``c_a x4'/m`` that eq. 41 leaves out
+is the main difference to the true time derivative along a run: docs/paper-notes.md).
+By default (``full_alpha2_dot``) the feedforward is the whole
 ``d(alpha2)/dt = alpha2c_dot - k2 (a - alpha1_dot)``, as backstepping requires for
 ``z3' = x5' - alpha2'``; eq. 46 as printed feeds alpha2c_dot only (option off), which
 diverges for light loads (docs/paper-notes.md).
