@@ -350,3 +350,23 @@ def test_a_metrics_only_run_takes_the_same_memory_for_any_duration() -> None:
         tracemalloc.stop()
     # 40x the steps; a table on the run's time grid would add 40 s / 5e-5 s * 16 B = 12.8 MB
     assert peaks[1] - peaks[0] < 200_000, peaks
+
+
+def test_the_readmes_python_example_runs(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The README's ``From Python`` block, as a user would paste it (from the repo root)."""
+    import re
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"```python\n(.*?)```", text, re.S)
+    assert block is not None
+    monkeypatch.chdir(root)
+    exec(compile(block.group(1), "README.md", "exec"), {})  # noqa: S102
+    printed = capsys.readouterr().out.split()
+    assert float(printed[0]) > 0.0 and printed[1] == "ppf"
