@@ -439,3 +439,27 @@ def test_window_and_compare_errors(
     assert code == 2 and "--window 2 1" in err and not out.exists()
     code, _, err = run(capsys, "compare", tmp_path / "nothing")
     assert code == 2 and "metrics.json: no such file" in err and "Traceback" not in err
+
+
+def test_ctrl_c_stops_a_long_simulate_at_once_and_writes_nothing(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    path = tmp_path / "long.toml"
+    path.write_text(
+        '[simulation]\nduration = 3000.0\nrecord_every = 0\n[controller]\nname = "passive"\n',
+        encoding="utf-8",
+    )  # about 7 s of compute
+    warm = script("simulate", path, "--out", tmp_path / "warm", "--duration", "0.01")
+    assert warm.returncode == 0, warm.stderr  # compiled: the next start takes ~1.5 s
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(SCRIPT), "simulate", str(path), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(3.0)
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    assert time.monotonic() - sent < 2.0
+    assert not out.exists()  # nothing half-written

@@ -11,8 +11,9 @@ import dataclasses
 import math
 import os
 import warnings
-from collections.abc import Mapping, Sequence
-from typing import Any, Literal
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor, wait
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -239,6 +240,23 @@ def simulate(
 #: RK4 steps: :func:`run_scenario` then raises ``KeyboardInterrupt``. A sweep does so on
 #: Ctrl-C so that its worker threads stop at once; it clears it afterwards.
 ABORT = np.zeros(1)
+
+T = TypeVar("T")
+
+
+def interruptible(func: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """``func(*args, **kwargs)`` on a worker thread, so that Ctrl-C in the main thread
+    stops a long compiled run at once (through :data:`ABORT`) instead of after it ends;
+    the ``KeyboardInterrupt`` is re-raised. For command lines and notebooks."""
+    with ThreadPoolExecutor(1, thread_name_prefix="simulate") as pool:
+        future = pool.submit(func, *args, **kwargs)
+        try:
+            return future.result()
+        except KeyboardInterrupt:
+            ABORT[0] = 1.0
+            wait([future])
+            ABORT[0] = 0.0
+            raise
 
 
 def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:

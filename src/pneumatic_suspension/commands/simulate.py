@@ -15,7 +15,7 @@ from ..controllers import controller_names
 from ..controllers._base import ControllerConfig
 from ..result import PLOT_SIGNALS, SIGNAL_UNITS, SimulationResult, atomic_write
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import SimulationError, build_model, compile_controller, simulate
+from ..simulator import SimulationError, build_model, compile_controller, interruptible, simulate
 from . import check_output_folder, write_json
 
 if TYPE_CHECKING:
@@ -122,7 +122,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_output_folder(out)
     scenario = load_scenario(args.scenario)
     # Validates the overrides and the initial state before anything is written.
-    result = simulate(
+    result = interruptible(
+        simulate,
         scenario,
         controller=args.controller,
         duration=args.duration,
