@@ -463,3 +463,18 @@ def test_ctrl_c_stops_a_long_simulate_at_once_and_writes_nothing(tmp_path: Path)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
     assert time.monotonic() - sent < 2.0
     assert not out.exists()  # nothing half-written
+
+
+def test_record_signals_in_a_scenario_still_gives_the_csv_columns(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_scenario(tmp_path / "sel.toml", {"simulation.record_signals": ["W_norm"]})
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "simulate", path, "--out", out, "--no-plots")
+    assert code == 0, err
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert set(REQUIRED_COLUMNS) <= set(header) and "W_norm" in header
+    assert "xhat2" not in header  # not chosen, not recorded
+    bad = write_scenario(tmp_path / "bad.toml", {"simulation.record_signals": ["nope"]})
+    code, _, err = run(capsys, "validate", bad)
+    assert code == 2 and "'nope' not recorded" in err and "Traceback" not in err

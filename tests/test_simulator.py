@@ -370,3 +370,17 @@ def test_the_readmes_python_example_runs(
     exec(compile(block.group(1), "README.md", "exec"), {})  # noqa: S102
     printed = capsys.readouterr().out.split()
     assert float(printed[0]) > 0.0 and printed[1] == "ppf"
+
+
+def test_record_signals_keeps_only_the_chosen_signals_with_the_same_values() -> None:
+    sc = paper_scenario("proposed").with_updates({"simulation.duration": 0.5})
+    full = simulate(sc)
+    chosen = simulate(sc, record_signals=["u", "z_s", "W_norm"])
+    assert list(chosen.signals) == ["t", "z_s", "u", "W_norm"]  # recording order, t first
+    for name in chosen.signals:
+        np.testing.assert_array_equal(chosen[name], full[name])
+    assert chosen.online_metrics == full.online_metrics  # the metrics see every step anyway
+    with pytest.raises(ValueError, match="metrics need the recorded signals z_s_ddot"):
+        chosen.metrics()
+    with pytest.raises(ValueError, match=r"'W_norm' not recorded by this run.*valid: t, z_s"):
+        simulate(paper_scenario("passive"), duration=0.1, record_signals=["W_norm"])

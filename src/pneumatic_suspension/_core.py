@@ -141,6 +141,16 @@ def _accumulate(
         r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)
 
 
+@njit(cache=True, inline="always")
+def _put(
+    rec: npt.NDArray[np.float64], rows: npt.NDArray[np.int64], signal: int, j: int, value: float
+) -> None:
+    """``rec[rows[signal], j] = value`` unless the signal is not recorded (row -1)."""
+    r = rows[signal]
+    if r >= 0:
+        rec[r, j] = value
+
+
 def _loop(
     step,
     cparams,
@@ -153,6 +163,7 @@ def _loop(
     n_sub,
     record_every,
     rec,
+    rows,
     u_min,
     u_max,
     noise_std,
@@ -170,10 +181,11 @@ def _loop(
     The controller runs every ``n_sub`` steps (sample period ``n_sub*dt``), its voltage
     clipped to [u_min, u_max] and held. Column ``j`` of ``rec`` (one row per recorded
     signal, so each signal is contiguous) gets the signals at step ``j*record_every``
-    (no recording if ``record_every <= 0``); each row of ``windows`` (t_start, t_end)
-    accumulates metrics into the same row of ``acc``. ``abort[0] != 0`` (set by another
-    thread, e.g. a sweep on Ctrl-C) stops the run within 1024 steps (status
-    ``INTERRUPTED``).
+    (no recording if ``record_every <= 0``): signal ``i`` (``RECORD_COLUMNS`` then the
+    diagnostics) into row ``rows[i]`` of ``rec``, or nowhere if ``rows[i] < 0``; each row
+    of ``windows`` (t_start, t_end) accumulates metrics into the same row of ``acc``.
+    ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
+    within 1024 steps (status ``INTERRUPTED``).
 
     Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
@@ -197,7 +209,7 @@ def _loop(
     u = 0.0
     u_cmd = 0.0
     n_rows = 0
-    n_diag = min(diag.shape[0], rec.shape[0] - N_RECORD)  # diag may be padded to 1
+    n_diag = min(diag.shape[0], rows.shape[0] - N_RECORD)  # diag may be padded to 1
     sample_period = n_sub * dt
     exo = exogenous(0.0, model)
     stop = OK
@@ -232,22 +244,22 @@ def _loop(
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
         if record_every > 0 and (k % record_every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
-            rec[0, j] = t
+            _put(rec, rows, 0, j, t)
             for i in range(N_STATES):
-                rec[1 + i, j] = x[i]
-            rec[6, j] = exo[2]
-            rec[7, j] = exo[3]
-            rec[8, j] = a_s
-            rec[9, j] = a_u
-            rec[10, j] = u
-            rec[11, j] = u_cmd
-            rec[12, j] = f_t
-            rec[13, j] = rsd
-            rec[14, j] = rtf
-            rec[15, j] = m_s
-            rec[16, j] = p.effective_area * x[4] / m_s
+                _put(rec, rows, 1 + i, j, x[i])
+            _put(rec, rows, 6, j, exo[2])
+            _put(rec, rows, 7, j, exo[3])
+            _put(rec, rows, 8, j, a_s)
+            _put(rec, rows, 9, j, a_u)
+            _put(rec, rows, 10, j, u)
+            _put(rec, rows, 11, j, u_cmd)
+            _put(rec, rows, 12, j, f_t)
+            _put(rec, rows, 13, j, rsd)
+            _put(rec, rows, 14, j, rtf)
+            _put(rec, rows, 15, j, m_s)
+            _put(rec, rows, 16, j, p.effective_area * x[4] / m_s)
             for i in range(n_diag):
-                rec[N_RECORD + i, j] = diag[i]
+                _put(rec, rows, N_RECORD + i, j, diag[i])
             n_rows += 1
         if stop != OK:
             return stop, k, n_rows
@@ -287,6 +299,7 @@ LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     _I8,
     _I8,
     _A2,
+    types.int64[::1],
     _F8,
     _F8,
     _A1,

@@ -90,6 +90,12 @@ class SimulationResult:
         """Comfort and safety metrics of the recorded signals over ``window`` (s)."""
         if self.t.size < 2:
             raise ValueError("metrics need at least 2 recorded samples (record_every > 0)")
+        missing = [n for n in ("z_s_ddot", "RSD", "RTF", "u", "z_s") if n not in self.signals]
+        if missing:
+            raise ValueError(
+                f"metrics need the recorded signals {', '.join(missing)}, which this run did "
+                "not record (simulation.record_signals); its online_metrics have them"
+            )
         win = (0.0, math.inf) if window is None else window
         out: dict[str, Any] = _metrics.compute_metrics(
             self.t,

@@ -72,6 +72,11 @@ class SimulationSettings(_Frozen):
     record_every: int = Field(
         1, ge=0, le=1_000_000, description="record every n-th step (0: metrics only)"
     )
+    record_signals: tuple[str, ...] | None = Field(
+        None,
+        description="signals to record (recorded columns and controller diagnostics by "
+        "name; 't' is always recorded); none: all",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> SimulationSettings:

@@ -190,6 +190,7 @@ def simulate(
     sample_period: float | None = None,
     initial_state: Sequence[float] | None = None,
     record_every: int | None = None,
+    record_signals: Sequence[str] | None = None,
     on_error: Literal["raise", "return"] = "raise",
 ) -> SimulationResult:
     """Simulate one closed-loop run.
@@ -201,6 +202,8 @@ def simulate(
         initial_state: overrides ``scenario.initial_state``: (z_s, z_s_dot, z_u,
             z_u_dot, p_as) in m, m/s, m, m/s, Pa.
         record_every: record every n-th RK4 step (0: metrics only).
+        record_signals: record only these signals (``t`` always); overrides
+            ``scenario.simulation.record_signals``. The metrics are not affected.
         on_error: ``"raise"`` a :class:`SimulationError` (its ``result`` keeps the
             signals computed so far) when the run leaves its valid region, or
             ``"return"`` the partial result with ``status`` set.
@@ -218,6 +221,8 @@ def simulate(
         sim_updates["sample_period"] = sample_period
     if record_every is not None:
         sim_updates["record_every"] = record_every
+    if record_signals is not None:
+        sim_updates["record_signals"] = tuple(record_signals)
     changes: dict[str, Any] = {}
     if sim_updates:
         changes["simulation"] = {**sc.simulation.model_dump(), **sim_updates}
@@ -259,6 +264,25 @@ def interruptible(func: Callable[..., T], *args: Any, **kwargs: Any) -> T:
             raise
 
 
+def recorded_signals(scenario: Scenario, available: Sequence[str]) -> tuple[str, ...]:
+    """The signals a run of ``scenario`` records, in ``available`` order (``t`` first).
+
+    ``available``: the recorded columns then the controller's diagnostics. Raises
+    ValueError naming an unknown entry of ``simulation.record_signals`` and the valid ones.
+    """
+    wanted = scenario.simulation.record_signals
+    if wanted is None:
+        return tuple(available)
+    unknown = [n for n in wanted if n not in available]
+    if unknown:
+        raise ValueError(
+            f"simulation.record_signals: {', '.join(map(repr, unknown))} not recorded by "
+            f"this run (controller {scenario.controller.name!r}); valid: {', '.join(available)}"
+        )
+    chosen = {"t", *wanted}
+    return tuple(n for n in available if n in chosen)
+
+
 def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:
     """Refuse (ValueError) a recording larger than half of this machine's memory."""
     need = 8.0 * n_signals * n_rows
@@ -290,9 +314,13 @@ def run_scenario(
     n_steps = sim.n_steps
     every = sim.record_every if record else 0
     n_rec = n_steps // every + 1 if every > 0 else 0
-    n_diag = len(ctrl.diagnostic_names)
-    _check_recording_fits(_core.N_RECORD + n_diag, n_rec, n_steps)
-    rec = np.zeros((_core.N_RECORD + n_diag, n_rec))  # one row per signal
+    names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
+    kept = recorded_signals(sc, names)
+    rows = np.full(len(names), -1, dtype=np.int64)
+    for row, name in enumerate(kept):
+        rows[names.index(name)] = row
+    _check_recording_fits(len(kept), n_rec, n_steps)
+    rec = np.zeros((len(kept), n_rec))  # one row per recorded signal
     x = np.ascontiguousarray(sc.initial_state.as_array())
     windows = metric_windows(sc)
     acc = np.zeros((windows.shape[0], _core.N_ACC))
@@ -302,7 +330,7 @@ def run_scenario(
     limit = sc.actuator.voltage_limit
     u_max = math.inf if limit is None else float(limit)
     loop = _core.run_closed_loop if compiled else _core._loop
-    diag = np.zeros(max(n_diag, 1))
+    diag = np.zeros(max(len(ctrl.diagnostic_names), 1))
     status, k_stop, n_rows = loop(
         step,
         np.ascontiguousarray(ctrl.params, dtype=np.float64),
@@ -315,6 +343,7 @@ def run_scenario(
         int(sim.steps_per_sample),
         int(every),
         rec,
+        rows,
         -u_max,
         u_max,
         np.ascontiguousarray(sc.sensors.noise_std()),
@@ -329,8 +358,7 @@ def run_scenario(
     )
     if status == _core.INTERRUPTED:
         raise KeyboardInterrupt(f"simulation interrupted at t = {k_stop * sim.dt:.6g} s")
-    names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
-    signals = {name: rec[i, :n_rows] for i, name in enumerate(names)}
+    signals = {name: rec[i, :n_rows] for i, name in enumerate(kept)}
     result = SimulationResult(
         scenario=sc,
         signals=signals,

@@ -15,7 +15,14 @@ from ..controllers import controller_names
 from ..controllers._base import ControllerConfig
 from ..result import PLOT_SIGNALS, SIGNAL_UNITS, SimulationResult, atomic_write
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import SimulationError, build_model, compile_controller, interruptible, simulate
+from ..simulator import (
+    SimulationError,
+    build_model,
+    compile_controller,
+    interruptible,
+    recorded_signals,
+    simulate,
+)
 from . import check_output_folder, write_json
 
 if TYPE_CHECKING:
@@ -114,6 +121,12 @@ def register(subparsers: Any) -> None:
 
 
 # -- simulate ----------------------------------------------------------------------------
+#: Signals ``simulate`` always records (the columns of timeseries.csv the metrics and the
+#: plots use), whatever ``simulation.record_signals`` selects besides.
+OUTPUT_SIGNALS = ("t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_dot",
+                  "z_s_ddot", "u", "F_t", "RSD", "RTF")  # fmt: skip
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     out: Path = args.out
     for t0, t1 in args.window:
@@ -122,9 +135,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_output_folder(out)
     scenario = load_scenario(args.scenario)
     # Validates the overrides and the initial state before anything is written.
+    wanted = scenario.simulation.record_signals
     result = interruptible(
         simulate,
         scenario,
+        # a selection still gets the columns timeseries.csv, metrics.json and the plots need
+        record_signals=None if wanted is None else (*OUTPUT_SIGNALS, *wanted),
         controller=args.controller,
         duration=args.duration,
         dt=args.dt,
@@ -287,7 +303,8 @@ def print_summary(result: SimulationResult, written: list[Path]) -> None:
 # -- validate, controllers, show-scenario ------------------------------------------------
 def check_scenario(scenario: Scenario) -> None:
     """Everything short of running: the fields, the compiled signals, the controller."""
-    compile_controller(scenario, build_model(scenario))
+    ctrl = compile_controller(scenario, build_model(scenario))
+    recorded_signals(scenario, RECORD_COLUMNS + tuple(ctrl.diagnostic_names))
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
