@@ -42,3 +42,23 @@ def test_functions_outside_the_package_keep_numbas_own_locator() -> None:
 
     assert _numba_cache.PackageSourceLocator.from_function(outside.py_func, __file__) is None
     assert not isinstance(outside._cache._impl.locator, _numba_cache.PackageSourceLocator)
+
+
+def test_a_read_only_tree_falls_back_to_the_user_cache_with_the_same_digest(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from numba.core import caching
+
+    def read_only(self: object) -> None:
+        raise OSError("read-only file system")
+
+    monkeypatch.setattr(_numba_cache.PackageSourceLocator, "ensure_cache_path", read_only)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    py_func = _core._loop
+    py_file = _core.__file__
+    assert _numba_cache.PackageSourceLocator.from_function(py_func, py_file) is None
+    fallback = _numba_cache.PackageUserWideLocator.from_function(py_func, py_file)
+    assert fallback is not None and str(tmp_path) in fallback.get_cache_path()
+    assert fallback.get_source_stamp() == ("pneumatic_suspension", _numba_cache.package_digest())
+    order = caching.CacheImpl._locator_classes
+    assert order[:2] == [_numba_cache.PackageSourceLocator, _numba_cache.PackageUserWideLocator]

@@ -384,3 +384,50 @@ def test_record_signals_keeps_only_the_chosen_signals_with_the_same_values() -> 
         chosen.metrics()
     with pytest.raises(ValueError, match=r"'W_norm' not recorded by this run.*valid: t, z_s"):
         simulate(paper_scenario("passive"), duration=0.1, record_signals=["W_norm"])
+
+
+def test_the_stopping_sample_is_recorded_between_two_decimated_rows() -> None:
+    """record_every = 1000 and a funnel crossing at step 1762: that row is kept too."""
+    sc = paper_scenario("eso_backstepping").with_updates(
+        {"plant.sprung_mass": 650.0, "disturbances.mass_variation": {"type": "zero"},
+         "simulation.record_every": 1000}
+    )  # fmt: skip
+    r = simulate(sc, on_error="return")
+    assert r.status == "ppf"
+    k_stop = round(r.stop_time / sc.simulation.dt)
+    assert k_stop % 1000 != 0
+    np.testing.assert_allclose(r.t, [*np.arange(0, k_stop // 1000 + 1) * 0.1, r.stop_time])
+    assert r["ppf_margin"][-1] <= 0.0
+
+
+def test_interruptible_absorbs_a_second_ctrl_c_and_leaves_nothing_set() -> None:
+    import signal
+    import threading
+    import time
+
+    from pneumatic_suspension.simulator import interruptible
+
+    def ctrl_c() -> None:  # a real SIGINT, as a terminal sends it
+        os.kill(os.getpid(), signal.SIGINT)
+
+    seen: list[float] = []
+
+    def slow_to_stop(flag: npt.NDArray[np.float64]) -> None:
+        while flag[0] == 0.0:  # a compiled run polls its flag like this
+            time.sleep(0.01)
+        seen.append(flag[0])
+        time.sleep(0.5)  # winding down: the second Ctrl-C lands here
+
+    timers = [threading.Timer(d, ctrl_c) for d in (0.2, 0.4)]
+    for timer in timers:
+        timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        interruptible(slow_to_stop)
+    for timer in timers:
+        timer.join()
+    assert seen == [1.0]
+    # no flag outlives the call: the next runs are not stopped
+    assert simulate(paper_scenario("passive"), duration=0.05).completed
+    assert interruptible(
+        lambda flag: simulate(paper_scenario("passive"), duration=0.05, abort=flag)
+    ).completed

@@ -251,9 +251,9 @@ def test_resume_after_an_interruption(tmp_path: Path, monkeypatch: pytest.Monkey
     calls: list[list[str]] = []
     real = sweep_mod.run_chunk
 
-    def counting(tasks: Any) -> Any:
+    def counting(tasks: Any, *rest: Any) -> Any:
         calls.append([sid for sid, _ in tasks])
-        return real(tasks)
+        return real(tasks, *rest)
 
     monkeypatch.setattr(sweep_mod, "run_chunk", counting)
 

@@ -7,9 +7,10 @@ entry on the defining file's modification time and size only, so after an edit o
 inlined module (or an upgrade that leaves one file's stamp unchanged) it would load the
 *old* machine code.
 
-Importing this module (``pneumatic_suspension/__init__.py`` does, first) puts a cache
-locator in front of numba's own for the files of this package: the same ``__pycache__``
-folders (or ``$NUMBA_CACHE_DIR``), but the source stamp of every entry is a digest of
+Importing this module (``pneumatic_suspension/__init__.py`` does, first) puts two cache
+locators in front of numba's own for the files of this package: the same ``__pycache__``
+folders (or ``$NUMBA_CACHE_DIR``), and, if those are read-only, numba's user-wide
+folder, but the source stamp of every entry is a digest of
 *all* the package's ``.py`` files, so any change anywhere recompiles everything once.
 Functions outside the package are left to numba's own locators. The locator list is a
 private numba attribute; if it is missing the package still works, with numba's
@@ -72,13 +73,29 @@ class PackageSourceLocator(caching.InTreeCacheLocator):
         return super().from_function(py_func, py_file)
 
 
+class PackageUserWideLocator(caching.UserWideCacheLocator):
+    """numba's user-wide locator (``~/.cache/numba``), for a read-only installation,
+    with the package digest as the source stamp too: without it a read-only
+    site-packages would fall back to numba's per-file stamps (and stale code)."""
+
+    def get_source_stamp(self) -> Any:
+        return ("pneumatic_suspension", package_digest())
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if not _inside_package(py_file):
+            return None
+        return super().from_function(py_func, py_file)
+
+
 def install() -> bool:
-    """Put :class:`PackageSourceLocator` first in numba's locator list (idempotent)."""
+    """Put the package's locators first in numba's locator list (idempotent)."""
     locators = getattr(caching.CacheImpl, "_locator_classes", None)
     if not isinstance(locators, list):  # pragma: no cover - a numba without it
         return False
-    if PackageSourceLocator not in locators:
-        locators.insert(0, PackageSourceLocator)
+    for position, cls in enumerate((PackageSourceLocator, PackageUserWideLocator)):
+        if cls not in locators:
+            locators.insert(position, cls)
     return True
 
 

@@ -97,8 +97,15 @@ class SineDisturbance(_Spec):
         )
 
     def lowest(self, duration: float, dt: float) -> float:
-        """``offset - |amplitude|``, a bound the sine reaches within one period (s)."""
-        return self.offset - abs(self.amplitude)
+        """The lowest value over ``[0, duration]`` (s): at an end or at a trough inside."""
+        w = 2.0 * math.pi * self.frequency
+        a, b = self.phase, w * duration + self.phase  # the sine's argument over the run
+        trough = -0.5 * math.pi if self.amplitude >= 0.0 else 0.5 * math.pi
+        k = math.ceil((a - trough) / (2.0 * math.pi))
+        values = [math.sin(a), math.sin(b)]
+        if trough + 2.0 * math.pi * k <= b:
+            values.append(math.sin(trough))
+        return self.offset + min(self.amplitude * v for v in values)
 
 
 class SeriesDisturbance(_Spec):

@@ -478,8 +478,7 @@ class ISO8608Road(_Spec):
                 f"length * n_max = {self.length * self.n_max:.4g} needs {points:.3g} grid "
                 f"points, more than {_MAX_ROAD_POINTS}; shorten length or lower n_max"
             )
-        k_lo = max(1, math.ceil(self.n_min * self.length))
-        if k_lo > math.floor(self.n_max * self.length):
+        if self._band()[1].size == 0:
             raise ValueError(
                 f"length = {self.length} m holds no spatial frequency k/length in [n_min, "
                 f"n_max] = [{self.n_min}, {self.n_max}] cycles/m; make the road longer"
@@ -501,19 +500,25 @@ class ISO8608Road(_Spec):
         n_arr = np.asarray(n, dtype=np.float64)
         return np.asarray(self.gd0 * (n_arr / self.n0) ** (-self.waviness), dtype=np.float64)
 
-    def heights(self) -> tuple[FloatArray, FloatArray, float]:
-        """The unfaded profile on its grid: ``(h, dh/dx, dx)``, shapes ``(M,)``, m, 1, m.
-
-        ``h[j]`` is the height at ``x = j*dx`` (one period, ``M*dx = length``).
-        """
+    def _band(self) -> tuple[int, npt.NDArray[np.intp]]:
+        """The grid size ``M`` and the indices ``k`` of the generated frequencies
+        ``k/length`` in ``[n_min, n_max]`` (one rule for the validation and the road)."""
         m = int(next_fast_len(math.ceil(8.0 * self.n_max * self.length), real=True))
-        dx = self.length / m
         k = np.arange(m // 2 + 1)
         n = k / self.length
         sel = (k > 0) & (n >= self.n_min) & (n <= self.n_max)
         if m % 2 == 0:
             sel[-1] = False  # the Nyquist bin cannot carry an arbitrary phase
-        idx = np.flatnonzero(sel)
+        return m, np.flatnonzero(sel)
+
+    def heights(self) -> tuple[FloatArray, FloatArray, float]:
+        """The unfaded profile on its grid: ``(h, dh/dx, dx)``, shapes ``(M,)``, m, 1, m.
+
+        ``h[j]`` is the height at ``x = j*dx`` (one period, ``M*dx = length``).
+        """
+        m, idx = self._band()
+        dx = self.length / m
+        n = np.arange(m // 2 + 1) / self.length
         rng = np.random.default_rng(self.seed)
         phases = rng.uniform(0.0, _TWO_PI, size=idx.size)
         amplitudes = np.sqrt(2.0 * self.gd(n[idx]) / self.length)

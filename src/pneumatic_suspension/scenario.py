@@ -276,6 +276,15 @@ def _tag_of(cls: Any) -> Any:
     return tag.default if tag is not None else None
 
 
+_TYPE_LABELS = frozenset({"float", "int", "str", "bool", "list", "tuple", "dict", "none"})
+
+
+def _is_member_label(part: str) -> bool:
+    """``float``, ``tuple[float, float]``, ``function-after[_check(), X]``: the labels
+    pydantic puts into a location for the members of a plain union."""
+    return "[" in part or part.lower() in _TYPE_LABELS
+
+
 def _locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, FieldInfo | None]:
     """The dotted path of ``loc`` without union tags, and the field it ends on.
 
@@ -289,6 +298,9 @@ def _locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, Fiel
     i = 0
     while i < len(loc):
         part = loc[i]
+        if isinstance(part, str) and _is_member_label(part):
+            i += 1  # pydantic names the union member it tried: not a field
+            continue
         fields = _fields_of(cls) if cls is not None else None
         if fields is None or not isinstance(part, str) or part not in fields:
             shown.extend(str(p) for p in loc[i:])
@@ -326,14 +338,18 @@ def _valid_range(name: str, info: FieldInfo | None) -> str:
     """``"0 < sprung_mass <= 1e+05"`` from a field's bounds ("" if it has none)."""
     if info is None:
         return ""
+
+    def shown(v: Any) -> str:
+        return str(v) if isinstance(v, int) else f"{v:.6g}"
+
     low = high = ""
     for item in info.metadata:
         for kind, attr, op in _BOUNDS:
             if isinstance(item, kind):
-                low = f"{getattr(item, attr):.6g} {op} "
+                low = f"{shown(getattr(item, attr))} {op} "
         for kind, attr, op in _UPPER:
             if isinstance(item, kind):
-                high = f" {op} {getattr(item, attr):.6g}"
+                high = f" {op} {shown(getattr(item, attr))}"
     if not (low or high):
         return ""
     return f"valid: {low}{name}{high}"

@@ -7,6 +7,7 @@ loop of :mod:`._core`; this module validates, packs and unpacks.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -192,6 +193,7 @@ def simulate(
     record_every: int | None = None,
     record_signals: Sequence[str] | None = None,
     on_error: Literal["raise", "return"] = "raise",
+    abort: npt.NDArray[np.float64] | None = None,
 ) -> SimulationResult:
     """Simulate one closed-loop run.
 
@@ -204,6 +206,8 @@ def simulate(
         record_every: record every n-th RK4 step (0: metrics only).
         record_signals: record only these signals (``t`` always); overrides
             ``scenario.simulation.record_signals``. The metrics are not affected.
+        abort: a :func:`new_abort_flag`; setting it from another thread stops the run
+            (``KeyboardInterrupt``), as :func:`interruptible` does on Ctrl-C.
         on_error: ``"raise"`` a :class:`SimulationError` (its ``result`` keeps the
             signals computed so far) when the run leaves its valid region, or
             ``"return"`` the partial result with ``status`` set.
@@ -238,29 +242,35 @@ def simulate(
         changes["initial_state"] = dict(zip(STATE_NAMES, map(float, initial_state), strict=True))
     if changes:
         sc = load_scenario({**sc.model_dump(), **changes})
-    return run_scenario(sc, on_error=on_error)
+    return run_scenario(sc, on_error=on_error, abort=abort)
 
-
-#: Set ``ABORT[0] = 1`` (from any thread) to stop every running simulation within 1024
-#: RK4 steps: :func:`run_scenario` then raises ``KeyboardInterrupt``. A sweep does so on
-#: Ctrl-C so that its worker threads stop at once; it clears it afterwards.
-ABORT = np.zeros(1)
 
 T = TypeVar("T")
 
 
-def interruptible(func: Callable[..., T], *args: Any, **kwargs: Any) -> T:
-    """``func(*args, **kwargs)`` on a worker thread, so that Ctrl-C in the main thread
-    stops a long compiled run at once (through :data:`ABORT`) instead of after it ends;
-    the ``KeyboardInterrupt`` is re-raised. For command lines and notebooks."""
+def new_abort_flag() -> npt.NDArray[np.float64]:
+    """A fresh abort flag for :func:`run_scenario`: set ``flag[0] = 1`` (from any
+    thread) to stop the runs given it within 1024 RK4 steps (they raise
+    ``KeyboardInterrupt``). Each caller owns its flag, so nothing is left set for others."""
+    return np.zeros(1)
+
+
+def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
+    """``run(flag)`` on a worker thread, so that Ctrl-C in the main thread stops a long
+    compiled run at once (``flag``, a :func:`new_abort_flag`, is passed on to
+    :func:`simulate` / :func:`run_scenario` as ``abort=``) instead of after it ends; the
+    ``KeyboardInterrupt`` is re-raised. A further Ctrl-C while the run winds down is
+    absorbed. For command lines and notebooks."""
+    flag = new_abort_flag()
     with ThreadPoolExecutor(1, thread_name_prefix="simulate") as pool:
-        future = pool.submit(func, *args, **kwargs)
+        future = pool.submit(run, flag)
         try:
             return future.result()
         except KeyboardInterrupt:
-            ABORT[0] = 1.0
-            wait([future])
-            ABORT[0] = 0.0
+            flag[0] = 1.0
+            while not future.done():
+                with contextlib.suppress(KeyboardInterrupt):
+                    wait([future])
             raise
 
 
@@ -305,15 +315,18 @@ def run_scenario(
     *,
     on_error: Literal["raise", "return"] = "raise",
     record: bool = True,
+    abort: npt.NDArray[np.float64] | None = None,
 ) -> SimulationResult:
-    """Run a validated scenario (``record=False``: online metrics only)."""
+    """Run a validated scenario (``record=False``: online metrics only; ``abort``: a
+    :func:`new_abort_flag` that stops the run from another thread)."""
     sim = sc.simulation
     model = build_model(sc)
     ctrl = compile_controller(sc, model)
     step, compiled = _jit_step(ctrl)
     n_steps = sim.n_steps
     every = sim.record_every if record else 0
-    n_rec = n_steps // every + 1 if every > 0 else 0
+    # every every-th step, plus room for a stopping sample between two of them
+    n_rec = n_steps // every + 2 if every > 0 else 0
     names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
     kept = recorded_signals(sc, names)
     rows = np.full(len(names), -1, dtype=np.int64)
@@ -354,7 +367,7 @@ def run_scenario(
         sos_paper,
         sos_wk,
         acc,
-        ABORT,
+        new_abort_flag() if abort is None else abort,
     )
     if status == _core.INTERRUPTED:
         raise KeyboardInterrupt(f"simulation interrupted at t = {k_stop * sim.dt:.6g} s")

@@ -137,15 +137,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     # Validates the overrides and the initial state before anything is written.
     wanted = scenario.simulation.record_signals
     result = interruptible(
-        simulate,
-        scenario,
-        # a selection still gets the columns timeseries.csv, metrics.json and the plots need
-        record_signals=None if wanted is None else (*OUTPUT_SIGNALS, *wanted),
-        controller=args.controller,
-        duration=args.duration,
-        dt=args.dt,
-        record_every=args.record_every,
-        on_error="return",
+        lambda abort: simulate(
+            scenario,
+            # a selection still gets the columns timeseries.csv, metrics.json, plots need
+            record_signals=None if wanted is None else (*OUTPUT_SIGNALS, *wanted),
+            controller=args.controller,
+            duration=args.duration,
+            dt=args.dt,
+            record_every=args.record_every,
+            on_error="return",
+            abort=abort,
+        )
     )
     windows = [(float(t0), float(t1)) for t0, t1 in args.window]
     written, notes = write_outputs(result, out, plots=not args.no_plots, windows=windows)

@@ -107,7 +107,7 @@ Execution
 
 Locally the scenarios run on a ``ThreadPoolExecutor`` (``workers`` threads, default all
 cores; also for ``workers=1``, so that the main thread stays free to take Ctrl-C: it
-then sets ``simulator.ABORT``, which stops the running scenarios within 1024 RK4 steps,
+then sets the pool's own abort flag, which stops the running scenarios within 1024 RK4 steps,
 and discards them; finished chunks stay on disk): the compiled loop is compiled with
 ``nogil=True`` and the Python around it (validation, road tabulation, packing: about 10
 % of a 10 s run at dt = 1e-4 s) is small, so threads scale (2 threads: about 1.8-1.9x
@@ -161,7 +161,7 @@ from .. import __version__
 from ..controllers._base import ControllerConfig
 from ..result import WINDOW_NAMES, atomic_write, jsonable
 from ..scenario import Scenario, ScenarioError, format_validation_error, load_scenario, set_dotted
-from ..simulator import ABORT, ONLINE_METRIC_KEYS, run_scenario
+from ..simulator import ONLINE_METRIC_KEYS, new_abort_flag, run_scenario
 from .paper import PAPER_CONTROLLERS, controller_dict, paper_scenario_dict
 
 __all__ = [
@@ -857,13 +857,15 @@ def _nan_metrics() -> dict[str, float]:
     return dict.fromkeys(metric_columns(), math.nan)
 
 
-def _run_one(scenario_id: str, data: Mapping[str, Any]) -> dict[str, Any]:
+def _run_one(
+    scenario_id: str, data: Mapping[str, Any], abort: npt.NDArray[np.float64] | None = None
+) -> dict[str, Any]:
     """Run one scenario dict; every outcome is a row (metrics, status, error, times)."""
     t0 = time.perf_counter()
     row: dict[str, Any] = {"scenario_id": scenario_id, **_nan_metrics()}
     try:
         sc = Scenario.model_validate(dict(data))
-        result = run_scenario(sc, record=False, on_error="return")
+        result = run_scenario(sc, record=False, on_error="return", abort=abort)
     except Exception as exc:  # a failing scenario is a row, never a crash
         rejected = isinstance(exc, ValueError)
         row.update(
@@ -886,14 +888,19 @@ def _run_one(scenario_id: str, data: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
-def run_chunk(tasks: Sequence[tuple[str, Mapping[str, Any]]]) -> list[dict[str, Any]]:
+def run_chunk(
+    tasks: Sequence[tuple[str, Mapping[str, Any]]],
+    abort: npt.NDArray[np.float64] | None = None,
+) -> list[dict[str, Any]]:
     """Run the ``(scenario_id, scenario dict)`` pairs of one chunk, in order.
 
     Top-level and with plain arguments so that it pickles (Dask workers). Returns one
     dict per scenario: ``scenario_id``, the metric columns, ``status``, ``failed``,
-    ``error``, ``stop_time_s`` (s) and ``runtime_s`` (wall s).
+    ``error``, ``stop_time_s`` (s) and ``runtime_s`` (wall s). ``abort``: a
+    :func:`~pneumatic_suspension.simulator.new_abort_flag` that stops the chunk from
+    another thread (``KeyboardInterrupt``; no row is returned then).
     """
-    return [_run_one(sid, data) for sid, data in tasks]
+    return [_run_one(sid, data, abort) for sid, data in tasks]
 
 
 def _default_workers() -> int:
@@ -917,6 +924,8 @@ class _Pool:
         self._threads: ThreadPoolExecutor | None = None
         self._client: Any = None
         self._pending: list[Any] = []
+        self._started: list[Future[Any]] = []
+        self._abort = new_abort_flag()  # this pool's own: set on Ctrl-C
 
     def __enter__(self) -> _Pool:
         if self.scheduler is not None:
@@ -934,7 +943,6 @@ class _Pool:
                     f"cannot connect to the Dask scheduler {address!r}: {exc}"
                 ) from None
         else:
-            ABORT[0] = 0.0
             self._threads = ThreadPoolExecutor(self.workers, thread_name_prefix="sweep")
         return self
 
@@ -943,12 +951,16 @@ class _Pool:
         if self._threads is not None:
             interrupted = exc_type is not None and issubclass(exc_type, KeyboardInterrupt)
             if interrupted:  # stop the running scenarios now (their rows are discarded)
-                ABORT[0] = 1.0
+                self._abort[0] = 1.0
             threads, self._threads = self._threads, None
-            threads.shutdown(wait=True, cancel_futures=True)
-            # (a second Ctrl-C during that short wait leaves ABORT set, so the threads
-            # still stop before the interpreter exits; the next sweep clears it)
-            ABORT[0] = 0.0
+            threads.shutdown(wait=not interrupted, cancel_futures=True)
+            # (only the running ones: a future cancelled in the queue counts as done but
+            # would block concurrent.futures.wait for ever)
+            running = [f for f in self._started if not f.done()] if interrupted else []
+            while running:
+                with contextlib.suppress(KeyboardInterrupt):  # a further Ctrl-C: still wait
+                    wait(running)
+                running = [f for f in running if not f.done()]
         if self._client is not None:
             if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
                 # the client's event loop, cut off mid-call, logs tracebacks of its own
@@ -1003,8 +1015,11 @@ class _Pool:
                 fut.release()
             return
         assert self._threads is not None
-        owner = {self._threads.submit(run_chunk, task): i for i, task in enumerate(tasks)}
+        owner = {
+            self._threads.submit(run_chunk, task, self._abort): i for i, task in enumerate(tasks)
+        }
         self._pending = list(owner)
+        self._started = list(owner)
         remaining = set(owner)
         while remaining:
             done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
@@ -1080,6 +1095,15 @@ def _chunk_done(path: Path, ids: Sequence[str]) -> bool:
     except Exception:  # an unreadable file is recomputed
         return False
     return got == list(ids)
+
+
+def _holds_this_sweep(out_dir: Path, plan: SweepPlan) -> bool:
+    """Whether ``out_dir/sweep.json`` is this plan's manifest (read-only check)."""
+    try:
+        old = json.loads((out_dir / "sweep.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(old, dict) and old.get("spec_hash") == plan.spec_hash
 
 
 def _prepare_dir(out_dir: Path, plan: SweepPlan, force: bool) -> None:
@@ -1160,15 +1184,21 @@ def run_sweep(
         spec = load_sweep(spec)
     out = Path(out_dir)
     plan = expand_sweep(spec)
-    # connect (to a scheduler) before anything is written: an unreachable one leaves no files
-    with _Pool(workers, scheduler) as pool:
-        _prepare_dir(out, plan, force)
-        ids = [s.scenario_id for s in plan.scenarios]
-        todo = [
+    ids = [s.scenario_id for s in plan.scenarios]
+
+    def unfinished() -> list[int]:
+        return [
             k
             for k in range(plan.n_chunks)
             if not _chunk_done(_chunk_path(out, k), [ids[i] for i in plan.chunk(k)])
         ]
+
+    if _holds_this_sweep(out, plan) and not unfinished():  # finished: no pool, no cluster
+        return _combine(out, plan)
+    # connect (to a scheduler) before anything is written: an unreachable one leaves no files
+    with _Pool(workers, scheduler) as pool:
+        _prepare_dir(out, plan, force)
+        todo = unfinished()
         done_chunks = plan.n_chunks - len(todo)
         done = plan.n_scenarios - sum(len(plan.chunk(k)) for k in todo)
         bar = _progress_bar(progress, plan.n_scenarios, done, spec.name)
@@ -1282,7 +1312,7 @@ class _HeatCells(NamedTuple):
         v = float(self.mean.to_numpy(float)[i, j])
         if n == 0:
             return "-"
-        head = "all failed" if k == n else f"{v:.3g}"
+        head = "all failed" if k == n else (f"{v:.3g}" if math.isfinite(v) else "n/a")
         return head if k == 0 or k == n else f"{head} ({k}/{n} failed)"
 
 
@@ -1596,16 +1626,36 @@ def load_tune(source: str | Path | Mapping[str, Any], *, root: Path | None = Non
 
 def _check_bounds(spec: TuneSpec, label: str) -> None:
     """Each parameter's bounds must be valid values of its field (the others at their
-    midpoints): a bound outside the field's range is an error now, not a silent
-    infeasible candidate later."""
+    midpoints, integers rounded as the search rounds them): a bound outside the field's
+    range is an error now, not a silent infeasible candidate later."""
     ranges = {
-        k: (r.bounds if isinstance(r, ParameterRange) else r) for k, r in spec.parameters.items()
+        k: r if isinstance(r, ParameterRange) else ParameterRange(bounds=r)
+        for k, r in spec.parameters.items()
     }
-    mid = {k: 0.5 * (lo + hi) for k, (lo, hi) in ranges.items()}
-    for key, (lo, hi) in ranges.items():
-        for bound in (lo, hi):
+
+    def value(key: str, v: float) -> float | int:
+        return int(round(v)) if ranges[key].integer else float(v)
+
+    mid = {k: value(k, 0.5 * (r.bounds[0] + r.bounds[1])) for k, r in ranges.items()}
+    try:
+        expand_sweep(spec.sweep, extra_fixed=mid)
+    except ScenarioError as exc:
+        for key, r in ranges.items():  # which one: each alone at its middle
             try:
-                expand_sweep(spec.sweep, extra_fixed={**mid, key: bound})
+                expand_sweep(spec.sweep, extra_fixed={key: mid[key]})
+            except ScenarioError as alone:
+                raise SweepError(
+                    f"{label}: parameters.{key} = [{r.bounds[0]:g}, {r.bounds[1]:g}]: its "
+                    f"middle {mid[key]:g} is not a valid value of {key}: "
+                    + str(alone).splitlines()[-1]
+                ) from None
+        detail = str(exc).splitlines()[-1]
+        raise SweepError(f"{label}: [parameters] at the middle of their bounds: {detail}") from None
+    for key, r in ranges.items():
+        lo, hi = r.bounds
+        for bound in (lo, hi):
+            try:  # the midpoint is valid, so a failure here is this parameter's
+                expand_sweep(spec.sweep, extra_fixed={**mid, key: value(key, bound)})
             except ScenarioError as exc:
                 detail = str(exc).splitlines()[-1]
                 raise SweepError(
