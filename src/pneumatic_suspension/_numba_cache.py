@@ -54,7 +54,20 @@ def _inside_package(py_file: str) -> bool:
         return False
 
 
-class PackageSourceLocator(caching.InTreeCacheLocator):
+class _PackageStamp:
+    """Mixin for numba locators: only this package's files, stamped with its digest."""
+
+    def get_source_stamp(self) -> Any:
+        return ("pneumatic_suspension", package_digest())
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if not _inside_package(py_file):
+            return None
+        return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+
+class PackageSourceLocator(_PackageStamp, caching.InTreeCacheLocator):
     """numba's in-tree locator with the package digest as every entry's source stamp."""
 
     def __init__(self, py_func: Any, py_file: str) -> None:
@@ -63,29 +76,11 @@ class PackageSourceLocator(caching.InTreeCacheLocator):
         if user_dir:  # the user's NUMBA_CACHE_DIR, as numba's own locator does
             self._cache_path = os.path.join(user_dir, self.get_suitable_cache_subpath(py_file))
 
-    def get_source_stamp(self) -> Any:
-        return ("pneumatic_suspension", package_digest())
 
-    @classmethod
-    def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if not _inside_package(py_file):
-            return None
-        return super().from_function(py_func, py_file)
-
-
-class PackageUserWideLocator(caching.UserWideCacheLocator):
+class PackageUserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
     """numba's user-wide locator (``~/.cache/numba``), for a read-only installation,
     with the package digest as the source stamp too: without it a read-only
     site-packages would fall back to numba's per-file stamps (and stale code)."""
-
-    def get_source_stamp(self) -> Any:
-        return ("pneumatic_suspension", package_digest())
-
-    @classmethod
-    def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if not _inside_package(py_file):
-            return None
-        return super().from_function(py_func, py_file)
 
 
 def install() -> bool:

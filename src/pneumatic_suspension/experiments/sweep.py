@@ -1193,12 +1193,14 @@ def run_sweep(
             if not _chunk_done(_chunk_path(out, k), [ids[i] for i in plan.chunk(k)])
         ]
 
-    if _holds_this_sweep(out, plan) and not unfinished():  # finished: no pool, no cluster
+    # a folder of this sweep keeps its chunks through _prepare_dir: check them once, here
+    resumed = unfinished() if _holds_this_sweep(out, plan) else None
+    if resumed == []:  # finished: no pool, no cluster
         return _combine(out, plan)
     # connect (to a scheduler) before anything is written: an unreachable one leaves no files
     with _Pool(workers, scheduler) as pool:
         _prepare_dir(out, plan, force)
-        todo = unfinished()
+        todo = unfinished() if resumed is None else resumed
         done_chunks = plan.n_chunks - len(todo)
         done = plan.n_scenarios - sum(len(plan.chunk(k)) for k in todo)
         bar = _progress_bar(progress, plan.n_scenarios, done, spec.name)
@@ -1495,6 +1497,10 @@ class ParameterRange(_Strict):
             raise ValueError(f"bounds = {list(self.bounds)}: needs lo < hi")
         return self
 
+    def value(self, x: float) -> float | int:
+        """The field value for the optimiser's ``x``: rounded if ``integer``."""
+        return int(round(x)) if self.integer else float(x)
+
 
 class CostSpec(_Strict):
     """The cost: ``aggregate`` (mean or max over the scenarios) of a metric column."""
@@ -1628,15 +1634,8 @@ def _check_bounds(spec: TuneSpec, label: str) -> None:
     """Each parameter's bounds must be valid values of its field (the others at their
     midpoints, integers rounded as the search rounds them): a bound outside the field's
     range is an error now, not a silent infeasible candidate later."""
-    ranges = {
-        k: r if isinstance(r, ParameterRange) else ParameterRange(bounds=r)
-        for k, r in spec.parameters.items()
-    }
-
-    def value(key: str, v: float) -> float | int:
-        return int(round(v)) if ranges[key].integer else float(v)
-
-    mid = {k: value(k, 0.5 * (r.bounds[0] + r.bounds[1])) for k, r in ranges.items()}
+    ranges = spec.ranges()
+    mid = {k: r.value(0.5 * (r.bounds[0] + r.bounds[1])) for k, r in ranges.items()}
     try:
         expand_sweep(spec.sweep, extra_fixed=mid)
     except ScenarioError as exc:
@@ -1655,7 +1654,7 @@ def _check_bounds(spec: TuneSpec, label: str) -> None:
         lo, hi = r.bounds
         for bound in (lo, hi):
             try:  # the midpoint is valid, so a failure here is this parameter's
-                expand_sweep(spec.sweep, extra_fixed={**mid, key: value(key, bound)})
+                expand_sweep(spec.sweep, extra_fixed={**mid, key: r.value(bound)})
             except ScenarioError as exc:
                 detail = str(exc).splitlines()[-1]
                 raise SweepError(
@@ -1720,18 +1719,15 @@ def run_tune(
     from scipy.optimize import differential_evolution
 
     if not isinstance(spec, TuneSpec):
-        spec = load_tune(spec)
+        spec = load_tune(spec)  # checks the bounds
+    else:
+        _check_bounds(spec, spec.name)  # fail early
     ranges = spec.ranges()
     names = list(ranges)
 
     def to_params(x: Sequence[float] | npt.NDArray[np.float64]) -> dict[str, Any]:
-        return {
-            k: int(round(v)) if ranges[k].integer else float(v)
-            for k, v in zip(names, x, strict=True)
-        }
+        return {k: ranges[k].value(v) for k, v in zip(names, x, strict=True)}
 
-    mid = to_params([sum(r.bounds) / 2.0 for r in ranges.values()])
-    expand_sweep(spec.sweep, extra_fixed=mid, label=f"{spec.name}: sweep")  # fail early
     base = spec.sweep.base_dict()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
