@@ -478,3 +478,51 @@ def test_record_signals_in_a_scenario_still_gives_the_csv_columns(
     bad = write_scenario(tmp_path / "bad.toml", {"simulation.record_signals": ["nope"]})
     code, _, err = run(capsys, "validate", bad)
     assert code == 2 and "'nope' not recorded" in err and "Traceback" not in err
+
+
+def test_more_bad_inputs_get_one_clear_line_and_write_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    cases = [
+        # the field, its value and its valid range with the unit
+        ({"plant.sprung_mass": -5.0},
+         "plant.sprung_mass = -5.0: Input should be greater than 0 (valid: 0 < sprung_mass "
+         "<= 100000; mean sprung mass m_s (kg))"),
+        # a union member's field: the path leaves the tag out
+        ({"road": {"type": "iso8608", "road_class": "C", "speed": -20.0}},
+         "road.speed = -20.0: Input should be greater than 0 (valid: 0 < speed <= 60;"),
+        # a mass variation that takes the true sprung mass to or below 0
+        ({"disturbances.mass_variation": {"type": "sine", "amplitude": 600.0, "frequency": 0.5},
+          "simulation.duration": 2.0},
+         "disturbances.mass_variation: the true sprung mass plant.sprung_mass + variation "
+         "reaches -50 kg"),
+    ]  # fmt: skip
+    for i, (updates, expected) in enumerate(cases):
+        path = write_scenario(tmp_path / f"bad{i}.toml", updates)
+        code, _, err = run(capsys, "simulate", path, "--out", out)
+        assert code == 2 and expected in err and "Traceback" not in err, err
+        assert len(err.strip().splitlines()) == 1, err
+        assert not out.exists()
+    # --out below a file: refused before the run
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    code, _, err = run(capsys, "simulate", write_scenario(tmp_path / "ok.toml"), "--out",
+                       a_file / "run")  # fmt: skip
+    assert code == 2 and f"cannot create it, {a_file} is not a directory" in err
+    # a recording larger than half the memory: refused, with the record_every to use
+    monkeypatch.setattr("os.sysconf", lambda name: 4096 if name == "SC_PAGE_SIZE" else 10)
+    code, _, err = run(capsys, "simulate", write_scenario(tmp_path / "ok.toml"), "--out", out)
+    assert code == 2 and "more than half of this machine's" in err and "record_every" in err
+    assert not out.exists()
+
+
+def test_api_bad_arguments_name_what_is_wrong() -> None:
+    from pneumatic_suspension import simulate
+
+    sc = paper.paper_scenario_dict("passive")
+    with pytest.raises(ValueError, match=r"initial_state: expected 5 values .* got 4"):
+        simulate(sc, duration=0.01, initial_state=[0.0, 0.0, 0.0, 0.0])
+    r = simulate(sc, duration=0.05)
+    with pytest.raises(ValueError, match=r"its start must not be after its end"):
+        r.metrics((0.04, 0.01))
