@@ -106,7 +106,7 @@ def simulated_seconds(df: Any) -> float:
 
 def run_batch(n: int, workers: int | None, scheduler: Any = None) -> tuple[float, float]:
     """(scenario-seconds simulated, wall seconds) of ``run_sweep`` on ``n`` scenarios."""
-    from pneumatic_suspension.experiments.sweep import load_sweep, run_sweep
+    from pneumatic_suspension.sweeps import load_sweep, run_sweep
 
     spec = load_sweep(sweep_dict(n))
     with tempfile.TemporaryDirectory() as tmp:
@@ -120,7 +120,7 @@ def run_batch(n: int, workers: int | None, scheduler: Any = None) -> tuple[float
 def run_serial(n: int, keep: bool = False) -> tuple[float, float, list[Any]]:
     """(scenario-seconds, wall seconds, results) of ``simulate()`` (recording on)."""
     from pneumatic_suspension import simulate
-    from pneumatic_suspension.experiments.sweep import expand_sweep, load_sweep
+    from pneumatic_suspension.sweeps import expand_sweep, load_sweep
 
     plan = expand_sweep(load_sweep(sweep_dict(n)))
     dicts = [plan.scenario_dict(i) for i in range(n)]

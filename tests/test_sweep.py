@@ -1,5 +1,5 @@
 """Tests of sweeps: the sweep file, its expansion, the batch runner (threads, Dask,
-resume, failures), tuning and the commands (pneumatic_suspension.experiments.sweep,
+resume, failures), tuning and the commands (pneumatic_suspension.sweeps,
 pneumatic_suspension.commands.sweep). Short runs (0.5 s at dt = 1e-3 s) keep it fast."""
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pneumatic_suspension.experiments import sweep as sweep_mod
-from pneumatic_suspension.experiments.sweep import (
+from pneumatic_suspension.scenario import load_scenario
+from pneumatic_suspension.sweeps import (
     SweepError,
     SweepProgress,
     check_scenario_field,
@@ -26,7 +26,7 @@ from pneumatic_suspension.experiments.sweep import (
     run_sweep,
     run_tune,
 )
-from pneumatic_suspension.scenario import load_scenario
+from pneumatic_suspension.sweeps import execute as sweep_mod
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"simulation.duration": 0.5, "simulation.dt": 1.0e-3, "metrics.steady_start": 0.2}
@@ -456,7 +456,7 @@ def test_cli_sweep_and_plot_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[
 def test_no_dask_import_without_a_scheduler(tmp_path: Path) -> None:
     code = (
         "import sys\n"
-        "from pneumatic_suspension.experiments.sweep import load_sweep, run_sweep\n"
+        "from pneumatic_suspension.sweeps import load_sweep, run_sweep\n"
         f"spec = load_sweep({small_spec(random=None, grid={})!r})\n"
         f"run_sweep(spec, {str(tmp_path / 'r')!r}, workers=2, progress=False)\n"
         "assert 'distributed' not in sys.modules and 'dask' not in sys.modules\n"

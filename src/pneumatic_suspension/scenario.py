@@ -8,11 +8,13 @@ name, its value and its valid range (:func:`format_validation_error`).
 
 from __future__ import annotations
 
+import copy
+import difflib
 import math
 import tomllib
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -221,10 +223,15 @@ class Scenario(_Frozen):
     def with_updates(self, updates: Mapping[str, Any]) -> Scenario:
         """A copy with dotted fields set, e.g. ``{"plant.sprung_mass": 600}`` (validated;
         a bad value raises :class:`ScenarioError` naming the field and its range)."""
-        data = self.model_dump()
-        for dotted, value in updates.items():
-            set_dotted(data, dotted, value)
-        return load_scenario(data)
+        return load_scenario(apply_dotted(self.model_dump(), updates.items()))
+
+
+def apply_dotted(data: Mapping[str, Any], updates: Iterable[tuple[str, Any]]) -> dict[str, Any]:
+    """A deep copy of ``data`` with the dotted ``updates`` set in the given order."""
+    out = copy.deepcopy(dict(data))
+    for dotted, value in updates:
+        set_dotted(out, dotted, copy.deepcopy(value))
+    return out
 
 
 def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
@@ -262,12 +269,25 @@ def _fields_of(cls: Any) -> dict[str, FieldInfo] | None:
     return dict(fields) if isinstance(fields, dict) else None
 
 
+_UNIONS = (typing.Union, types.UnionType, typing.Annotated)
+
+
 def _models_in(annotation: Any) -> list[Any]:
-    """The model classes an annotation admits (``A | B | None`` -> ``[A, B]``)."""
-    args = typing.get_args(annotation)
-    members = args if typing.get_origin(annotation) in (typing.Union, types.UnionType) else ()
-    candidates = members or (annotation,)
-    return [m for m in candidates if _fields_of(m) is not None]
+    """The model classes an annotation admits (``A | B | None`` -> ``[A, B]``, also
+    through ``Annotated``)."""
+    if typing.get_origin(annotation) in _UNIONS:
+        return [m for arg in typing.get_args(annotation) for m in _models_in(arg)]
+    return [annotation] if _fields_of(annotation) is not None else []
+
+
+def _is_open(annotation: Any) -> bool:
+    """Whether an annotation takes any keys below it (``Any``, a ``dict``/``Mapping``)."""
+    if annotation is Any:
+        return True
+    origin = typing.get_origin(annotation)
+    if origin in _UNIONS:
+        return any(_is_open(arg) for arg in typing.get_args(annotation))
+    return origin in (dict, Mapping)
 
 
 def _tag_of(cls: Any) -> Any:
@@ -322,6 +342,48 @@ def _locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, Fiel
                 i += 1
         i += 1
     return ".".join(shown), info
+
+
+def check_scenario_field(dotted: str) -> str:
+    """Check that ``dotted`` names a scenario field (in any road, disturbance or
+    controller type); returns it or raises ValueError naming the part that is wrong."""
+    if not isinstance(dotted, str) or not dotted:
+        raise ValueError(f"{dotted!r} is not a dotted scenario field name")
+    parts = dotted.split(".")
+    if any(not p for p in parts):
+        raise ValueError(f"{dotted!r} is not a dotted scenario field name (empty part)")
+    classes: list[Any] = [Scenario]
+    for i, part in enumerate(parts):
+        names: set[str] = set()
+        found = open_ = False
+        next_classes: list[Any] = []
+        for cls in classes:
+            fields = _fields_of(cls) or {}
+            names.update(fields)
+            if part in fields:
+                found = True
+                annotation = fields[part].annotation
+                for sub in _models_in(annotation):  # a controller: any registered one
+                    registered = list(ControllerConfig.registry.values())
+                    subs = (registered or [sub]) if sub is ControllerConfig else [sub]
+                    next_classes.extend(c for c in subs if c not in next_classes)
+                open_ = open_ or _is_open(annotation)
+        where = ".".join(parts[:i]) or "the scenario"
+        if not found:
+            close = difflib.get_close_matches(part, sorted(names), n=1)
+            hint = f"; did you mean {'.'.join([*parts[:i], close[0]])!r}?" if close else ""
+            raise ValueError(
+                f"{dotted!r} is not a scenario field: {where} has no field {part!r}{hint}"
+            )
+        if open_:
+            return dotted
+        if i < len(parts) - 1 and not next_classes:
+            raise ValueError(
+                f"{dotted!r} is not a scenario field: {'.'.join(parts[: i + 1])} is a value, "
+                f"not a table"
+            )
+        classes = next_classes
+    return dotted
 
 
 _BOUNDS: tuple[tuple[type, str, str], ...] = (
@@ -416,6 +478,21 @@ def _resolve_paths(data: Any, base: Path) -> None:
                 table["path"] = str((base / p).resolve())
 
 
+def read_toml(
+    path: Path, what: str = "scenario", error: type[ScenarioError] = ScenarioError
+) -> dict[str, Any]:
+    """The table of a TOML file; a missing, unreadable or invalid file raises ``error``
+    with a one-line message (``what`` names the kind of file)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise error(f"{path}: no such {what} file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: cannot read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML: {exc}") from None
+
+
 def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
     """A scenario from a TOML file or a dict; raises :class:`ScenarioError`."""
     if isinstance(source, Mapping):
@@ -424,14 +501,7 @@ def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
     else:
         path = Path(source)
         label = str(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ScenarioError(f"{label}: no such scenario file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"{label}: cannot read: {exc}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{label}: not valid TOML: {exc}") from None
+        data = read_toml(path)
         _resolve_paths(data, path.parent)
     try:
         return Scenario.model_validate(data)

@@ -12,8 +12,8 @@ import dataclasses
 import math
 import os
 import warnings
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor, wait
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from typing import Any, Literal, TypeVar
 
 import numpy as np
@@ -267,11 +267,26 @@ def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
         try:
             return future.result()
         except KeyboardInterrupt:
-            flag[0] = 1.0
-            while not future.done():
-                with contextlib.suppress(KeyboardInterrupt):
-                    wait([future])
+            wind_down(flag, [future])
             raise
+
+
+def wind_down(
+    flag: npt.NDArray[np.float64],
+    futures: Iterable[Future[Any]],
+    executor: ThreadPoolExecutor | None = None,
+) -> None:
+    """The Ctrl-C wind-down: set ``flag`` (the :func:`new_abort_flag` the runs were
+    given: they stop within 1024 RK4 steps), cancel what waits in ``executor``'s queue,
+    and wait for the ``futures`` still running; a further Ctrl-C meanwhile is absorbed."""
+    flag[0] = 1.0
+    if executor is not None:  # a future cancelled in the queue counts as done
+        executor.shutdown(wait=False, cancel_futures=True)
+    running = [f for f in futures if not f.done()]
+    while running:
+        with contextlib.suppress(KeyboardInterrupt):
+            wait(running)
+        running = [f for f in running if not f.done()]
 
 
 def recorded_signals(scenario: Scenario, available: Sequence[str]) -> tuple[str, ...]:

@@ -1,7 +1,7 @@
 """``sweep``, ``plot-sweep``, ``robustness`` and ``tune``.
 
 * ``sweep SWEEP.toml --out DIR [--workers N] [--scheduler ADDRESS] [--force]`` runs a
-  sweep file (:mod:`pneumatic_suspension.experiments.sweep`) into ``DIR`` (resumable:
+  sweep file (:mod:`pneumatic_suspension.sweeps`, ``docs/sweeps.md``) into ``DIR`` (resumable:
   run it again after an interruption and only the missing chunks run);
 * ``plot-sweep DIR [--window steady|full]`` writes ``DIR/summary.md``,
   ``DIR/boxplots.png`` and ``DIR/heatmap_rms_acc_weighted.png``;
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..experiments.sweep import (
+from ..sweeps import (
     load_sweep,
     plot_sweep,
     run_sweep,

@@ -1,0 +1,45 @@
+"""The columns of a sweep's results table that every sweep has (see ``docs/sweeps.md``):
+the descriptors of the scenario as run, the online metrics and the run's status."""
+
+from __future__ import annotations
+
+import difflib
+
+from ..result import WINDOW_NAMES
+from ..simulator import ONLINE_METRIC_KEYS
+
+__all__ = ["DESCRIPTOR_FIELDS", "METRIC_NAMES", "STATUS_COLUMNS", "check_metric_name",
+           "metric_columns"]  # fmt: skip
+
+
+#: Online metrics of one window, in the order of the result columns (see
+#: :func:`pneumatic_suspension.simulator.run_scenario`).
+METRIC_NAMES: tuple[str, ...] = ONLINE_METRIC_KEYS
+
+#: Fields of the scenario as run that every results table has (unless varied).
+DESCRIPTOR_FIELDS: tuple[str, ...] = (
+    "controller.name",
+    "plant.sprung_mass",
+    "road.type",
+    "road.road_class",
+    "road.speed",
+)
+
+#: What every run reports beside its metrics (see ``docs/sweeps.md``).
+STATUS_COLUMNS: tuple[str, ...] = ("status", "failed", "error", "stop_time_s", "runtime_s")
+
+
+def metric_columns() -> list[str]:
+    """The metric columns of a results table: ``WINDOW.METRIC``."""
+    return [f"{w}.{m}" for w in WINDOW_NAMES for m in METRIC_NAMES]
+
+
+def check_metric_name(name: str) -> str:
+    if name not in metric_columns():
+        close = difflib.get_close_matches(name, metric_columns(), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(
+            f"{name!r} is not a metric{hint}; metrics are WINDOW.METRIC with WINDOW in "
+            f"{', '.join(WINDOW_NAMES)} and METRIC in {', '.join(METRIC_NAMES)}"
+        )
+    return name

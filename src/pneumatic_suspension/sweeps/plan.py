@@ -1,0 +1,293 @@
+"""The expansion of a sweep into validated scenarios with stable ids and road seeds
+(see ``docs/sweeps.md``, "Expansion"); nothing runs here."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import ValidationError
+
+from .. import __version__
+from ..experiments.paper import controller_dict
+from ..scenario import Scenario, ScenarioError, apply_dotted, format_validation_error
+from .columns import DESCRIPTOR_FIELDS, STATUS_COLUMNS, metric_columns
+from .spec import SweepError, SweepSpec
+
+__all__ = ["PlannedScenario", "SweepPlan", "apply_updates", "canonical_json",
+           "derive_road_seed", "expand_sweep"]  # fmt: skip
+
+#: Version of the sweep.json / chunk layout (part of the spec hash).
+
+FORMAT_VERSION = 1
+
+_MAX_SCENARIOS = 10_000_000
+_MAX_REPORTED = 20
+
+
+def canonical_json(obj: Any) -> str:
+    """``obj`` as compact JSON with sorted keys (the text that ids and hashes digest)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def _sha(obj: Any) -> str:
+    return hashlib.sha256(canonical_json(obj).encode()).hexdigest()
+
+
+def _controller_preset(name: str, nominal: Any) -> dict[str, Any]:
+    try:
+        preset = controller_dict(name)
+    except ValueError:
+        preset = {"name": name}
+    if nominal is not None:
+        preset["nominal_sprung_mass"] = nominal
+    return preset
+
+
+def apply_updates(base: Mapping[str, Any], updates: Sequence[tuple[str, Any]]) -> dict[str, Any]:
+    """``base`` (deep-copied) with the dotted ``updates`` applied in the given order; a
+    string value of ``"controller"`` swaps in that controller's paper preset, keeping the
+    ``nominal_sprung_mass`` of the controller it replaces."""
+    resolved: list[tuple[str, Any]] = []
+    current = base.get("controller")
+    for key, value in updates:
+        if key == "controller":
+            if isinstance(value, str):
+                nominal = current.get("nominal_sprung_mass") if isinstance(current, dict) else None
+                value = _controller_preset(value, nominal)
+            current = value
+        resolved.append((key, value))
+    return apply_dotted(base, resolved)
+
+
+def derive_road_seed(seed: int, scenario: Mapping[str, Any]) -> int:
+    """The road seed of a scenario (full dict) for the master ``seed`` (63 bits): a hash
+    of everything but the controller, the name, the description and the road seed."""
+    rest = {k: v for k, v in scenario.items() if k not in ("controller", "name", "description")}
+    road = dict(rest.get("road", {}))
+    road.pop("seed", None)
+    rest["road"] = road
+    digest = hashlib.sha256(canonical_json({"seed": seed, "scenario": rest}).encode()).digest()
+    return int.from_bytes(digest[:8], "big") >> 1
+
+
+def _dotted_get(data: Mapping[str, Any], dotted: str) -> Any:
+    node: Any = data
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _kind(values: Sequence[Any]) -> str:
+    if all(isinstance(v, bool) for v in values):
+        return "bool"
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return "int"
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+        return "float"
+    if all(isinstance(v, str) for v in values):
+        return "str"
+    return "json"
+
+
+def _cell(value: Any, kind: str) -> Any:
+    if kind == "float":
+        return float(value)
+    if kind == "json":
+        return canonical_json(value)
+    return value
+
+
+@dataclass(frozen=True, slots=True)
+class PlannedScenario:
+    """One scenario of an expansion: its position, id, varied values and road seed."""
+
+    index: int
+    scenario_id: str
+    values: dict[str, Any]
+    road_seed: int | None
+    descriptors: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated expansion. Scenario dicts are built on demand (:meth:`scenario_dict`)."""
+
+    name: str
+    seed: int
+    chunk_size: int
+    base: dict[str, Any]
+    fixed: tuple[tuple[str, Any], ...]
+    grid_fields: tuple[str, ...]
+    random_fields: tuple[str, ...]
+    scenarios: tuple[PlannedScenario, ...]
+    spec_hash: str
+    column_kinds: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def varied_fields(self) -> tuple[str, ...]:
+        return self.grid_fields + self.random_fields
+
+    @property
+    def n_scenarios(self) -> int:
+        return len(self.scenarios)
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-len(self.scenarios) // self.chunk_size)
+
+    def chunk(self, k: int) -> range:
+        """The scenario indices of chunk ``k``."""
+        return range(k * self.chunk_size, min((k + 1) * self.chunk_size, len(self.scenarios)))
+
+    def updates(self, values: Mapping[str, Any]) -> list[tuple[str, Any]]:
+        """Fixed and varied updates of one scenario in application order."""
+        items: list[tuple[int, int, int, str, Any]] = []
+        for pos, (key, value) in enumerate(self.fixed):
+            items.append((key.count("."), 0, pos, key, value))
+        ranks = {k: 1 for k in self.grid_fields} | {k: 2 for k in self.random_fields}
+        for pos, (key, value) in enumerate(values.items()):
+            items.append((key.count("."), ranks.get(key, 3), pos, key, value))
+        items.sort(key=lambda t: t[:3])
+        return [(key, value) for *_, key, value in items]
+
+    def scenario_dict(self, i: int) -> dict[str, Any]:
+        """The scenario dict of scenario ``i`` (validated at expansion)."""
+        planned = self.scenarios[i]
+        data = apply_updates(self.base, self.updates(planned.values))
+        if planned.road_seed is not None and isinstance(data.get("road"), dict):
+            data["road"]["seed"] = planned.road_seed
+        data["name"] = f"{self.name}-{planned.scenario_id}"
+        return data
+
+    def row_prefix(self, i: int) -> dict[str, Any]:
+        """The identifying columns of scenario ``i``'s result row."""
+        planned = self.scenarios[i]
+        row: dict[str, Any] = {"scenario_index": planned.index, "scenario_id": planned.scenario_id}
+        for key in self.varied_fields:
+            row[key] = _cell(planned.values[key], self.column_kinds[key])
+        for key in DESCRIPTOR_FIELDS:
+            if key not in row:
+                row[key] = planned.descriptors.get(key)
+        row["road_seed"] = planned.road_seed
+        return row
+
+    def columns(self) -> list[str]:
+        """Every column of the results table, in order."""
+        prefix = ["scenario_index", "scenario_id", *self.varied_fields]
+        prefix += [k for k in DESCRIPTOR_FIELDS if k not in prefix]
+        return [*prefix, "road_seed", *metric_columns(), *STATUS_COLUMNS]
+
+    def manifest(self) -> dict[str, Any]:
+        """The content of ``sweep.json``."""
+        return {
+            "format": FORMAT_VERSION,
+            "package_version": __version__,
+            "name": self.name,
+            "spec_hash": self.spec_hash,
+            "seed": self.seed,
+            "chunk_size": self.chunk_size,
+            "n_scenarios": self.n_scenarios,
+            "n_chunks": self.n_chunks,
+            "varied_fields": list(self.varied_fields),
+            "scenario_ids": [s.scenario_id for s in self.scenarios],
+        }
+
+
+def _describe(values: Mapping[str, Any]) -> str:
+    shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
+    return shown if len(shown) <= 160 else shown[:157] + "..."
+
+
+def expand_sweep(
+    spec: SweepSpec,
+    *,
+    extra_fixed: Mapping[str, Any] | None = None,
+    label: str | None = None,
+) -> SweepPlan:
+    """Expand and validate every scenario of ``spec`` (nothing runs).
+
+    ``extra_fixed`` adds updates applied like ``[fixed]`` (used by tuning). Raises
+    :class:`SweepError` listing the invalid scenarios (id, values, field, value, range).
+    """
+    label = label or spec.name
+    n_total = spec.n_scenarios()
+    if n_total > _MAX_SCENARIOS:
+        raise SweepError(f"{label}: {n_total} scenarios is more than the {_MAX_SCENARIOS} allowed")
+    try:
+        base = spec.base_dict()
+    except ScenarioError as exc:
+        raise SweepError(f"{label}: base scenario: {exc}") from None
+    fixed = tuple(spec.fixed.items()) + tuple((extra_fixed or {}).items())
+    grid_fields = tuple(spec.grid)
+    random_fields = tuple(spec.random.fields) if spec.random is not None else ()
+    draws = spec.random.draws(spec.seed) if spec.random is not None else [{}]
+    fixed_keys = {k for k, _ in fixed}
+    explicit_seed = "road.seed" in fixed_keys or "road.seed" in (*grid_fields, *random_fields)
+    derive = spec.road_seed == "derive" and not explicit_seed
+
+    proto = SweepPlan(spec.name, spec.seed, spec.chunk_size, base, fixed, grid_fields,
+                      random_fields, (), "")  # fmt: skip
+    scenarios: list[PlannedScenario] = []
+    errors: list[str] = []
+    n_invalid = 0
+    seen: dict[str, int] = {}
+    index = 0
+    for combo in itertools.product(*(spec.grid[k] for k in grid_fields)):
+        for draw in draws:
+            values = dict(zip(grid_fields, combo, strict=True)) | draw
+            key = canonical_json(values)
+            dup = seen.get(key, 0)
+            seen[key] = dup + 1
+            sid = _sha({"seed": spec.seed, "values": values, "n": dup})[:12]
+            data = apply_updates(base, proto.updates(values))
+            try:
+                sc = Scenario.model_validate(data)
+            except ValidationError as exc:
+                n_invalid += 1
+                if len(errors) < _MAX_REPORTED:
+                    where = (
+                        f"scenario {sid} (#{index}: {_describe(values)})"
+                        if values
+                        else "the base scenario with [fixed]"
+                    )
+                    errors.append(format_validation_error(exc, where, data=data))
+                index += 1
+                continue
+            full = sc.to_dict()
+            road_seed: int | None = None
+            road = full.get("road", {})
+            if "seed" in road:
+                road_seed = derive_road_seed(spec.seed, full) if derive else int(road["seed"])
+            descriptors = {k: _dotted_get(full, k) for k in DESCRIPTOR_FIELDS}
+            scenarios.append(PlannedScenario(index, sid, values, road_seed, descriptors))
+            index += 1
+    if n_invalid:
+        more = n_invalid - len(errors)
+        tail = f"\n... and {more} more" if more > 0 else ""
+        raise SweepError(
+            f"{label}: {n_invalid} of {n_total} expanded scenarios are invalid:\n"
+            + "\n".join(errors)
+            + tail
+        )
+    kinds = {k: _kind([s.values[k] for s in scenarios]) for k in (*grid_fields, *random_fields)}
+    spec_hash = _sha(
+        {
+            "format": FORMAT_VERSION,
+            "package_version": __version__,
+            "name": spec.name,
+            "seed": spec.seed,
+            "chunk_size": spec.chunk_size,
+            "base": base,
+            "fixed": [list(item) for item in fixed],
+            "scenarios": [[s.scenario_id, s.values, s.road_seed] for s in scenarios],
+        }
+    )
+    return SweepPlan(spec.name, spec.seed, spec.chunk_size, base, fixed, grid_fields,
+                     random_fields, tuple(scenarios), spec_hash, kinds)  # fmt: skip

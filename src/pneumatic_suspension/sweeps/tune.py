@@ -1,0 +1,355 @@
+"""Gain tuning over a sweep: a tuning file (:class:`TuneSpec`) and seeded differential
+evolution (:func:`run_tune`); see ``docs/sweeps.md``, "Tuning"."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from ..result import atomic_write, jsonable, write_json
+from ..scenario import ScenarioError, format_validation_error, load_scenario, read_toml
+from .columns import check_metric_name
+from .execute import Pool
+from .plan import apply_updates, canonical_json, expand_sweep
+from .spec import Strict, SweepError, SweepSpec, check_keys, no_nested_tables
+
+__all__ = ["CostSpec", "OptimizerSpec", "ParameterRange", "TuneSpec", "load_tune", "run_tune"]
+
+
+class ParameterRange(Strict):
+    """A tuned parameter: ``bounds = [lo, hi]`` (its unit), ``integer`` for whole values."""
+
+    bounds: tuple[float, float]
+    integer: bool = False
+
+    @model_validator(mode="after")
+    def _check(self) -> ParameterRange:
+        if not self.bounds[0] < self.bounds[1]:
+            raise ValueError(f"bounds = {list(self.bounds)}: needs lo < hi")
+        return self
+
+    def value(self, x: float) -> float | int:
+        """The field value for the optimiser's ``x``: rounded if ``integer``."""
+        return int(round(x)) if self.integer else float(x)
+
+
+class CostSpec(Strict):
+    """The cost: ``aggregate`` (mean or max over the scenarios) of a metric column."""
+
+    metric: str = "steady.rms_acc_weighted"
+    aggregate: Literal["mean", "max"] = "mean"
+
+    @field_validator("metric")
+    @classmethod
+    def _metric(cls, value: str) -> str:
+        return check_metric_name(value)
+
+
+class OptimizerSpec(Strict):
+    """``scipy.optimize.differential_evolution`` settings (run with ``workers=1``)."""
+
+    maxiter: int = Field(5, ge=1, le=10_000, description="generations")
+    popsize: int = Field(5, ge=1, le=1000, description="population = popsize x parameters")
+    tol: float = Field(0.01, ge=0.0, description="relative convergence tolerance")
+    mutation: float | tuple[float, float] = (0.5, 1.0)
+    recombination: float = Field(0.7, ge=0.0, le=1.0)
+    strategy: Literal[
+        "best1bin", "best1exp", "rand1bin", "rand1exp", "rand2bin", "rand2exp",
+        "randtobest1bin", "randtobest1exp", "currenttobest1bin", "currenttobest1exp",
+        "best2bin", "best2exp",
+    ] = Field("best1bin", description="scipy differential_evolution strategy")  # fmt: skip
+    init: Literal["latinhypercube", "sobol", "halton", "random"] = "latinhypercube"
+    polish: bool = False
+
+
+class TuneSpec(Strict):
+    """A tuning file::
+
+        name = "tune-proposed"
+        seed = 7                                  # differential evolution's seed
+        penalty = 10.0                            # cost units per unit of relative excess
+        failure_cost = 1.0e6                      # cost of a candidate with failed runs
+        [sweep]                                   # the scenarios each candidate runs:
+        base = "paper:proposed"                   #   a sweep (same keys as a sweep file)
+        [sweep.grid]
+        "plant.sprung_mass" = [450.0, 650.0]
+        [parameters]                              # dotted field -> [lo, hi] or
+        "controller.k1" = [20.0, 300.0]           #   {bounds = [lo, hi], integer = true}
+        [cost]
+        metric = "steady.rms_acc_weighted"
+        aggregate = "mean"                        # or "max"
+        [constraints]                             # metric -> limit on its max over runs
+        "steady.max_abs_rsd" = 1.0
+        [optimizer]
+        maxiter = 5
+        popsize = 5
+
+    Candidate cost ``J = cost + penalty * sum_k max(0, max_runs(m_k) / limit_k - 1)``; a
+    candidate with a failed run (or an invalid scenario) is infeasible:
+    ``J = failure_cost * (1 + failed fraction)``.
+    """
+
+    name: str = Field("tune", min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.\-]+$")
+    description: str = ""
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    sweep: SweepSpec
+    parameters: dict[str, tuple[float, float] | ParameterRange] = Field(min_length=1)
+    cost: CostSpec = Field(default_factory=CostSpec)
+    constraints: dict[str, Annotated[float, Field(gt=0.0)]] = Field(default_factory=dict)
+    penalty: float = Field(10.0, ge=0.0)
+    failure_cost: float = Field(1.0e6, gt=0.0)
+    optimizer: OptimizerSpec = Field(default_factory=OptimizerSpec)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _quoted(cls, data: Any) -> Any:
+        if isinstance(data, Mapping):
+            no_nested_tables("parameters", data.get("parameters"), lambda item: "bounds" in item)
+            no_nested_tables("constraints", data.get("constraints"), lambda item: False)
+        return data
+
+    @field_validator("parameters")
+    @classmethod
+    def _parameters(
+        cls, value: dict[str, tuple[float, float] | ParameterRange]
+    ) -> dict[str, tuple[float, float] | ParameterRange]:
+        check_keys("parameters", list(value))
+        for key, item in value.items():
+            if isinstance(item, tuple) and not item[0] < item[1]:
+                raise ValueError(f"[parameters] {key!r} = {list(item)}: needs lo < hi")
+        return value
+
+    @field_validator("constraints")
+    @classmethod
+    def _constraints(cls, value: dict[str, float]) -> dict[str, float]:
+        for key in value:
+            try:
+                check_metric_name(key)
+            except ValueError as exc:
+                raise ValueError(f"[constraints] {exc}") from None
+        return value
+
+    @model_validator(mode="after")
+    def _check(self) -> TuneSpec:
+        varied = set(self.sweep.varied_fields())
+        for key in self.parameters:
+            if key in varied:
+                raise ValueError(f"{key!r} is tuned and also varied in the sweep")
+        return self
+
+    def ranges(self) -> dict[str, ParameterRange]:
+        """Every parameter as a :class:`ParameterRange`."""
+        return {
+            k: v if isinstance(v, ParameterRange) else ParameterRange(bounds=v)
+            for k, v in self.parameters.items()
+        }
+
+
+def load_tune(source: str | Path | Mapping[str, Any], *, root: Path | None = None) -> TuneSpec:
+    """A tuning spec from a TOML file or a dict; raises :class:`SweepError`."""
+    if isinstance(source, Mapping):
+        data, label = dict(source), "tune"
+    else:
+        path = Path(source)
+        data, label, root = read_toml(path, "tuning", SweepError), str(path), path.parent
+    try:
+        spec = TuneSpec.model_validate(data)
+    except ValidationError as exc:
+        raise SweepError(format_validation_error(exc, label, model=TuneSpec, data=data)) from None
+    out = spec.model_copy(update={"sweep": spec.sweep.with_root(root)})
+    _check_bounds(out, label)
+    return out
+
+
+def _check_bounds(spec: TuneSpec, label: str) -> None:
+    """Each parameter's bounds must be valid values of its field (the others at their
+    midpoints, integers rounded as the search rounds them): a bound outside the field's
+    range is an error now, not a silent infeasible candidate later."""
+    ranges = spec.ranges()
+    mid = {k: r.value(0.5 * (r.bounds[0] + r.bounds[1])) for k, r in ranges.items()}
+    try:
+        expand_sweep(spec.sweep, extra_fixed=mid)
+    except ScenarioError as exc:
+        for key, r in ranges.items():  # which one: each alone at its middle
+            try:
+                expand_sweep(spec.sweep, extra_fixed={key: mid[key]})
+            except ScenarioError as alone:
+                raise SweepError(
+                    f"{label}: parameters.{key} = [{r.bounds[0]:g}, {r.bounds[1]:g}]: its "
+                    f"middle {mid[key]:g} is not a valid value of {key}: "
+                    + str(alone).splitlines()[-1]
+                ) from None
+        detail = str(exc).splitlines()[-1]
+        raise SweepError(f"{label}: [parameters] at the middle of their bounds: {detail}") from None
+    for key, r in ranges.items():
+        lo, hi = r.bounds
+        for bound in (lo, hi):
+            try:  # the midpoint is valid, so a failure here is this parameter's
+                expand_sweep(spec.sweep, extra_fixed={**mid, key: r.value(bound)})
+            except ScenarioError as exc:
+                detail = str(exc).splitlines()[-1]
+                raise SweepError(
+                    f"{label}: parameters.{key} = [{lo:g}, {hi:g}]: the bound {bound:g} is "
+                    f"not a valid value of {key}: {detail}"
+                ) from None
+
+
+def _evaluate(spec: TuneSpec, pool: Pool, params: Mapping[str, Any]) -> dict[str, Any]:
+    """Run the tuning sweep with ``params``; the candidate's cost and its parts."""
+    entry: dict[str, Any] = {"params": dict(params)}
+    try:
+        plan = expand_sweep(spec.sweep, extra_fixed=params)
+    except ScenarioError as exc:
+        entry.update(cost=2.0 * spec.failure_cost, objective=math.nan, n_failed=-1,
+                     feasible=False, error=str(exc).splitlines()[-1])  # fmt: skip
+        return entry
+    n = plan.n_scenarios
+    payload = [(s.scenario_id, plan.scenario_dict(i)) for i, s in enumerate(plan.scenarios)]
+    table = pd.DataFrame([row for _, rows in pool.run({0: payload}) for row in rows])
+    n_failed = int(table["failed"].sum())
+    values = table[spec.cost.metric].to_numpy(float)
+    objective = float(values.mean() if spec.cost.aggregate == "mean" else values.max())
+    constraints: dict[str, dict[str, Any]] = {}
+    excess = 0.0
+    for key, limit in spec.constraints.items():
+        column = np.abs(table[key].to_numpy(float))
+        worst = float(column.max()) if np.isfinite(column).all() else math.nan
+        constraints[key] = {"limit": limit, "value": worst, "met": worst <= limit}
+        excess += max(0.0, worst / limit - 1.0) if math.isfinite(worst) else 1.0
+    if n_failed or not math.isfinite(objective):
+        cost = spec.failure_cost * (1.0 + (n_failed or n) / n)
+        first = table.loc[table["failed"], "error"]
+        entry["error"] = str(first.iloc[0]) if len(first) else "non-finite cost"
+    else:
+        cost = objective + spec.penalty * excess
+    entry.update(
+        cost=float(cost),
+        objective=objective,
+        n_failed=n_failed,
+        constraints=constraints,
+        feasible=n_failed == 0 and all(c["met"] for c in constraints.values()),
+    )
+    return entry
+
+
+def run_tune(
+    spec: TuneSpec | str | Path | Mapping[str, Any],
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: Any | None = None,
+    progress: bool | None = None,
+) -> dict[str, Any]:
+    """Tune the parameters of ``spec`` with seeded differential evolution.
+
+    Every candidate runs the spec's sweep (threads or Dask as in :func:`run_sweep`, in
+    memory). Writes ``DIR/best_scenario.toml`` (the sweep's base scenario with the best
+    parameters) and ``DIR/tuning.json`` (history, best cost, constraints met); returns
+    the content of ``tuning.json``.
+    """
+    from scipy.optimize import differential_evolution
+
+    if not isinstance(spec, TuneSpec):
+        spec = load_tune(spec)  # checks the bounds
+    else:
+        _check_bounds(spec, spec.name)  # fail early
+    ranges = spec.ranges()
+    names = list(ranges)
+
+    def to_params(x: Sequence[float] | npt.NDArray[np.float64]) -> dict[str, Any]:
+        return {k: ranges[k].value(v) for k, v in zip(names, x, strict=True)}
+
+    base = spec.sweep.base_dict()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    history: list[dict[str, Any]] = []
+    cache: dict[str, dict[str, Any]] = {}
+    show = progress if progress is not None else sys.stderr.isatty()
+    bar = None
+    if show:
+        from tqdm import tqdm
+
+        total = (spec.optimizer.maxiter + 1) * spec.optimizer.popsize * len(names)
+        bar = tqdm(total=total, desc=spec.name, unit="candidate", file=sys.stderr)
+    t0 = time.perf_counter()
+    with Pool(workers, scheduler) as pool:
+
+        def objective(x: npt.NDArray[np.float64]) -> float:
+            params = to_params(x)
+            key = canonical_json(params)
+            if key not in cache:
+                entry = _evaluate(spec, pool, params)
+                entry["evaluation"] = len(history)
+                history.append(entry)
+                cache[key] = entry
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(best=min(h["cost"] for h in history))
+            return float(cache[key]["cost"])
+
+        opt = spec.optimizer
+        result = differential_evolution(
+            objective,
+            [r.bounds for r in ranges.values()],
+            strategy=opt.strategy,
+            maxiter=opt.maxiter,
+            popsize=opt.popsize,
+            tol=opt.tol,
+            mutation=opt.mutation,
+            recombination=opt.recombination,
+            rng=spec.seed,
+            polish=opt.polish,
+            init=opt.init,
+            workers=1,
+            integrality=[r.integer for r in ranges.values()],
+        )
+        best_params = to_params(result.x)
+        best = cache.get(canonical_json(best_params))
+        if best is None:
+            objective(np.asarray(result.x, dtype=float))
+            best = cache[canonical_json(best_params)]
+    if bar is not None:
+        bar.close()
+    scenario = load_scenario(apply_updates(base, list(best_params.items())))
+    scenario = scenario.replace(
+        name=f"{spec.name}-best",
+        description=f"{scenario.description} Tuned by `tune` ({spec.name}): "
+        + ", ".join(f"{k} = {v:.6g}" for k, v in best_params.items()),
+    )
+    atomic_write(out / "best_scenario.toml", lambda f: f.write(scenario.to_toml()))
+    report = {
+        "name": spec.name,
+        "parameters": {
+            k: {"bounds": list(r.bounds), "integer": r.integer} for k, r in ranges.items()
+        },  # fmt: skip
+        "cost": spec.cost.model_dump(),
+        "best_parameters": best_params,
+        "best_cost": best["cost"],
+        "best_objective": best["objective"],
+        "constraints": best.get("constraints", {}),
+        "constraints_met": bool(best["feasible"]),
+        "n_scenarios": spec.sweep.n_scenarios(),
+        "n_evaluations": len(history),
+        "optimizer": {
+            **spec.optimizer.model_dump(),
+            "seed": spec.seed,
+            "nit": int(result.nit),
+            "nfev": int(result.nfev),
+            "message": str(result.message),
+        },  # fmt: skip
+        "runtime_s": time.perf_counter() - t0,
+        "history": history,
+    }
+    report = jsonable(report)
+    write_json(out / "tuning.json", report)
+    return report
