@@ -18,7 +18,7 @@ from .controllers import (
 from .parameters import QuarterCarParameters, paper_parameters
 from .result import SimulationResult
 from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
-from .simulator import SimulationError, run_scenario, simulate
+from .simulator import SimulationError, check_scenario, run_scenario, simulate
 
 __version__ = "0.1.0"
 
@@ -34,6 +34,7 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "SimulationResult",
+    "check_scenario",
     "controller_names",
     "load_scenario",
     "paper_parameters",

@@ -26,6 +26,7 @@ import numpy.typing as npt
 import pandas as pd
 from scipy import signal as _sig
 
+from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
 from pneumatic_suspension.weighting import weighting_sos
 
 __all__ = [
@@ -43,24 +44,9 @@ __all__ = [
 #: Default settling band on the sprung-mass displacement (m).
 DEFAULT_SETTLING_BAND = 0.0029
 
-#: Keys of the dictionary returned by :func:`compute_metrics`, in order.
-METRIC_KEYS: tuple[str, ...] = (
-    "rms_acc",
-    "peak_acc",
-    "rms_acc_weighted",
-    "rms_acc_wk",
-    "vdv",
-    "max_abs_rsd",
-    "rsd_within_limit",
-    "max_abs_rtf",
-    "rtf_within_limit",
-    "rms_u",
-    "max_abs_u",
-    "settling_time",
-    "window_start",
-    "window_end",
-    "n_samples",
-)
+#: Keys of the dictionary returned by :func:`compute_metrics`, in order (the registry's
+#: metrics defined from the signals, :mod:`pneumatic_suspension.metric_registry`).
+METRIC_KEYS: tuple[str, ...] = OFFLINE_METRIC_KEYS
 
 # Relative tolerance on the uniformity of t (spacing vs t[1] - t[0]).
 _UNIFORM_RTOL = 1e-9

@@ -1,14 +1,11 @@
-"""The result of a run: named signals, the scenario that made them, metrics, export."""
+"""The result of a run: named signals, the scenario that made them, metrics, saving."""
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import json
 import math
 import os
-import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,39 +13,14 @@ import numpy as np
 import numpy.typing as npt
 
 from . import metrics as _metrics
+from ._io import atomic_write, staged_folder, write_json, write_text
+from .plotting import PLOT_SIGNALS, plot_signals, write_plots
 
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
     from .scenario import Scenario
-
-SIGNAL_UNITS = {
-    "t": "s",
-    "z_s": "m",
-    "z_s_dot": "m/s",
-    "z_u": "m",
-    "z_u_dot": "m/s",
-    "p_as": "Pa",
-    "z_r": "m",
-    "z_r_dot": "m/s",
-    "z_s_ddot": "m/s^2",
-    "z_u_ddot": "m/s^2",
-    "u": "V",
-    "u_cmd": "V",
-    "F_t": "N",
-    "RSD": "-",
-    "RTF": "-",
-    "m_s": "kg",
-    "x5": "m/s^2",
-}
-
-# Windows the compiled loop accumulates metrics over.
-WINDOW_NAMES = ("full", "steady")
-
-
-#: The signals :meth:`SimulationResult.plot` shows by default.
-PLOT_SIGNALS = ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r")
 
 
 @dataclasses.dataclass
@@ -145,61 +117,89 @@ class SimulationResult:
         matplotlib's choice, left alone); pass a ``matplotlib.figure.Figure`` to draw into
         it instead.
         """
-        if fig is None:
-            import matplotlib.pyplot as plt
+        return plot_signals(self, signals, fig=fig)
 
-            fig = plt.figure(figsize=(8, 1.9 * len(signals)), constrained_layout=True)
-        axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
-        for ax, name in zip(axes, signals, strict=True):
-            ax.plot(self.t, self[name], lw=0.9)
-            unit = SIGNAL_UNITS.get(name, "")
-            ax.set_ylabel(f"{name} [{unit}]" if unit else name)
-            ax.grid(True, alpha=0.3)
-        axes[-1].set_xlabel("t [s]")
-        ctrl = self.scenario.controller.name
-        axes[0].set_title(
-            f"{self.scenario.name} - {ctrl}"
-            + ("" if self.completed else f" (stopped: {self.status})")
-        )
-        return fig
+    def metrics_by_window(
+        self, windows: Sequence[tuple[float, float]] = ()
+    ) -> tuple[dict[str, dict[str, Any] | None], list[str]]:
+        """Offline metrics of the recorded signals per window, and notes.
+
+        Windows ``"full"`` (the whole run), ``"steady"`` (from
+        ``scenario.metrics.steady_start``) and ``"T0-T1"`` for each ``(T0, T1)`` of
+        ``windows`` (s). A window with fewer than 2 recorded samples is left out (with a
+        note, unless it is ``full`` or ``steady``); one whose metrics cannot be computed
+        (e.g. a recording rate below 400 Hz) is ``None`` with a note.
+        """
+        out: dict[str, dict[str, Any] | None] = {}
+        notes: list[str] = []
+        t = self.signals.get("t", np.empty(0))
+        steady = self.scenario.metrics.steady_start
+        named = [("full", (0.0, math.inf)), ("steady", (steady, math.inf))]
+        named += [(f"{t0:g}-{t1:g}", (t0, t1)) for t0, t1 in windows]
+        for name, window in named:
+            if int(np.count_nonzero((t >= window[0]) & (t <= window[1]))) < 2:
+                if name not in ("full", "steady"):
+                    notes.append(f"window {name} s: fewer than 2 recorded samples, left out")
+                continue
+            try:
+                out[name] = self.metrics(window)
+            except ValueError as exc:
+                out[name] = None
+                notes.append(f"metrics[{name}] not computed from the recorded signals: {exc}")
+        return out, notes
+
+    def metrics_document(
+        self, windows: Sequence[tuple[float, float]] = ()
+    ) -> tuple[dict[str, Any], list[str]]:
+        """The content of ``metrics.json`` (how the run ended, the offline metrics of
+        :meth:`metrics_by_window` and the online metrics), and notes."""
+        offline, notes = self.metrics_by_window(windows)
+        doc = {
+            "scenario": self.scenario.name,
+            "controller": self.scenario.controller.name,
+            "status": self.status,
+            "message": self.message,
+            "stop_time": self.stop_time,
+            "metrics": offline,
+            "online_metrics": self.online_metrics,
+        }
+        return doc, notes
+
+    def save(
+        self,
+        folder: str | os.PathLike[str],
+        *,
+        plots: bool = True,
+        windows: Sequence[tuple[float, float]] = (),
+    ) -> SavedRun:
+        """Write the run into ``folder`` (created): ``scenario.toml`` (the full
+        scenario: running it repeats the run), ``timeseries.csv`` (every recorded
+        signal), ``metrics.json`` (:meth:`metrics_document`) and, with ``plots``,
+        ``response.png`` and (if the controller recorded internals) ``controller.png``.
+
+        The files are written into a staging folder and moved into ``folder`` only when
+        all of them are complete: a failure leaves ``folder`` as it was.
+        """
+        target = Path(folder)
+        doc, notes = self.metrics_document(windows)
+        with staged_folder(target) as stage:
+            staged = [
+                write_text(stage / "scenario.toml", self.scenario.to_toml()),
+                self.to_csv(stage / "timeseries.csv"),
+                write_json(stage / "metrics.json", doc),
+            ]
+            if plots:
+                if self.t.size >= 2:
+                    staged.extend(write_plots(self, stage))
+                else:
+                    notes.append("no plots: fewer than 2 recorded samples")
+        return SavedRun(tuple(target / p.name for p in staged), tuple(notes))
 
 
-def atomic_write(path: Path, write: Any, mode: str = "w") -> None:
-    """Write through a temporary file in the same folder, then rename over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; honour the umask
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+@dataclasses.dataclass(frozen=True)
+class SavedRun:
+    """What :meth:`SimulationResult.save` wrote (in order) and notes about what it left
+    out (windows without samples, metrics not computable, no plots)."""
 
-
-def jsonable(obj: Any) -> Any:
-    """``obj`` with numpy values as Python ones and non-finite floats as ``None``."""
-    if isinstance(obj, Mapping):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def write_json(path: Path, data: Any) -> Path:
-    """Write ``data`` as indented, strictly valid JSON (atomically); returns ``path``."""
-    text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
-    atomic_write(path, lambda f: f.write(text))
-    return path
+    files: tuple[Path, ...]
+    notes: tuple[str, ...]

@@ -28,9 +28,10 @@ from .controllers._base import (
     ControllerConfig,
     controller_from_dict,
 )
+from .metric_registry import ONLINE_METRIC_KEYS, WINDOW_NAMES
 from .parameters import QuarterCarParameters
 from .plant import STATE_NAMES, PlantModel
-from .result import WINDOW_NAMES, SimulationResult
+from .result import SimulationResult
 from .scenario import Scenario, load_scenario
 from .weighting import weighting_sos
 
@@ -136,14 +137,6 @@ def _status_text(code: int, ctrl: CompiledController) -> tuple[str, str]:
     return short, text
 
 
-ONLINE_METRIC_KEYS: tuple[str, ...] = (
-    "rms_acc", "peak_acc", "rms_acc_weighted", "rms_acc_wk", "vdv", "max_abs_rsd",
-    "rsd_within_limit", "max_abs_rtf", "rtf_within_limit", "rms_u", "max_abs_u",
-    "settling_time", "ppf_min_margin", "window_start", "window_end", "n_samples",
-)  # fmt: skip
-"""Keys of each window of ``SimulationResult.online_metrics`` (in this order)."""
-
-
 def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for w, name in enumerate(WINDOW_NAMES[: acc.shape[0]]):
@@ -161,7 +154,7 @@ def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[s
                 else r[_core.ACC_LAST_VIOLATION] + dt
             )
         )
-        out[name] = {
+        values = {
             "rms_acc": math.sqrt(r[_core.ACC_SUM_A2] / n),
             "peak_acc": r[_core.ACC_MAX_A],
             "rms_acc_weighted": math.sqrt(r[_core.ACC_SUM_AW2] / n),
@@ -179,6 +172,7 @@ def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[s
             "window_end": r[_core.ACC_LAST_T],
             "n_samples": n,
         }
+        out[name] = {key: values[key] for key in ONLINE_METRIC_KEYS}  # the registry's order
     return out
 
 
@@ -306,6 +300,16 @@ def recorded_signals(scenario: Scenario, available: Sequence[str]) -> tuple[str,
         )
     chosen = {"t", *wanted}
     return tuple(n for n in available if n in chosen)
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Everything short of running ``scenario``: its fields (already, as a
+    :class:`Scenario`), the compiled road and disturbance signals, the controller's
+    build (e.g. the initial error inside the prescribed-performance funnel) and the
+    recorded signal names. Raises ``ValueError`` / :class:`ScenarioError` naming the
+    field. (Here, not in :mod:`.scenario`: it compiles the model, a higher layer.)"""
+    ctrl = compile_controller(scenario, build_model(scenario))
+    recorded_signals(scenario, _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names))
 
 
 def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:

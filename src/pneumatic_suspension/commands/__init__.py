@@ -7,8 +7,8 @@ raises :class:`~pneumatic_suspension.scenario.ScenarioError`, ``ValueError`` or
 :class:`~pneumatic_suspension.simulator.SimulationError` and :func:`pneumatic_suspension.cli.main`
 turns them into messages and exit codes.
 
-The commands share :func:`~pneumatic_suspension.result.write_json` (always valid JSON,
-NaN and inf as ``null``, written atomically).
+Files are written with :mod:`pneumatic_suspension._io` (atomically; JSON always valid,
+NaN and inf as ``null``), a run's files with ``SimulationResult.save``.
 """
 
 from __future__ import annotations
@@ -16,9 +16,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..result import jsonable, write_json
-
-__all__ = ["check_output_folder", "jsonable", "write_json"]
+__all__ = ["check_output_folder"]
 
 
 def check_output_folder(out: Path, option: str = "--out") -> None:

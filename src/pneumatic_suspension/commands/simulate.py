@@ -6,42 +6,17 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import numpy as np
-
-from .._core import RECORD_COLUMNS
 from ..controllers import controller_names
 from ..controllers._base import ControllerConfig
-from ..result import PLOT_SIGNALS, SIGNAL_UNITS, SimulationResult, atomic_write
+from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend
+from ..result import SimulationResult
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import (
-    SimulationError,
-    build_model,
-    compile_controller,
-    interruptible,
-    recorded_signals,
-    simulate,
-)
-from . import check_output_folder, write_json
+from ..simulator import SimulationError, check_scenario, interruptible, simulate
+from . import check_output_folder
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
-__all__ = ["register", "run_metrics", "write_outputs"]
-
-# Panels of controller.png: (title, ((signal, label, style), ...)); a panel is drawn when
-# its first signal was recorded.
-_CONTROLLER_PANELS: tuple[tuple[str, tuple[tuple[str, str, str], ...]], ...] = (
-    ("tracking error [m]", (("e1", "e1", "-"), ("ppf_lower", "ppf lower", "--"),
-                            ("ppf_upper", "ppf upper", "--"))),
-    ("body velocity [m/s]", (("xhat2", "xhat2 (ESO)", "-"), ("z_s_dot", "z_s_dot", "--"))),
-    ("x5 [m/s^2]", (("xhat5", "xhat5 (ESO)", "-"), ("x5", "x5", "--"))),
-    ("lumped disturbance [m/s^3]", (("xhat6", "xhat6 (ESO)", "-"),)),
-    ("transformed errors [-]", (("z1", "z1", "-"), ("z2", "z2", "-"), ("z3", "z3", "-"))),
-    ("compensation [m/s^2]", (("compensation", "f1 compensation", "-"),)),
-    ("network [-]", (("W_norm", "|W|", "-"),)),
-)  # fmt: skip
+__all__ = ["register"]
 
 
 def register(subparsers: Any) -> None:
@@ -150,131 +125,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         )
     )
     windows = [(float(t0), float(t1)) for t0, t1 in args.window]
-    written, notes = write_outputs(result, out, plots=not args.no_plots, windows=windows)
-    print_summary(result, written)
-    for note in notes:
+    saved = result.save(out, plots=not args.no_plots, windows=windows)
+    print_summary(result, list(saved.files))
+    for note in saved.notes:
         print(f"warning: {note}", file=sys.stderr)
     if not result.completed:
         raise SimulationError(result.message, result)
     return 0
-
-
-def run_metrics(
-    result: SimulationResult, windows: list[tuple[float, float]] | None = None
-) -> tuple[dict[str, Any], list[str]]:
-    """Offline metrics of the recorded signals: ``{"full": ..., "steady": ...}``.
-
-    A window with fewer than 2 recorded samples is left out; a window whose metrics
-    cannot be computed (e.g. a recording rate below 400 Hz) is ``None`` with a note.
-    """
-    out: dict[str, Any] = {}
-    notes: list[str] = []
-    t = result.signals.get("t", np.empty(0))
-    steady = result.scenario.metrics.steady_start
-    named = [("full", (0.0, math.inf)), ("steady", (steady, math.inf))]
-    named += [(f"{t0:g}-{t1:g}", (t0, t1)) for t0, t1 in windows or []]
-    for name, window in named:
-        if int(np.count_nonzero((t >= window[0]) & (t <= window[1]))) < 2:
-            if name not in ("full", "steady"):
-                notes.append(f"window {name} s: fewer than 2 recorded samples, left out")
-            continue
-        try:
-            out[name] = result.metrics(window)
-        except ValueError as exc:
-            out[name] = None
-            notes.append(f"metrics[{name}] not computed from the recorded signals: {exc}")
-    return out, notes
-
-
-def metrics_document(
-    result: SimulationResult, windows: list[tuple[float, float]] | None = None
-) -> tuple[dict[str, Any], list[str]]:
-    """The content of ``metrics.json`` and notes about metrics left out."""
-    offline, notes = run_metrics(result, windows)
-    doc = {
-        "scenario": result.scenario.name,
-        "controller": result.scenario.controller.name,
-        "status": result.status,
-        "message": result.message,
-        "stop_time": result.stop_time,
-        "metrics": offline,
-        "online_metrics": result.online_metrics,
-    }
-    return doc, notes
-
-
-def write_outputs(
-    result: SimulationResult,
-    out: Path,
-    *,
-    plots: bool = True,
-    windows: list[tuple[float, float]] | None = None,
-) -> tuple[list[Path], list[str]]:
-    """Write the files of one run into ``out`` (created); returns them and notes."""
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    toml_text = result.scenario.to_toml()
-    path = out / "scenario.toml"
-    atomic_write(path, lambda f: f.write(toml_text))
-    written.append(path)
-    written.append(result.to_csv(out / "timeseries.csv"))
-    doc, notes = metrics_document(result, windows)
-    written.append(write_json(out / "metrics.json", doc))
-    if plots:
-        if result.t.size >= 2:
-            written.extend(write_plots(result, out))
-        else:
-            notes.append("no plots: fewer than 2 recorded samples")
-    return written, notes
-
-
-def _save_figure(fig: Figure, path: Path) -> Path:
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
-    return path
-
-
-def write_plots(result: SimulationResult, out: Path) -> list[Path]:
-    """``response.png`` and, if the controller recorded internals, ``controller.png``."""
-    from matplotlib.figure import Figure
-
-    # Figure objects, not pyplot: nothing global, no backend switch for a Python caller
-    response = Figure(figsize=(8, 1.9 * len(PLOT_SIGNALS)), layout="constrained")
-    written = [_save_figure(result.plot(fig=response), out / "response.png")]
-    internals = controller_figure(result)
-    if internals is not None:
-        written.append(_save_figure(internals, out / "controller.png"))
-    return written
-
-
-def controller_figure(result: SimulationResult) -> Figure | None:
-    """The controller's internals over time, or ``None`` if it recorded none."""
-    from matplotlib.figure import Figure
-
-    sig = result.signals
-    diagnostics = [n for n in sig if n not in RECORD_COLUMNS]
-    if not diagnostics:
-        return None
-    panels: list[tuple[str, list[tuple[str, str, str]]]] = []
-    for title, known in _CONTROLLER_PANELS:
-        if known[0][0] in diagnostics:
-            panels.append((title, [ln for ln in known if ln[0] in sig]))
-    if not panels:  # a user's controller: its first diagnostics, one panel each
-        panels = [(n, [(n, n, "-")]) for n in diagnostics[:6]]
-    fig = Figure(figsize=(8, 1.9 * len(panels)), layout="constrained")
-    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, (title, lines) in zip(axes, panels, strict=True):
-        for name, label, style in lines:
-            ax.plot(result.t, sig[name], style, lw=0.9, label=label)
-        ax.set_ylabel(title)
-        ax.grid(True, alpha=0.3)
-        if len(lines) > 1:
-            ax.legend(loc="upper right", fontsize="small")
-    axes[-1].set_xlabel(f"t [{SIGNAL_UNITS['t']}]")
-    status = "" if result.completed else f" (stopped: {result.status})"
-    axes[0].set_title(
-        f"{result.scenario.name} - {result.scenario.controller.name} internals{status}"
-    )
-    return fig
 
 
 def _fmt(value: Any, unit: str = "") -> str:
@@ -296,19 +153,14 @@ def print_summary(result: SimulationResult, written: list[Path]) -> None:
             f"  funnel VIOLATED: e1 left the prescribed performance bounds (min margin "
             f"{_fmt(margin, 'm')}; ppf.on_violation = 'continue' kept the run going)"
         )
-    print(f"  rms_acc    {_fmt(metrics.get('rms_acc'), 'm/s^2')}")
-    print(f"  max |RSD|  {_fmt(metrics.get('max_abs_rsd'))}")
-    print(f"  max |RTF|  {_fmt(metrics.get('max_abs_rtf'))}")
+    for label, key in (("rms_acc", "rms_acc"), ("max |RSD|", "max_abs_rsd"),
+                       ("max |RTF|", "max_abs_rtf")):  # fmt: skip
+        unit = metric(key).unit
+        print(f"  {label:<9}  {_fmt(metrics.get(key), '' if unit == '-' else unit)}")
     print("wrote " + ", ".join(str(p) for p in written))
 
 
 # -- validate, controllers, show-scenario ------------------------------------------------
-def check_scenario(scenario: Scenario) -> None:
-    """Everything short of running: the fields, the compiled signals, the controller."""
-    ctrl = compile_controller(scenario, build_model(scenario))
-    recorded_signals(scenario, RECORD_COLUMNS + tuple(ctrl.diagnostic_names))
-
-
 def cmd_validate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     check_scenario(scenario)
@@ -372,7 +224,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         passive = [lab for lab in docs if lab.endswith("(passive)")]
         base = passive[0] if passive else next(iter(docs))
-    table = comparison_table(docs, baseline=base)
+    # the registry's comparable metrics (not flags, window bounds or counts), in its order
+    keys = [k for k in TABLE_METRIC_KEYS if any(k in d for d in docs.values())]
+    table = comparison_table(docs, baseline=base, keys=keys)
     print(f"window {args.window}; baseline {base}\n")
     print(comparison_markdown(table))
+    print(f"Units: {units_legend(keys)}.")
     return 0

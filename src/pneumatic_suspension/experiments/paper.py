@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from .._io import jsonable, write_json, write_text
+from ..metric_registry import METRICS, TABLE_METRIC_KEYS
 from ..parameters import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN
-from ..result import atomic_write, jsonable, write_json
 
 PAPER_CONTROLLERS = ("passive", "backstepping", "eso_backstepping", "proposed")
 
@@ -126,6 +127,10 @@ def _funnel(t: npt.NDArray[np.float64], ppf: dict[str, float]) -> tuple[Any, Any
 PAPER_PPF = controller_dict("proposed")["ppf"]
 
 
+#: Names the paper's report gives registry metrics (the settling of the tracking error e1).
+PAPER_METRIC_NAMES = {"settling_time": "e1_settling_time"}
+
+
 def run_metrics(result: Any, window: tuple[float, float]) -> dict[str, Any]:
     """The metrics ``metrics.json`` reports for one run and window.
 
@@ -138,25 +143,15 @@ def run_metrics(result: Any, window: tuple[float, float]) -> dict[str, Any]:
     lower, upper = _funnel(t[mask], PAPER_PPF)
     e1 = result["z_s"][mask]
     margin = float(np.min(np.minimum(upper - e1, e1 - lower)))
-    out = {
-        "rms_acc": m["rms_acc"],
-        "peak_acc": m["peak_acc"],
-        "rms_acc_weighted": m["rms_acc_weighted"],
-        "rms_acc_wk": m["rms_acc_wk"],
-        "vdv": m["vdv"],
-        "max_abs_rsd": m["max_abs_rsd"],
-        "rsd_within_limit": m["rsd_within_limit"],
-        "max_abs_rtf": m["max_abs_rtf"],
-        "rtf_within_limit": m["rtf_within_limit"],
-        "rms_u": m["rms_u"],
-        "max_abs_u": m["max_abs_u"],
-        "ppf_violated": bool(margin <= 0.0),
-        "ppf_min_margin": margin,
-        "e1_settling_time": m["settling_time"],
-        "window_start": m["window_start"],
-        "window_end": m["window_end"],
+    funnel = {"ppf_violated": bool(margin <= 0.0), "ppf_min_margin": margin}
+    # every registered metric but the sample count, in the registry's order
+    return {
+        PAPER_METRIC_NAMES.get(k.name, k.name): funnel[k.name]
+        if k.source == "funnel"
+        else m[k.name]
+        for k in METRICS
+        if k.kind != "count"
     }
-    return out
 
 
 def _pct(new: float, base: float) -> float:
@@ -340,24 +335,12 @@ def reproduce(
     figures = write_figures(results, out)
     report["figures"] = [p.name for p in figures]
     write_json(out / "metrics.json", report)
-    md = metrics_markdown(report)
-    atomic_write(out / "metrics.md", lambda f: f.write(md))
+    write_text(out / "metrics.md", metrics_markdown(report))
     return jsonable(report)
 
 
-MD_KEYS = (
-    "rms_acc",
-    "peak_acc",
-    "rms_acc_weighted",
-    "rms_acc_wk",
-    "vdv",
-    "max_abs_rsd",
-    "max_abs_rtf",
-    "rms_u",
-    "max_abs_u",
-    "ppf_min_margin",
-    "e1_settling_time",
-)
+#: Rows of the tables of ``metrics.md``: the registry's comparable metrics.
+MD_KEYS = tuple(PAPER_METRIC_NAMES.get(k, k) for k in TABLE_METRIC_KEYS)
 
 
 def metrics_markdown(report: dict[str, Any]) -> str:

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..result import SimulationResult, atomic_write
+from ..plotting import save_figure
+from ..result import SimulationResult
 
 FIGURES: tuple[tuple[str, str], ...] = (
     ("fig03_sprung_mass_displacement", "Figure 3. Sprung mass displacement"),
@@ -38,9 +39,7 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
     paths: list[Path] = []
 
     def save(fig: Any, stem: str) -> None:
-        path = out / f"{stem}.png"
-        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
-        paths.append(path)
+        paths.append(save_figure(fig, out / f"{stem}.png"))
 
     def compare(
         stem: str,

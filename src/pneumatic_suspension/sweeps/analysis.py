@@ -13,8 +13,9 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 import pandas as pd
 
+from .._io import atomic_write
 from ..experiments.paper import PAPER_CONTROLLERS
-from ..result import WINDOW_NAMES, atomic_write
+from ..metric_registry import WINDOW_NAMES
 from .spec import SweepError
 
 __all__ = ["plot_sweep", "summarize_sweep"]

@@ -5,15 +5,14 @@ from __future__ import annotations
 
 import difflib
 
-from ..result import WINDOW_NAMES
-from ..simulator import ONLINE_METRIC_KEYS
+from ..metric_registry import ONLINE_METRIC_KEYS, WINDOW_NAMES
 
 __all__ = ["DESCRIPTOR_FIELDS", "METRIC_NAMES", "STATUS_COLUMNS", "check_metric_name",
            "metric_columns"]  # fmt: skip
 
 
-#: Online metrics of one window, in the order of the result columns (see
-#: :func:`pneumatic_suspension.simulator.run_scenario`).
+#: Online metrics of one window, in the order of the result columns (the registry's,
+#: :data:`pneumatic_suspension.metric_registry.ONLINE_METRIC_KEYS`).
 METRIC_NAMES: tuple[str, ...] = ONLINE_METRIC_KEYS
 
 #: Fields of the scenario as run that every results table has (unless varied).

@@ -15,7 +15,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..result import atomic_write, write_json
+from .._io import atomic_write, write_json
 from .columns import metric_columns
 from .execute import Pool
 from .plan import SweepPlan, expand_sweep

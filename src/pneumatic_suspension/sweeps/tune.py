@@ -15,7 +15,7 @@ import numpy.typing as npt
 import pandas as pd
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from ..result import atomic_write, jsonable, write_json
+from .._io import atomic_write, jsonable, write_json
 from ..scenario import ScenarioError, format_validation_error, load_scenario, read_toml
 from .columns import check_metric_name
 from .execute import Pool

@@ -1,0 +1,109 @@
+"""The one list of a run's metrics: name, unit, meaning and who computes each.
+
+Every place that names metrics reads :data:`METRICS`: the compiled loop's online
+metrics (:data:`ONLINE_METRIC_KEYS`, ``SimulationResult.online_metrics``), the offline
+definition (:data:`OFFLINE_METRIC_KEYS`, :func:`pneumatic_suspension.metrics.compute_metrics`),
+the comparison tables (:data:`TABLE_METRIC_KEYS`: the paper's ``metrics.md`` and the
+``compare`` command) and the sweep's result columns (``WINDOW.METRIC`` for every online
+metric). A new metric is added here first; the tests then hold each of those places to
+this list.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+__all__ = [
+    "METRICS",
+    "OFFLINE_METRIC_KEYS",
+    "ONLINE_METRIC_KEYS",
+    "TABLE_METRIC_KEYS",
+    "WINDOW_NAMES",
+    "Metric",
+    "metric",
+    "units_legend",
+]
+
+#: Windows the compiled loop accumulates metrics over: the whole run, and from
+#: ``scenario.metrics.steady_start`` on.
+WINDOW_NAMES: tuple[str, ...] = ("full", "steady")
+
+
+@dataclasses.dataclass(frozen=True)
+class Metric:
+    """One scalar metric of a run over a time window.
+
+    ``kind``: ``"value"`` (a number to compare between runs), ``"flag"`` (a bool),
+    ``"window"`` (a bound of the window's samples) or ``"count"``. ``source``:
+    ``"signals"`` (defined by :func:`~pneumatic_suspension.metrics.compute_metrics` from
+    the body acceleration, RSD, RTF, u and z_s) or ``"funnel"`` (from the distance of
+    e1 to the prescribed-performance funnel, eqs. 15-21). ``online``: also accumulated
+    by the compiled loop at every RK4 step.
+    """
+
+    name: str
+    unit: str
+    description: str
+    kind: Literal["value", "flag", "window", "count"] = "value"
+    source: Literal["signals", "funnel"] = "signals"
+    online: bool = True
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("rms_acc", "m/s^2", "RMS body (sprung-mass) acceleration"),
+    Metric("peak_acc", "m/s^2", "largest |body acceleration|"),
+    Metric("rms_acc_weighted", "m/s^2",
+           "RMS of the body acceleration weighted by the paper's W(s) (eq. 98)"),
+    Metric("rms_acc_wk", "m/s^2",
+           "RMS of the body acceleration weighted by ISO 2631-1 Wk"),
+    Metric("vdv", "m/s^1.75",
+           "vibration dose value (sum(aw^4) dt)^(1/4) of the Wk-weighted acceleration"),
+    Metric("max_abs_rsd", "-",
+           "largest |RSD|: suspension deflection over the rattle space z_R (safe below 1)"),
+    Metric("rsd_within_limit", "-", "max_abs_rsd < 1", kind="flag"),
+    Metric("max_abs_rtf", "-",
+           "largest |RTF|: dynamic tyre load over the static load (road holding below 1)"),
+    Metric("rtf_within_limit", "-", "max_abs_rtf < 1", kind="flag"),
+    Metric("rms_u", "V", "RMS valve voltage"),
+    Metric("max_abs_u", "V", "largest |valve voltage|"),
+    Metric("ppf_violated", "-", "e1 left the prescribed-performance funnel (margin <= 0)",
+           kind="flag", source="funnel", online=False),
+    Metric("ppf_min_margin", "m",
+           "smallest distance of e1 to the nearer funnel bound (negative: outside)",
+           source="funnel"),
+    Metric("settling_time", "s",
+           "time from which |z_s| stays within the settling band to the window's end "
+           "(NaN: outside at the end)"),
+    Metric("window_start", "s", "time of the window's first sample", kind="window"),
+    Metric("window_end", "s", "time of the window's last sample", kind="window"),
+    Metric("n_samples", "-", "samples in the window", kind="count"),
+)  # fmt: skip
+
+_BY_NAME = {m.name: m for m in METRICS}
+
+#: Keys of each window of ``SimulationResult.online_metrics``, in order.
+ONLINE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.online)
+#: Keys of :func:`pneumatic_suspension.metrics.compute_metrics`, in order.
+OFFLINE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.source == "signals")
+#: Rows of the comparison tables: the metrics worth a % change against a baseline.
+TABLE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.kind == "value")
+
+
+def metric(name: str) -> Metric:
+    """The registry entry of ``name`` (``KeyError`` naming the known metrics)."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"no metric {name!r}; metrics: {', '.join(_BY_NAME)}") from None
+
+
+def units_legend(names: tuple[str, ...] | list[str]) -> str:
+    """``"unit: name, name; unit: ..."`` for the registered metrics among ``names``, in
+    the order the units first appear (``-``: dimensionless)."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        entry = _BY_NAME.get(name)
+        if entry is not None:
+            groups.setdefault(entry.unit, []).append(name)
+    return "; ".join(f"{unit}: {', '.join(group)}" for unit, group in groups.items())

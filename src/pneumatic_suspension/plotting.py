@@ -1,0 +1,143 @@
+"""Figures of a run: the response panels, the controller's internals, PNG writing.
+
+matplotlib is imported only when a figure is drawn. Figures are ``Figure`` objects
+(no pyplot state, no backend switch) except :func:`plot_signals` without ``fig``,
+which makes a pyplot figure for interactive use. The paper's own figures (3-13) are in
+:mod:`pneumatic_suspension.experiments.paper_figures` and use :func:`save_figure`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ._core import RECORD_COLUMNS
+from ._io import atomic_write
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .result import SimulationResult
+
+__all__ = [
+    "CONTROLLER_PANELS",
+    "PLOT_SIGNALS",
+    "SIGNAL_UNITS",
+    "controller_figure",
+    "plot_signals",
+    "save_figure",
+    "write_plots",
+]
+
+#: Units of the plant's recorded signals (the controller's diagnostics have none here).
+SIGNAL_UNITS = {
+    "t": "s",
+    "z_s": "m",
+    "z_s_dot": "m/s",
+    "z_u": "m",
+    "z_u_dot": "m/s",
+    "p_as": "Pa",
+    "z_r": "m",
+    "z_r_dot": "m/s",
+    "z_s_ddot": "m/s^2",
+    "z_u_ddot": "m/s^2",
+    "u": "V",
+    "u_cmd": "V",
+    "F_t": "N",
+    "RSD": "-",
+    "RTF": "-",
+    "m_s": "kg",
+    "x5": "m/s^2",
+}
+
+#: The signals :func:`plot_signals` (and ``response.png``) shows by default.
+PLOT_SIGNALS = ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r")
+
+#: Panels of the controller's figure: (title, ((signal, label, style), ...)); a panel
+#: is drawn when its first signal was recorded.
+CONTROLLER_PANELS: tuple[tuple[str, tuple[tuple[str, str, str], ...]], ...] = (
+    ("tracking error [m]", (("e1", "e1", "-"), ("ppf_lower", "ppf lower", "--"),
+                            ("ppf_upper", "ppf upper", "--"))),
+    ("body velocity [m/s]", (("xhat2", "xhat2 (ESO)", "-"), ("z_s_dot", "z_s_dot", "--"))),
+    ("x5 [m/s^2]", (("xhat5", "xhat5 (ESO)", "-"), ("x5", "x5", "--"))),
+    ("lumped disturbance [m/s^3]", (("xhat6", "xhat6 (ESO)", "-"),)),
+    ("transformed errors [-]", (("z1", "z1", "-"), ("z2", "z2", "-"), ("z3", "z3", "-"))),
+    ("compensation [m/s^2]", (("compensation", "f1 compensation", "-"),)),
+    ("network [-]", (("W_norm", "|W|", "-"),)),
+)  # fmt: skip
+
+
+def _title(result: SimulationResult, what: str = "") -> str:
+    status = "" if result.completed else f" (stopped: {result.status})"
+    return f"{result.scenario.name} - {result.scenario.controller.name}{what}{status}"
+
+
+def plot_signals(
+    result: SimulationResult, signals: Sequence[str] = PLOT_SIGNALS, *, fig: Figure | None = None
+) -> Figure:
+    """One panel per signal over time (what ``SimulationResult.plot`` draws)."""
+    if fig is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(8, 1.9 * len(signals)), constrained_layout=True)
+    axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, name in zip(axes, signals, strict=True):
+        ax.plot(result.t, result[name], lw=0.9)
+        unit = SIGNAL_UNITS.get(name, "")
+        ax.set_ylabel(f"{name} [{unit}]" if unit else name)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(result))
+    return fig
+
+
+def controller_figure(result: SimulationResult) -> Figure | None:
+    """The controller's internals over time, or ``None`` if it recorded none.
+
+    The internals are the recorded signals beyond the loop's ``RECORD_COLUMNS`` (the
+    controller's diagnostics); a controller without known panels gets its first six
+    diagnostics, one panel each.
+    """
+    from matplotlib.figure import Figure
+
+    sig = result.signals
+    diagnostics = [n for n in sig if n not in RECORD_COLUMNS]
+    if not diagnostics:
+        return None
+    panels: list[tuple[str, list[tuple[str, str, str]]]] = []
+    for title, known in CONTROLLER_PANELS:
+        if known[0][0] in diagnostics:
+            panels.append((title, [ln for ln in known if ln[0] in sig]))
+    if not panels:
+        panels = [(n, [(n, n, "-")]) for n in diagnostics[:6]]
+    fig = Figure(figsize=(8, 1.9 * len(panels)), layout="constrained")
+    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (title, lines) in zip(axes, panels, strict=True):
+        for name, label, style in lines:
+            ax.plot(result.t, sig[name], style, lw=0.9, label=label)
+        ax.set_ylabel(title)
+        ax.grid(True, alpha=0.3)
+        if len(lines) > 1:
+            ax.legend(loc="upper right", fontsize="small")
+    axes[-1].set_xlabel(f"t [{SIGNAL_UNITS['t']}]")
+    axes[0].set_title(_title(result, " internals"))
+    return fig
+
+
+def save_figure(fig: Any, path: Path, dpi: int = 110) -> Path:
+    """Write ``fig`` as a PNG (atomically); returns ``path``."""
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=dpi), mode="wb")
+    return path
+
+
+def write_plots(result: SimulationResult, folder: Path) -> list[Path]:
+    """``response.png`` and, if the controller recorded internals, ``controller.png``."""
+    from matplotlib.figure import Figure
+
+    response = Figure(figsize=(8, 1.9 * len(PLOT_SIGNALS)), layout="constrained")
+    written = [save_figure(plot_signals(result, fig=response), folder / "response.png")]
+    internals = controller_figure(result)
+    if internals is not None:
+        written.append(save_figure(internals, folder / "controller.png"))
+    return written
