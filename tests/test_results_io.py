@@ -147,6 +147,10 @@ def test_a_failing_save_leaves_the_folder_as_it_was(
         proposed_run.save(out)
     assert sorted(os.listdir(out)) == ["metrics.json", "notes.txt"]
     assert (out / "metrics.json").read_text(encoding="utf-8") == "old"
+    fresh = tmp_path / "new" / "run"
+    with pytest.raises(RuntimeError, match="disk full"):
+        proposed_run.save(fresh)
+    assert not fresh.exists()  # the folder made for the files goes too
     monkeypatch.undo()
     proposed_run.save(out)  # and a good save replaces the old file
     assert json.loads((out / "metrics.json").read_text(encoding="utf-8"))["status"] == "ok"

@@ -83,13 +83,21 @@ def staged_folder(folder: Path) -> Iterator[Path]:
     When the ``with`` block ends normally, every file written into the staging folder
     is renamed into ``folder`` (over a file of the same name) and the staging folder is
     removed; when it raises, the staging folder is removed and ``folder`` keeps what it
-    had: no file of the set is half-written or alone.
+    had (or, if this call created it, is removed): no file of the set is half-written
+    or alone.
     """
+    created = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".staging.", dir=folder))
     try:
         yield stage
         for item in sorted(stage.iterdir()):
             os.replace(item, folder / item.name)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        if created:  # a folder made for the files goes with them
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
     finally:
         shutil.rmtree(stage, ignore_errors=True)
