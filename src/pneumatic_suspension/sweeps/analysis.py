@@ -13,9 +13,10 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 import pandas as pd
 
-from .._io import atomic_write
+from .._io import write_text
 from ..experiments.paper import PAPER_CONTROLLERS
 from ..metric_registry import WINDOW_NAMES
+from ..plotting import save_figure
 from .spec import SweepError
 
 __all__ = ["plot_sweep", "summarize_sweep"]
@@ -209,9 +210,7 @@ def plot_sweep(out_dir: str | Path, *, window: str = "steady") -> dict[str, Path
 
     def save(fig: Figure, file: str) -> None:
         FigureCanvasAgg(fig)
-        target = out / file
-        atomic_write(target, lambda f: fig.savefig(f, format="png", dpi=110), mode="wb")
-        written[file] = target
+        written[file] = save_figure(fig, out / file)
 
     fig = Figure(figsize=(4.2 * len(_SUMMARY_METRICS), 4.2), layout="constrained")
     axes = fig.subplots(1, len(_SUMMARY_METRICS))
@@ -253,6 +252,6 @@ def plot_sweep(out_dir: str | Path, *, window: str = "steady") -> dict[str, Path
     save(fig, "heatmap_rms_acc_weighted.png")
 
     text = _summary_markdown(name, df, summary, heat, window, list(written))
-    atomic_write(out / "summary.md", lambda f: f.write(text))
+    write_text(out / "summary.md", text)
     written["summary.md"] = out / "summary.md"
     return written
