@@ -30,7 +30,8 @@ def register(subparsers: Any) -> None:
         "reproduce",
         help="reproduce the paper's study: the four controllers, metrics and figures",
         description="Run the paper's section 4.1 set-up with every controller and write "
-        "the metrics (DIR/metrics.json, DIR/metrics.md) and figures into DIR.",
+        "the metrics (DIR/metrics.json, DIR/metrics.md), the figures and DIR/report.html "
+        "(figures, metrics and the paper's claims on one self-contained page) into DIR.",
     )
     p.add_argument(
         "--out",

@@ -11,6 +11,7 @@ from typing import Any
 from ..controllers import controller_names
 from ..controllers._base import ControllerConfig
 from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend
+from ..report import write_simulate_report
 from ..result import SimulationResult
 from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
@@ -25,7 +26,8 @@ def register(subparsers: Any) -> None:
         "simulate",
         help="run one scenario and write its time series, metrics, scenario and plots",
         description="Run SCENARIO.toml and write DIR/timeseries.csv, DIR/metrics.json, "
-        "DIR/scenario.toml (the full scenario: running it repeats the run) and PNG plots. "
+        "DIR/scenario.toml (the full scenario: running it repeats the run), PNG plots and "
+        "DIR/report.html (all of it on one self-contained page). "
         "The scenario and the overrides are validated before DIR is touched. Exit code 1 "
         "if the run stopped early (the files of the partial run are written).",
     )
@@ -126,7 +128,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     )
     windows = [(float(t0), float(t1)) for t0, t1 in args.window]
     saved = result.save(out, plots=not args.no_plots, windows=windows)
-    print_summary(result, list(saved.files))
+    written = [*saved.files, write_simulate_report(out, saved.files)]  # report.html
+    print_summary(result, written)
     for note in saved.notes:
         print(f"warning: {note}", file=sys.stderr)
     if not result.completed:

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..report import write_sweep_report
 from ..sweeps import (
     load_sweep,
     plot_sweep,
@@ -92,6 +93,10 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--force", action="store_true", help="discard the results of a different sweep in DIR"
     )
+    p.add_argument(
+        "--report", action="store_true",
+        help="also plot it (as plot-sweep) and write DIR/report.html",
+    )  # fmt: skip
     p.set_defaults(func=cmd_sweep)
 
     p = subparsers.add_parser(
@@ -114,7 +119,7 @@ def register(subparsers: Any) -> None:
         description=f"Run {ROBUSTNESS_SWEEP} (4 controllers x 5 constant sprung masses "
         "450-650 kg x ISO 8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller "
         "the distribution of the weighted RMS acceleration, max|RSD|, max|RTF| and the rate "
-        "of PPF violations.",
+        "of PPF violations; DIR/report.html shows it all on one page.",
     )
     p.add_argument(
         "--out", metavar="DIR", type=Path, default=Path("robustness"),
@@ -153,6 +158,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_output_folder(args.out)
     df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     _report(df, args.out)
+    if args.report:
+        written = plot_sweep(args.out)
+        written["report.html"] = write_sweep_report(args.out, spec, "steady", [*written.values()])
+        print("wrote " + ", ".join(str(p) for p in written.values()))
     return 0
 
 
@@ -207,6 +216,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     _report(df, args.out)
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
+    written["report.html"] = write_sweep_report(args.out, spec, window, list(written.values()))
     for path in written.values():
         print(f"wrote {path}")
     return 0

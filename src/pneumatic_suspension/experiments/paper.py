@@ -2,7 +2,8 @@
 
 :func:`reproduce` runs passive, traditional backstepping, ESO backstepping and the
 proposed controller on the paper scenario, and writes Figures 3-13, ``metrics.json``,
-``metrics.md`` and the paper's claims against what the run gives.
+``metrics.md`` and the paper's claims against what the run gives, and ``report.html``
+(all of it on one page: :mod:`pneumatic_suspension.report`).
 """
 
 from __future__ import annotations
@@ -284,7 +285,8 @@ def reproduce(
     dt: float = 1.0e-4,
     log: Callable[[str], None] | None = print,
 ) -> dict[str, Any]:
-    """Run the paper study and write figures, ``metrics.json`` and ``metrics.md``.
+    """Run the paper study and write figures, ``metrics.json``, ``metrics.md`` and
+    ``report.html``.
 
     Returns the ``metrics.json`` content. ``duration`` (s) may be shortened (CI); the
     steady window is ``t >= 2 s`` (empty, then reported as null, if duration < 2 s).
@@ -330,12 +332,16 @@ def reproduce(
         "runtime_s": timings,
     }
     out.mkdir(parents=True, exist_ok=True)
-    from .paper_figures import write_figures
+    from ..report import PaperStudy, write_paper_report
+    from .paper_figures import FIGURES, write_figures
 
     figures = write_figures(results, out)
     report["figures"] = [p.name for p in figures]
     write_json(out / "metrics.json", report)
     write_text(out / "metrics.md", metrics_markdown(report))
+    study = PaperStudy(LABELS, MD_KEYS, STEADY_START, dict(FIGURES))
+    scenario_toml = {n: sc.to_toml() for n, sc in scenarios.items()}
+    write_paper_report(out, jsonable(report), scenario_toml, study)
     return jsonable(report)
 
 
