@@ -23,7 +23,7 @@ import numpy.typing as npt
 from pydantic import Field, model_validator
 
 from pneumatic_suspension._signals import Signal, constant_signal, sine_signal, zero_signal
-from pneumatic_suspension.roads import _check_run, _load_series, _Spec, _spline_signal
+from pneumatic_suspension.series import SignalSpec, check_run, load_series, spline_signal
 
 __all__ = [
     "ConstantDisturbance",
@@ -36,14 +36,14 @@ __all__ = [
 FloatArray = npt.NDArray[np.float64]
 
 
-class NoDisturbance(_Spec):
+class NoDisturbance(SignalSpec):
     """No disturbance: value 0 and derivative 0 at every time."""
 
     type: Literal["zero"] = "zero"
 
     def build(self, duration: float, dt: float) -> Signal:
         """The zero signal (``duration``, ``dt`` in s are only validated)."""
-        _check_run(duration, dt)
+        check_run(duration, dt)
         return zero_signal()
 
     def lowest(self, duration: float, dt: float) -> float:
@@ -51,7 +51,7 @@ class NoDisturbance(_Spec):
         return 0.0
 
 
-class ConstantDisturbance(_Spec):
+class ConstantDisturbance(SignalSpec):
     """A constant ``value`` (unit of the disturbed quantity), derivative 0."""
 
     type: Literal["constant"] = "constant"
@@ -61,7 +61,7 @@ class ConstantDisturbance(_Spec):
 
     def build(self, duration: float, dt: float) -> Signal:
         """The constant signal (``duration``, ``dt`` in s are only validated)."""
-        _check_run(duration, dt)
+        check_run(duration, dt)
         return constant_signal(self.value)
 
     def lowest(self, duration: float, dt: float) -> float:
@@ -69,7 +69,7 @@ class ConstantDisturbance(_Spec):
         return self.value
 
 
-class SineDisturbance(_Spec):
+class SineDisturbance(SignalSpec):
     """``offset + amplitude*sin(2*pi*frequency*t + phase)``, from ``t = 0``.
 
     ``amplitude`` and ``offset`` carry the unit of the disturbed quantity; the derivative
@@ -91,7 +91,7 @@ class SineDisturbance(_Spec):
 
     def build(self, duration: float, dt: float) -> Signal:
         """The closed-form sine signal (``duration``, ``dt`` in s are only validated)."""
-        _check_run(duration, dt)
+        check_run(duration, dt)
         return sine_signal(
             self.amplitude, 2.0 * math.pi * self.frequency, self.phase, self.offset, 0.0
         )
@@ -108,7 +108,7 @@ class SineDisturbance(_Spec):
         return self.offset + min(self.amplitude * v for v in values)
 
 
-class SeriesDisturbance(_Spec):
+class SeriesDisturbance(SignalSpec):
     """A sampled disturbance ``value(t)``, in memory (``t``, ``values``) or from a CSV.
 
     Sources (exactly one): ``t`` (s) with ``values`` (unit of the disturbed quantity), or
@@ -149,7 +149,7 @@ class SeriesDisturbance(_Spec):
 
     def load(self) -> tuple[FloatArray, FloatArray]:
         """The validated samples ``(t, values)``, each of shape ``(rows,)``."""
-        return _load_series(
+        return load_series(
             owner="SeriesDisturbance",
             path=self.path,
             axis_column=self.time_column,
@@ -162,7 +162,7 @@ class SeriesDisturbance(_Spec):
     def build(self, duration: float, dt: float) -> Signal:
         """Spline-tabulated signal on ``t_i = i*dt/2`` (see the class docstring)."""
         t, v = self.load()
-        return _spline_signal(t, v, duration, dt, 1.0)
+        return spline_signal(t, v, duration, dt, 1.0)
 
     def lowest(self, duration: float, dt: float) -> float:
         """The lowest tabulated value over a run of ``duration`` s (spline overshoot included)."""
