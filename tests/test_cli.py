@@ -18,6 +18,7 @@ import tomli_w
 
 from pneumatic_suspension import __version__, cli, controller_names, load_scenario
 from pneumatic_suspension.experiments import paper
+from pneumatic_suspension.paper_preset import paper_preset
 from pneumatic_suspension.scenario import Scenario, paper_scenario, set_dotted
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -29,7 +30,7 @@ SHORT = {"simulation.duration": 0.4, "simulation.dt": 5.0e-4, "metrics.steady_st
 
 def write_scenario(path: Path, updates: dict[str, Any] | None = None) -> Path:
     """The paper's set-up (proposed controller), short, with dotted ``updates``."""
-    data = paper.paper_scenario_dict("proposed")
+    data = paper_preset("proposed")
     for key, value in {**SHORT, **(updates or {})}.items():
         set_dotted(data, key, value)
     path.write_text(tomli_w.dumps(data), encoding="utf-8")
@@ -520,7 +521,7 @@ def test_more_bad_inputs_get_one_clear_line_and_write_nothing(
 def test_api_bad_arguments_name_what_is_wrong() -> None:
     from pneumatic_suspension import simulate
 
-    sc = paper.paper_scenario_dict("passive")
+    sc = paper_preset("passive")
     with pytest.raises(ValueError, match=r"initial_state: expected 5 values .* got 4"):
         simulate(sc, duration=0.01, initial_state=[0.0, 0.0, 0.0, 0.0])
     r = simulate(sc, duration=0.05)

@@ -27,6 +27,7 @@ import pandas as pd
 from scipy import signal as _sig
 
 from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
+from pneumatic_suspension.paper_preset import PAPER_RHO_INF
 from pneumatic_suspension.weighting import weighting_sos
 
 __all__ = [
@@ -41,8 +42,8 @@ __all__ = [
     "comparison_markdown",
 ]
 
-#: Default settling band on the sprung-mass displacement (m).
-DEFAULT_SETTLING_BAND = 0.0029
+#: Default settling band on the sprung-mass displacement (m): the paper's rho_inf.
+DEFAULT_SETTLING_BAND = PAPER_RHO_INF
 
 #: Keys of the dictionary returned by :func:`compute_metrics`, in order (the registry's
 #: metrics defined from the signals, :mod:`pneumatic_suspension.metric_registry`).

@@ -19,11 +19,17 @@ from typing import NamedTuple
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
-# The valve gain sigma_pc * q_as of eq. (7)-(8) is not given in the paper; see
-# docs/paper-notes.md ("valve gain") for how this value was chosen.
-PAPER_VALVE_GAIN = 2.0e-3  # kg/(s V)
-# The bellow's own stiffness k_ap (eq. 10) is not given either (paper-notes "k_ap").
-PAPER_BELLOW_STIFFNESS = 2000.0  # N/m
+# The valve gain sigma_pc * q_as (eqs. 7-8) and the bellow stiffness k_ap (eq. 10) are
+# not in the paper: the values filled in live with the paper's preset.
+from .paper_preset import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN
+
+__all__ = [
+    "PAPER_BELLOW_STIFFNESS",
+    "PAPER_VALVE_GAIN",
+    "PlantParams",
+    "QuarterCarParameters",
+    "paper_parameters",
+]
 
 
 class PlantParams(NamedTuple):

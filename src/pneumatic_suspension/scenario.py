@@ -4,6 +4,17 @@ A :class:`Scenario` holds the plant, the road, the disturbances, the controller,
 initial state, the integration settings, actuator and sensor limits and the metric
 settings. Every field is checked on construction; a bad one is reported by its dotted
 name, its value and its valid range (:func:`format_validation_error`).
+
+One rule for omitted fields: a field left out takes its default, and the defaults are
+the paper's Table 1 plant and Table 2 gains on the paper's road, starting at rest (initial
+state zero), with no disturbance, no mass variation and no bellow stiffness. A scenario
+that says ``base = "paper"`` (or ``"paper:NAME"``, with controller ``NAME``) at its top
+starts from the paper's section 4.1 set-up instead
+(:data:`~pneumatic_suspension.paper_preset.PAPER_PRESET`); ``base = "other.toml"`` (a path
+relative to the file) starts from another scenario file. The base is validated and
+filled in first; the file's values are laid over it table by table, and a table naming
+another ``type`` (road, disturbance) or controller ``name`` replaces the base's table
+(:func:`overlay`). Sweeps resolve their ``base`` the same way.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ from pydantic.fields import FieldInfo
 from . import controllers as _controllers  # noqa: F401  (registers the built-ins)
 from .controllers._base import ControllerConfig, controller_from_dict
 from .disturbances import Disturbance, NoDisturbance
+from .paper_preset import PAPER_RHO_INF, PAPER_STEADY_START, paper_preset
 from .parameters import QuarterCarParameters
 from .roads import Road, SineRoad
 
@@ -45,14 +57,15 @@ class _Frozen(BaseModel):
 
 
 class InitialState(_Frozen):
-    """Initial plant state (SI). The paper: x1(0) = 0.05 m, x5(0) = 0.5e5 read as the
+    """Initial plant state (SI), from the static equilibrium; the default is rest (all
+    zero). The paper's (``base = "paper"``): x1(0) = 0.05 m, x5(0) = 0.5e5 read as the
     pressure P_as(0) = 5e4 Pa (paper-notes "x5(0)")."""
 
-    z_s: float = Field(0.05, ge=-1.0, le=1.0, description="body displacement (m)")
+    z_s: float = Field(0.0, ge=-1.0, le=1.0, description="body displacement (m)")
     z_s_dot: float = Field(0.0, ge=-100.0, le=100.0, description="body velocity (m/s)")
     z_u: float = Field(0.0, ge=-1.0, le=1.0, description="wheel displacement (m)")
     z_u_dot: float = Field(0.0, ge=-100.0, le=100.0, description="wheel velocity (m/s)")
-    p_as: float = Field(5.0e4, ge=-1.0e7, le=1.0e7, description="air-spring pressure (Pa)")
+    p_as: float = Field(0.0, ge=-1.0e7, le=1.0e7, description="air-spring pressure (Pa)")
 
     def as_array(self) -> npt.NDArray[np.float64]:
         return np.array([self.z_s, self.z_s_dot, self.z_u, self.z_u_dot, self.p_as])
@@ -157,10 +170,12 @@ class MetricSettings(_Frozen):
     """Windows and bands of the metrics."""
 
     steady_start: float = Field(
-        2.0, ge=0.0, description="start of the 'steady' window (s); 'full' is the whole run"
+        PAPER_STEADY_START,
+        ge=0.0,
+        description="start of the 'steady' window (s); 'full' is the whole run",
     )
     settling_band: float = Field(
-        0.0029, gt=0.0, le=1.0, description="|z_s| band for the settling time (m)"
+        PAPER_RHO_INF, gt=0.0, le=1.0, description="|z_s| band for the settling time (m)"
     )
 
 
@@ -493,27 +508,94 @@ def read_toml(
         raise error(f"{path}: not valid TOML: {exc}") from None
 
 
-def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:
-    """A scenario from a TOML file or a dict; raises :class:`ScenarioError`."""
+def overlay(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``over`` laid over ``base`` (both scenario dicts; neither is changed).
+
+    Tables are merged key by key, except that a table naming another ``type`` (a road or
+    disturbance) or another controller ``name`` than the base's replaces the base's
+    table; any other value replaces the base's value.
+    """
+    out = copy.deepcopy(dict(base))
+    for key, value in over.items():
+        old = out.get(key)
+        if isinstance(value, Mapping) and isinstance(old, dict) and _same_kind(old, value):
+            out[key] = overlay(old, value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _same_kind(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
+    return all(new[tag] == old.get(tag) for tag in ("type", "name") if tag in new)
+
+
+PAPER_BASE = "paper"
+
+
+def check_base(base: Any) -> None:
+    """Raise ValueError unless ``base`` is ``"paper"``, ``"paper:NAME"`` (a registered
+    controller) or a (not yet checked) scenario file path."""
+    if not isinstance(base, str) or not base.strip():
+        raise ValueError(f"base = {base!r}: expected 'paper', 'paper:NAME' or a scenario file path")
+    head, sep, name = base.partition(":")
+    if head == PAPER_BASE and sep and name not in ControllerConfig.registry:
+        valid = ", ".join([PAPER_BASE, *(f"paper:{c}" for c in sorted(ControllerConfig.registry))])
+        raise ValueError(f"base = {base!r}: no controller {name!r}; valid: {valid}")
+
+
+def _base_dict(base: Any, root: Path, label: str, seen: tuple[Path, ...]) -> dict[str, Any]:
+    """The validated ``base`` as a full dict (every default filled in)."""
+    try:
+        check_base(base)
+    except ValueError as exc:
+        raise ScenarioError(f"{label}: {exc}") from None
+    head, _, name = base.partition(":")
+    if head == PAPER_BASE:
+        return _load(paper_preset(name or None), root, "base 'paper'", seen).to_dict()
+    path = Path(base).expanduser()
+    if not path.is_absolute():
+        path = root / path
+    if path.resolve() in seen:
+        chain = " -> ".join(str(p) for p in (*seen, path.resolve()))
+        raise ScenarioError(f"{label}: base = {base!r}: the bases form a cycle: {chain}")
+    return _load(path, root, label, seen).to_dict()
+
+
+def _load(
+    source: str | Path | Mapping[str, Any], root: Path, label: str, seen: tuple[Path, ...]
+) -> Scenario:
     if isinstance(source, Mapping):
         data: Any = dict(source)
-        label = "scenario"
     else:
         path = Path(source)
         label = str(path)
         data = read_toml(path)
         _resolve_paths(data, path.parent)
+        root = path.parent
+        seen = (*seen, path.resolve())
+    if isinstance(data, dict) and "base" in data:
+        data = overlay(_base_dict(data.pop("base"), root, label, seen), data)
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
         raise ScenarioError(format_validation_error(exc, label, data=data)) from None
 
 
-def paper_scenario(controller: str = "proposed", **overrides: Any) -> Scenario:
-    """The paper's section 4.1 set-up (Table 1, sine road, its initial state)."""
-    from .experiments.paper import paper_scenario_dict
+def load_scenario(source: str | Path | Mapping[str, Any], *, root: Path | None = None) -> Scenario:
+    """A scenario from a TOML file or a dict; raises :class:`ScenarioError`.
 
-    data = paper_scenario_dict(controller)
+    A ``base`` at the top (``"paper"``, ``"paper:NAME"`` or a scenario file path,
+    relative to the file's folder, or for a dict to ``root``, default the working
+    directory) is the scenario it starts from (module docstring).
+    """
+    return _load(source, root if root is not None else Path.cwd(), "scenario", ())
+
+
+def paper_scenario(controller: str = "proposed", **overrides: Any) -> Scenario:
+    """The paper's section 4.1 set-up (``base = "paper:CONTROLLER"``), with
+    ``overrides`` (``simulation__duration=2.0`` sets ``simulation.duration``; a whole
+    table given replaces the preset's)."""
+    data = load_scenario({"base": f"{PAPER_BASE}:{controller}"}).to_dict()
     for key, value in overrides.items():
         set_dotted(data, key.replace("__", "."), value)
     return load_scenario(data)

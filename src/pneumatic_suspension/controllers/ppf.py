@@ -17,6 +17,7 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..paper_preset import PAPER_RHO_INF
 from ._jets import Jet, jdiv, jinv, jlog, jscale, jshift
 
 
@@ -29,7 +30,7 @@ class PrescribedPerformance(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     rho_0: float = Field(0.058, gt=0.0, le=10.0, description="initial funnel width (m)")
-    rho_inf: float = Field(0.0029, gt=0.0, le=10.0, description="final funnel width (m)")
+    rho_inf: float = Field(PAPER_RHO_INF, gt=0.0, le=10.0, description="final funnel width (m)")
     phi: float = Field(1.5, gt=0.0, le=1000.0, description="convergence rate (1/s)")
     kappa_lower: float = Field(0.98, gt=0.0, le=100.0, description="undershoot factor (-)")
     kappa_upper: float = Field(0.98, gt=0.0, le=100.0, description="overshoot factor (-)")
@@ -53,6 +54,16 @@ class PrescribedPerformance(BaseModel):
             self.kappa_upper,
             1.0 if self.on_violation == "continue" else 0.0,
         ]
+
+    def width(self, t: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Vectorised rho(t) of eq. (16) (m) at times t (s)."""
+        t_arr = np.asarray(t, dtype=np.float64)
+        return (self.rho_0 - self.rho_inf) * np.exp(-self.phi * t_arr) + self.rho_inf
+
+    def bounds(self, t: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """The funnel of eq. (17), ``(-kappa_lower rho, kappa_upper rho)`` (m), at t (s)."""
+        r = self.width(t)
+        return -self.kappa_lower * r, self.kappa_upper * r
 
     def check_initial(self, e1: float, t: float = 0.0) -> None:
         """Refuse an initial error outside the funnel (Remark 3)."""
@@ -104,7 +115,5 @@ def z1_of_error(
     e1: npt.ArrayLike, t: npt.ArrayLike, ppf: PrescribedPerformance
 ) -> npt.NDArray[np.float64]:
     """Vectorised eq. (20)-(21): z1 for errors e1 (m) at times t (s)."""
-    t_arr = np.asarray(t, dtype=np.float64)
-    r = (ppf.rho_0 - ppf.rho_inf) * np.exp(-ppf.phi * t_arr) + ppf.rho_inf
-    mu = np.asarray(e1, dtype=np.float64) / r
+    mu = np.asarray(e1, dtype=np.float64) / ppf.width(t)
     return 0.5 * np.log((mu + ppf.kappa_lower) / (ppf.kappa_upper - mu))

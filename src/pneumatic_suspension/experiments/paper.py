@@ -1,4 +1,5 @@
-"""The paper's simulation study (section 4): scenario preset and reproduction.
+"""The paper's simulation study (section 4): the reproduction (the preset itself is
+:mod:`pneumatic_suspension.paper_preset`).
 
 :func:`reproduce` runs passive, traditional backstepping, ESO backstepping and the
 proposed controller on the paper scenario, and writes Figures 3-13, ``metrics.json``,
@@ -15,117 +16,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
 from .._io import jsonable, write_json, write_text
+from ..controllers.ppf import PrescribedPerformance
 from ..metric_registry import METRICS, TABLE_METRIC_KEYS
-from ..parameters import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN
+from ..paper_preset import PAPER_CONTROLLERS, PAPER_RHO_INF, PAPER_STEADY_START
+from ..report import PaperStudy, write_paper_report
+from .paper_figures import FIGURES, LABELS, write_figures
 
-PAPER_CONTROLLERS = ("passive", "backstepping", "eso_backstepping", "proposed")
-
-# Gaps the paper leaves, filled as docs/paper-notes.md explains.
-PAPER_BODY_DISTURBANCE = {"type": "sine", "amplitude": 0.1, "frequency": 1.0}  # m/s^2
-PAPER_PRESSURE_DISTURBANCE = {
-    "type": "sine",
-    "amplitude": 2000.0,
-    "frequency": 0.5,
-    "offset": 1000.0,
-}  # fmt: skip  (Pa/s)
-
-
-def controller_dict(name: str) -> dict[str, Any]:
-    """Table 2 for one controller."""
-    base: dict[str, Any] = {"name": name, "nominal_sprung_mass": 550.0}
-    if name == "passive":
-        return base
-    base.update(k1=100.0, k2=20.0, k3=5.0)
-    if name == "backstepping":
-        return base
-    base["ppf"] = {
-        "rho_0": 0.058,
-        "rho_inf": 0.0029,
-        "phi": 1.5,
-        "kappa_lower": 0.98,
-        "kappa_upper": 0.98,
-    }
-    base["observer"] = {"observer_bandwidth": 150.0}
-    if name == "eso_backstepping":
-        return base
-    if name == "proposed":
-        base["network"] = {
-            "n_nodes": 21,
-            "centre_min": -2.0,
-            "centre_max": 2.0,
-            "width": 0.01,
-            "learning_rate": 50.0,
-            "leakage": 30.0,
-        }
-        return base
-    raise ValueError(f"no paper preset for controller {name!r}; valid: {PAPER_CONTROLLERS}")
-
-
-def paper_scenario_dict(controller: str = "proposed") -> dict[str, Any]:
-    """Section 4.1 as a scenario dict (Table 1, sine road, initial state, Table 2)."""
-    return {
-        "name": "paper",
-        "description": "Section 4.1 of the paper: Table 1 plant, 0.02 sin(4 pi t) road, "
-        "x1(0) = 0.05 m, P_as(0) = 0.5e5 Pa, m_s = 550 + 100 sin(pi t) kg.",
-        "plant": {
-            "sprung_mass": 550.0,
-            "unsprung_mass": 60.0,
-            "spring_stiffness": 16000.0,
-            "damper_coefficient": 2300.0,
-            "tire_stiffness": 145000.0,
-            "tire_damping": 1100.0,
-            "rattle_space": 0.04,
-            "air_spring_height": 0.18,
-            "gas_constant": 287.5,
-            "effective_area": 0.0047,
-            "polytropic_index": 1.4,
-            "gas_temperature": 293.15,
-            "valve_gain": PAPER_VALVE_GAIN,
-            "bellow_stiffness": PAPER_BELLOW_STIFFNESS,
-        },
-        "road": {"type": "sine", "amplitude": 0.02, "frequency": 2.0},
-        "disturbances": {
-            "mass_variation": {"type": "sine", "amplitude": 100.0, "frequency": 0.5},
-            "body": dict(PAPER_BODY_DISTURBANCE),
-            "pressure": dict(PAPER_PRESSURE_DISTURBANCE),
-        },
-        "controller": controller_dict(controller),
-        "initial_state": {"z_s": 0.05, "z_s_dot": 0.0, "z_u": 0.0, "z_u_dot": 0.0, "p_as": 5.0e4},
-        "simulation": {"duration": 10.0, "dt": 1.0e-4, "record_every": 1},
-        "metrics": {"steady_start": 2.0, "settling_band": 0.0029},
-    }
-
+__all__ = ["PAPER_CONTROLLERS", "paper_claims", "reproduce", "run_metrics"]
 
 # -- reproduction ---------------------------------------------------------------------
-STEADY_START = 2.0  # s: the "steady" window is t >= 2 s
-LABELS = {
-    "passive": "Passive",
-    "backstepping": "Backstepping",
-    "eso_backstepping": "ESO backstepping",
-    "proposed": "Proposed",
-}
-COLOURS = {
-    "passive": "0.45",
-    "backstepping": "tab:blue",
-    "eso_backstepping": "tab:green",
-    "proposed": "tab:red",
-}
+STEADY_START = PAPER_STEADY_START  # s: the "steady" window is t >= 2 s
 PAPER_RMS_REDUCTION = 69.43  # %, section 4.2
 PAPER_CONVERGENCE_TIME = 1.2  # s, section 4.2 (Figure 4)
 CONVERGENCE_TOLERANCE = 0.4  # s: "about 1.2 s" read as 0.8-1.6 s
 REDUCTION_TOLERANCE = 10.0  # percentage points
-_SETTLING_BAND = 0.0029  # m: rho_inf, the settling band of e1
-
-
-def _funnel(t: npt.NDArray[np.float64], ppf: dict[str, float]) -> tuple[Any, Any]:
-    rho = (ppf["rho_0"] - ppf["rho_inf"]) * np.exp(-ppf["phi"] * t) + ppf["rho_inf"]
-    return -ppf["kappa_lower"] * rho, ppf["kappa_upper"] * rho
-
-
-PAPER_PPF = controller_dict("proposed")["ppf"]
+_SETTLING_BAND = PAPER_RHO_INF  # m: rho_inf, the settling band of e1
+PAPER_PPF = PrescribedPerformance()  # the defaults are section 4.1's funnel
 
 
 #: Names the paper's report gives registry metrics (the settling of the tracking error e1).
@@ -141,7 +49,7 @@ def run_metrics(result: Any, window: tuple[float, float]) -> dict[str, Any]:
     m = result.metrics(window)
     t = result.t
     mask = (t >= window[0]) & (t <= window[1])
-    lower, upper = _funnel(t[mask], PAPER_PPF)
+    lower, upper = PAPER_PPF.bounds(t[mask])
     e1 = result["z_s"][mask]
     margin = float(np.min(np.minimum(upper - e1, e1 - lower)))
     funnel = {"ppf_violated": bool(margin <= 0.0), "ppf_min_margin": margin}
@@ -292,15 +200,14 @@ def reproduce(
     steady window is ``t >= 2 s`` (empty, then reported as null, if duration < 2 s).
     """
 
-    from ..scenario import load_scenario
+    from ..scenario import paper_scenario
     from ..simulator import run_scenario
 
     out = Path(out_dir)
-    scenarios = {}
-    for name in PAPER_CONTROLLERS:
-        data = paper_scenario_dict(name)
-        data["simulation"].update(duration=float(duration), dt=float(dt))
-        scenarios[name] = load_scenario(data)  # validated before anything is written
+    scenarios = {  # validated before anything is written
+        name: paper_scenario(name, simulation__duration=float(duration), simulation__dt=float(dt))
+        for name in PAPER_CONTROLLERS
+    }
     results = {}
     timings = {}
     for name, sc in scenarios.items():
@@ -332,9 +239,6 @@ def reproduce(
         "runtime_s": timings,
     }
     out.mkdir(parents=True, exist_ok=True)
-    from ..report import PaperStudy, write_paper_report
-    from .paper_figures import FIGURES, write_figures
-
     figures = write_figures(results, out)
     report["figures"] = [p.name for p in figures]
     write_json(out / "metrics.json", report)

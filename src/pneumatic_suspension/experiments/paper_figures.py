@@ -8,8 +8,22 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.ppf import PrescribedPerformance
 from ..plotting import save_figure
 from ..result import SimulationResult
+
+LABELS = {
+    "passive": "Passive",
+    "backstepping": "Backstepping",
+    "eso_backstepping": "ESO backstepping",
+    "proposed": "Proposed",
+}
+COLOURS = {
+    "passive": "0.45",
+    "backstepping": "tab:blue",
+    "eso_backstepping": "tab:green",
+    "proposed": "tab:red",
+}
 
 FIGURES: tuple[tuple[str, str], ...] = (
     ("fig03_sprung_mass_displacement", "Figure 3. Sprung mass displacement"),
@@ -33,8 +47,6 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
     # Figure objects, not pyplot: no global state and no backend switch in the caller's
     # session (the PNGs are drawn by the Agg canvas Figure.savefig attaches).
     from matplotlib.figure import Figure
-
-    from .paper import COLOURS, LABELS, PAPER_PPF, _funnel
 
     paths: list[Path] = []
 
@@ -75,7 +87,7 @@ def write_figures(results: Mapping[str, SimulationResult], out: Path) -> list[Pa
     def funnel(ax: Any, zoom: bool) -> None:
         t = next(iter(results.values())).t
         sel = t >= ZOOM_START if zoom else slice(None)
-        lo, hi = _funnel(t[sel], PAPER_PPF)
+        lo, hi = PrescribedPerformance().bounds(t[sel])  # the paper's funnel: the defaults
         ax.plot(t[sel], lo, "k--", lw=0.8, label="PPF bounds")
         ax.plot(t[sel], hi, "k--", lw=0.8)
 

@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 
 from .._io import write_text
-from ..experiments.paper import PAPER_CONTROLLERS
 from ..metric_registry import WINDOW_NAMES
+from ..paper_preset import PAPER_CONTROLLERS
 from ..plotting import save_figure
 from .spec import SweepError
 

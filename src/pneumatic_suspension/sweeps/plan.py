@@ -13,7 +13,6 @@ from typing import Any
 from pydantic import ValidationError
 
 from .. import __version__
-from ..experiments.paper import controller_dict
 from ..scenario import Scenario, ScenarioError, apply_dotted, format_validation_error
 from .columns import DESCRIPTOR_FIELDS, STATUS_COLUMNS, metric_columns
 from .spec import SweepError, SweepSpec
@@ -39,10 +38,7 @@ def _sha(obj: Any) -> str:
 
 
 def _controller_preset(name: str, nominal: Any) -> dict[str, Any]:
-    try:
-        preset = controller_dict(name)
-    except ValueError:
-        preset = {"name": name}
+    preset: dict[str, Any] = {"name": name}
     if nominal is not None:
         preset["nominal_sprung_mass"] = nominal
     return preset
@@ -50,8 +46,9 @@ def _controller_preset(name: str, nominal: Any) -> dict[str, Any]:
 
 def apply_updates(base: Mapping[str, Any], updates: Sequence[tuple[str, Any]]) -> dict[str, Any]:
     """``base`` (deep-copied) with the dotted ``updates`` applied in the given order; a
-    string value of ``"controller"`` swaps in that controller's paper preset, keeping the
-    ``nominal_sprung_mass`` of the controller it replaces."""
+    string value of ``"controller"`` swaps in that controller at its defaults (Table 2
+    for the paper's four), keeping the ``nominal_sprung_mass`` of the controller it
+    replaces."""
     resolved: list[tuple[str, Any]] = []
     current = base.get("controller")
     for key, value in updates:

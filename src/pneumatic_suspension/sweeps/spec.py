@@ -22,9 +22,9 @@ from pydantic import (
     model_validator,
 )
 
-from ..experiments.paper import PAPER_CONTROLLERS, paper_scenario_dict
 from ..scenario import (
     ScenarioError,
+    check_base,
     check_scenario_field,
     format_validation_error,
     load_scenario,
@@ -222,13 +222,8 @@ class SweepSpec(Strict):
     def _check(self) -> SweepSpec:
         if self.base is not None and self.base_scenario is not None:
             raise ValueError("give either base or [base_scenario], not both")
-        if self.base is not None and self.base.startswith("paper:"):
-            ctrl = self.base.split(":", 1)[1]
-            if ctrl not in PAPER_CONTROLLERS:
-                raise ValueError(
-                    f"base = {self.base!r}: no paper preset {ctrl!r}; valid: "
-                    + ", ".join(f"paper:{c}" for c in PAPER_CONTROLLERS)
-                )
+        if self.base is not None:
+            check_base(self.base)
         seen: dict[str, str] = {}
         sections = [("fixed", list(self.fixed)), ("grid", list(self.grid))]
         if self.random is not None:
@@ -275,17 +270,10 @@ class SweepSpec(Strict):
 
     def base_dict(self) -> dict[str, Any]:
         """The validated base scenario as a full dict (every default filled in)."""
-        if self.base_scenario is not None:
-            sc = load_scenario(self.base_scenario)
-        elif self.base is None or self.base.startswith("paper:"):
-            ctrl = "proposed" if self.base is None else self.base.split(":", 1)[1]
-            sc = load_scenario(paper_scenario_dict(ctrl))
-        else:
-            path = Path(self.base)
-            if not path.is_absolute():
-                path = self.root / path
-            sc = load_scenario(path)
-        return sc.to_dict()
+        data = self.base_scenario
+        if data is None:  # resolved as a scenario's own base (scenario.load_scenario)
+            data = {"base": self.base if self.base is not None else "paper:proposed"}
+        return load_scenario(data, root=self.root).to_dict()
 
 
 def sweep_from_dict(data: Mapping[str, Any], *, root: Path | None = None,
