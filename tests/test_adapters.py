@@ -4,7 +4,9 @@ integration paths must give the same answer."""
 from __future__ import annotations
 
 import math
+import time
 import warnings
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -97,6 +99,38 @@ def _proposed_scenario() -> Scenario:
     )
 
 
+class BudgetExceededError(RuntimeError):
+    """An ODE solve took more right-hand-side evaluations or time than it may."""
+
+
+def bounded(rhs: Any, *, max_evaluations: int, seconds: float) -> Any:
+    """``rhs`` for ``solve_ivp`` that raises :class:`BudgetExceededError` after
+    ``max_evaluations`` calls or ``seconds`` of wall time: a diverging (stiff) closed
+    loop fails the test at once instead of being integrated with ever smaller steps."""
+    calls = 0
+    deadline = time.monotonic() + seconds
+
+    def f(t: float, z: npt.NDArray[np.float64]) -> Any:
+        nonlocal calls
+        calls += 1
+        if calls > max_evaluations or time.monotonic() > deadline:
+            raise BudgetExceededError(
+                f"solve_ivp stopped at t = {t:.6g} s after {calls} evaluations "
+                f"(limits: {max_evaluations} evaluations, {seconds:g} s)"
+            )
+        return rhs(t, z)
+
+    return f
+
+
+def diverged(t: float, z: npt.NDArray[np.float64]) -> float:
+    """Event: zero when |z_s|, |z_s_dot|, |z_u| or |z_u_dot| reaches 10 (m, m/s)."""
+    return 10.0 - float(np.max(np.abs(z[:4])))
+
+
+diverged.terminal = True  # type: ignore[attr-defined]
+
+
 def test_proposed_discrete_converges_to_continuous_closed_loop() -> None:
     """The sampled controller (ZOH, sample period Ts = dt) against the continuous closed
     loop (observer, adaptive law and plant as one ODE) solved by DOP853 at rtol 1e-10.
@@ -113,9 +147,15 @@ def test_proposed_discrete_converges_to_continuous_closed_loop() -> None:
     rhs, z0 = proposed_closed_loop(sc)
     assert z0.shape == (5 + 4 + 21,)
     sol = solve_ivp(
-        rhs, (0.0, T_PROPOSED), z0, method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True
+        bounded(rhs, max_evaluations=200_000, seconds=120.0)(0.0, T_PROPOSED),  # ~5,000 needed,
+        z0,
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-12,
+        dense_output=True,
+        events=diverged,
     )
-    assert sol.success
+    assert sol.status == 0, f"the continuous closed loop diverged at t = {sol.t[-1]:.4g} s"
     runs = {
         ts: simulate(sc, dt=ts, sample_period=ts, record_every=round(1e-3 / ts)).signals
         for ts in (1e-4, 1e-5)

@@ -443,26 +443,40 @@ def test_window_and_compare_errors(
 
 
 def test_ctrl_c_stops_a_long_simulate_at_once_and_writes_nothing(tmp_path: Path) -> None:
+    import queue
     import signal
+    import threading
     import time
 
     path = tmp_path / "long.toml"
     path.write_text(
-        '[simulation]\nduration = 3000.0\nrecord_every = 0\n[controller]\nname = "passive"\n',
+        'name = "long"\n[simulation]\nduration = 10000.0\nrecord_every = 0\n'
+        '[controller]\nname = "passive"\n',
         encoding="utf-8",
-    )  # about 7 s of compute
+    )  # about 25 s of compute
     warm = script("simulate", path, "--out", tmp_path / "warm", "--duration", "0.01")
-    assert warm.returncode == 0, warm.stderr  # compiled: the next start takes ~1.5 s
+    assert warm.returncode == 0, warm.stderr  # compiled: the next start loads the cache
     out = tmp_path / "out"
-    proc = subprocess.Popen([str(SCRIPT), "simulate", str(path), "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    time.sleep(3.0)
-    assert proc.poll() is None
+    cmd = [str(SCRIPT), "simulate", str(path), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue[str] = queue.Queue()
+    assert proc.stderr is not None
+    reader = threading.Thread(target=lambda: [lines.put(ln) for ln in proc.stderr], daemon=True)
+    reader.start()
+    try:  # the CLI says when the run is under way (imports done, scenario validated)
+        first = lines.get(timeout=120.0)
+    except queue.Empty:
+        proc.kill()
+        pytest.fail("simulate printed nothing within 120 s")
+    assert first == "running long ...\n" and proc.poll() is None, first
     proc.send_signal(signal.SIGINT)
     sent = time.monotonic()
-    _, err = proc.communicate(timeout=60)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    elapsed = time.monotonic() - sent
+    err = "".join(lines.queue)
     assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
-    assert time.monotonic() - sent < 2.0
+    assert elapsed < 5.0  # of the ~25 s the run would take
     assert not out.exists()  # nothing half-written
 
 

@@ -113,6 +113,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     # Validates the overrides and the initial state before anything is written.
     wanted = scenario.simulation.record_signals
+    print(f"running {scenario.name} ...", file=sys.stderr, flush=True)
     result = interruptible(
         lambda abort: simulate(
             scenario,
