@@ -147,7 +147,8 @@ def test_proposed_discrete_converges_to_continuous_closed_loop() -> None:
     rhs, z0 = proposed_closed_loop(sc)
     assert z0.shape == (5 + 4 + 21,)
     sol = solve_ivp(
-        bounded(rhs, max_evaluations=200_000, seconds=120.0)(0.0, T_PROPOSED),  # ~5,000 needed,
+        bounded(rhs, max_evaluations=200_000, seconds=120.0),  # ~5,000 are needed
+        (0.0, T_PROPOSED),
         z0,
         method="DOP853",
         rtol=1e-10,

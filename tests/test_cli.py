@@ -89,7 +89,7 @@ def test_simulate_writes_every_file(
     assert isinstance(full["rsd_within_limit"], bool)
     assert "rms_acc" in stdout and "max |RSD|" in stdout and "max |RTF|" in stdout
     assert "ok" in stdout and str(out / "metrics.json") in stdout
-    assert err == ""
+    assert err == "running paper ...\n"  # the one line before the run, nothing else
 
 
 def test_scenario_toml_round_trip_repeats_the_run(
@@ -162,6 +162,7 @@ def test_bad_scenario_exit_2(
     out = tmp_path / "out"
     code, stdout, err = run(capsys, "simulate", path, "--out", out)
     assert code == 2
+    err = err.removeprefix("running paper ...\n")  # an error found in the run's set-up
     assert err.startswith("error: ")
     for text in expected:
         assert text in err
