@@ -23,8 +23,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "pneumatic_suspension"
 MAX_LINES = 600
@@ -168,11 +166,6 @@ def test_the_package_imports_in_a_fresh_interpreter_in_any_order() -> None:
         subprocess.run([sys.executable, "-c", code], check=True, timeout=240)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="experiments/sweep.py (1,800 lines) is split into a sweeps package in another "
-    "change of the same issue",
-)
 def test_no_source_file_is_over_600_lines() -> None:
     sizes = {
         str(p.relative_to(SRC)): len(p.read_text(encoding="utf-8").splitlines())

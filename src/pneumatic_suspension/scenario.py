@@ -5,16 +5,12 @@ initial state, the integration settings, actuator and sensor limits and the metr
 settings. Every field is checked on construction; a bad one is reported by its dotted
 name, its value and its valid range (:func:`format_validation_error`).
 
-One rule for omitted fields: a field left out takes its default, and the defaults are
-the paper's Table 1 plant and Table 2 gains on the paper's road, starting at rest (initial
-state zero), with no disturbance, no mass variation and no bellow stiffness. A scenario
-that says ``base = "paper"`` (or ``"paper:NAME"``, with controller ``NAME``) at its top
-starts from the paper's section 4.1 set-up instead
-(:data:`~pneumatic_suspension.paper_preset.PAPER_PRESET`); ``base = "other.toml"`` (a path
-relative to the file) starts from another scenario file. The base is validated and
-filled in first; the file's values are laid over it table by table, and a table naming
-another ``type`` (road, disturbance) or controller ``name`` replaces the base's table
-(:func:`overlay`). Sweeps resolve their ``base`` the same way.
+One rule for omitted fields: they take their defaults, the paper's Table 1 plant and
+Table 2 gains on its road, at rest, with no disturbance, mass variation or bellow
+stiffness. ``base = "paper"`` (``"paper:NAME"``: with controller ``NAME``) at the top
+starts from the paper's set-up (:data:`~pneumatic_suspension.paper_preset.PAPER_PRESET`),
+``base = "other.toml"`` (relative to the file) from another file; the validated base is
+laid under the file's values (:func:`overlay`). Sweeps resolve ``base`` the same way.
 """
 
 from __future__ import annotations
@@ -533,8 +529,7 @@ PAPER_BASE = "paper"
 
 
 def check_base(base: Any) -> None:
-    """Raise ValueError unless ``base`` is ``"paper"``, ``"paper:NAME"`` (a registered
-    controller) or a (not yet checked) scenario file path."""
+    """ValueError unless ``base`` is ``"paper"``, ``"paper:NAME"`` or a path (unchecked)."""
     if not isinstance(base, str) or not base.strip():
         raise ValueError(f"base = {base!r}: expected 'paper', 'paper:NAME' or a scenario file path")
     head, sep, name = base.partition(":")
