@@ -14,6 +14,9 @@ complete. Every edge written in the code is counted, an ``__init__``'s like any 
 a submodule importing a name from its package's ``__init__`` (``from . import X`` with
 ``X`` no module, ``from .. import __version__``) depends on that ``__init__``, and if the
 ``__init__`` (directly or not) imports the submodule back, that is a cycle.
+
+Imports under ``if TYPE_CHECKING:`` are not counted: they never run (a module may name
+a higher layer's class in an annotation without depending on it at run time).
 """
 
 from __future__ import annotations
@@ -40,6 +43,26 @@ def module_files(src: Path = SRC) -> dict[str, Path]:
     return out
 
 
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
+    """Every node of ``tree`` except the bodies of ``if TYPE_CHECKING:`` blocks."""
+    out: list[ast.AST] = []
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        out.append(node)
+        if isinstance(node, ast.If) and _is_type_checking(node.test):
+            todo.extend(node.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(node))
+    return out
+
+
 def imports_of(name: str, path: Path, modules: set[str]) -> set[str]:
     """The package modules ``name`` (at ``path``) imports, anywhere in its body."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
@@ -52,7 +75,7 @@ def imports_of(name: str, path: Path, modules: set[str]) -> set[str]:
         if target:
             found.add(target)
 
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+    for node in _runtime_nodes(ast.parse(path.read_text(encoding="utf-8"), str(path))):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 add(alias.name)
@@ -140,6 +163,15 @@ def test_the_cycle_finder_sees_lazy_relative_and_submodule_imports(tmp_path: Pat
     assert cycles(import_graph(tmp_path)) == [[f"{PACKAGE}.c", f"{PACKAGE}.low"]]
     (pkg / "low.py").write_text(f"from {PACKAGE} import X\n")  # low -> __init__ -> low
     assert cycles(import_graph(tmp_path)) == [[PACKAGE, f"{PACKAGE}.low"]]
+    # an annotation-only import is no edge; its else branch and a nested lazy one are
+    (pkg / "low.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .c import Y\n"
+    )
+    assert cycles(import_graph(tmp_path)) == []
+    (pkg / "low.py").write_text(
+        "import typing\nif typing.TYPE_CHECKING:\n    pass\nelse:\n    from .c import Y\n"
+    )
+    assert cycles(import_graph(tmp_path)) == [[f"{PACKAGE}.c", f"{PACKAGE}.low"]]
 
 
 def test_scenario_is_below_experiments() -> None:

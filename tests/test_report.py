@@ -18,7 +18,7 @@ import tomli_w
 
 from pneumatic_suspension import cli
 from pneumatic_suspension.experiments import paper
-from pneumatic_suspension.experiments.paper_figures import FIGURES
+from pneumatic_suspension.experiments.paper_figures import FIGURES, LABELS
 from pneumatic_suspension.report import (
     METRIC_UNITS,
     REPORT_NAME,
@@ -30,7 +30,7 @@ from pneumatic_suspension.report import (
     render_report,
     write_report,
 )
-from pneumatic_suspension.scenario import set_dotted
+from pneumatic_suspension.scenario import paper_scenario, set_dotted
 
 HOSTILE = "<script>alert('x')</script> & \"q\" <img src=http://example.com/a.png>"
 URL = re.compile(r"(?i)\b(?:https?|ftp)://|//[a-z0-9-]+\.[a-z]")
@@ -177,7 +177,7 @@ def test_fmt() -> None:
 
 # -- the commands' pages -------------------------------------------------------------------
 def scenario_file(path: Path, **updates: Any) -> Path:
-    data = paper.paper_scenario_dict("proposed")
+    data = paper_scenario("proposed").to_dict()
     for key, value in {**SHORT, **updates}.items():
         set_dotted(data, key, value)
     path.write_text(tomli_w.dumps(data), encoding="utf-8")
@@ -266,7 +266,7 @@ def test_reproduce_page(pages: dict[str, Path]) -> None:
     assert len(parsed.tables["metrics-steady"]) == len(full)
     # the four resolved scenarios
     assert [a["data-source"] for t, a in parsed.tags if t == "details"] == [
-        f"{paper.LABELS[c]} ({c})" for c in paper.PAPER_CONTROLLERS
+        f"{LABELS[c]} ({c})" for c in paper.PAPER_CONTROLLERS
     ]
     assert not URL.search(page)
 
