@@ -7,10 +7,10 @@ road height ``z_r`` (m, positive up) and its exact time derivative ``z_r_dot`` (
 velocity is always the derivative of the height that is returned, never an independent
 approximation.
 
-Closed-form roads (:class:`SineRoad`, :class:`BumpRoad`, :class:`StepRoad`) are evaluated
-analytically by the compiled evaluator at any time. The ISO 8608 road
-(:class:`ISO8608Road`) is a spatial profile the compiled evaluator interpolates at
-``x = speed*t`` (memory: the road's length, not the run's). A measured profile
+Closed-form roads (:class:`ZeroRoad`, :class:`SineRoad`, :class:`BumpRoad`,
+:class:`StepRoad`) are evaluated analytically by the compiled evaluator at any time.
+The ISO 8608 road (:class:`ISO8608Road`) is a spatial profile the compiled evaluator
+interpolates at ``x = speed*t`` (memory: the road's length, not the run's). A measured profile
 (:class:`ProfileRoad`) is sampled on the grid ``t_i = i*dt/2``
 (:func:`~pneumatic_suspension.series.time_grid`), i.e. exactly at the RK4 stage times
 ``t_k``, ``t_k + dt/2``, ``t_k + dt``, so the simulator sees the tabulated values
@@ -46,6 +46,7 @@ from pneumatic_suspension._signals import (
     sine_signal,
     spatial_signal,
     step_signal,
+    zero_signal,
 )
 from pneumatic_suspension.series import SignalSpec, check_run, load_series, spline_signal, time_grid
 
@@ -57,6 +58,7 @@ __all__ = [
     "Road",
     "SineRoad",
     "StepRoad",
+    "ZeroRoad",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -81,6 +83,22 @@ _TWO_PI = 2.0 * math.pi
 # ---------------------------------------------------------------------------------------
 # Closed-form roads
 # ---------------------------------------------------------------------------------------
+
+
+class ZeroRoad(SignalSpec):
+    """A flat road, ``z_r = 0`` m and ``z_r_dot = 0`` m/s at every time.
+
+    The road of an equilibrium: a scenario with it and no disturbances stays at rest
+    from the rest state (``adapters.python_control.equilibrium``), and the road inputs of
+    the python-control systems start from it.
+    """
+
+    type: Literal["zero"] = "zero"
+
+    def build(self, duration: float, dt: float) -> Signal:
+        """The zero signal (``duration``, ``dt`` in s are only validated)."""
+        check_run(duration, dt)
+        return zero_signal()
 
 
 class SineRoad(SignalSpec):
@@ -456,7 +474,7 @@ class ProfileRoad(SignalSpec):
 
 
 Road = Annotated[
-    SineRoad | BumpRoad | StepRoad | ISO8608Road | ProfileRoad,
+    ZeroRoad | SineRoad | BumpRoad | StepRoad | ISO8608Road | ProfileRoad,
     Field(discriminator="type"),
 ]
 """Any road specification, discriminated by its ``type`` field."""

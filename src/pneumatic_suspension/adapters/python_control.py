@@ -1,38 +1,102 @@
 """python-control systems (:class:`control.NonlinearIOSystem`) of the quarter car.
 
-Needs the ``control`` extra (``pip install pneumatic-suspension[control]``).
+Needs the ``control`` extra (``pip install pneumatic-suspension[control]``). The guide
+is docs/python-control.md.
 
-* :func:`passive_system` - the plant with the valve voltage as its one input ``u`` (V).
-  The road, the sprung-mass variation and the disturbances stay inside the model: the
-  system is time varying, ``x' = f(t, x, u)`` (:func:`..plant.plant_rhs`). Outputs: the
-  measurement vector ``z_s, z_s_dot, z_u, z_u_dot, p_as, z_u_ddot, z_s_ddot``.
-* :func:`proposed_closed_loop_system` - the proposed controller's continuous closed loop
-  (:func:`.scipy_ivp.proposed_closed_loop`), no inputs; outputs the plant states and the
-  valve voltage ``u``.
+The road as an input (what a control researcher analyses):
 
-Simulate with :func:`control.input_output_response`::
+* :func:`plant_system` - the plant with inputs ``z_r``, ``z_r_dot`` (road height, m, and
+  velocity, m/s) and ``u`` (valve voltage, V); states :data:`..plant.STATE_NAMES`;
+  outputs :data:`PLANT_OUTPUTS` (the measurement vector, then the suspension deflection
+  ``z_s - z_u`` (m), the dynamic tire force ``F_t`` (N, eq. 2), ``RTF`` (eq. 12) and
+  ``RSD`` (eq. 13)). Its update calls the compiled plant (:func:`..plant.rhs`).
+* :func:`controller_system` - the scenario's controller in continuous time, inputs the
+  measurement vector, output ``u``: ``passive`` (a zero gain), ``backstepping`` (its
+  law is static in the measurement: the compiled step itself) and ``proposed`` (the
+  observer and the adaptive law integrated, :func:`.scipy_ivp.proposed_controller_rhs`).
+  ``eso_backstepping`` and user controllers are sampled-only (their state advances per
+  sample): :class:`NoContinuousForm`.
+* :func:`closed_loop_system` - both joined by :func:`control.interconnect`: inputs the
+  road, outputs :data:`PLANT_OUTPUTS` and ``u``.
+* :func:`equilibrium` - the closed loop's equilibrium on a flat road
+  (:func:`control.find_eqpt`); :func:`linearize` - :func:`control.linearize` there with
+  every signal name kept; :func:`road_frequency_response` - the response to the road
+  *height* (the ``z_r_dot`` channel folded in as ``j w z_r``).
+
+Older, road-inside forms: :func:`passive_system` (input ``u`` only, the scenario's road
+and disturbances inside, time varying) and :func:`proposed_closed_loop_system` (no
+inputs).
+
+Example::
 
     import control, numpy as np
-    sys = passive_system(sc)
-    T = np.linspace(0.0, 2.0, 2001)
-    resp = control.input_output_response(sys, T, 0.0, sc.initial_state.as_array())
+    from pneumatic_suspension import paper_scenario
+    from pneumatic_suspension.adapters import python_control as pc
+
+    sc = paper_scenario("proposed")
+    cl, x0 = pc.closed_loop_system(sc, disturbances=False)
+    eq = pc.equilibrium(sc, disturbances=False)
+    lin = pc.linearize(cl, eq)                       # names kept: lin.input_labels ...
+    f = np.logspace(-1, 2, 300)
+    body = pc.road_frequency_response(lin, f, outputs=["z_s_ddot"])
+    control.bode_plot(body)
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from collections.abc import Sequence
 from typing import Any
 
 import control
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from ..controllers._base import MEASUREMENTS
-from ..plant import N_STATES, STATE_NAMES, dynamics, plant_outputs
-from ..scenario import Scenario
-from ..simulator import build_model
-from .scipy_ivp import proposed_closed_loop
+from ..controllers.backstepping import BacksteppingConfig
+from ..controllers.eso_backstepping import FunnelConfig
+from ..controllers.passive import PassiveConfig
+from ..controllers.proposed import N_HEAD, N_OBS, ProposedConfig
+from ..plant import (
+    N_STATES,
+    STATE_NAMES,
+    PlantModel,
+    dynamics,
+    exogenous,
+    forces,
+    plant_outputs,
+    relative_tire_force,
+    rhs,
+)
+from ..roads import ZeroRoad
+from ..scenario import Disturbances, Scenario
+from ..simulator import build_model, compile_controller
+from .scipy_ivp import (
+    OBSERVER_STATE_NAMES,
+    ClosedLoopError,
+    proposed_closed_loop,
+    proposed_controller_rhs,
+)
 
-__all__ = ["passive_system", "proposed_closed_loop_system"]
+__all__ = [
+    "CONTINUOUS_CONTROLLERS",
+    "PLANT_INPUTS",
+    "PLANT_OUTPUTS",
+    "ROAD_INPUTS",
+    "Equilibrium",
+    "NoContinuousForm",
+    "closed_loop_system",
+    "controller_system",
+    "equilibrium",
+    "linearize",
+    "passive_system",
+    "plant_system",
+    "proposed_closed_loop_system",
+    "road_frequency_response",
+    "settled_time",
+]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -92,3 +156,410 @@ def proposed_closed_loop_system(
         name=name,
     )
     return system, z0
+
+
+# ---------------------------------------------------------------------------------------
+# The road as an input
+# ---------------------------------------------------------------------------------------
+
+ROAD_INPUTS = ("z_r", "z_r_dot")
+"""The road inputs: height (m) and its time derivative (m/s)."""
+PLANT_INPUTS = (*ROAD_INPUTS, "u")
+PLANT_OUTPUTS = (*MEASUREMENTS, "deflection", "F_t", "RTF", "RSD")
+"""The plant's outputs: the measurement vector (m, m/s, m, m/s, Pa, m/s^2, m/s^2), the
+suspension deflection ``z_s - z_u`` (m), the dynamic tire force F_t (N, eq. 2, positive
+when the tire unloads), RTF (-, eq. 12) and RSD (-, eq. 13)."""
+CONTINUOUS_CONTROLLERS = ("passive", "backstepping", "proposed")
+"""Controllers with a continuous-time form (:func:`controller_system`)."""
+
+_N_OUT = len(PLANT_OUTPUTS)
+_Y_DEFLECTION = len(MEASUREMENTS)
+
+
+class NoContinuousForm(ValueError):
+    """The controller is sampled-only: its state advances per sample (no ODE form)."""
+
+
+@njit(cache=True)
+def _road_plant(
+    t: float,
+    x: FloatArray,
+    z_r: float,
+    z_r_dot: float,
+    u: float,
+    model: PlantModel,
+    dx: FloatArray,
+    y: FloatArray,
+) -> None:
+    """The plant with the road given: dx/dt into ``dx``, :data:`PLANT_OUTPUTS` into ``y``.
+
+    The exogenous inputs are the model's (mass variation, disturbances) with the road
+    replaced by ``(z_r, z_r_dot)``; the dynamics are :func:`..plant.rhs` and
+    :func:`..plant.forces`.
+    """
+    e = exogenous(t, model)
+    exo = (e[0], e[1], z_r, z_r_dot, e[4], e[5])
+    p = model.params
+    rhs(x, u, p, exo, dx)
+    f_t, a_s, a_u, _ = forces(x, p, exo)
+    for i in range(N_STATES):
+        y[i] = x[i]
+    y[N_STATES] = a_u
+    y[N_STATES + 1] = a_s
+    y[_Y_DEFLECTION] = x[0] - x[2]
+    y[_Y_DEFLECTION + 1] = f_t
+    y[_Y_DEFLECTION + 2] = relative_tire_force(f_t, e[1], p)
+    y[_Y_DEFLECTION + 3] = (x[0] - x[2]) / p.rattle_space  # eq. (13)
+
+
+def _flat(scenario: Scenario, disturbances: bool) -> Scenario:
+    """The scenario with the zero road (the road is an input) and, unless
+    ``disturbances``, no mass variation and no lumped disturbances."""
+    update: dict[str, Any] = {"road": ZeroRoad()}
+    if not disturbances:
+        update["disturbances"] = Disturbances()
+    return scenario.model_copy(update=update)
+
+
+def plant_system(
+    scenario: Scenario, *, disturbances: bool = True, name: str = "quarter_car"
+) -> control.NonlinearIOSystem:
+    """The plant as a ``NonlinearIOSystem`` with the road as an input.
+
+    Inputs :data:`PLANT_INPUTS` (``z_r`` m, ``z_r_dot`` m/s, ``u`` V); states
+    :data:`..plant.STATE_NAMES`; outputs :data:`PLANT_OUTPUTS`. The scenario's road is
+    not used. With ``disturbances`` the scenario's mass variation and lumped
+    disturbances (eq. 11) stay inside as functions of ``t``; without, the system is time
+    invariant (what a transfer function needs).
+    """
+    model = build_model(_flat(scenario, disturbances))
+
+    def evaluate(t: float, x: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
+        xa = np.ascontiguousarray(x, dtype=np.float64)
+        dx = np.empty(N_STATES)
+        y = np.empty(_N_OUT)
+        _road_plant(float(t), xa, float(u[0]), float(u[1]), float(u[2]), model, dx, y)
+        return dx, y
+
+    return control.nlsys(
+        lambda t, x, u, params: evaluate(t, x, u)[0],
+        lambda t, x, u, params: evaluate(t, x, u)[1],
+        inputs=list(PLANT_INPUTS),
+        states=list(STATE_NAMES),
+        outputs=list(PLANT_OUTPUTS),
+        name=name,
+    )
+
+
+def controller_system(
+    scenario: Scenario, *, name: str | None = None
+) -> tuple[control.InputOutputSystem, FloatArray]:
+    """The scenario's controller in continuous time: ``(system, xc0)``.
+
+    Inputs the measurement vector (``controllers.MEASUREMENTS``), output ``u`` (V, the
+    valve limit ``actuator.voltage_limit`` applied); ``xc0`` its initial state (as the
+    simulator's, from the scenario's initial measurement). Continuous forms
+    (:data:`CONTINUOUS_CONTROLLERS`):
+
+    * ``passive``: the zero gain (no state);
+    * ``backstepping``: a static law of the measurement (no state); the compiled step
+      evaluated at each call, which is exact in continuous time since it keeps no state;
+    * ``proposed``: states ``xhat1, xhat2, xhat5, xhat6, W_0 .. W_n-1``, the observer
+      (eq. 24) and the adaptive law (eq. 67) as ODEs
+      (:func:`.scipy_ivp.proposed_controller_rhs`); the funnel makes it time varying
+      until ``rho(t)`` has converged (:func:`settled_time`). A funnel violation in "stop"
+      mode raises :class:`.scipy_ivp.ClosedLoopError`.
+
+    Any other controller raises :class:`NoContinuousForm` (a ``ValueError``) naming it:
+    ESO backstepping advances its observer per sample (a first-order hold), so the
+    sampled simulator is its only form.
+    """
+    cfg = scenario.controller
+    label = name or cfg.name
+    if cfg.name not in CONTINUOUS_CONTROLLERS:
+        raise NoContinuousForm(
+            f"controller {cfg.name!r} has no continuous-time form (it is sampled-only: its "
+            f"state advances once per sample); continuous forms: "
+            f"{', '.join(CONTINUOUS_CONTROLLERS)}"
+        )
+    if np.any(scenario.sensors.noise_std() > 0.0):
+        raise ValueError(
+            "sensors: measurement noise has no continuous-time form here; set every noise "
+            "std in [sensors] to 0"
+        )
+    if isinstance(cfg, PassiveConfig):
+        gain = control.ss(
+            np.zeros((0, 0)),
+            np.zeros((0, len(MEASUREMENTS))),
+            np.zeros((1, 0)),
+            np.zeros((1, len(MEASUREMENTS))),
+            inputs=list(MEASUREMENTS),
+            outputs=["u"],
+            name=label,
+        )
+        return gain, np.zeros(0)
+    model = build_model(_flat(scenario, True))
+    ctrl = compile_controller(scenario, model)
+    limit = scenario.actuator.voltage_limit
+    u_max = math.inf if limit is None else float(limit)
+    params = np.ascontiguousarray(ctrl.params, dtype=np.float64)
+
+    def _raise(t: float, status: int) -> None:
+        text = ctrl.status_messages.get(status, f"controller status {status}")
+        raise ClosedLoopError(f"{cfg.name} controller stopped at t = {t:.6g} s: {text}")
+
+    if isinstance(cfg, BacksteppingConfig):
+        step = ctrl.step
+        state = np.ascontiguousarray(ctrl.initial_state, dtype=np.float64)
+        diag = np.zeros(len(ctrl.diagnostic_names))
+        ts = scenario.simulation.dt * scenario.simulation.steps_per_sample
+
+        def static_law(t: float, x: FloatArray, y: FloatArray, params_: Any) -> FloatArray:
+            ya = np.ascontiguousarray(y, dtype=np.float64)
+            u, status = step(float(t), ya, state, params, ts, diag)
+            if status != 0:
+                _raise(t, status)
+            return np.array([min(max(u, -u_max), u_max)])
+
+        law = control.nlsys(None, static_law, inputs=list(MEASUREMENTS), outputs=["u"], name=label)
+        return law, np.zeros(0)
+
+    assert isinstance(cfg, ProposedConfig)
+    n_w = ctrl.initial_state.shape[0] - N_HEAD
+    states = [*OBSERVER_STATE_NAMES, *(f"W_{i}" for i in range(n_w))]
+    diag = np.zeros(len(ctrl.diagnostic_names))
+    w = np.zeros(max(n_w, 1))
+
+    def evaluate(t: float, zc: FloatArray, y: FloatArray) -> tuple[FloatArray, float]:
+        dzc = np.empty(len(states))
+        ya = np.ascontiguousarray(y, dtype=np.float64)
+        za = np.ascontiguousarray(zc, dtype=np.float64)
+        status, u = proposed_controller_rhs(float(t), ya, za, params, u_max, dzc, diag, w)
+        if status != 0:
+            _raise(t, status)
+        return dzc, u
+
+    system = control.nlsys(
+        lambda t, x, y, params_: evaluate(t, x, y)[0],
+        lambda t, x, y, params_: np.array([evaluate(t, x, y)[1]]),
+        inputs=list(MEASUREMENTS),
+        outputs=["u"],
+        states=states,
+        name=label,
+    )
+    xc0 = np.concatenate([ctrl.initial_state[:N_OBS], ctrl.initial_state[N_HEAD:]])
+    return system, xc0
+
+
+def closed_loop_system(
+    scenario: Scenario, *, disturbances: bool = True, name: str | None = None
+) -> tuple[control.InterconnectedSystem, FloatArray]:
+    """Plant and controller joined by :func:`control.interconnect`: ``(system, x0)``.
+
+    Inputs :data:`ROAD_INPUTS`; outputs :data:`PLANT_OUTPUTS` and ``u`` (V); states the
+    plant's then the controller's (names as in :func:`plant_system` and
+    :func:`controller_system`); ``x0`` the scenario's initial state with the
+    controller's initial state. ``disturbances`` as in :func:`plant_system`. Raises
+    :class:`NoContinuousForm` for a sampled-only controller.
+    """
+    cfg = scenario.controller
+    plant = plant_system(scenario, disturbances=disturbances)
+    ctrl, xc0 = controller_system(scenario)
+    system = control.interconnect(
+        [plant, ctrl],
+        inputs=list(ROAD_INPUTS),
+        outputs=[*PLANT_OUTPUTS, "u"],
+        states=[*STATE_NAMES, *ctrl.state_labels],
+        name=name or f"{cfg.name}_closed_loop",
+    )
+    return system, np.concatenate([scenario.initial_state.as_array(), xc0])
+
+
+def settled_time(scenario: Scenario) -> float:
+    """When the closed loop is time invariant to 1e-12 (s): 0, or for a controller with
+    the prescribed-performance funnel the time ``rho(t) - rho_inf`` (eq. 16) has decayed
+    below ``1e-12 rho_inf``. The time :func:`equilibrium` linearises at by default."""
+    cfg = scenario.controller
+    if isinstance(cfg, FunnelConfig):
+        ppf = cfg.ppf
+        return math.log((ppf.rho_0 - ppf.rho_inf) / (1e-12 * ppf.rho_inf)) / ppf.phi
+    return 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Equilibrium:
+    """An equilibrium of :func:`closed_loop_system` on a flat road.
+
+    ``states``: the closed-loop state (plant, then controller; names ``state_names``);
+    ``inputs``: the road inputs ``(z_r, z_r_dot) = (0, 0)``; ``t`` (s): the time it holds
+    at (the system may be time varying); ``valve_voltage`` (V): ``u`` there;
+    ``residual``: ``max |dx/dt|`` there (SI units of each state's rate).
+    """
+
+    states: FloatArray
+    inputs: FloatArray
+    t: float
+    state_names: tuple[str, ...]
+    valve_voltage: float
+    residual: float
+
+    @property
+    def plant_state(self) -> FloatArray:
+        """``z_s, z_s_dot, z_u, z_u_dot, p_as`` (m, m/s, m, m/s, Pa)."""
+        return self.states[:N_STATES]
+
+
+def equilibrium(
+    scenario: Scenario,
+    *,
+    z_s: float | None = None,
+    t: float | None = None,
+    disturbances: bool = True,
+) -> Equilibrium:
+    """The equilibrium of the scenario's closed loop on the zero road.
+
+    Found with :func:`control.find_eqpt` from the rest state (``x = 0``, the controller's
+    state as it starts there). ``t`` (s): the time (default :func:`settled_time`); with
+    ``disturbances`` the mass variation and lumped disturbances are taken at ``t``.
+
+    ``z_s`` (m): the passive suspension (valve shut) rests wherever the air in the
+    closed chamber puts it: one equilibrium per body height ``z_s`` (default 0: the
+    static equilibrium, ``P_as = 0``), with ``P_as = (k_s + k_ap) z_s / A_as`` (eqs.
+    1, 4, 10). A controller regulates ``z_s`` to 0 itself: ``z_s`` is refused for it.
+    Raises ``ValueError`` if no equilibrium is found.
+    """
+    cfg = scenario.controller
+    passive = isinstance(cfg, PassiveConfig)
+    if z_s is not None and not passive:
+        raise ValueError(
+            f"equilibrium: z_s = {z_s} can only be chosen for the passive suspension; "
+            f"controller {cfg.name!r} regulates the body height to 0 itself"
+        )
+    t_eq = settled_time(scenario) if t is None else float(t)
+    rest = scenario.model_copy(
+        update={
+            "initial_state": scenario.initial_state.model_copy(
+                update={"z_s": 0.0, "z_s_dot": 0.0, "z_u": 0.0, "z_u_dot": 0.0, "p_as": 0.0}
+            )
+        }
+    )
+    system, x0 = closed_loop_system(rest, disturbances=disturbances)
+    u0 = np.zeros(len(ROAD_INPUTS))
+    n = system.nstates
+    if passive:  # the height is chosen; dP_as/dt = 0 holds at any pressure at rest
+        i_zs = system.output_labels.index("z_s")
+        y0 = np.zeros(system.noutputs)
+        y0[i_zs] = 0.0 if z_s is None else float(z_s)
+        op = control.find_eqpt(
+            system,
+            x0,
+            u0,
+            y0,
+            t=t_eq,
+            iu=[0, 1],
+            iy=[i_zs],
+            idx=list(range(n - 1)),
+            return_result=True,
+        )
+    else:
+        op = control.find_eqpt(system, x0, u0, t=t_eq, return_result=True)
+    x_eq, u_eq, result = op
+    if x_eq is None or not result.success:
+        raise ValueError(
+            f"equilibrium: none found for controller {cfg.name!r} at t = {t_eq:g} s "
+            f"({getattr(result, 'message', 'no solution')})"
+        )
+    x_eq = np.asarray(x_eq, dtype=np.float64)
+    u_eq = np.asarray(u_eq, dtype=np.float64)
+    residual = float(np.max(np.abs(system._rhs(t_eq, x_eq, u_eq))))
+    scale = 1.0 + float(np.max(np.abs(x_eq)))
+    if not residual <= 1e-8 * scale:
+        raise ValueError(
+            f"equilibrium: the solver stopped at max |dx/dt| = {residual:.3g} for controller "
+            f"{cfg.name!r} at t = {t_eq:g} s; no equilibrium found"
+        )
+    y = system._out(t_eq, x_eq, u_eq)
+    return Equilibrium(
+        states=x_eq,
+        inputs=u_eq,
+        t=t_eq,
+        state_names=tuple(system.state_labels),
+        valve_voltage=float(y[system.output_labels.index("u")]),
+        residual=residual,
+    )
+
+
+def linearize(
+    system: control.NonlinearIOSystem,
+    point: Equilibrium,
+    *,
+    eps: float = 1e-6,
+    name: str | None = None,
+) -> control.StateSpace:
+    """:func:`control.linearize` of ``system`` at ``point`` (its state, inputs and
+    time) with every signal name kept (``copy_names=True``): the inputs, states and
+    outputs of the ``StateSpace`` are those of ``system``. ``eps``: the finite-difference
+    step, in each variable's own unit."""
+    return control.linearize(
+        system,
+        point.states,
+        point.inputs,
+        t=point.t,
+        eps=eps,
+        copy_names=True,
+        name=name or f"{system.name}_linearized",
+    )
+
+
+def road_frequency_response(
+    linear: control.StateSpace,
+    frequencies: npt.ArrayLike,
+    *,
+    outputs: Sequence[str] | None = None,
+    name: str | None = None,
+) -> control.FrequencyResponseData:
+    """The response of ``outputs`` to the road height ``z_r``, at ``frequencies`` (Hz).
+
+    ``linear`` has the inputs ``z_r`` and ``z_r_dot`` (:func:`linearize` of
+    :func:`closed_loop_system`); a road of height ``Z e^(j w t)`` has the velocity
+    ``j w Z e^(j w t)``, so ``H(j w) = H_z_r(j w) + j w H_z_r_dot(j w)`` (per metre of
+    road: the body acceleration in 1/s^2, the deflection in m/m, F_t in N/m). Returns a
+    ``FrequencyResponseData`` with one input ``z_r`` and the named outputs (for
+    :func:`control.bode_plot`); its ``omega`` is in rad/s.
+    """
+    f = np.asarray(frequencies, dtype=np.float64).ravel()
+    if f.size == 0 or not np.all(np.isfinite(f) & (f > 0.0)):
+        raise ValueError("road_frequency_response: frequencies must be finite and > 0 Hz")
+    names = list(outputs) if outputs is not None else list(linear.output_labels)
+    for out in names:
+        if out not in linear.output_labels:
+            raise ValueError(
+                f"road_frequency_response: output {out!r} is not one of "
+                f"{', '.join(linear.output_labels)}"
+            )
+    for inp in ROAD_INPUTS:
+        if inp not in linear.input_labels:
+            raise ValueError(
+                f"road_frequency_response: the system has no input {inp!r} "
+                f"(inputs: {', '.join(linear.input_labels)})"
+            )
+    omega = 2.0 * np.pi * f
+    rows = [linear.output_labels.index(o) for o in names]
+    cols = [linear.input_labels.index(i) for i in ROAD_INPUTS]
+    # G(j w) = C (j w I - A)^-1 B + D for the two road columns, solved per frequency
+    a, b, c, d = (np.asarray(m, dtype=np.float64) for m in (linear.A, linear.B, linear.C, linear.D))
+    b = b[:, cols]
+    c = c[rows, :]
+    d = d[np.ix_(rows, cols)]
+    eye = np.eye(a.shape[0])
+    h = np.empty((len(rows), f.size), dtype=np.complex128)
+    for k, w in enumerate(omega):
+        g = c @ np.linalg.solve(1j * w * eye - a, b.astype(np.complex128)) + d
+        h[:, k] = g[:, 0] + 1j * w * g[:, 1]
+    return control.FrequencyResponseData(
+        h[:, None, :],
+        omega,
+        inputs=["z_r"],
+        outputs=names,
+        name=name or f"{linear.name}_road",
+    )

@@ -59,6 +59,7 @@ __all__ = [
     "ProposedClosedLoop",
     "passive_rhs",
     "proposed_closed_loop",
+    "proposed_controller_rhs",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -87,6 +88,65 @@ def passive_rhs(scenario: Scenario) -> Callable[[float, FloatArray], FloatArray]
 
 
 @njit(cache=True)
+def proposed_controller_rhs(
+    t: float,
+    y: FloatArray,
+    zc: FloatArray,
+    p: FloatArray,
+    u_max: float,
+    dzc: FloatArray,
+    diag: FloatArray,
+    w: FloatArray,
+) -> tuple[int, float]:
+    """The proposed controller in continuous time: ``(status, u)``, d/dt of its state.
+
+    ``y`` (7,): the measurement vector (as ``MEASUREMENTS``); ``zc = [observer (4),
+    weights (n)]``, its derivative written into ``dzc``; ``w`` (n,) scratch for the
+    weights. The same steps as ``controllers.proposed.proposed_step`` with the observer
+    and the weights differentiated instead of advanced over a sample. Returns status 0,
+    or the law's status (the tracking error left the funnel in "stop" mode; ``dzc`` and
+    ``u`` are then NaN).
+    """
+    y1 = y[0]
+    if p[P_WHEELS] != 0.0:
+        x3 = y[2]
+        x4 = y[3]
+        x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
+    else:  # wheel states unmeasured, as controllers.eso_backstepping.observer_front
+        x3 = 0.0
+        x4 = 0.0
+        x4d = 0.0
+    w0 = p[P_W0]
+    xh = (zc[0], zc[1], zc[2], zc[3])
+    d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u
+    alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
+    if status != 0:
+        for i in range(dzc.shape[0]):
+            dzc[i] = math.nan
+        return status, math.nan
+    z2 = xh[1] - alpha1[0]
+    net = p[P_NET:]
+    n_w = zc.shape[0] - N_OBS
+    for i in range(n_w):
+        w[i] = zc[N_OBS + i]
+    xin = (y1, xh[1], x3, x4)
+    # h = 0: output, exact derivative and norm; the weights are left as they are
+    comp, comp_dot, w_norm = rbf_step(net, w, xin, (xh[1], d[1], x4, x4d), z2, 0.0)
+    f2 = nominal_f2(p, xh[0], xh[1], x3, x4, xh[2])
+    g = nominal_g(p, xh[0], x3)
+    u = backstepping_voltage(
+        alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
+    )
+    u = min(max(u, -u_max), u_max)
+    diag[DIAG_W_NORM] = w_norm
+    dxh = eso_rhs(xh, y1, x3, x4, u, w0, p)
+    for i in range(N_OBS):
+        dzc[i] = dxh[i]
+    rbf_weight_rate(net, w, xin, z2, dzc[N_OBS:])
+    return 0, u
+
+
+@njit(cache=True)
 def _proposed_rhs(
     t: float,
     z: FloatArray,
@@ -99,50 +159,22 @@ def _proposed_rhs(
 ) -> tuple[int, float]:
     """d/dt of ``z = [plant (5), observer (4), weights (n)]`` written into ``dz``.
 
-    The same steps as ``controllers.proposed.proposed_step`` with the measurement taken
-    from the plant state at ``t`` and the observer and weights differentiated instead of
-    advanced over a sample. Returns ``(status, u)``: status 0, or the law's status (the
-    tracking error left the funnel in "stop" mode; ``dz`` is then NaN).
+    :func:`proposed_controller_rhs` on the noise-free measurement of the plant state at
+    ``t``, then the plant under its voltage. Returns ``(status, u)`` as it does (``dz``
+    is NaN when the status is not 0).
     """
     x = z[:N_STATES]
     outputs = plant_outputs(t, x, model)
-    y1 = x[0]
-    if p[P_WHEELS] != 0.0:
-        x3 = x[2]
-        x4 = x[3]
-        x4d = outputs[5] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0  # z_u_ddot
-    else:  # wheel states unmeasured, as controllers.eso_backstepping.observer_front
-        x3 = 0.0
-        x4 = 0.0
-        x4d = 0.0
-    w0 = p[P_W0]
-    xh = (z[N_STATES], z[N_STATES + 1], z[N_STATES + 2], z[N_STATES + 3])
-    d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u
-    alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
+    y = np.empty(N_STATES + 2)
+    y[:N_STATES] = x
+    y[Y_ZU_DDOT] = outputs[5]
+    y[Y_ZU_DDOT + 1] = outputs[4]
+    status, u = proposed_controller_rhs(t, y, z[N_STATES:], p, u_max, dz[N_STATES:], diag, w)
     if status != 0:
-        for i in range(dz.shape[0]):
+        for i in range(N_STATES):
             dz[i] = math.nan
-        return status, math.nan
-    z2 = xh[1] - alpha1[0]
-    net = p[P_NET:]
-    n_w = z.shape[0] - N_STATES - N_OBS
-    for i in range(n_w):
-        w[i] = z[N_STATES + N_OBS + i]
-    xin = (y1, xh[1], x3, x4)
-    # h = 0: output, exact derivative and norm; the weights are left as they are
-    comp, comp_dot, w_norm = rbf_step(net, w, xin, (xh[1], d[1], x4, x4d), z2, 0.0)
-    f2 = nominal_f2(p, xh[0], xh[1], x3, x4, xh[2])
-    g = nominal_g(p, xh[0], x3)
-    u = backstepping_voltage(
-        alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
-    )
-    u = min(max(u, -u_max), u_max)
-    diag[DIAG_W_NORM] = w_norm
+        return status, u
     plant_rhs(t, x, u, model, dz[:N_STATES])
-    dxh = eso_rhs(xh, y1, x3, x4, u, w0, p)
-    for i in range(N_OBS):
-        dz[N_STATES + i] = dxh[i]
-    rbf_weight_rate(net, w, xin, z2, dz[N_STATES + N_OBS :])
     return 0, u
 
 

@@ -1,0 +1,319 @@
+"""python-control with the road as an input: the zero road, the equilibrium, the
+linearisation (names kept), the passive transmissibility against the closed form of the
+linear quarter car, and the ``frequency-response`` command."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from pneumatic_suspension import paper_scenario, simulate
+from pneumatic_suspension.plant import STATE_NAMES, dynamics
+from pneumatic_suspension.roads import SineRoad, ZeroRoad
+from pneumatic_suspension.scenario import load_scenario
+from pneumatic_suspension.simulator import build_model
+
+control = pytest.importorskip("control")
+pc = pytest.importorskip("pneumatic_suspension.adapters.python_control")
+
+FloatArray = npt.NDArray[np.float64]
+ComplexArray = npt.NDArray[np.complex128]
+NO_DISTURBANCES = {
+    "mass_variation": {"type": "zero"},
+    "body": {"type": "zero"},
+    "pressure": {"type": "zero"},
+}
+FREQS = np.logspace(-1.0, 2.0, 61)  # 0.1 .. 100 Hz
+
+
+# ------------------------------------------------------------------------ zero road
+
+
+def test_zero_road_is_flat_and_keeps_the_rest_state_at_rest() -> None:
+    sig = ZeroRoad().build(1.0, 1e-3)
+    from pneumatic_suspension._signals import evaluate
+
+    z, zd = evaluate(sig, np.linspace(0.0, 1.0, 11))
+    assert np.all(z == 0.0) and np.all(zd == 0.0)
+    sc = load_scenario(
+        {
+            "road": {"type": "zero"},
+            "disturbances": NO_DISTURBANCES,
+            "initial_state": {"z_s": 0.0, "p_as": 0.0},
+            "simulation": {"duration": 0.5},
+        }
+    )
+    assert sc.road.type == "zero"
+    res = simulate(sc)
+    for name in STATE_NAMES:
+        assert np.all(res.signals[name] == 0.0), name
+    with pytest.raises(ValueError, match="road.amplitude = 0.01: unknown field"):
+        load_scenario({"road": {"type": "zero", "amplitude": 0.01}})
+
+
+# -------------------------------------------------------------------- the IO systems
+
+
+def test_plant_system_is_the_plant_with_the_road_as_input() -> None:
+    """The road inputs reach the plant exactly as the scenario's road does."""
+    road = SineRoad(amplitude=0.01, frequency=3.0, phase=0.4)
+    sc = paper_scenario("passive").replace(road=road)
+    model = build_model(sc)
+    sys_ = pc.plant_system(sc)
+    assert sys_.input_labels == ["z_r", "z_r_dot", "u"]
+    assert sys_.state_labels == list(STATE_NAMES)
+    assert sys_.output_labels == list(pc.PLANT_OUTPUTS)
+    t, u = 0.37, 1.5
+    x = np.array([0.01, -0.2, 0.003, 0.5, 2.0e4])
+    w = 2.0 * math.pi * road.frequency
+    z_r = road.amplitude * math.sin(w * t + road.phase)
+    z_r_dot = road.amplitude * w * math.cos(w * t + road.phase)
+    dx = sys_.dynamics(t, x, [z_r, z_r_dot, u])
+    np.testing.assert_allclose(dx, dynamics(t, x, u, model), rtol=1e-13, atol=1e-12)
+    y = dict(zip(sys_.output_labels, sys_.output(t, x, [z_r, z_r_dot, u]), strict=True))
+    p = sc.plant
+    f_t = p.tire_stiffness * (x[2] - z_r) + p.tire_damping * (x[3] - z_r_dot)  # eq. (2)
+    assert y["F_t"] == pytest.approx(f_t, rel=1e-13)
+    assert y["deflection"] == pytest.approx(x[0] - x[2], rel=1e-15)
+    assert y["RSD"] == pytest.approx((x[0] - x[2]) / p.rattle_space, rel=1e-15)
+    static = (p.sprung_mass + p.unsprung_mass) * p.gravity
+    assert y["RTF"] == pytest.approx(f_t / static, rel=1e-13)
+    assert y["z_s_ddot"] == pytest.approx(dx[1], rel=1e-13)
+    assert y["z_u_ddot"] == pytest.approx(dx[3], rel=1e-13)
+
+
+def test_proposed_closed_loop_by_interconnect_is_the_scipy_closed_loop() -> None:
+    """interconnect(plant, controller) has the right-hand side of the one-ODE closed loop."""
+    from pneumatic_suspension.adapters.scipy_ivp import proposed_closed_loop
+
+    sc = paper_scenario("proposed").replace(road=ZeroRoad())
+    cl, x0 = pc.closed_loop_system(sc)
+    rhs, z0 = proposed_closed_loop(sc)
+    np.testing.assert_array_equal(x0, z0)
+    assert cl.state_labels == list(rhs.state_names)
+    assert cl.input_labels == ["z_r", "z_r_dot"]
+    assert cl.output_labels == [*pc.PLANT_OUTPUTS, "u"]
+    rng = np.random.default_rng(3)
+    z = z0 + rng.normal(0.0, 1e-3, z0.size) * np.maximum(np.abs(z0), 1e-2)
+    for t in (0.0, 0.02, 0.05):  # e1 = 0.05 m stays inside the funnel rho(t) up to here
+        np.testing.assert_allclose(cl.dynamics(t, z, [0.0, 0.0]), rhs(t, z), rtol=1e-12, atol=1e-9)
+        u = cl.output(t, z, [0.0, 0.0])[-1]
+        assert u == pytest.approx(rhs.voltage(t, z)[0], rel=1e-12)
+
+
+def test_sampled_only_controller_is_named() -> None:
+    sc = paper_scenario("eso_backstepping")
+    with pytest.raises(pc.NoContinuousForm, match="'eso_backstepping'.*sampled-only"):
+        pc.closed_loop_system(sc)
+
+
+def test_passive_input_output_response_matches_the_simulator() -> None:
+    """python-control's own integrator, driven through the road inputs, against RK4."""
+    road = SineRoad(amplitude=0.01, frequency=2.0)
+    sc = paper_scenario(
+        "passive", disturbances=NO_DISTURBANCES, road=road.model_dump(), simulation__duration=1.0
+    )
+    res = simulate(sc, record_every=10)
+    t = res.signals["t"]
+    cl, x0 = pc.closed_loop_system(sc)
+    w = 2.0 * math.pi * road.frequency
+    roads = np.vstack([road.amplitude * np.sin(w * t), road.amplitude * w * np.cos(w * t)])
+    resp = control.input_output_response(
+        cl, t, roads, x0, solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12}
+    )
+    # python-control holds the road linear between the 1 ms points: a relative error of
+    # about (w h)^2 / 8 = 2e-5 on the road, far less on the filtered response
+    for name in ("z_s", "z_u", "z_s_ddot", "F_t"):
+        got = resp.outputs[cl.output_labels.index(name)]
+        ref = res.signals[name]
+        assert np.max(np.abs(got - ref)) < 2e-5 * np.ptp(ref), name
+
+
+# ------------------------------------------------------------ equilibrium, linearize
+
+
+def test_equilibrium_rhs_is_zero() -> None:
+    # the proposed controller with the paper's disturbances frozen at t = 0 (a constant
+    # pressure-rate error p0 = 1000 Pa/s: the valve must hold against it)
+    sc = paper_scenario("proposed")
+    eq = pc.equilibrium(sc, t=0.0)
+    cl, _ = pc.closed_loop_system(sc)
+    dx = cl.dynamics(eq.t, eq.states, eq.inputs)
+    assert np.max(np.abs(dx)) < 1e-8 * (1.0 + np.max(np.abs(eq.states)))
+    assert abs(eq.valve_voltage) > 1e-3  # the valve does work against p0
+    np.testing.assert_array_equal(eq.inputs, [0.0, 0.0])
+    # the passive suspension rests at any height: P_as = (k_s + k_ap) z_s / A_as
+    ps = paper_scenario("passive", disturbances=NO_DISTURBANCES)
+    eq = pc.equilibrium(ps, z_s=0.01)
+    p = ps.plant
+    np.testing.assert_allclose(
+        eq.plant_state,
+        [0.01, 0.0, 0.0, 0.0, (p.spring_stiffness + p.bellow_stiffness) * 0.01 / p.effective_area],
+        rtol=1e-10,
+        atol=1e-15,
+    )
+    flat = build_model(ps.replace(road=ZeroRoad()))
+    assert np.max(np.abs(dynamics(0.0, eq.plant_state, 0.0, flat))) < 1e-9
+    with pytest.raises(ValueError, match="z_s = 0.01 can only be chosen for the passive"):
+        pc.equilibrium(sc, z_s=0.01)
+
+
+def test_linearize_keeps_the_signal_names() -> None:
+    sc = paper_scenario("proposed", disturbances=NO_DISTURBANCES)
+    cl, _ = pc.closed_loop_system(sc, disturbances=False)
+    eq = pc.equilibrium(sc, disturbances=False)
+    lin = pc.linearize(cl, eq)
+    assert lin.input_labels == ["z_r", "z_r_dot"]
+    assert lin.output_labels == cl.output_labels
+    assert lin.state_labels == cl.state_labels
+    assert lin.state_labels[:5] == list(STATE_NAMES)
+    # python-control's own default renames them (the reason for the wrapper)
+    bare = control.linearize(cl, eq.states, eq.inputs, t=eq.t)
+    assert bare.input_labels != lin.input_labels
+    # the linearised active closed loop is stable, and python-control's functions apply
+    assert np.all(np.linalg.eigvals(lin.A).real < 0.0)
+    omega = 2.0 * np.pi * FREQS
+    resp = control.frequency_response(lin[["z_s_ddot"], ["z_r"]], omega)
+    assert resp.noutputs == 1
+    fr = pc.road_frequency_response(lin, FREQS, outputs=["z_s_ddot"])
+    assert fr.input_labels == ["z_r"] and fr.output_labels == ["z_s_ddot"]
+    # H = H_z_r + j w H_z_r_dot, the same as python-control's channels combined
+    h_dot = control.frequency_response(lin[["z_s_ddot"], ["z_r_dot"]], omega)
+    combined = np.asarray(resp.complex).ravel() + 1j * omega * np.asarray(h_dot.complex).ravel()
+    np.testing.assert_allclose(np.asarray(fr.complex).ravel(), combined, rtol=1e-9)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    control.bode_plot(fr)
+
+
+def _quarter_car_closed_form(sc_plant, k_air: float) -> dict[str, ComplexArray]:
+    """The linear two-mass quarter car, written out from the parameters.
+
+    Linearising plant.py (eqs. 1-11) with the valve shut (u = 0), the road (z_r, z_r_dot),
+    no disturbance and the tire in contact, at a rest state (z_s*, 0, 0, 0, P*):
+
+    * eq. (1), (4), (10): m_s z_s'' = A_as P - (k_s + k_ap) d - c_a d',  d = z_s - z_u;
+      m_u z_u'' = (k_s + k_ap) d + c_a d' - A_as P - F_t,
+      F_t = k_t (z_u - z_r) + c_t (z_u' - z_r')  (eq. 2);
+    * eq. (8), u = 0: P' = -kappa P d' / (z_as0 + d). Linearised at (d*, P*) with d*' = 0:
+      dP' = -kappa P* / (z_as0 + d*) dd', so (zero initial conditions)
+      dP = -kappa P* / (z_as0 + d*) dd: the closed chamber is a spring
+      k_air = kappa A_as P* / (z_as0 + d*). At the static equilibrium P* = 0 (the
+      working pressure of the model is measured from it) and k_air = 0: the linearised
+      passive plant is then the mechanical quarter car with k = k_s + k_ap, and the
+      pressure mode (a pole at s = 0) is not reached by the road.
+
+    With K = k + c_a s (k = k_s + k_ap + k_air), T = k_t + c_t s and
+    D = (m_u s^2 + T)(m_s s^2 + K) + m_s s^2 K:
+    Z_s/Z_r = T K / D, Z_u/Z_r = T (m_s s^2 + K) / D, so
+    body acceleration s^2 T K / D, deflection -m_s s^2 T / D and tire force
+    F_t/Z_r = T (Z_u/Z_r - 1) = -s^2 T (m_u (m_s s^2 + K) + m_s K) / D.
+    """
+    s = 2j * np.pi * FREQS
+    m_s, m_u = sc_plant.sprung_mass, sc_plant.unsprung_mass
+    big_k = sc_plant.spring_stiffness + sc_plant.bellow_stiffness + k_air
+    big_k = big_k + sc_plant.damper_coefficient * s
+    tire = sc_plant.tire_stiffness + sc_plant.tire_damping * s
+    den = (m_u * s**2 + tire) * (m_s * s**2 + big_k) + m_s * s**2 * big_k
+    return {
+        "z_s_ddot": s**2 * tire * big_k / den,
+        "deflection": -m_s * s**2 * tire / den,
+        "F_t": -(s**2) * tire * (m_u * (m_s * s**2 + big_k) + m_s * big_k) / den,
+    }
+
+
+@pytest.mark.parametrize("z_s", [0.0, 0.01])
+def test_passive_transmissibility_is_the_linear_quarter_car(z_s: float) -> None:
+    sc = paper_scenario("passive", disturbances=NO_DISTURBANCES)
+    p = sc.plant
+    cl, _ = pc.closed_loop_system(sc, disturbances=False)
+    eq = pc.equilibrium(sc, z_s=z_s, disturbances=False)
+    lin = pc.linearize(cl, eq)
+    fr = pc.road_frequency_response(lin, FREQS, outputs=["z_s_ddot", "deflection", "F_t"])
+    got = np.asarray(fr.complex).reshape(3, FREQS.size)
+    p_star = eq.plant_state[4]
+    k_air = p.polytropic_index * p.effective_area * p_star / (p.air_spring_height + z_s)
+    assert (k_air == 0.0) == (z_s == 0.0)
+    expected = _quarter_car_closed_form(p, k_air)
+    for i, name in enumerate(("z_s_ddot", "deflection", "F_t")):
+        err = np.abs(got[i] - expected[name]) / np.abs(expected[name])
+        assert np.max(err) < 1e-6, (name, float(np.max(err)))
+    if z_s != 0.0:  # the air spring's stiffness shows: without it the curve is off
+        stiff = _quarter_car_closed_form(p, 0.0)["z_s_ddot"]
+        assert np.max(np.abs(got[0] - stiff) / np.abs(stiff)) > 1e-2
+
+
+# -------------------------------------------------------------------------- command
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "pneumatic_suspension.cli", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+
+
+def test_frequency_response_command_passive(tmp_path: Path) -> None:
+    out = tmp_path / "fr"
+    r = _cli(
+        "frequency-response", "examples/scenarios/paper.toml", "--out", str(out),
+        "--points", "40", "--check", "1.2", "10",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["systems"][0] == "passive"
+    with (out / "frequency_response.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 40
+    f = np.array([float(r["f_Hz"]) for r in rows])
+    assert f[0] == pytest.approx(0.1) and f[-1] == pytest.approx(100.0)
+    with (out / "sine_check.csv").open() as fh:
+        checks = [r for r in csv.DictReader(fh) if r["system"] == "passive"]
+    assert len(checks) == 6
+    # the passive sine runs are the linear model (P_as stays 0, no lift-off at 0.2 mm)
+    assert max(float(c["discrepancy"]) for c in checks) < 1e-4
+    assert (out / "frequency_response.png").stat().st_size > 10_000
+    assert "max discrepancy" in r.stdout
+
+
+def test_frequency_response_command_sampled_only_controller_falls_back(tmp_path: Path) -> None:
+    sc = tmp_path / "eso.toml"
+    sc.write_text('[controller]\nname = "eso_backstepping"\n')
+    out = tmp_path / "fr"
+    r = _cli("frequency-response", str(sc), "--out", str(out), "--points", "10", "--check")
+    assert r.returncode == 0, r.stderr
+    assert "'eso_backstepping' has no continuous-time form" in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["systems"] == ["passive"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--fmax", "0.05"], "--fmax 0.05: must be in (--fmin = 0.1, 1e4] Hz"),
+        (["--check", "200"], "--check 200.0: each frequency must be in (0, 100] Hz"),
+        (
+            ["--amplitude", "0.5"],
+            "--amplitude 0.5: must be in (0, 0.01] m (a small road: linear regime)",
+        ),
+    ],
+)
+def test_frequency_response_command_bad_input(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
+    out = tmp_path / "fr"
+    r = _cli("frequency-response", "examples/scenarios/paper.toml", "--out", str(out), *args)
+    assert r.returncode == 2
+    assert r.stderr.strip() == f"error: {message}"
+    assert not out.exists()
