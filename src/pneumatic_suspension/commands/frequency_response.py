@@ -20,7 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from . import check_output_folder, write_json
+from .._io import write_json
+from . import check_output_folder
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
