@@ -5,13 +5,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
 from conftest import GuardedNumpy, number_after, rel_rms
-from pneumatic_suspension import SimulationError, paper_scenario, simulate
+from pneumatic_suspension import (
+    SimulationError,
+    check_controller,
+    load_plugin,
+    paper_scenario,
+    simulate,
+)
 from pneumatic_suspension import _core as core
 from pneumatic_suspension.controllers import (
     ControllerConfig,
@@ -19,16 +26,8 @@ from pneumatic_suspension.controllers import (
     controller_names,
 )
 from pneumatic_suspension.controllers._jets import jdiv
-from pneumatic_suspension.controllers._law import (
-    P_CA,
-    P_KAPPA,
-    P_KS,
-    P_MASS,
-    P_RT,
-    P_VALVE,
-    P_Z0,
-    virtual_control,
-)
+from pneumatic_suspension.controllers._law import P as LAW_P
+from pneumatic_suspension.controllers._law import virtual_control
 from pneumatic_suspension.controllers.ppf import (
     PrescribedPerformance,
     error_from_z1,
@@ -78,8 +77,11 @@ def test_eso_rhs_is_equation_24() -> None:
     p = law_params()
     ks, ca, m = 16000.0, 2300.0, M_NOMINAL
     kappa, rt, valve, z0 = 1.4, 287.5 * 293.15, 2.0e-3, 0.18
-    assert (p[P_KS], p[P_CA], p[P_MASS], p[P_KAPPA], p[P_Z0]) == (ks, ca, m, kappa, z0)
-    assert p[P_RT] == pytest.approx(rt, rel=1e-15) and p[P_VALVE] == valve
+    P = LAW_P
+    got = (p[P.spring_stiffness], p[P.damper_coefficient], p[P.nominal_mass],
+           p[P.polytropic_index], p[P.air_spring_height])  # fmt: skip
+    assert got == (ks, ca, m, kappa, z0)
+    assert p[LAW_P.gas_rt] == pytest.approx(rt, rel=1e-15) and p[LAW_P.valve_gain] == valve
     rng = np.random.default_rng(3)
     for _ in range(30):
         xh = tuple(float(v) for v in rng.normal(size=4) * [0.05, 0.5, 5.0, 20.0])
@@ -422,7 +424,8 @@ def test_alpha2c_dot_matches_the_finite_difference_of_alpha2c(paper_run: PaperRu
     # the path acceleration the jets use is xhat2' at the sample start (the ESO rhs);
     # the estimate itself moves at its finite-difference rate
     w0 = sc.controller.observer.observer_bandwidth
-    f1 = -(p[P_KS] * (r["xhat1"] - r["z_u"]) + p[P_CA] * (r["xhat2"] - r["z_u_dot"])) / p[P_MASS]
+    ks, ca, m_nom = p[LAW_P.spring_stiffness], p[LAW_P.damper_coefficient], p[LAW_P.nominal_mass]
+    f1 = -(ks * (r["xhat1"] - r["z_u"]) + ca * (r["xhat2"] - r["z_u_dot"])) / m_nom
     a_jets = r["xhat5"] + f1 + 6 * w0**2 * (r["z_s"] - r["xhat1"])
     a_mismatch = rel_rms(a_jets[1:-1][m], central(r["xhat2"], h)[m])
     msg = (
@@ -446,8 +449,13 @@ def _config_for(name: str) -> ControllerConfig:
 FUNNEL_COLUMNS = ("rho", "ppf_lower", "ppf_upper", "ppf_margin")
 
 
+# the documented example is registered too (docs/controllers.md)
+load_plugin(str(Path(__file__).resolve().parents[1] / "examples" / "controllers" / "pd.py"))
+
+
 @pytest.mark.parametrize("name", controller_names())
 def test_controller_contract(name: str, guarded_buffers: GuardedNumpy) -> None:
+    check_controller(_config_for(name))  # the user-callable contract test
     sc = paper_scenario("passive").with_updates({"controller": _config_for(name).model_dump()})
     runs = [simulate(sc, duration=0.2) for _ in range(2)]
     assert guarded_buffers.overwritten() == [0] * len(guarded_buffers.buffers), (

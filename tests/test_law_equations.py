@@ -27,36 +27,16 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from pneumatic_suspension import paper_scenario, simulate
-from pneumatic_suspension.controllers._base import (
-    Y_PAS,
-    Y_ZS,
-    Y_ZS_DOT,
-    Y_ZU,
-    Y_ZU_DDOT,
-    Y_ZU_DOT,
-    CompiledController,
-)
+from pneumatic_suspension import Y, paper_scenario, simulate
+from pneumatic_suspension.controllers import CompiledController, PrescribedPerformance
 from pneumatic_suspension.controllers._law import (
-    D_ALPHA1,
-    D_ALPHA1_DOT,
-    D_ALPHA2,
-    D_ALPHA2C,
-    D_ALPHA2C_DOT,
-    D_COMP,
-    D_LOWER,
-    D_MARGIN,
-    D_RHO,
-    D_UPPER,
-    D_Z1,
-    D_Z2,
-    D_Z3,
     DIAGNOSTICS,
-    P_U_LIMIT,
     backstepping_voltage,
     pack_law,
     virtual_control,
 )
+from pneumatic_suspension.controllers._law import D as LAW_D
+from pneumatic_suspension.controllers._law import P as LAW_P
 from pneumatic_suspension.controllers.ppf import transform
 from pneumatic_suspension.network import NetworkSettings, rbf_step, rbf_weight_rate
 from pneumatic_suspension.observer import N_HELD, N_OBSERVER
@@ -105,7 +85,15 @@ def law_vector(*, full_alpha2_dot: bool = True, ppf: bool = True) -> Floats:
     f = FUNNEL
     return pack_law(
         gains=(K1, K2, K3),
-        ppf=[f.rho_0, f.rho_inf, f.phi, f.kappa_lower, f.kappa_upper, 0.0] if ppf else None,
+        ppf=PrescribedPerformance(
+            rho_0=f.rho_0,
+            rho_inf=f.rho_inf,
+            phi=f.phi,
+            kappa_lower=f.kappa_lower,
+            kappa_upper=f.kappa_upper,
+        )
+        if ppf
+        else None,
         full_alpha2_dot=full_alpha2_dot,
         nominal_mass=PLANT["m"],
         spring_stiffness=PLANT["ks"],
@@ -337,7 +325,7 @@ def test_virtual_control_z1_zeta_and_funnel_are_eqs_16_17_21_28(
     ref = law_reference(t, x1, v, a)
     r0, r1, _, _ = rho_of(t)
     assert status == 0
-    z1 = diag[D_Z1]
+    z1 = diag[LAW_D.z1]
     assert_close(z1, ref.z1[0], scale=1e-6)
     # eq. 34: with z1' = zeta (x2 - x1 rho'/rho) (eq. 28) and alpha1 of eq. 33,
     # V1' = z1 z1' = -k1 z1^2 + z1 zeta z2, z2 = x2 - alpha1 (eq. 29)
@@ -346,11 +334,11 @@ def test_virtual_control_z1_zeta_and_funnel_are_eqs_16_17_21_28(
     assert_close(eq34, v1_dot, scale=K1 * z1**2 + abs(z1zeta[0] * (v - alpha1[0])))
     for order in range(3):
         assert_close(z1zeta[order], ref.z1_zeta[order], scale=ref.zeta * 1e-6)
-    assert_close(diag[D_RHO], r0, rel=1e-14)
-    assert_close(diag[D_LOWER], -FUNNEL.kappa_lower * r0, rel=1e-14)
-    assert_close(diag[D_UPPER], FUNNEL.kappa_upper * r0, rel=1e-14)
+    assert_close(diag[LAW_D.rho], r0, rel=1e-14)
+    assert_close(diag[LAW_D.ppf_lower], -FUNNEL.kappa_lower * r0, rel=1e-14)
+    assert_close(diag[LAW_D.ppf_upper], FUNNEL.kappa_upper * r0, rel=1e-14)
     want_margin = min(FUNNEL.kappa_upper * r0 - x1, x1 + FUNNEL.kappa_lower * r0)
-    assert_close(diag[D_MARGIN], want_margin, scale=r0 * 1e-3)
+    assert_close(diag[LAW_D.ppf_margin], want_margin, scale=r0 * 1e-3)
 
 
 # == eq. (33): alpha1 ==================================================================
@@ -418,22 +406,22 @@ def test_backstepping_voltage_is_eq_46(full: bool) -> None:
         )  # fmt: skip
         assert_close(u, want, scale=scale)
         for name, index in (
-            ("z2", D_Z2),
-            ("z3", D_Z3),
-            ("alpha1", D_ALPHA1),
-            ("alpha1_dot", D_ALPHA1_DOT),
-            ("alpha2c", D_ALPHA2C),
-            ("alpha2c_dot", D_ALPHA2C_DOT),
-            ("alpha2", D_ALPHA2),
+            ("z2", LAW_D.z2),
+            ("z3", LAW_D.z3),
+            ("alpha1", LAW_D.alpha1),
+            ("alpha1_dot", LAW_D.alpha1_dot),
+            ("alpha2c", LAW_D.alpha2c),
+            ("alpha2c_dot", LAW_D.alpha2c_dot),
+            ("alpha2", LAW_D.alpha2),
         ):
             assert_close(diag[index], values[name], scale=values["size"])
-        assert diag[D_COMP] == inp["comp"]
+        assert diag[LAW_D.compensation] == inp["comp"]
 
 
 def test_backstepping_voltage_is_clipped_to_the_valve_limit() -> None:
     p = law_vector()
     p_lim = p.copy()
-    p_lim[P_U_LIMIT] = 3.0
+    p_lim[LAW_P.voltage_limit] = 3.0
     rng = np.random.default_rng(23)
     seen = 0
     for _ in range(20):
@@ -463,11 +451,11 @@ def random_measurement_and_estimates(
 ) -> tuple[float, Floats, tuple[float, float, float, float]]:
     t, x1, _, _ = random_states(int(rng.integers(1 << 30)), 1)[0]
     y = np.zeros(7)
-    y[Y_ZS] = x1
-    y[Y_ZS_DOT] = float(rng.normal(0.0, 0.3))
-    y[Y_ZU], y[Y_ZU_DOT] = (float(x) for x in rng.normal(0.0, [0.01, 0.3]))
-    y[Y_PAS] = float(rng.normal(5e4, 1e4))
-    y[Y_ZU_DDOT] = float(rng.normal(0.0, 10.0))
+    y[Y.z_s] = x1
+    y[Y.z_s_dot] = float(rng.normal(0.0, 0.3))
+    y[Y.z_u], y[Y.z_u_dot] = (float(x) for x in rng.normal(0.0, [0.01, 0.3]))
+    y[Y.p_as] = float(rng.normal(5e4, 1e4))
+    y[Y.z_u_ddot] = float(rng.normal(0.0, 10.0))
     xh = (
         x1 + float(rng.normal(0.0, 1e-4)),
         float(rng.normal(0.0, 0.3)),
@@ -481,10 +469,10 @@ def observer_rates(
     xh: tuple[float, float, float, float], y: Floats, w0: float
 ) -> tuple[float, float]:
     """xhat1' and xhat2' of eq. (24) (neither depends on u)."""
-    e = y[Y_ZS] - xh[0]
+    e = y[Y.z_s] - xh[0]
     return (
         xh[1] + 4.0 * w0 * e,
-        xh[2] + f1_of(xh[0], xh[1], y[Y_ZU], y[Y_ZU_DOT]) + 6.0 * w0**2 * e,
+        xh[2] + f1_of(xh[0], xh[1], y[Y.z_u], y[Y.z_u_dot]) + 6.0 * w0**2 * e,
     )
 
 
@@ -518,7 +506,7 @@ def test_eso_backstepping_step_is_eqs_24_33_40_46(full: bool) -> None:
     rng = np.random.default_rng(29)
     for _ in range(15):
         t, y, xh = random_measurement_and_estimates(rng)
-        x1, x3, x4 = y[Y_ZS], y[Y_ZU], y[Y_ZU_DOT]
+        x1, x3, x4 = y[Y.z_s], y[Y.z_u], y[Y.z_u_dot]
         xh1_dot, xh2_dot = observer_rates(xh, y, w0)
         ref = law_reference(t, x1, xh[1], xh2_dot)
         f1 = f1_of(xh[0], xh[1], x3, x4)
@@ -547,7 +535,7 @@ def test_proposed_step_is_eqs_33_46_66_67() -> None:
     n_head = N_OBSERVER + N_HELD
     for _ in range(10):
         t, y, xh = random_measurement_and_estimates(rng)
-        x1, x3, x4 = y[Y_ZS], y[Y_ZU], y[Y_ZU_DOT]
+        x1, x3, x4 = y[Y.z_s], y[Y.z_u], y[Y.z_u_dot]
         w = rng.normal(0.0, 2.0, size=net.n_nodes)
         _, xh2_dot = observer_rates(xh, y, w0)
         ref = law_reference(t, x1, xh[1], xh2_dot)
@@ -582,8 +570,8 @@ def test_traditional_backstepping_step_is_eq_46_with_measured_states() -> None:
     rng = np.random.default_rng(37)
     for _ in range(10):
         t, y, _ = random_measurement_and_estimates(rng)
-        x1, x2, x3, x4 = y[Y_ZS], y[Y_ZS_DOT], y[Y_ZU], y[Y_ZU_DOT]
-        x5 = PLANT["area"] * y[Y_PAS] / PLANT["m"]
+        x1, x2, x3, x4 = y[Y.z_s], y[Y.z_s_dot], y[Y.z_u], y[Y.z_u_dot]
+        x5 = PLANT["area"] * y[Y.p_as] / PLANT["m"]
         f1 = f1_of(x1, x2, x3, x4)
         acc = x5 + f1
         f1_dot = (-PLANT["ks"] * (x2 - x4) - PLANT["ca"] * acc) / PLANT["m"]
@@ -729,8 +717,8 @@ def test_alpha_derivatives_are_exact_at_states_of_a_run(run_states: RunStates) -
     worst = {"alpha1": 0.0, "alpha2c": 0.0, "alpha2": 0.0}
     for k in range(RUN_SAMPLES.size):
         y = np.zeros(7)
-        y[Y_ZS], y[Y_ZU], y[Y_ZU_DOT] = sig["z_s"][k], sig["z_u"][k], sig["z_u_dot"][k]
-        x3, x4 = float(y[Y_ZU]), float(y[Y_ZU_DOT])
+        y[Y.z_s], y[Y.z_u], y[Y.z_u_dot] = sig["z_s"][k], sig["z_u"][k], sig["z_u_dot"][k]
+        x3, x4 = float(y[Y.z_u]), float(y[Y.z_u_dot])
         xh = (
             float(sig["xhat1"][k]),
             float(sig["xhat2"][k]),
@@ -740,26 +728,28 @@ def test_alpha_derivatives_are_exact_at_states_of_a_run(run_states: RunStates) -
         w = rng.normal(0.0, 2.0, size=n_w)
         xh1_dot, xh2_dot = observer_rates(xh, y, w0)
         y_dir = np.zeros(7)
-        y_dir[Y_ZS], y_dir[Y_ZU] = xh[1], x4
+        y_dir[Y.z_s], y_dir[Y.z_u] = xh[1], x4
         state_dir = np.zeros(n_head + n_w)
         state_dir[0], state_dir[1] = xh1_dot, xh2_dot
-        path = Path(ctrl, float(sig["t"][k]), y, np.array([*xh, y[Y_ZS], x4, *w]), y_dir, state_dir)
+        path = Path(
+            ctrl, float(sig["t"][k]), y, np.array([*xh, y[Y.z_s], x4, *w]), y_dir, state_dir
+        )
         u, base = path.step(0.0)
         if name == "eso_backstepping":  # the recorded run went through this very state
-            assert_close(base[D_ALPHA2C], float(sig["alpha2c"][k]), rel=1e-12)
+            assert_close(base[LAW_D.alpha2c], float(sig["alpha2c"][k]), rel=1e-12)
         if n_w:  # W' of eq. 67 at this state
             net = sc.controller.network
-            big_x = (float(y[Y_ZS]), xh[1], x3, x4)
+            big_x = (float(y[Y.z_s]), xh[1], x3, x4)
             s = np.array([gaussian(big_x, c, net.width) for c in centres_of(net)])
-            z2 = xh[1] - base[D_ALPHA1]
+            z2 = xh[1] - base[LAW_D.alpha1]
             state_dir[n_head:] = net.learning_rate * (s * z2 - net.leakage * w)
         # eq. 46 solved for its feedforward term: g u + f2 + z2 + xhat6 + k3 z3
         ff = g_of(xh[0], x3) * u + f2_of(xh[0], xh[1], x3, x4, xh[2])
-        ff += base[D_Z2] + xh[3] + k3 * base[D_Z3]
+        ff += base[LAW_D.z2] + xh[3] + k3 * base[LAW_D.z3]
         for label, index, exact in (
-            ("alpha1", D_ALPHA1, base[D_ALPHA1_DOT]),
-            ("alpha2c", D_ALPHA2C, base[D_ALPHA2C_DOT]),
-            ("alpha2", D_ALPHA2, ff),
+            ("alpha1", LAW_D.alpha1, base[LAW_D.alpha1_dot]),
+            ("alpha2c", LAW_D.alpha2c, base[LAW_D.alpha2c_dot]),
+            ("alpha2", LAW_D.alpha2, ff),
         ):
             fd = path.rate(index)
             err = abs(exact - fd) / max(abs(fd), 1.0)

@@ -11,7 +11,7 @@ import sys
 import types
 import warnings
 from collections.abc import Iterator
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -19,8 +19,8 @@ import pytest
 
 from conftest import STATE, number_after, scenario
 from pneumatic_suspension import SimulationError, paper_scenario, simulate
-from pneumatic_suspension.controllers._base import CompiledController, ControllerConfig
-from pneumatic_suspension.controllers._law import P_MASS
+from pneumatic_suspension.controllers import CompiledController, ControllerConfig
+from pneumatic_suspension.controllers._law import P as LAW_P
 from pneumatic_suspension.experiments.paper import PAPER_CONTROLLERS
 from pneumatic_suspension.parameters import QuarterCarParameters
 from pneumatic_suspension.result import SimulationResult
@@ -110,11 +110,11 @@ def test_controllers_pack_the_nominal_mass_only(name: str) -> None:
     packed = [compile_controller(sc, build_model(sc)) for sc in (heavy, light)]
     np.testing.assert_array_equal(packed[0].params, packed[1].params)
     np.testing.assert_array_equal(packed[0].initial_state, packed[1].initial_state)
-    assert packed[0].params[P_MASS] == 550.0
+    assert packed[0].params[LAW_P.nominal_mass] == 550.0
     for bad in (650.0, 450.0, 2000.0):
         assert bad not in packed[0].params, f"{bad} leaked into {name}'s parameters"
     other = heavy.with_updates({"controller.nominal_sprung_mass": 600.0})
-    assert compile_controller(other, build_model(other)).params[P_MASS] == 600.0
+    assert compile_controller(other, build_model(other)).params[LAW_P.nominal_mass] == 600.0
 
 
 # -- 8. online metrics equal offline metrics --------------------------------------------
@@ -216,6 +216,7 @@ class SkyhookConfig(ControllerConfig):
     name: Literal["test_skyhook"] = "test_skyhook"
     gain: float = 40.0
     python_only: bool = False
+    measures: ClassVar = ("z_s_dot",)
 
     def build(
         self,
@@ -227,7 +228,12 @@ class SkyhookConfig(ControllerConfig):
     ) -> CompiledController:
         step = skyhook_step_python_only if self.python_only else skyhook_step
         return CompiledController(
-            self.name, step, np.array([self.gain]), np.zeros(1), diagnostic_names=("u_sky",)
+            self.name,
+            step,
+            np.array([self.gain]),
+            np.zeros(1),
+            diagnostic_names=("u_sky",),
+            measures=self.measurements(),
         )
 
 

@@ -6,15 +6,22 @@ Compiled (numba) plant, roads, observer and controllers; one entry function,
 
 from . import _numba_cache  # noqa: F401  (first: keys numba's cache on all the sources)
 from .controllers import (
+    MEASUREMENTS,
+    STEP_SIGNATURE,
     BacksteppingConfig,
     ControllerConfig,
+    ControllerContractError,
     EsoBacksteppingConfig,
     PassiveConfig,
     PrescribedPerformance,
     ProposedConfig,
+    Y,
     controller_names,
+    layout,
+    load_plugin,
     register_controller,
 )
+from .controllers.contract import check_controller
 from .parameters import QuarterCarParameters, paper_parameters
 from .result import SimulationResult
 from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
@@ -23,8 +30,11 @@ from .simulator import SimulationError, check_scenario, run_scenario, simulate
 __version__ = "0.1.0"
 
 __all__ = [
+    "MEASUREMENTS",
+    "STEP_SIGNATURE",
     "BacksteppingConfig",
     "ControllerConfig",
+    "ControllerContractError",
     "EsoBacksteppingConfig",
     "PassiveConfig",
     "PrescribedPerformance",
@@ -34,8 +44,12 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "SimulationResult",
+    "Y",
+    "check_controller",
     "check_scenario",
     "controller_names",
+    "layout",
+    "load_plugin",
     "load_scenario",
     "paper_parameters",
     "paper_scenario",

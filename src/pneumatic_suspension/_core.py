@@ -17,7 +17,7 @@ import numpy.typing as npt
 from numba import njit, types
 
 from ._signals import zero_signal
-from .controllers._base import N_MEASUREMENTS, STEP_TYPE
+from .controllers.interface import N_MEASUREMENTS, STEP_TYPE
 from .parameters import PlantParams
 from .plant import N_STATES, Exogenous, PlantModel, exogenous, forces, relative_tire_force, rhs
 
@@ -167,6 +167,7 @@ def _loop(
     u_min,
     u_max,
     noise_std,
+    measured,
     noise_seed,
     windows,
     settle_band,
@@ -184,6 +185,8 @@ def _loop(
     (no recording if ``record_every <= 0``): signal ``i`` (``RECORD_COLUMNS`` then the
     diagnostics) into row ``rows[i]`` of ``rec``, or nowhere if ``rows[i] < 0``; each row
     of ``windows`` (t_start, t_end) accumulates metrics into the same row of ``acc``.
+    ``measured[i] == 0`` sets channel ``i`` of the controller's measurement to NaN
+    (after the noise is drawn, so each channel's noise does not depend on the others).
     ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
     within 1024 steps (status ``INTERRUPTED``).
 
@@ -228,6 +231,9 @@ def _loop(
                 for i in range(N_MEASUREMENTS):
                     if noise_std[i] > 0.0:
                         y[i] += noise_std[i] * np.random.standard_normal()  # noqa: NPY002
+            for i in range(N_MEASUREMENTS):  # the controller gets only what it measures
+                if measured[i] == 0.0:
+                    y[i] = math.nan
             u_cmd, status = step(t, y, cstate, cparams, sample_period, diag)
             if status != 0:
                 stop = CONTROLLER + status
@@ -302,6 +308,7 @@ LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     types.int64[::1],
     _F8,
     _F8,
+    _A1,
     _A1,
     _I8,
     _A2,

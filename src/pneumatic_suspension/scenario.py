@@ -41,7 +41,12 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 
 from . import controllers as _controllers  # noqa: F401  (registers the built-ins)
-from .controllers._base import ControllerConfig, controller_from_dict
+from .controllers.interface import (
+    ControllerConfig,
+    controller_from_dict,
+    load_plugin,
+    resolve_plugin,
+)
 from .disturbances import Disturbance, NoDisturbance
 from .paper_preset import PAPER_RHO_INF, PAPER_STEADY_START, paper_preset
 from .parameters import QuarterCarParameters
@@ -180,6 +185,11 @@ class Scenario(_Frozen):
 
     name: str = Field("scenario", max_length=200)
     description: str = ""
+    plugins: tuple[str, ...] = Field(
+        (),
+        description="files (relative to the scenario file) or modules to import first: "
+        "they register the controllers of your own",
+    )
     plant: QuarterCarParameters = Field(default_factory=QuarterCarParameters)
     road: Road = Field(default_factory=SineRoad)
     disturbances: Disturbances = Field(default_factory=Disturbances)
@@ -191,6 +201,20 @@ class Scenario(_Frozen):
     actuator: Actuator = Field(default_factory=Actuator)
     sensors: Sensors = Field(default_factory=Sensors)
     metrics: MetricSettings = Field(default_factory=MetricSettings)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _load_plugins(cls, data: Any) -> Any:
+        """Import the plugins (absolute paths kept) before the controller is validated."""
+        if isinstance(data, dict) and data.get("plugins"):
+            plugins = data["plugins"]
+            if isinstance(plugins, str) or not all(isinstance(p, str) for p in plugins):
+                raise ValueError(f"plugins = {plugins!r}: a list of files or module names")
+            resolved = tuple(resolve_plugin(p) for p in plugins)
+            for spec in resolved:
+                load_plugin(spec)
+            data = {**data, "plugins": resolved}
+        return data
 
     @field_validator("controller", mode="before")
     @classmethod
@@ -475,9 +499,13 @@ def format_validation_error(
 
 
 def _resolve_paths(data: Any, base: Path) -> None:
-    """Make the data-file paths of a scenario file relative to that file's folder."""
+    """Make the data-file and plugin paths of a scenario file relative to that file's
+    folder."""
     if not isinstance(data, dict):
         return
+    plugins = data.get("plugins")
+    if isinstance(plugins, list):
+        data["plugins"] = [resolve_plugin(p, base) if isinstance(p, str) else p for p in plugins]
     tables = [data.get("road")]
     dist = data.get("disturbances")
     if isinstance(dist, dict):

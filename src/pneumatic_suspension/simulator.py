@@ -22,10 +22,12 @@ from numba import njit
 from numba.core.errors import NumbaError
 
 from . import _core
-from .controllers._base import (
+from .controllers.interface import (
+    MEASUREMENTS,
     STEP_SIGNATURE,
     CompiledController,
     ControllerConfig,
+    ControllerContractError,
     controller_from_dict,
 )
 from .metric_registry import ONLINE_METRIC_KEYS, WINDOW_NAMES
@@ -67,15 +69,30 @@ def initial_measurement(scenario: Scenario, model: PlantModel) -> npt.NDArray[np
 
 
 def compile_controller(scenario: Scenario, model: PlantModel) -> CompiledController:
-    """Validate the initial condition for the controller and pack it."""
+    """Validate the initial condition for the controller and pack it; the controller sees
+    the first measurement with its undeclared channels NaN, as at every sample."""
     y0 = initial_measurement(scenario, model)
     cfg = scenario.controller
+    declared = type(cfg).measures or ()
+    measures = cfg.measurements()
+    if not set(measures) <= set(declared):
+        raise ControllerContractError(
+            f"controller {cfg.name!r}: measurements() {measures} is not within its "
+            f"declared measures {tuple(declared)}"
+        )
+    y0 = np.where([n in measures for n in MEASUREMENTS], y0, math.nan)
     cfg.check_initial(y0)
     ts = scenario.simulation.dt * scenario.simulation.steps_per_sample
     limit = scenario.actuator.voltage_limit
-    return cfg.build(
+    ctrl = cfg.build(
         nominal_plant(scenario), ts, y0, voltage_limit=math.inf if limit is None else float(limit)
     )
+    if ctrl.measures != measures:
+        raise ControllerContractError(
+            f"controller {cfg.name!r}: built with measures {ctrl.measures}, but its "
+            f"measurements() are {measures}"
+        )
+    return ctrl
 
 
 def nominal_plant(scenario: Scenario) -> QuarterCarParameters:
@@ -108,6 +125,11 @@ def weighting_filters(dt: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[n
     return _SOS_CACHE[dt]
 
 
+DIAG_GUARD = 8
+"""Entries past a step's declared diagnostics, held at GUARD_VALUE to catch writes."""
+GUARD_VALUE = -7.3786976294838206e19  # -2**66: a value no diagnostic is likely to write
+
+
 def _jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
     """The controller step as a compiled function, or the plain one (slow path)."""
     step = ctrl.step
@@ -132,7 +154,9 @@ def _status_text(code: int, ctrl: CompiledController) -> tuple[str, str]:
     if code == _core.VOLUME:
         return "volume", "air-spring volume not positive (z_as0 + z_s - z_u <= 0, eq. 6)"
     sub = code - _core.CONTROLLER
-    text = ctrl.status_messages.get(sub, f"controller status {sub}")
+    text = ctrl.status_messages.get(
+        sub, f"controller status {sub} (not one of its status_messages)"
+    )
     short = text.split(":", 1)[0] if ":" in text else f"controller_{sub}"
     return short, text
 
@@ -362,7 +386,9 @@ def run_scenario(
     limit = sc.actuator.voltage_limit
     u_max = math.inf if limit is None else float(limit)
     loop = _core.run_closed_loop if compiled else _core._loop
-    diag = np.zeros(max(len(ctrl.diagnostic_names), 1))
+    n_diag = len(ctrl.diagnostic_names)
+    diag = np.zeros(n_diag + DIAG_GUARD)  # a guard: writes past the declared ones show
+    diag[n_diag:] = GUARD_VALUE
     status, k_stop, n_rows = loop(
         step,
         np.ascontiguousarray(ctrl.params, dtype=np.float64),
@@ -379,6 +405,7 @@ def run_scenario(
         -u_max,
         u_max,
         np.ascontiguousarray(sc.sensors.noise_std()),
+        ctrl.measured_mask(),
         int(sc.sensors.seed),
         windows,
         float(sc.metrics.settling_band),
@@ -388,6 +415,11 @@ def run_scenario(
         acc,
         new_abort_flag() if abort is None else abort,
     )
+    if np.any(diag[n_diag:] != GUARD_VALUE):
+        raise ControllerContractError(
+            f"controller {ctrl.name!r} wrote diagnostics past its {n_diag} declared ones "
+            f"({', '.join(ctrl.diagnostic_names) or 'none'}); check_controller names them"
+        )
     if status == _core.INTERRUPTED:
         raise KeyboardInterrupt(f"simulation interrupted at t = {k_stop * sim.dt:.6g} s")
     signals = {name: rec[i, :n_rows] for i, name in enumerate(kept)}

@@ -42,7 +42,7 @@ from gymnasium import spaces
 from numba import njit
 
 from .._core import rk4_step
-from ..controllers._base import N_MEASUREMENTS
+from ..controllers.interface import N_MEASUREMENTS
 from ..plant import N_STATES, PlantModel, exogenous, forces, relative_tire_force
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario

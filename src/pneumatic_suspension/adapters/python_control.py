@@ -54,11 +54,11 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ..controllers._base import MEASUREMENTS
+from ..controllers.interface import MEASUREMENTS
 from ..controllers.backstepping import BacksteppingConfig
 from ..controllers.eso_backstepping import FunnelConfig
 from ..controllers.passive import PassiveConfig
-from ..controllers.proposed import N_HEAD, N_OBS, ProposedConfig
+from ..controllers.proposed import N_HEAD, ProposedConfig
 from ..plant import (
     N_STATES,
     STATE_NAMES,
@@ -70,6 +70,7 @@ from ..plant import (
     relative_tire_force,
     rhs,
 )
+from ..observer import N_OBSERVER as N_OBS
 from ..roads import ZeroRoad
 from ..scenario import Disturbances, Scenario
 from ..simulator import build_model, compile_controller

@@ -34,24 +34,24 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ..controllers._base import MEASUREMENTS, Y_ZU_DDOT
 from ..controllers._law import (
-    D_MARGIN,
-    DIAGNOSTICS,
-    P_USE_WHEEL_ACC,
     STATUS_MESSAGES,
     backstepping_voltage,
     nominal_f2,
     nominal_g,
     virtual_control,
 )
-from ..controllers.eso_backstepping import P_W0, P_WHEELS
-from ..controllers.proposed import DIAG_W_NORM, N_HEAD, N_OBS, P_NET, ProposedConfig
+from ..controllers.interface import MEASUREMENTS, Y_ZU_DDOT
+from ..controllers.proposed import N_HEAD, ProposedConfig
 from ..network import rbf_step, rbf_weight_rate
+from ..observer import N_OBSERVER as N_OBS
 from ..observer import eso_rhs
 from ..plant import N_STATES, STATE_NAMES, PlantModel, dynamics, plant_outputs, plant_rhs
 from ..scenario import Scenario
 from ..simulator import build_model, compile_controller
+
+P = ProposedConfig.P  # the proposed controller's parameter layout
+D = ProposedConfig.D
 
 __all__ = [
     "OBSERVER_STATE_NAMES",
@@ -64,7 +64,7 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 OBSERVER_STATE_NAMES = ("xhat1", "xhat2", "xhat5", "xhat6")
-_N_DIAG = len(DIAGNOSTICS) + 1  # + W_norm
+_N_DIAG = len(ProposedConfig.diagnostics)
 
 
 class ClosedLoopError(RuntimeError):
@@ -108,15 +108,15 @@ def proposed_controller_rhs(
     ``u`` are then NaN).
     """
     y1 = y[0]
-    if p[P_WHEELS] != 0.0:
+    if p[P.wheels_measured] != 0.0:
         x3 = y[2]
         x4 = y[3]
-        x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
+        x4d = y[Y_ZU_DDOT] if p[P.use_wheel_acceleration] != 0.0 else 0.0
     else:  # wheel states unmeasured, as controllers.eso_backstepping.observer_front
         x3 = 0.0
         x4 = 0.0
         x4d = 0.0
-    w0 = p[P_W0]
+    w0 = p[P.observer_bandwidth]
     xh = (zc[0], zc[1], zc[2], zc[3])
     d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u
     alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
@@ -125,7 +125,7 @@ def proposed_controller_rhs(
             dzc[i] = math.nan
         return status, math.nan
     z2 = xh[1] - alpha1[0]
-    net = p[P_NET:]
+    net = p[P.network :]
     n_w = zc.shape[0] - N_OBS
     for i in range(n_w):
         w[i] = zc[N_OBS + i]
@@ -138,7 +138,7 @@ def proposed_controller_rhs(
         alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
     )
     u = min(max(u, -u_max), u_max)
-    diag[DIAG_W_NORM] = w_norm
+    diag[D.W_norm] = w_norm
     dxh = eso_rhs(xh, y1, x3, x4, u, w0, p)
     for i in range(N_OBS):
         dzc[i] = dxh[i]
@@ -198,7 +198,7 @@ class ProposedClosedLoop:
             *OBSERVER_STATE_NAMES,
             *(f"W_{i}" for i in range(self.n_weights)),
         )
-        self.diagnostic_names: tuple[str, ...] = (*DIAGNOSTICS, "W_norm")
+        self.diagnostic_names: tuple[str, ...] = ProposedConfig.diagnostics
         self._diag = np.zeros(_N_DIAG)
         self._w = np.zeros(max(self.n_weights, 1))
 
@@ -229,7 +229,7 @@ class ProposedClosedLoop:
 
     def ppf_margin(self, t: float, z: FloatArray) -> float:
         """The funnel margin (m, > 0 inside): a ``solve_ivp`` event function."""
-        return self.voltage(t, z)[1][DIAGNOSTICS[D_MARGIN]]
+        return self.voltage(t, z)[1]["ppf_margin"]
 
     def measurement(self, t: float, z: FloatArray) -> FloatArray:
         """The noise-free measurement vector (as ``MEASUREMENTS``) at ``(t, z)``."""

@@ -13,10 +13,55 @@ NaN and inf as ``null``), a run's files with ``SimulationResult.save``.
 
 from __future__ import annotations
 
+import argparse
 import os
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-__all__ = ["check_output_folder"]
+from ..controllers.interface import load_plugin, resolve_plugin
+from ..scenario import Scenario
+
+__all__ = [
+    "add_plugin_option",
+    "check_output_folder",
+    "load_cli_plugins",
+    "merge_plugins",
+    "with_plugins",
+]
+
+
+def add_plugin_option(p: argparse.ArgumentParser) -> None:
+    """``--plugin PATH_OR_MODULE`` (repeatable): import a controller of your own."""
+    p.add_argument(
+        "--plugin",
+        metavar="PATH_OR_MODULE",
+        action="append",
+        default=[],
+        help="a Python file or module that registers controllers, imported first "
+        "(repeatable); the scenarios written name it in plugins = [...]",
+    )
+
+
+def load_cli_plugins(args: argparse.Namespace) -> tuple[str, ...]:
+    """Import the ``--plugin`` files (relative to the current folder) and modules; returns
+    them resolved (absolute paths), for the scenarios to name."""
+    resolved = tuple(resolve_plugin(spec) for spec in getattr(args, "plugin", []))
+    for spec in resolved:
+        load_plugin(spec)
+    return resolved
+
+
+def merge_plugins(base: Mapping[str, Any], plugins: tuple[str, ...]) -> list[str]:
+    """The plugins of a scenario dict ``base`` followed by ``plugins`` (no repeats)."""
+    return list(dict.fromkeys((*base.get("plugins", ()), *plugins)))
+
+
+def with_plugins(scenario: Scenario, plugins: tuple[str, ...]) -> Scenario:
+    """``scenario`` naming ``plugins`` too (so the scenario it writes re-runs)."""
+    if not plugins:
+        return scenario
+    return scenario.replace(plugins=merge_plugins(scenario.model_dump(), plugins))
 
 
 def check_output_folder(out: Path, option: str = "--out") -> None:

@@ -9,13 +9,13 @@ from pathlib import Path
 from typing import Any
 
 from ..controllers import controller_names
-from ..controllers._base import ControllerConfig
+from ..controllers.interface import ControllerConfig
 from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend
 from ..report import write_simulate_report
 from ..result import SimulationResult
 from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
-from . import check_output_folder
+from . import add_plugin_option, check_output_folder, load_cli_plugins, with_plugins
 
 __all__ = ["register"]
 
@@ -55,6 +55,7 @@ def register(subparsers: Any) -> None:
         "are always reported",
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    add_plugin_option(p)
     p.set_defaults(func=cmd_simulate)
 
     p = subparsers.add_parser(
@@ -76,9 +77,16 @@ def register(subparsers: Any) -> None:
         "the controller's domain (e.g. the prescribed-performance funnel).",
     )
     p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+    add_plugin_option(p)
     p.set_defaults(func=cmd_validate)
 
-    p = subparsers.add_parser("controllers", help="list the registered controllers")
+    p = subparsers.add_parser(
+        "controllers",
+        help="list the registered controllers",
+        description="List the controllers: the built-in ones, those installed packages "
+        "provide (entry points) and those of --plugin.",
+    )
+    add_plugin_option(p)
     p.set_defaults(func=cmd_controllers)
 
     p = subparsers.add_parser(
@@ -110,7 +118,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if not (0.0 <= t0 < t1):
             raise ValueError(f"--window {t0:g} {t1:g}: need 0 <= T0 < T1 (s)")
     check_output_folder(out)
-    scenario = load_scenario(args.scenario)
+    plugins = load_cli_plugins(args)
+    scenario = with_plugins(load_scenario(args.scenario), plugins)
     # Validates the overrides and the initial state before anything is written.
     wanted = scenario.simulation.record_signals
     print(f"running {scenario.name} ...", file=sys.stderr, flush=True)
@@ -166,7 +175,8 @@ def print_summary(result: SimulationResult, written: list[Path]) -> None:
 
 # -- validate, controllers, show-scenario ------------------------------------------------
 def cmd_validate(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    plugins = load_cli_plugins(args)
+    scenario = with_plugins(load_scenario(args.scenario), plugins)
     check_scenario(scenario)
     print(f"ok: {scenario.name} (controller {scenario.controller.name})")
     return 0
@@ -178,6 +188,8 @@ def _first_doc_line(cls: type[ControllerConfig]) -> str:
 
 
 def cmd_controllers(args: argparse.Namespace) -> int:
+    load_cli_plugins(args)
+    controller_names()  # with the installed packages' controllers
     registry = ControllerConfig.registry
     width = max((len(n) for n in registry), default=0)
     for name in sorted(registry):

@@ -24,13 +24,15 @@ import numpy as np
 
 from ..report import write_sweep_report
 from ..sweeps import (
+    SweepSpec,
     load_sweep,
+    load_tune,
     plot_sweep,
     run_sweep,
     run_tune,
     summarize_sweep,
 )
-from . import check_output_folder
+from . import add_plugin_option, check_output_folder, load_cli_plugins, merge_plugins
 
 __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 
@@ -90,6 +92,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("sweep_file", metavar="SWEEP.toml", type=Path, help="sweep file")
     p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
     _add_execution(p)
+    add_plugin_option(p)
     p.add_argument(
         "--force", action="store_true", help="discard the results of a different sweep in DIR"
     )
@@ -144,7 +147,15 @@ def register(subparsers: Any) -> None:
     p.add_argument("tune_file", metavar="TUNE.toml", type=Path, help="tuning file")
     p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
     _add_execution(p)
+    add_plugin_option(p)
     p.set_defaults(func=cmd_tune)
+
+
+def _with_plugins(spec: SweepSpec, plugins: tuple[str, ...]) -> SweepSpec:
+    """``spec`` whose scenarios also name ``plugins`` (so workers and re-runs load them)."""
+    if not plugins:
+        return spec
+    return spec.with_fixed({"plugins": merge_plugins(spec.base_dict(), plugins)})
 
 
 def _report(df: Any, out: Path) -> None:
@@ -154,7 +165,8 @@ def _report(df: Any, out: Path) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``sweep``: run a sweep file."""
-    spec = load_sweep(args.sweep_file)
+    plugins = load_cli_plugins(args)
+    spec = _with_plugins(load_sweep(args.sweep_file), plugins)
     check_output_folder(args.out)
     df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     _report(df, args.out)
@@ -224,8 +236,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """``tune``: gain tuning with differential evolution."""
+    plugins = load_cli_plugins(args)
+    spec = load_tune(args.tune_file)
+    if plugins:
+        spec = spec.model_copy(update={"sweep": _with_plugins(spec.sweep, plugins)})
     check_output_folder(args.out)
-    report = run_tune(args.tune_file, args.out, workers=args.workers, scheduler=args.scheduler)
+    report = run_tune(spec, args.out, workers=args.workers, scheduler=args.scheduler)
     best = ", ".join(f"{k} = {v:.6g}" for k, v in report["best_parameters"].items())
     met = "met" if report["constraints_met"] else "NOT met"
     print(f"best cost {report['best_cost']:.6g} ({report['n_evaluations']} evaluations): {best}")

@@ -29,6 +29,7 @@ diverges for light loads (docs/paper-notes.md).
 from __future__ import annotations
 
 import math
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -36,18 +37,24 @@ from numba import njit
 from pydantic import Field
 
 from ..parameters import QuarterCarParameters
-from ._base import ControllerConfig
 from ._jets import Jet, jdiv, jmul, jscale, jsub
+from .interface import ControllerConfig, layout
 from .ppf import PrescribedPerformance, rho, rho_dot, transform
 
-# -- parameter layout shared by the three controllers ---------------------------------
-P_K1, P_K2, P_K3 = 0, 1, 2
-P_USE_PPF, P_RHO0, P_RHO_INF, P_PHI, P_KL, P_KU, P_CONTINUE = 3, 4, 5, 6, 7, 8, 9
-P_FULL_ALPHA2_DOT = 10
-# nominal model the controller knows
-P_MASS, P_KS, P_CA, P_KAPPA, P_RT, P_VALVE, P_Z0, P_AREA = 11, 12, 13, 14, 15, 16, 17, 18
-P_USE_WHEEL_ACC, P_U_LIMIT = 19, 20
-N_LAW_PARAMS = 21
+# -- parameter layout shared by the three controllers (offsets generated) ---------------
+LAW_PARAMETERS = (
+    "k1", "k2", "k3",  # gains (1/s)
+    # the funnel (use_ppf 1/0, then eq. 16-17's parameters, on_violation continue 1/0)
+    "use_ppf", "rho_0", "rho_inf", "phi", "kappa_lower", "kappa_upper", "ppf_continue",
+    "full_alpha2_dot",  # 1/0
+    # the nominal model the controller knows (kg, N/m, N s/m, -, J/kg, m^3/(s V) per.., m, m^2)
+    "nominal_mass", "spring_stiffness", "damper_coefficient", "polytropic_index", "gas_rt",
+    "valve_gain", "air_spring_height", "effective_area",
+    "use_wheel_acceleration",  # 1/0
+    "voltage_limit",  # V
+)  # fmt: skip
+P = layout(LAW_PARAMETERS, "LawParams")
+"""Offsets of the law's parameters; every law controller's layout starts with them."""
 
 # -- diagnostics layout shared by the three controllers -------------------------------
 DIAGNOSTICS = (
@@ -71,27 +78,7 @@ DIAGNOSTICS = (
     "xhat6",
     "compensation",
 )
-(
-    D_E1,
-    D_RHO,
-    D_LOWER,
-    D_UPPER,
-    D_MARGIN,
-    D_VIOLATED,
-    D_Z1,
-    D_Z2,
-    D_Z3,
-    D_ALPHA1,
-    D_ALPHA1_DOT,
-    D_ALPHA2C,
-    D_ALPHA2C_DOT,
-    D_ALPHA2,
-    D_XHAT1,
-    D_XHAT2,
-    D_XHAT5,
-    D_XHAT6,
-    D_COMP,
-) = range(len(DIAGNOSTICS))
+D = layout(DIAGNOSTICS, "LawDiagnostics")
 
 STATUS_PPF = 1
 STATUS_MESSAGES = {
@@ -99,10 +86,10 @@ STATUS_MESSAGES = {
 }
 
 
-def pack_law(
+def law_values(
     *,
     gains: tuple[float, float, float],
-    ppf: list[float] | None,
+    ppf: PrescribedPerformance | None,
     full_alpha2_dot: bool,
     nominal_mass: float,
     spring_stiffness: float,
@@ -115,30 +102,45 @@ def pack_law(
     effective_area: float,
     use_wheel_acceleration: bool,
     voltage_limit: float,
-) -> npt.NDArray[np.float64]:
-    p = np.zeros(N_LAW_PARAMS)
-    p[P_K1], p[P_K2], p[P_K3] = gains
-    if ppf is not None:
-        p[P_USE_PPF] = 1.0
-        p[P_RHO0 : P_CONTINUE + 1] = ppf
-    p[P_FULL_ALPHA2_DOT] = 1.0 if full_alpha2_dot else 0.0
-    p[P_MASS] = nominal_mass
-    p[P_KS] = spring_stiffness
-    p[P_CA] = damper_coefficient
-    p[P_KAPPA] = polytropic_index
-    p[P_RT] = gas_constant * gas_temperature
-    p[P_VALVE] = valve_gain
-    p[P_Z0] = air_spring_height
-    p[P_AREA] = effective_area
-    p[P_USE_WHEEL_ACC] = 1.0 if use_wheel_acceleration else 0.0
-    p[P_U_LIMIT] = voltage_limit
-    return p
+) -> dict[str, float]:
+    """The values of :data:`LAW_PARAMETERS`, in order (no funnel: ``ppf = None``)."""
+    k1, k2, k3 = gains
+    return {
+        "k1": k1,
+        "k2": k2,
+        "k3": k3,
+        "use_ppf": 0.0 if ppf is None else 1.0,
+        "rho_0": 0.0 if ppf is None else ppf.rho_0,
+        "rho_inf": 0.0 if ppf is None else ppf.rho_inf,
+        "phi": 0.0 if ppf is None else ppf.phi,
+        "kappa_lower": 0.0 if ppf is None else ppf.kappa_lower,
+        "kappa_upper": 0.0 if ppf is None else ppf.kappa_upper,
+        "ppf_continue": 1.0 if ppf is not None and ppf.on_violation == "continue" else 0.0,
+        "full_alpha2_dot": 1.0 if full_alpha2_dot else 0.0,
+        "nominal_mass": nominal_mass,
+        "spring_stiffness": spring_stiffness,
+        "damper_coefficient": damper_coefficient,
+        "polytropic_index": polytropic_index,
+        "gas_rt": gas_constant * gas_temperature,
+        "valve_gain": valve_gain,
+        "air_spring_height": air_spring_height,
+        "effective_area": effective_area,
+        "use_wheel_acceleration": 1.0 if use_wheel_acceleration else 0.0,
+        "voltage_limit": voltage_limit,
+    }
+
+
+def pack_law(**kwargs: Any) -> npt.NDArray[np.float64]:
+    """:func:`law_values` packed as an array in the order of :data:`P`."""
+    values = law_values(**kwargs)
+    return np.array([float(values[n]) for n in LAW_PARAMETERS])
 
 
 @njit(cache=True, inline="always")
 def nominal_f1(p: npt.NDArray[np.float64], x1: float, x2: float, x3: float, x4: float) -> float:
     """f1 of eq. (23): the nominal suspension force per unit nominal mass (m/s^2)."""
-    return -(p[P_KS] * (x1 - x3) + p[P_CA] * (x2 - x4)) / p[P_MASS]
+    ks, ca = p[P.spring_stiffness], p[P.damper_coefficient]
+    return -(ks * (x1 - x3) + ca * (x2 - x4)) / p[P.nominal_mass]
 
 
 @njit(cache=True, inline="always")
@@ -146,7 +148,8 @@ def nominal_f1_rate(
     p: npt.NDArray[np.float64], x1d: float, x2d: float, x4: float, x4d: float
 ) -> float:
     """d f1/dt for the time derivatives (x1d, x2d) of (x1, x2); x3' = x4, x4' = x4d."""
-    return -(p[P_KS] * (x1d - x4) + p[P_CA] * (x2d - x4d)) / p[P_MASS]
+    ks, ca = p[P.spring_stiffness], p[P.damper_coefficient]
+    return -(ks * (x1d - x4) + ca * (x2d - x4d)) / p[P.nominal_mass]
 
 
 @njit(cache=True, inline="always")
@@ -154,13 +157,14 @@ def nominal_f2(
     p: npt.NDArray[np.float64], x1: float, x2: float, x3: float, x4: float, x5: float
 ) -> float:
     """f2 of eq. (23): the adiabatic compression term of eq. (9) (m/s^3)."""
-    return -p[P_KAPPA] / (p[P_Z0] + x1 - x3) * x5 * (x2 - x4)
+    return -p[P.polytropic_index] / (p[P.air_spring_height] + x1 - x3) * x5 * (x2 - x4)
 
 
 @njit(cache=True, inline="always")
 def nominal_g(p: npt.NDArray[np.float64], x1: float, x3: float) -> float:
     """g of eq. (23): the valve's input gain on x5 (m/s^3 per V)."""
-    return p[P_KAPPA] * p[P_RT] * p[P_VALVE] / (p[P_MASS] * (p[P_Z0] + x1 - x3))
+    kappa, rt, valve = p[P.polytropic_index], p[P.gas_rt], p[P.valve_gain]
+    return kappa * rt * valve / (p[P.nominal_mass] * (p[P.air_spring_height] + x1 - x3))
 
 
 @njit(cache=True, inline="always")
@@ -180,39 +184,39 @@ def virtual_control(
     status 1 when e1 left the funnel in "stop" mode. ``z2 = v - alpha1[0]`` (eq. 29).
     """
     x = (x1, v, a)
-    k1 = p[P_K1]
-    if p[P_USE_PPF] == 0.0:
-        diag[D_E1] = x1
-        diag[D_RHO] = math.inf
-        diag[D_LOWER] = -math.inf
-        diag[D_UPPER] = math.inf
-        diag[D_MARGIN] = math.inf
-        diag[D_Z1] = x1
+    k1 = p[P.k1]
+    if p[P.use_ppf] == 0.0:
+        diag[D.e1] = x1
+        diag[D.rho] = math.inf
+        diag[D.ppf_lower] = -math.inf
+        diag[D.ppf_upper] = math.inf
+        diag[D.ppf_margin] = math.inf
+        diag[D.z1] = x1
         return jscale(-k1, x), x, 0
-    kl = p[P_KL]
-    ku = p[P_KU]
-    r = rho(t, p[P_RHO0], p[P_RHO_INF], p[P_PHI])
-    rd = rho_dot(t, p[P_RHO0], p[P_RHO_INF], p[P_PHI])
+    kl = p[P.kappa_lower]
+    ku = p[P.kappa_upper]
+    r = rho(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
+    rd = rho_dot(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
     margin = min(ku * r[0] - x1, x1 + kl * r[0])
-    diag[D_E1] = x1
-    diag[D_RHO] = r[0]
-    diag[D_LOWER] = -kl * r[0]
-    diag[D_UPPER] = ku * r[0]
-    diag[D_MARGIN] = margin
+    diag[D.e1] = x1
+    diag[D.rho] = r[0]
+    diag[D.ppf_lower] = -kl * r[0]
+    diag[D.ppf_upper] = ku * r[0]
+    diag[D.ppf_margin] = margin
     mu = jdiv(x, r)
     violated = 0.0
     if margin <= 0.0:
-        if p[P_CONTINUE] == 0.0:
+        if p[P.ppf_continue] == 0.0:
             return mu, mu, STATUS_PPF
         violated = 1.0
         # saturate just inside the funnel; the derivative along the bound is kept
         eps = 1.0e-6 * (kl + ku)
         mu = (min(max(mu[0], -kl + eps), ku - eps), mu[1], mu[2])
-    diag[D_VIOLATED] = violated  # 1 at the samples where e1 is outside the funnel
+    diag[D.ppf_violated] = violated  # 1 at the samples where e1 is outside the funnel
     z1, dz1 = transform(mu, kl, ku)
     zeta = jdiv(dz1, r)  # eq. (28)
     alpha1 = jsub(jmul(x, jdiv(rd, r)), jscale(k1, jdiv(z1, zeta)))  # eq. (33)
-    diag[D_Z1] = z1[0]
+    diag[D.z1] = z1[0]
     return alpha1, jmul(z1, zeta), 0
 
 
@@ -241,23 +245,23 @@ def backstepping_voltage(
     """
     z2 = v - alpha1[0]  # eq. (29)
     alpha2c = -z1zeta[0] + alpha1[1] - comp  # eq. (40) / (66)
-    alpha2 = alpha2c - p[P_K2] * z2
+    alpha2 = alpha2c - p[P.k2] * z2
     alpha2c_dot = -z1zeta[1] + alpha1[2] - comp_dot  # eq. (41)
     ff = alpha2c_dot
-    if p[P_FULL_ALPHA2_DOT] != 0.0:
-        ff += -p[P_K2] * (a - alpha1[1])
+    if p[P.full_alpha2_dot] != 0.0:
+        ff += -p[P.k2] * (a - alpha1[1])
     z3 = x5 - alpha2  # eq. (35)
-    u = (-f2 - z2 - x6 + ff - p[P_K3] * z3) / g  # eq. (46)
-    lim = p[P_U_LIMIT]
+    u = (-f2 - z2 - x6 + ff - p[P.k3] * z3) / g  # eq. (46)
+    lim = p[P.voltage_limit]
     u = min(max(u, -lim), lim)
-    diag[D_Z2] = z2
-    diag[D_Z3] = z3
-    diag[D_ALPHA1] = alpha1[0]
-    diag[D_ALPHA1_DOT] = alpha1[1]
-    diag[D_ALPHA2C] = alpha2c
-    diag[D_ALPHA2C_DOT] = alpha2c_dot
-    diag[D_ALPHA2] = alpha2
-    diag[D_COMP] = comp
+    diag[D.z2] = z2
+    diag[D.z3] = z3
+    diag[D.alpha1] = alpha1[0]
+    diag[D.alpha1_dot] = alpha1[1]
+    diag[D.alpha2c] = alpha2c
+    diag[D.alpha2c_dot] = alpha2c_dot
+    diag[D.alpha2] = alpha2
+    diag[D.compensation] = comp
     return u
 
 
@@ -278,16 +282,21 @@ class LawConfig(ControllerConfig):
         "(off, as eq. 41; on, it closes a fast loop through the unsprung mass)",
     )
 
-    def law_params(
-        self,
-        plant: QuarterCarParameters,
-        ppf: PrescribedPerformance | None,
-        voltage_limit: float,
-    ) -> npt.NDArray[np.float64]:
-        """Pack the gains and the nominal model (no k_ap, nominal sprung mass)."""
-        return pack_law(
+    parameter_names: ClassVar[tuple[str, ...]] = LAW_PARAMETERS
+    diagnostics: ClassVar[tuple[str, ...]] = DIAGNOSTICS
+    status_messages: ClassVar[dict[int, str]] = STATUS_MESSAGES
+
+    def funnel(self) -> PrescribedPerformance | None:
+        """The prescribed-performance funnel the law keeps e1 in (None: no funnel)."""
+        return None
+
+    def parameters(
+        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+    ) -> dict[str, Any]:
+        """The gains and the nominal model (no k_ap, nominal sprung mass)."""
+        return law_values(
             gains=(self.k1, self.k2, self.k3),
-            ppf=None if ppf is None else ppf.pack(),
+            ppf=self.funnel(),
             full_alpha2_dot=self.full_alpha2_dot,
             nominal_mass=self.nominal_sprung_mass,
             spring_stiffness=plant.spring_stiffness,

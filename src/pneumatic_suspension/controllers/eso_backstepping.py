@@ -10,7 +10,7 @@ nominal model term f1 is compensated with the observer's estimates (eq. 40).
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -19,25 +19,8 @@ from pydantic import Field
 
 from ..observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
 from ..parameters import QuarterCarParameters
-from ._base import (
-    STEP_SIGNATURE,
-    Y_ZS,
-    Y_ZU,
-    Y_ZU_DDOT,
-    Y_ZU_DOT,
-    CompiledController,
-    register_controller,
-)
 from ._law import (
-    D_MARGIN,
-    D_XHAT1,
-    D_XHAT2,
-    D_XHAT5,
-    D_XHAT6,
-    DIAGNOSTICS,
-    N_LAW_PARAMS,
-    P_USE_WHEEL_ACC,
-    STATUS_MESSAGES,
+    LAW_PARAMETERS,
     LawConfig,
     backstepping_voltage,
     nominal_f1,
@@ -46,10 +29,70 @@ from ._law import (
     nominal_g,
     virtual_control,
 )
+from .interface import STEP_SIGNATURE, Y, register_controller
 from .ppf import PrescribedPerformance
 
-# observer bandwidth, first-order hold (1/0), wheel states measured (1/0)
-P_W0, P_HOLD, P_WHEELS = N_LAW_PARAMS, N_LAW_PARAMS + 1, N_LAW_PARAMS + 2
+# observer bandwidth (rad/s), first-order hold (1/0), wheel states measured (1/0)
+OBSERVER_PARAMETERS = ("observer_bandwidth", "first_order_hold", "wheels_measured")
+
+
+class FunnelConfig(LawConfig):
+    """A law with the prescribed-performance funnel and the extended state observer."""
+
+    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_u", "z_u_dot", "z_u_ddot")
+    margin_diagnostic: ClassVar[str | None] = "ppf_margin"
+    parameter_names: ClassVar[tuple[str, ...]] = (*LAW_PARAMETERS, *OBSERVER_PARAMETERS)
+
+    ppf: PrescribedPerformance = Field(default_factory=PrescribedPerformance)
+    observer: ObserverSettings = Field(default_factory=ObserverSettings)
+    wheel_states: Literal["measured", "unmeasured"] = Field(
+        "measured",
+        description="measured: x3, x4 (wheel displacement, velocity) are measured and used "
+        "in f1, f2, g; unmeasured: only x1 is, the nominal model takes x3 = x4 = 0 and the "
+        "observer absorbs the wheel's effect",
+    )
+
+    def measurements(self) -> tuple[str, ...]:
+        """x1; x3, x4 if the wheel states are measured (and x4' with
+        ``use_wheel_acceleration``)."""
+        if self.wheel_states == "unmeasured":
+            return ("z_s",)
+        return ("z_s", "z_u", "z_u_dot", *(("z_u_ddot",) if self.use_wheel_acceleration else ()))
+
+    def funnel(self) -> PrescribedPerformance:
+        return self.ppf
+
+    def parameters(
+        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+    ) -> dict[str, Any]:
+        """The law's, then the observer's bandwidth, hold and wheel-measurement flags."""
+        w0, first_order = self.observer.pack()
+        return {
+            **super().parameters(plant, sample_period, voltage_limit),
+            "observer_bandwidth": w0,
+            "first_order_hold": first_order,
+            "wheels_measured": 1.0 if self.wheel_states == "measured" else 0.0,
+        }
+
+    def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
+        self.ppf.check_initial(float(y0[Y.z_s]), 0.0)
+
+    def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """xhat(0) = (measured x1, 0, 0, 0) and the held samples (paper-notes); an
+        unmeasured wheel velocity is held as 0, as the observer sees it."""
+        if self.wheel_states == "unmeasured":
+            y0 = np.where(np.isnan(y0), 0.0, y0)
+        return observer_initial_state(y0)
+
+
+class EsoBacksteppingConfig(FunnelConfig):
+    """ESO backstepping with PPF (Table 2 "ESO": k1 = 100, k2 = 20, k3 = 5, w0 = 150)."""
+
+    name: Literal["eso_backstepping"] = "eso_backstepping"
+
+
+P = FunnelConfig.P
+D = FunnelConfig.D
 
 
 @njit(cache=True, inline="always")
@@ -57,17 +100,17 @@ def observer_front(t, y, state, p, diag):
     """What the observer-based controllers share before their compensation term:
     the measured x1, x3, x4 (and x4'), the estimates ``xh``, their derivatives ``d``
     and alpha1 (eq. 33) along ``(x1, xhat2, xhat2')``."""
-    y1 = y[Y_ZS]
-    if p[P_WHEELS] != 0.0:
-        x3 = y[Y_ZU]
-        x4 = y[Y_ZU_DOT]
-        x4d = y[Y_ZU_DDOT] if p[P_USE_WHEEL_ACC] != 0.0 else 0.0
+    y1 = y[Y.z_s]
+    if p[P.wheels_measured] != 0.0:
+        x3 = y[Y.z_u]
+        x4 = y[Y.z_u_dot]
+        x4d = y[Y.z_u_ddot] if p[P.use_wheel_acceleration] != 0.0 else 0.0
     else:  # only the body displacement is measured: the nominal model sees a still wheel
         x3 = 0.0
         x4 = 0.0
         x4d = 0.0
     xh = (state[0], state[1], state[2], state[3])
-    d = eso_rhs(xh, y1, x3, x4, 0.0, p[P_W0], p)  # xhat1', xhat2' do not depend on u
+    d = eso_rhs(xh, y1, x3, x4, 0.0, p[P.observer_bandwidth], p)  # xhat1', xhat2': no u
     alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
     return y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status
 
@@ -80,11 +123,11 @@ def observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p
     u = backstepping_voltage(
         alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
     )
-    diag[D_XHAT1] = xh[0]
-    diag[D_XHAT2] = xh[1]
-    diag[D_XHAT5] = xh[2]
-    diag[D_XHAT6] = xh[3]
-    observer_step(state, y1, x3, x4, u, p[P_W0], p[P_HOLD], p, h)
+    diag[D.xhat1] = xh[0]
+    diag[D.xhat2] = xh[1]
+    diag[D.xhat5] = xh[2]
+    diag[D.xhat6] = xh[3]
+    observer_step(state, y1, x3, x4, u, p[P.observer_bandwidth], p[P.first_order_hold], p, h)
     return u
 
 
@@ -100,51 +143,4 @@ def eso_backstepping_step(t, y, state, p, sample_period, diag):
     return u, 0
 
 
-class FunnelConfig(LawConfig):
-    """A law with the prescribed-performance funnel and the extended state observer."""
-
-    ppf: PrescribedPerformance = Field(default_factory=PrescribedPerformance)
-    observer: ObserverSettings = Field(default_factory=ObserverSettings)
-    wheel_states: Literal["measured", "unmeasured"] = Field(
-        "measured",
-        description="measured: x3, x4 (wheel displacement, velocity) are measured and used "
-        "in f1, f2, g; unmeasured: only x1 is, the nominal model takes x3 = x4 = 0 and the "
-        "observer absorbs the wheel's effect",
-    )
-
-    def observer_params(self) -> list[float]:
-        """Bandwidth, hold and wheel-measurement flags, packed after the law's."""
-        return [*self.observer.pack(), 1.0 if self.wheel_states == "measured" else 0.0]
-
-    def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
-        self.ppf.check_initial(float(y0[Y_ZS]), 0.0)
-
-    def observer_initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """xhat(0) = (measured x1, 0, 0, 0) and the held samples (paper-notes)."""
-        return observer_initial_state(y0)
-
-
-@register_controller
-class EsoBacksteppingConfig(FunnelConfig):
-    """ESO backstepping with PPF (Table 2 "ESO": k1 = 100, k2 = 20, k3 = 5, w0 = 150)."""
-
-    name: Literal["eso_backstepping"] = "eso_backstepping"
-
-    def build(
-        self,
-        plant: QuarterCarParameters,
-        sample_period: float,
-        y0: npt.NDArray[np.float64],
-        *,
-        voltage_limit: float = math.inf,
-    ) -> CompiledController:
-        params = np.append(self.law_params(plant, self.ppf, voltage_limit), self.observer_params())
-        return CompiledController(
-            name=self.name,
-            step=eso_backstepping_step,
-            params=params,
-            initial_state=self.observer_initial_state(y0),
-            diagnostic_names=DIAGNOSTICS,
-            status_messages=STATUS_MESSAGES,
-            margin_index=D_MARGIN,
-        )
+register_controller(EsoBacksteppingConfig, step=eso_backstepping_step)

@@ -11,7 +11,7 @@ eq. 63 prints it negated - see docs/paper-notes.md).
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -21,23 +21,38 @@ from pydantic import Field
 from ..network import NetworkSettings, rbf_step
 from ..observer import N_HELD, N_OBSERVER
 from ..parameters import QuarterCarParameters
-from ._base import (
-    STEP_SIGNATURE,
-    CompiledController,
-    register_controller,
-)
-from ._law import (
-    D_MARGIN,
-    DIAGNOSTICS,
-    N_LAW_PARAMS,
-    STATUS_MESSAGES,
-)
+from ._law import DIAGNOSTICS
 from .eso_backstepping import FunnelConfig, observer_front, observer_voltage
+from .interface import STEP_SIGNATURE, register_controller
 
-P_NET = N_LAW_PARAMS + 3  # the network's packed parameters start here
-N_OBS = N_OBSERVER  # state: the observer's estimates, its held samples, then the weights
+# state: the observer's estimates, its held samples, then the network's weights
 N_HEAD = N_OBSERVER + N_HELD
-DIAG_W_NORM = len(DIAGNOSTICS)
+
+
+class ProposedConfig(FunnelConfig):
+    """Adaptive-NN ESO backstepping with PPF (Table 2 "Proposed")."""
+
+    name: Literal["proposed"] = "proposed"
+    network: NetworkSettings = Field(default_factory=NetworkSettings)
+
+    # the network's packed settings and centres: a block at the end (network.pack())
+    parameter_names: ClassVar[tuple[str, ...]] = (*FunnelConfig.parameter_names, "network")
+    diagnostics: ClassVar[tuple[str, ...]] = (*DIAGNOSTICS, "W_norm")
+
+    def parameters(
+        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+    ) -> dict[str, Any]:
+        return {
+            **super().parameters(plant, sample_period, voltage_limit),
+            "network": self.network.pack(),
+        }
+
+    def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        return np.concatenate([super().initial_state(y0), self.network.initial_weights()])
+
+
+P = ProposedConfig.P
+D = ProposedConfig.D
 
 
 @njit(STEP_SIGNATURE, cache=True)
@@ -49,44 +64,14 @@ def proposed_step(t, y, state, p, sample_period, diag):
     # eq. (66)'s W^T S(X) and its time derivative, X = [x1, x2, x3, x4] with
     # X' = [xhat2, xhat2', x4, x4']; the weights advance by eq. (67)
     comp, comp_dot, w_norm = rbf_step(
-        p[P_NET:], state[N_HEAD:], (y1, xh[1], x3, x4), (xh[1], d[1], x4, x4d), z2, sample_period
-    )
-    diag[DIAG_W_NORM] = w_norm
+        p[P.network :], state[N_HEAD:], (y1, xh[1], x3, x4), (xh[1], d[1], x4, x4d), z2,
+        sample_period,
+    )  # fmt: skip
+    diag[D.W_norm] = w_norm
     u = observer_voltage(
         alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p, sample_period, diag
     )
     return u, 0
 
 
-@register_controller
-class ProposedConfig(FunnelConfig):
-    """Adaptive-NN ESO backstepping with PPF (Table 2 "Proposed")."""
-
-    name: Literal["proposed"] = "proposed"
-    network: NetworkSettings = Field(default_factory=NetworkSettings)
-
-    def build(
-        self,
-        plant: QuarterCarParameters,
-        sample_period: float,
-        y0: npt.NDArray[np.float64],
-        *,
-        voltage_limit: float = math.inf,
-    ) -> CompiledController:
-        params = np.concatenate(
-            [
-                self.law_params(plant, self.ppf, voltage_limit),
-                self.observer_params(),
-                self.network.pack(),
-            ]
-        )
-        state = np.concatenate([self.observer_initial_state(y0), self.network.initial_weights()])
-        return CompiledController(
-            name=self.name,
-            step=proposed_step,
-            params=params,
-            initial_state=state,
-            diagnostic_names=(*DIAGNOSTICS, "W_norm"),
-            status_messages=STATUS_MESSAGES,
-            margin_index=D_MARGIN,
-        )
+register_controller(ProposedConfig, step=proposed_step)

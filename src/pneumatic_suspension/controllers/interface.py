@@ -1,0 +1,459 @@
+"""The controller interface every controller (built-in or a user's) implements.
+
+A controller is a compiled *step* function with the signature :data:`STEP_SIGNATURE`::
+
+    u, status = step(t, y, state, params, sample_period, diagnostics)
+
+called once per controller sample, at ``t = k * sample_period`` (s), with
+
+* ``y`` (shape (7,)): the measurement vector, ordered as :data:`MEASUREMENTS` (index it
+  by name: ``y[Y.z_s]``). Only the channels the controller declares (``measures``) hold
+  values; the others are NaN, so a read of an undeclared channel poisons the output and
+  :func:`~pneumatic_suspension.check_controller` names it;
+* ``state`` (shape (n,)): the controller's own state at ``t``; the step overwrites it with
+  the state at ``t + sample_period`` (the input being held, ZOH);
+* ``params`` (shape (m,)): the parameters, packed in the order of the config's generated
+  layout ``Config.P`` (index by name: ``params[P.kp]``);
+* ``diagnostics`` (shape (d,)): the internals the step writes for recording, as declared
+  in ``diagnostics`` (index by name through ``Config.D``: ``diagnostics[D.error]``);
+
+and returns the valve voltage ``u`` (V) to hold until the next sample and a status (0 =
+fine; a declared code of ``status_messages`` stops the run with its message).
+
+A controller is a :class:`ControllerConfig` subclass: its pydantic fields are its
+settings, the class declares ``measures``, ``diagnostics`` (and optionally
+``status_messages``, ``margin_diagnostic``) and is registered with its step::
+
+    register_controller(PDConfig, step=pd_step)
+
+The default :meth:`ControllerConfig.build` packs every numeric field in declaration
+order (the layout ``P`` is generated from the field list), starts from
+:meth:`ControllerConfig.initial_state` (empty by default) and hands the step to the
+simulator. Plain floats and arrays only, so one compiled simulator loop serves every
+controller (the step is passed as a first-class function) and its machine code is cached.
+
+Controllers are found by name in the registry; names not registered yet are looked up
+in the installed packages' entry points (group :data:`ENTRY_POINT_GROUP`) and a
+scenario's ``plugins`` (files or modules, :func:`load_plugin`) are imported first.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import hashlib
+import importlib
+import importlib.util
+import math
+import sys
+import types as pytypes
+from collections.abc import Callable, Mapping, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any, ClassVar, overload
+
+import numpy as np
+import numpy.typing as npt
+from numba import types
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..parameters import QuarterCarParameters
+
+STEP_SIGNATURE = types.Tuple((types.float64, types.int64))(
+    types.float64,
+    types.float64[::1],
+    types.float64[::1],
+    types.float64[::1],
+    types.float64,
+    types.float64[::1],
+)
+"""``(t, y, state, params, sample_period, diagnostics) -> (u, status)``: numba signature
+of a controller step (``@njit(STEP_SIGNATURE, cache=True)``)."""
+STEP_TYPE = types.FunctionType(STEP_SIGNATURE)
+
+MEASUREMENTS = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot")
+"""The measurement channels (m, m/s, m, m/s, Pa, m/s^2, m/s^2), in the order of ``y``."""
+N_MEASUREMENTS = len(MEASUREMENTS)
+
+ENTRY_POINT_GROUP = "pneumatic_suspension.controllers"
+"""Entry-point group through which installed packages provide controllers: each entry
+point names a module (imported: it registers its controllers) or a config class."""
+
+
+def layout(names: Sequence[str], typename: str = "Layout") -> Any:
+    """A named tuple of integer offsets, ``names[i] -> i``, for indexing a packed array
+    by name in a compiled step (numba treats a global named tuple as a constant)."""
+    names = tuple(names)
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise ValueError(f"{typename}: duplicate names {', '.join(dup)}")
+    cls = collections.namedtuple(typename, names)  # type: ignore[misc]
+    return cls(*range(len(names)))
+
+
+Y = layout(MEASUREMENTS, "Measurements")
+"""Index of each measurement channel in ``y``: ``y[Y.z_s]``."""
+Y_ZS, Y_ZS_DOT, Y_ZU, Y_ZU_DOT, Y_PAS, Y_ZU_DDOT, Y_ZS_DDOT = Y
+
+
+_EXPLICIT_PARAMETERS: set[type] = set()  # config classes that list parameter_names
+
+
+class ControllerContractError(ValueError):
+    """A controller breaks the interface (raised by declarations and ``check_controller``)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CompiledController:
+    """What the simulator needs of a controller: the step and its packed data.
+
+    ``measures`` names the channels of ``y`` the step is given (the others are NaN);
+    ``margin_index`` the diagnostic that holds the prescribed-performance margin (``-1``
+    if none); the simulator tracks its minimum.
+    """
+
+    name: str
+    step: Callable[..., tuple[float, int]]
+    params: npt.NDArray[np.float64]
+    initial_state: npt.NDArray[np.float64]
+    diagnostic_names: tuple[str, ...] = ()
+    status_messages: Mapping[int, str] = dataclasses.field(default_factory=dict)
+    margin_index: int = -1
+    measures: tuple[str, ...] = MEASUREMENTS
+
+    def measured_mask(self) -> npt.NDArray[np.float64]:
+        """1.0 for each channel of :data:`MEASUREMENTS` the step is given, else 0.0."""
+        return np.array([1.0 if n in self.measures else 0.0 for n in MEASUREMENTS])
+
+    def mask(self, y: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``y`` with the channels the step is not given set to NaN (a copy)."""
+        return np.where(self.measured_mask() != 0.0, y, math.nan)
+
+
+class ControllerConfig(BaseModel):
+    """Base of every controller's validated configuration.
+
+    A subclass sets ``name`` (a ``Literal`` with a default), declares what its step
+    reads and writes, and is registered with :func:`register_controller`:
+
+    * ``measures``: the channels of :data:`MEASUREMENTS` the step reads (the others are
+      NaN); override :meth:`measurements` when it depends on the settings;
+    * ``diagnostics``: the names of the internals the step writes (``D`` is their
+      generated layout);
+    * ``status_messages``: ``{code: "short: text"}`` of every non-zero status the step
+      may return;
+    * ``margin_diagnostic``: the diagnostic holding a prescribed-performance margin
+      (m), tracked as ``ppf_min_margin``;
+    * ``parameter_names``: the packed parameters (``P`` is their generated layout);
+      by default every float/int/bool field in declaration order, packed by
+      :meth:`parameters` from the fields' values.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str
+    nominal_sprung_mass: float = Field(
+        550.0, gt=0.0, le=1.0e5, description="sprung mass the controller is designed for (kg)"
+    )
+
+    registry: ClassVar[dict[str, type[ControllerConfig]]] = {}
+    step: ClassVar[Callable[..., tuple[float, int]] | None] = None
+    measures: ClassVar[tuple[str, ...] | None] = None
+    diagnostics: ClassVar[tuple[str, ...]] = ()
+    status_messages: ClassVar[Mapping[int, str]] = {}
+    margin_diagnostic: ClassVar[str | None] = None
+    parameter_names: ClassVar[tuple[str, ...]] = ()
+    P: ClassVar[Any]
+    D: ClassVar[Any]
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        if "parameter_names" in cls.__dict__:
+            _EXPLICIT_PARAMETERS.add(cls)
+        elif not any(b in _EXPLICIT_PARAMETERS for b in cls.__mro__[1:]):
+            # generated: every float/int/bool field, in declaration order
+            cls.parameter_names = tuple(
+                n
+                for n, f in cls.model_fields.items()
+                if n != "name" and f.annotation in (float, int, bool)
+            )
+        cls.P = layout(cls.parameter_names, f"{cls.__name__}Params")
+        cls.D = layout(cls.diagnostics, f"{cls.__name__}Diagnostics")
+
+    # -- what a controller may override ------------------------------------------------
+    def measurements(self) -> tuple[str, ...]:
+        """The channels the step reads (default: the class's ``measures``)."""
+        return tuple(type(self).measures or ())
+
+    def parameters(
+        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+    ) -> Mapping[str, float | npt.NDArray[np.float64]]:
+        """The values of ``parameter_names`` (default: the fields' values). The last may
+        be an array (a variable-length block, e.g. a network's centres)."""
+        return {n: float(getattr(self, n)) for n in self.parameter_names}
+
+    def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The step's state at t = 0 from the first measurement ``y0`` (undeclared
+        channels NaN); default: no state."""
+        return np.zeros(0)
+
+    def check_initial(self, y0: npt.NDArray[np.float64]) -> None:  # noqa: B027
+        """Raise ValueError if the initial condition is outside this controller's domain."""
+
+    # -- the default packing -------------------------------------------------------------
+    def pack_parameters(
+        self, values: Mapping[str, float | npt.NDArray[np.float64]]
+    ) -> npt.NDArray[np.float64]:
+        """``values`` packed in the order of ``P`` (names exactly ``parameter_names``)."""
+        names = self.parameter_names
+        if tuple(values) != names:
+            raise ControllerContractError(
+                f"controller {self.name!r}: parameters() gives {', '.join(values) or '-'}; "
+                f"parameter_names are {', '.join(names) or '-'} (same names, same order)"
+            )
+        parts = [np.atleast_1d(np.asarray(values[n], dtype=np.float64)) for n in names]
+        for n, part in zip(names[:-1], parts[:-1], strict=False):
+            if part.shape != (1,):
+                raise ControllerContractError(
+                    f"controller {self.name!r}: parameter {n!r} has shape {part.shape}; "
+                    "only the last parameter may be an array"
+                )
+        return np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(0))
+
+    def build(
+        self,
+        plant: QuarterCarParameters,
+        sample_period: float,
+        y0: npt.NDArray[np.float64],
+        *,
+        voltage_limit: float = math.inf,
+    ) -> CompiledController:
+        """Pack this configuration for the compiled loop.
+
+        ``plant`` is the *nominal* model the controller may know
+        (:func:`~pneumatic_suspension.simulator.nominal_plant`: ``sprung_mass`` is this
+        config's ``nominal_sprung_mass``, ``bellow_stiffness`` is 0; the true mass, its
+        variation and the disturbances are never passed); ``sample_period`` (s); ``y0``
+        the first measurement (undeclared channels NaN), for initialising observers;
+        ``voltage_limit`` (V) the valve's saturation, which a controller may apply itself
+        (the loop clips the voltage in any case).
+        """
+        cls = type(self)
+        if cls.step is None:
+            raise ControllerContractError(
+                f"controller {self.name!r}: no step; register it with "
+                f"register_controller({cls.__name__}, step=...)"
+            )
+        diag = cls.diagnostics
+        margin = diag.index(cls.margin_diagnostic) if cls.margin_diagnostic else -1
+        return CompiledController(
+            name=self.name,
+            step=cls.step,
+            params=self.pack_parameters(self.parameters(plant, sample_period, voltage_limit)),
+            initial_state=np.ascontiguousarray(self.initial_state(y0), dtype=np.float64),
+            diagnostic_names=diag,
+            status_messages=dict(cls.status_messages),
+            margin_index=margin,
+            measures=self.measurements(),
+        )
+
+
+def _check_declarations(cls: type[ControllerConfig]) -> None:
+    """Refuse (ControllerContractError) malformed class-level declarations."""
+    where = f"{cls.__name__}"
+    measures = cls.measures
+    if measures is None:
+        raise ControllerContractError(
+            f"{where}.measures: declare the channels the step reads, a tuple of names "
+            f"from {', '.join(MEASUREMENTS)} (() for none)"
+        )
+    unknown = [m for m in measures if m not in MEASUREMENTS]
+    if unknown or len(set(measures)) != len(measures):
+        raise ControllerContractError(
+            f"{where}.measures = {tuple(measures)!r}: unknown or repeated channel "
+            f"{', '.join(map(repr, unknown)) or '(repeated)'}; valid: {', '.join(MEASUREMENTS)}"
+        )
+    diag = cls.diagnostics
+    if not all(isinstance(d, str) and d.isidentifier() for d in diag):
+        raise ControllerContractError(
+            f"{where}.diagnostics = {diag!r}: each must be an identifier (a signal name)"
+        )
+    for code, text in cls.status_messages.items():
+        if not (isinstance(code, int) and code > 0 and isinstance(text, str) and text):
+            raise ControllerContractError(
+                f"{where}.status_messages: {code!r}: {text!r}: codes are integers > 0 "
+                "(0 is fine) with a non-empty message"
+            )
+    if cls.margin_diagnostic is not None and cls.margin_diagnostic not in diag:
+        raise ControllerContractError(
+            f"{where}.margin_diagnostic = {cls.margin_diagnostic!r} is not one of its "
+            f"diagnostics ({', '.join(diag) or 'none'})"
+        )
+
+
+@overload
+def register_controller(cls: type[ControllerConfig]) -> type[ControllerConfig]: ...
+@overload
+def register_controller(
+    cls: None = None, *, step: Callable[..., tuple[float, int]] | None = None
+) -> Callable[[type[ControllerConfig]], type[ControllerConfig]]: ...
+@overload
+def register_controller(
+    cls: type[ControllerConfig], *, step: Callable[..., tuple[float, int]] | None = None
+) -> type[ControllerConfig]: ...
+def register_controller(
+    cls: type[ControllerConfig] | None = None,
+    *,
+    step: Callable[..., tuple[float, int]] | None = None,
+) -> Any:
+    """Make a controller selectable by its ``name``: ``register_controller(Cls, step=f)``
+    or as a class decorator ``@register_controller`` (the class then sets ``step`` or
+    overrides ``build``). Checks the declarations (ControllerContractError)."""
+    if cls is None:
+        return lambda c: register_controller(c, step=step)
+    if not (isinstance(cls, type) and issubclass(cls, ControllerConfig)):
+        raise TypeError(f"register_controller: {cls!r} is not a ControllerConfig subclass")
+    default = cls.model_fields["name"].default
+    if not isinstance(default, str):
+        raise TypeError(f"{cls.__name__}.name needs a string default (a Literal)")
+    if step is not None:
+        cls.step = staticmethod(step)
+    if "build" not in vars(cls) and cls.step is None and _inherited_build(cls):
+        raise ControllerContractError(
+            f"{cls.__name__}: no step; register_controller({cls.__name__}, step=...)"
+        )
+    _check_declarations(cls)
+    ControllerConfig.registry[default] = cls
+    return cls
+
+
+def _inherited_build(cls: type[ControllerConfig]) -> bool:
+    """True if ``cls`` uses the default :meth:`ControllerConfig.build`."""
+    return cls.build is ControllerConfig.build
+
+
+# -- finding controllers: the registry, entry points, plugin files and modules ------------
+
+_ENTRY_POINTS_LOADED = False
+_PLUGINS: dict[str, pytypes.ModuleType] = {}
+
+
+def load_entry_points() -> None:
+    """Import the controllers installed packages provide (:data:`ENTRY_POINT_GROUP`),
+    once per process; an entry point that is a config class not registered yet is
+    registered. A broken entry point raises ValueError naming it."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            target = ep.load()
+        except Exception as exc:
+            raise ValueError(
+                f"entry point {ep.name!r} = {ep.value!r} (group {ENTRY_POINT_GROUP}) "
+                f"does not load: {type(exc).__name__}: {exc}"
+            ) from exc
+        is_config = isinstance(target, type) and issubclass(target, ControllerConfig)
+        if is_config and target not in ControllerConfig.registry.values():
+            register_controller(target)
+
+
+def is_plugin_path(spec: str) -> bool:
+    """A plugin given as a file (``*.py`` or a path with a separator), not a module."""
+    return spec.endswith(".py") or "/" in spec or "\\" in spec
+
+
+def resolve_plugin(spec: str, base: Path | None = None) -> str:
+    """``spec`` with a relative file path made absolute against ``base`` (default: the
+    current folder); a module name is returned as is."""
+    if not is_plugin_path(spec):
+        return spec
+    path = Path(spec).expanduser()
+    if not path.is_absolute():
+        path = (base or Path.cwd()) / path
+    return str(path.resolve())
+
+
+def load_plugin(spec: str, base: Path | None = None) -> pytypes.ModuleType:
+    """Import a plugin that registers controllers: a Python file (relative to ``base``)
+    or an importable module name; each is imported once per process. Raises ValueError
+    naming the plugin if it cannot be found or fails to import."""
+    key = resolve_plugin(spec, base)
+    if key in _PLUGINS:
+        return _PLUGINS[key]
+    try:
+        if is_plugin_path(key):
+            path = Path(key)
+            if not path.is_file():
+                raise ValueError(f"plugin {spec!r}: no such file {path}")
+            digest = hashlib.sha1(key.encode()).hexdigest()[:10]
+            mod_name = f"pneumatic_suspension_plugin_{path.stem}_{digest}"
+            mspec = importlib.util.spec_from_file_location(mod_name, path)
+            if mspec is None or mspec.loader is None:
+                raise ValueError(f"plugin {spec!r}: cannot import {path}")
+            module = importlib.util.module_from_spec(mspec)
+            sys.modules[mod_name] = module
+            try:
+                mspec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[mod_name]
+                raise
+        else:
+            module = importlib.import_module(key)
+    except ValueError:
+        raise
+    except ModuleNotFoundError as exc:
+        if exc.name == key:
+            raise ValueError(
+                f"plugin {spec!r}: no such module (a file needs a .py suffix or a path)"
+            ) from None
+        raise ValueError(f"plugin {spec!r}: import failed: {exc}") from exc
+    except Exception as exc:
+        raise ValueError(f"plugin {spec!r}: import failed: {type(exc).__name__}: {exc}") from exc
+    _PLUGINS[key] = module
+    return module
+
+
+def controller_names() -> tuple[str, ...]:
+    """The registered controllers' names (with the installed packages' ones)."""
+    load_entry_points()
+    return tuple(ControllerConfig.registry)
+
+
+def controller_from_dict(data: Any) -> ControllerConfig:
+    """Validate ``data`` (a dict with ``name``, or a name) as the registered config."""
+    if isinstance(data, ControllerConfig):
+        return data
+    if isinstance(data, str):
+        data = {"name": data}
+    if not isinstance(data, dict):
+        raise ValueError(f"controller must be a table with a 'name', got {data!r}")
+    name = data.get("name")
+    if name not in ControllerConfig.registry:
+        load_entry_points()
+    if name not in ControllerConfig.registry:
+        raise ValueError(
+            f"controller.name = {name!r} is not a known controller; "
+            f"valid: {', '.join(sorted(ControllerConfig.registry))} (a controller of your "
+            "own: name its file in the scenario's plugins = [...] or pass --plugin)"
+        )
+    return ControllerConfig.registry[name].model_validate(data)
+
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "MEASUREMENTS",
+    "STEP_SIGNATURE",
+    "Y",
+    "CompiledController",
+    "ControllerConfig",
+    "ControllerContractError",
+    "controller_from_dict",
+    "controller_names",
+    "layout",
+    "load_entry_points",
+    "load_plugin",
+    "register_controller",
+]
