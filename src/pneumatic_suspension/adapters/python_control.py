@@ -54,11 +54,12 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ..controllers.interface import MEASUREMENTS
 from ..controllers.backstepping import BacksteppingConfig
 from ..controllers.eso_backstepping import FunnelConfig
+from ..controllers.interface import MEASUREMENTS
 from ..controllers.passive import PassiveConfig
 from ..controllers.proposed import N_HEAD, ProposedConfig
+from ..observer import N_OBSERVER as N_OBS
 from ..plant import (
     N_STATES,
     STATE_NAMES,
@@ -70,7 +71,6 @@ from ..plant import (
     relative_tire_force,
     rhs,
 )
-from ..observer import N_OBSERVER as N_OBS
 from ..roads import ZeroRoad
 from ..scenario import Disturbances, Scenario
 from ..simulator import build_model, compile_controller
