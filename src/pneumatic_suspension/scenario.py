@@ -19,13 +19,10 @@ import copy
 import difflib
 import math
 import tomllib
-import types
-import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import annotated_types
 import numpy as np
 import numpy.typing as npt
 import tomli_w
@@ -38,9 +35,15 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-from pydantic.fields import FieldInfo
 
 from . import controllers as _controllers  # noqa: F401  (registers the built-ins)
+from ._schema import (
+    fields_of,
+    is_open,
+    locate,
+    models_in,
+    valid_range,
+)
 from .controllers.interface import (
     ControllerConfig,
     controller_from_dict,
@@ -296,89 +299,6 @@ class ScenarioError(ValueError):
     """A scenario that cannot be read or does not validate (message is user-facing)."""
 
 
-def _fields_of(cls: Any) -> dict[str, FieldInfo] | None:
-    """The pydantic fields of a model or pydantic dataclass (None for anything else)."""
-    if isinstance(cls, type) and issubclass(cls, BaseModel):
-        return dict(cls.model_fields)
-    fields = getattr(cls, "__pydantic_fields__", None)
-    return dict(fields) if isinstance(fields, dict) else None
-
-
-_UNIONS = (typing.Union, types.UnionType, typing.Annotated)
-
-
-def _models_in(annotation: Any) -> list[Any]:
-    """The model classes an annotation admits (``A | B | None`` -> ``[A, B]``, also
-    through ``Annotated``)."""
-    if typing.get_origin(annotation) in _UNIONS:
-        return [m for arg in typing.get_args(annotation) for m in _models_in(arg)]
-    return [annotation] if _fields_of(annotation) is not None else []
-
-
-def _is_open(annotation: Any) -> bool:
-    """Whether an annotation takes any keys below it (``Any``, a ``dict``/``Mapping``)."""
-    if annotation is Any:
-        return True
-    origin = typing.get_origin(annotation)
-    if origin in _UNIONS:
-        return any(_is_open(arg) for arg in typing.get_args(annotation))
-    return origin in (dict, Mapping)
-
-
-def _tag_of(cls: Any) -> Any:
-    fields = _fields_of(cls) or {}
-    tag = fields.get("type") or fields.get("name")
-    return tag.default if tag is not None else None
-
-
-_TYPE_LABELS = frozenset({"float", "int", "str", "bool", "list", "tuple", "dict", "none"})
-
-
-def _is_member_label(part: str) -> bool:
-    """``float``, ``tuple[float, float]``, ``function-after[_check(), X]``: the labels
-    pydantic puts into a location for the members of a plain union."""
-    return "[" in part or part.lower() in _TYPE_LABELS
-
-
-def _locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, FieldInfo | None]:
-    """The dotted path of ``loc`` without union tags, and the field it ends on.
-
-    ``data`` (the validated input, if known) names the controller, whose config class
-    is chosen by ``controller.name`` rather than by a tag in the location.
-    """
-    shown: list[str] = []
-    cls: Any = root
-    info: FieldInfo | None = None
-    node = data
-    i = 0
-    while i < len(loc):
-        part = loc[i]
-        if isinstance(part, str) and _is_member_label(part):
-            i += 1  # pydantic names the union member it tried: not a field
-            continue
-        fields = _fields_of(cls) if cls is not None else None
-        if fields is None or not isinstance(part, str) or part not in fields:
-            shown.extend(str(p) for p in loc[i:])
-            return ".".join(shown), None
-        info = fields[part]
-        shown.append(part)
-        node = node.get(part) if isinstance(node, Mapping) else None
-        models = _models_in(info.annotation)
-        cls = None
-        if len(models) == 1 and models[0] is ControllerConfig:
-            name = node.get("name") if isinstance(node, Mapping) else node
-            cls = ControllerConfig.registry.get(name) if isinstance(name, str) else None
-        elif len(models) == 1:
-            cls = models[0]
-        elif models and i + 1 < len(loc):
-            tagged = [m for m in models if _tag_of(m) == loc[i + 1]]
-            if tagged:  # a discriminated union puts the tag into the location: skip it
-                cls = tagged[0]
-                i += 1
-        i += 1
-    return ".".join(shown), info
-
-
 def check_scenario_field(dotted: str) -> str:
     """Check that ``dotted`` names a scenario field (in any road, disturbance or
     controller type); returns it or raises ValueError naming the part that is wrong."""
@@ -393,16 +313,16 @@ def check_scenario_field(dotted: str) -> str:
         found = open_ = False
         next_classes: list[Any] = []
         for cls in classes:
-            fields = _fields_of(cls) or {}
+            fields = fields_of(cls) or {}
             names.update(fields)
             if part in fields:
                 found = True
                 annotation = fields[part].annotation
-                for sub in _models_in(annotation):  # a controller: any registered one
+                for sub in models_in(annotation):  # a controller: any registered one
                     registered = list(ControllerConfig.registry.values())
                     subs = (registered or [sub]) if sub is ControllerConfig else [sub]
                     next_classes.extend(c for c in subs if c not in next_classes)
-                open_ = open_ or _is_open(annotation)
+                open_ = open_ or is_open(annotation)
         where = ".".join(parts[:i]) or "the scenario"
         if not found:
             close = difflib.get_close_matches(part, sorted(names), n=1)
@@ -419,37 +339,6 @@ def check_scenario_field(dotted: str) -> str:
             )
         classes = next_classes
     return dotted
-
-
-_BOUNDS: tuple[tuple[type, str, str], ...] = (
-    (annotated_types.Gt, "gt", "<"),
-    (annotated_types.Ge, "ge", "<="),
-)
-_UPPER: tuple[tuple[type, str, str], ...] = (
-    (annotated_types.Lt, "lt", "<"),
-    (annotated_types.Le, "le", "<="),
-)
-
-
-def _valid_range(name: str, info: FieldInfo | None) -> str:
-    """``"0 < sprung_mass <= 1e+05"`` from a field's bounds ("" if it has none)."""
-    if info is None:
-        return ""
-
-    def shown(v: Any) -> str:
-        return str(v) if isinstance(v, int) else f"{v:.6g}"
-
-    low = high = ""
-    for item in info.metadata:
-        for kind, attr, op in _BOUNDS:
-            if isinstance(item, kind):
-                low = f"{shown(getattr(item, attr))} {op} "
-        for kind, attr, op in _UPPER:
-            if isinstance(item, kind):
-                high = f" {op} {shown(getattr(item, attr))}"
-    if not (low or high):
-        return ""
-    return f"valid: {low}{name}{high}"
 
 
 def format_validation_error(
@@ -470,7 +359,7 @@ def format_validation_error(
     lines = []
     for e in err.errors():
         path, info = (
-            _locate(model, tuple(e["loc"]), data)
+            locate(model, tuple(e["loc"]), data)
             if model is not None
             else (".".join(str(p) for p in e["loc"]), None)
         )
@@ -483,7 +372,7 @@ def format_validation_error(
             msg = msg[len("Value error, ") :]
         elif kind == "missing":
             msg = "missing: this field is required"
-        extra = [x for x in (_valid_range(path.rsplit(".", 1)[-1], info),) if x]
+        extra = [x for x in (valid_range(path.rsplit(".", 1)[-1], info),) if x]
         if info is not None and info.description:
             extra.append(info.description)
         tail = f" ({'; '.join(extra)})" if extra else ""
