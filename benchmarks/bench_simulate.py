@@ -45,7 +45,7 @@ from pneumatic_suspension._signals import zero_signal
 from pneumatic_suspension.adapters.scipy_ivp import passive_rhs, proposed_closed_loop
 from pneumatic_suspension.controllers import CompiledController
 from pneumatic_suspension.controllers.proposed import proposed_step
-from pneumatic_suspension.plant import PlantModel, exogenous
+from pneumatic_suspension.plant import PlantModel, advance, exogenous
 from pneumatic_suspension.simulator import (
     build_model,
     compile_controller,
@@ -152,23 +152,12 @@ def proposed_system_x0(sc: ps.Scenario) -> tuple[Any, npt.NDArray[np.float64]]:
 
 @njit(cache=True)
 def _plant_loop(model: Any, x: npt.NDArray[np.float64], dt: float, n: int) -> int:
-    """The plant part of ``_core._loop``: exogenous inputs, RK4, finite/volume checks."""
-    p = model.params
+    """The plant part of ``_core._loop``: ``plant.advance`` (exogenous inputs, RK4,
+    finite/volume checks) over ``n`` steps. Returns the steps done."""
     kbuf = np.empty((4, 5))
     xs = np.empty(5)
-    exo = exogenous(0.0, model)
-    for k in range(n):
-        t = k * dt
-        exo_mid = exogenous(t + 0.5 * dt, model)
-        exo_next = exogenous((k + 1) * dt, model)
-        _core.rk4_step(x, 0.0, p, exo, exo_mid, exo_next, dt, kbuf, xs)
-        exo = exo_next
-        for i in range(5):
-            if not math.isfinite(x[i]):
-                return k
-        if p.air_spring_height + x[0] - x[2] <= 0.0:
-            return k
-    return n
+    _, done, _ = advance(x, 0.0, model, 0, dt, n, exogenous(0.0, model), kbuf, xs)
+    return done
 
 
 @njit(cache=True)

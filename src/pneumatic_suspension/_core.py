@@ -17,9 +17,18 @@ import numpy.typing as npt
 from numba import njit, types
 
 from ._signals import zero_signal
-from .controllers.interface import N_MEASUREMENTS, STEP_TYPE
+from .controllers.interface import STEP_TYPE
 from .parameters import PlantParams
-from .plant import N_STATES, Exogenous, PlantModel, exogenous, forces, relative_tire_force, rhs
+from .plant import (
+    N_MEASUREMENTS,
+    N_STATES,
+    PlantModel,
+    exogenous,
+    measure_at,
+    relative_tire_force,
+    rk4_checked,
+)
+from .status import CONTROLLER, INTERRUPTED, NON_FINITE, OK
 
 # Recorded columns (the controller's diagnostics follow them).
 RECORD_COLUMNS = (
@@ -49,13 +58,6 @@ ACC_MAX_RSD, ACC_MAX_RTF, ACC_SUM_U2, ACC_MAX_U, ACC_LAST_VIOLATION = range(6, 1
 ACC_LAST_VIOLATED, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(11, 15)
 N_ACC = 15
 
-# Status codes of a run.
-OK = 0
-NON_FINITE = 1
-VOLUME = 2
-INTERRUPTED = 3  # abort[0] set from outside
-CONTROLLER = 100  # + the controller's own status
-
 
 @njit(cache=True, inline="always")
 def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float) -> float:
@@ -67,38 +69,6 @@ def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float
         zi[s, 1] = sos[s, 2] * x - sos[s, 5] * y
         x = y
     return x
-
-
-@njit(cache=True, inline="always")
-def rk4_step(
-    x: npt.NDArray[np.float64],
-    u: float,
-    p: PlantParams,
-    exo0: Exogenous,
-    exo_mid: Exogenous,
-    exo1: Exogenous,
-    h: float,
-    k: npt.NDArray[np.float64],
-    xs: npt.NDArray[np.float64],
-) -> None:
-    """Classical RK4 step of size h (s) in place on x, u held.
-
-    ``exo0``, ``exo_mid``, ``exo1``: the exogenous inputs at t, t + h/2 and t + h
-    (evaluated once each); ``k`` (4, 5) and ``xs`` (5,) are scratch.
-    """
-    n = x.shape[0]
-    rhs(x, u, p, exo0, k[0])
-    for i in range(n):
-        xs[i] = x[i] + 0.5 * h * k[0, i]
-    rhs(xs, u, p, exo_mid, k[1])
-    for i in range(n):
-        xs[i] = x[i] + 0.5 * h * k[1, i]
-    rhs(xs, u, p, exo_mid, k[2])
-    for i in range(n):
-        xs[i] = x[i] + h * k[2, i]
-    rhs(xs, u, p, exo1, k[3])
-    for i in range(n):
-        x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
 @njit(cache=True, inline="always")
@@ -221,12 +191,8 @@ def _loop(
         if (k & 1023) == 0 and abort[0] != 0.0:
             return INTERRUPTED, k, n_rows
         m_s = exo[0]
-        f_t, a_s, a_u, _ = forces(x, p, exo)
+        f_t, a_s, a_u, _ = measure_at(x, p, exo, y)
         if k % n_sub == 0:
-            for i in range(N_STATES):
-                y[i] = x[i]
-            y[5] = a_u
-            y[6] = a_s
             if noisy:
                 for i in range(N_MEASUREMENTS):
                     if noise_std[i] > 0.0:
@@ -271,15 +237,13 @@ def _loop(
             return stop, k, n_rows
         if k == n_steps:
             break
+        # one step of plant.advance (written out: see plant.rk4_checked)
         exo_mid = exogenous(t + 0.5 * dt, model)
         exo_next = exogenous((k + 1) * dt, model)
-        rk4_step(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
+        plant_status = rk4_checked(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
-        for i in range(N_STATES):
-            if not math.isfinite(x[i]):
-                return NON_FINITE, k + 1, n_rows
-        if p.air_spring_height + x[0] - x[2] <= 0.0:
-            return VOLUME, k + 1, n_rows
+        if plant_status != OK:
+            return plant_status, k + 1, n_rows
     return OK, n_steps, n_rows
 
 

@@ -12,14 +12,19 @@ The paper's fifth state ``x5 = A_as P_as / m_ch`` (eq. 9) is derived from it: wi
 sprung mass that varies in time the pressure is the physical state, the acceleration
 ``x5`` is not. Input ``u``: valve voltage (V).
 
+Measurement ``y`` (shape (7,), ordered as :data:`MEASUREMENTS`): the five states, then
+the wheel and body accelerations ``z_u_ddot``, ``z_s_ddot`` (m/s^2, eq. 1).
+
 The dynamics are written once, in :func:`rhs` (given the exogenous inputs of
 :func:`exogenous`); :func:`plant_rhs` ``(t, x, u, model, dx)`` is the ``f(t, x, u, params)``
-form every adapter calls, and the RK4 loop calls :func:`rhs` with the exogenous inputs
-evaluated once per distinct stage time.
+form every adapter calls. Every user of the plant steps it with :func:`advance` (fixed-
+step RK4, :func:`rk4_step`, the exogenous inputs evaluated once per distinct stage time,
+then the finite/volume checks) and reads it with :func:`measure` / :func:`measure_at`.
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -28,9 +33,14 @@ from numba import njit
 
 from ._signals import Signal, signal_eval
 from .parameters import PlantParams
+from .status import NON_FINITE, OK, VOLUME
 
 N_STATES = 5
 STATE_NAMES = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
+
+MEASUREMENTS = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot")
+Y_ZS, Y_ZS_DOT, Y_ZU, Y_ZU_DOT, Y_PAS, Y_ZU_DDOT, Y_ZS_DDOT = range(7)
+N_MEASUREMENTS = len(MEASUREMENTS)
 
 
 class PlantModel(NamedTuple):
@@ -140,16 +150,6 @@ def rhs(
 
 
 @njit(cache=True)
-def plant_outputs(
-    t: float, x: npt.NDArray[np.float64], model: PlantModel
-) -> tuple[float, float, float, float, float, float, float]:
-    """``(m_s, z_r, z_r_dot, F_t, z_s_ddot, z_u_ddot, bellow_height)`` at (t, x)."""
-    exo = exogenous(t, model)
-    f_t, a_s, a_u, height = forces(x, model.params, exo)
-    return exo[0], exo[2], exo[3], f_t, a_s, a_u, height
-
-
-@njit(cache=True)
 def plant_rhs(
     t: float,
     x: npt.NDArray[np.float64],
@@ -167,3 +167,123 @@ def dynamics(t: float, x: npt.ArrayLike, u: float, model: PlantModel) -> npt.NDA
     dx = np.empty(N_STATES)
     plant_rhs(float(t), xa, float(u), model, dx)
     return dx
+
+
+@njit(cache=True, inline="always")
+def measure_at(
+    x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous, y: npt.NDArray[np.float64]
+) -> tuple[float, float, float, float]:
+    """Write the noise-free measurement at state x (exogenous inputs ``exo``) into y.
+
+    ``y`` (7,) as :data:`MEASUREMENTS`. Returns :func:`forces` ``(F_t, z_s_ddot,
+    z_u_ddot, bellow_height)``, which the closed loop also needs.
+    """
+    out = forces(x, p, exo)
+    for i in range(N_STATES):
+        y[i] = x[i]
+    y[Y_ZU_DDOT] = out[2]
+    y[Y_ZS_DDOT] = out[1]
+    return out
+
+
+@njit(cache=True)
+def measure(
+    t: float, x: npt.NDArray[np.float64], model: PlantModel, y: npt.NDArray[np.float64]
+) -> None:
+    """Write the noise-free measurement vector at time t (s), state x into y (7,)."""
+    measure_at(x, model.params, exogenous(t, model), y)
+
+
+@njit(cache=True, inline="always")
+def rk4_step(
+    x: npt.NDArray[np.float64],
+    u: float,
+    p: PlantParams,
+    exo0: Exogenous,
+    exo_mid: Exogenous,
+    exo1: Exogenous,
+    h: float,
+    k: npt.NDArray[np.float64],
+    xs: npt.NDArray[np.float64],
+) -> None:
+    """Classical RK4 step of size h (s) in place on x, u held.
+
+    ``exo0``, ``exo_mid``, ``exo1``: the exogenous inputs at t, t + h/2 and t + h
+    (evaluated once each); ``k`` (4, 5) and ``xs`` (5,) are scratch.
+    """
+    n = x.shape[0]
+    rhs(x, u, p, exo0, k[0])
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * h * k[0, i]
+    rhs(xs, u, p, exo_mid, k[1])
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * h * k[1, i]
+    rhs(xs, u, p, exo_mid, k[2])
+    for i in range(n):
+        xs[i] = x[i] + h * k[2, i]
+    rhs(xs, u, p, exo1, k[3])
+    for i in range(n):
+        x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+
+
+@njit(cache=True, inline="always")
+def rk4_checked(
+    x: npt.NDArray[np.float64],
+    u: float,
+    p: PlantParams,
+    exo0: Exogenous,
+    exo_mid: Exogenous,
+    exo1: Exogenous,
+    h: float,
+    k: npt.NDArray[np.float64],
+    xs: npt.NDArray[np.float64],
+) -> int:
+    """One :func:`rk4_step`, then the state checks: the status ``OK``, ``NON_FINITE``
+    (a state not finite) or ``VOLUME`` (air-spring volume ``A_as (z_as0 + z_s - z_u)``
+    not positive, eq. 6); x holds the new state in every case.
+
+    The closed loop, which needs the plant at every step, calls this with the exogenous
+    inputs it evaluates anyway: it takes ``p``, not the model, because the model's
+    signal arrays, passed into an inlined function with loops, cost reference counting
+    at every step (measured: about twice the time per step).
+    """
+    rk4_step(x, u, p, exo0, exo_mid, exo1, h, k, xs)
+    for j in range(N_STATES):
+        if not math.isfinite(x[j]):
+            return NON_FINITE
+    if p.air_spring_height + x[0] - x[2] <= 0.0:
+        return VOLUME
+    return OK
+
+
+@njit(cache=True, inline="always")
+def advance(
+    x: npt.NDArray[np.float64],
+    u: float,
+    model: PlantModel,
+    k0: int,
+    h: float,
+    n_steps: int,
+    exo: Exogenous,
+    k: npt.NDArray[np.float64],
+    xs: npt.NDArray[np.float64],
+) -> tuple[int, int, Exogenous]:
+    """Step the plant ``n_steps`` RK4 steps of h (s) in place on x, valve voltage u held.
+
+    The run starts at step index ``k0`` (time ``k0*h``; step ``i`` spans
+    ``[i*h, (i+1)*h]``, so every caller evaluates the same times); ``exo`` is
+    ``exogenous(k0*h, model)``; ``k`` (4, 5) and ``xs`` (5,) are scratch. Each step is
+    :func:`rk4_checked` with the exogenous inputs at t + h/2 and t + h; a status other
+    than ``OK`` stops, x holding that state. Returns ``(status, steps_done, exogenous
+    inputs at (k0 + steps_done)*h)``.
+    """
+    p = model.params
+    for i in range(n_steps):
+        t = (k0 + i) * h
+        exo_mid = exogenous(t + 0.5 * h, model)
+        exo_next = exogenous((k0 + i + 1) * h, model)
+        status = rk4_checked(x, u, p, exo, exo_mid, exo_next, h, k, xs)
+        exo = exo_next
+        if status != OK:
+            return status, i + 1, exo
+    return OK, n_steps, exo

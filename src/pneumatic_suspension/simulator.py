@@ -32,9 +32,10 @@ from .controllers.interface import (
 )
 from .metric_registry import ONLINE_METRIC_KEYS, WINDOW_NAMES
 from .parameters import QuarterCarParameters
-from .plant import STATE_NAMES, PlantModel
+from .plant import N_MEASUREMENTS, STATE_NAMES, PlantModel, measure
 from .result import SimulationResult
 from .scenario import Scenario, load_scenario
+from .status import CONTROLLER, INTERRUPTED, OK, describe
 from .weighting import weighting_sos
 
 
@@ -61,11 +62,9 @@ def build_model(scenario: Scenario) -> PlantModel:
 
 def initial_measurement(scenario: Scenario, model: PlantModel) -> npt.NDArray[np.float64]:
     """The noise-free measurement vector at t = 0 (for controllers' initial states)."""
-    from .plant import plant_outputs
-
-    x0 = scenario.initial_state.as_array()
-    out = plant_outputs(0.0, x0, model)
-    return np.concatenate([x0, [out[5], out[4]]])
+    y0 = np.empty(N_MEASUREMENTS)
+    measure(0.0, scenario.initial_state.as_array(), model, y0)
+    return y0
 
 
 def compile_controller(scenario: Scenario, model: PlantModel) -> CompiledController:
@@ -146,19 +145,6 @@ def _jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
             stacklevel=3,
         )
         return step, False
-
-
-def _status_text(code: int, ctrl: CompiledController) -> tuple[str, str]:
-    if code == _core.NON_FINITE:
-        return "non_finite", "state or valve voltage not finite (NaN/inf)"
-    if code == _core.VOLUME:
-        return "volume", "air-spring volume not positive (z_as0 + z_s - z_u <= 0, eq. 6)"
-    sub = code - _core.CONTROLLER
-    text = ctrl.status_messages.get(
-        sub, f"controller status {sub} (not one of its status_messages)"
-    )
-    short = text.split(":", 1)[0] if ":" in text else f"controller_{sub}"
-    return short, text
 
 
 def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[str, float]]:
@@ -420,7 +406,7 @@ def run_scenario(
             f"controller {ctrl.name!r} wrote diagnostics past its {n_diag} declared ones "
             f"({', '.join(ctrl.diagnostic_names) or 'none'}); check_controller names them"
         )
-    if status == _core.INTERRUPTED:
+    if status == INTERRUPTED:
         raise KeyboardInterrupt(f"simulation interrupted at t = {k_stop * sim.dt:.6g} s")
     signals = {name: rec[i, :n_rows] for i, name in enumerate(kept)}
     result = SimulationResult(
@@ -429,15 +415,15 @@ def run_scenario(
         online_metrics=_online_metrics(acc, sim.dt),
         stop_time=k_stop * sim.dt,
     )
-    if status != _core.OK:
-        short, text = _status_text(int(status), ctrl)
+    if status != OK:
+        short, text = describe(int(status), ctrl.status_messages)
         state = ", ".join(f"{n}={v:.6g}" for n, v in zip(STATE_NAMES, x, strict=True))
         result.status = short
         result.message = (
             f"simulation stopped at t = {k_stop * sim.dt:.6g} s: {text}; state: {state}"
         )
         shown = [n for n in ("e1", "ppf_lower", "ppf_upper", "ppf_margin") if n in names]
-        if status >= _core.CONTROLLER and shown:
+        if status >= CONTROLLER and shown:
             idx = {n: i for i, n in enumerate(ctrl.diagnostic_names)}
             result.message += "; " + ", ".join(f"{n}={diag[idx[n]]:.6g} m" for n in shown)
         if on_error == "raise":

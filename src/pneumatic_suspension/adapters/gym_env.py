@@ -24,9 +24,9 @@ imported by this module only.
   ``road.seed + offset`` with ``offset = seed`` (or, without a seed, drawn from
   ``np_random``), so the same seed gives the same road, noise and episode.
 
-The plant is integrated with the simulator's compiled RK4 step (``_core.rk4_step``, the
-exogenous inputs evaluated once per stage time as the simulator does) at
-the scenario's ``simulation.dt``; ``control_period`` must be a whole multiple of it.
+The plant is stepped and measured as the simulator does it (:func:`..plant.advance`,
+:func:`..plant.measure_at`) at the scenario's ``simulation.dt``; ``control_period``
+must be a whole multiple of it.
 """
 
 from __future__ import annotations
@@ -41,12 +41,20 @@ import numpy.typing as npt
 from gymnasium import spaces
 from numba import njit
 
-from .._core import rk4_step
-from ..controllers.interface import N_MEASUREMENTS
-from ..plant import N_STATES, PlantModel, exogenous, forces, relative_tire_force
+from ..plant import (
+    N_MEASUREMENTS,
+    N_STATES,
+    Y_ZS_DDOT,
+    PlantModel,
+    advance,
+    exogenous,
+    measure_at,
+    relative_tire_force,
+)
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import build_model
+from ..status import NON_FINITE, OK, Status
 
 __all__ = ["ENV_ID", "PneumaticSuspensionEnv", "register_env"]
 
@@ -54,9 +62,6 @@ ENV_ID = "PneumaticSuspension-v0"
 DEFAULT_VOLTAGE_LIMIT = 10.0  # V
 
 FloatArray = npt.NDArray[np.float64]
-
-_OK, _NON_FINITE, _VOLUME = 0, 1, 2
-_STATUS_TEXT = {_OK: "ok", _NON_FINITE: "non_finite", _VOLUME: "volume"}
 
 
 @njit(cache=True)
@@ -72,44 +77,21 @@ def _advance(
     """``n`` RK4 steps of ``dt`` from step index ``k0`` (time ``k0*dt``) with ``u`` held.
 
     ``x`` is advanced in place; on a non-finite state it is restored to the last finite
-    one. ``y`` (7,) gets the noise-free measurement at the returned state. Returns
+    one (the finite steps are taken again from the start, which gives the same state).
+    ``y`` (7,) gets the noise-free measurement at the returned state. Returns
     ``(status, steps_done, RSD, RTF)``.
     """
     p = model.params
     kbuf = np.empty((4, N_STATES))
     xs = np.empty(N_STATES)
-    prev = np.empty(N_STATES)
-    status = _OK
-    done = 0
-    exo = exogenous(k0 * dt, model)
-    for i in range(n):
-        for j in range(N_STATES):
-            prev[j] = x[j]
-        t = (k0 + i) * dt
-        exo_mid = exogenous(t + 0.5 * dt, model)
-        exo_next = exogenous((k0 + i + 1) * dt, model)
-        rk4_step(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
-        exo = exo_next
-        done += 1
-        finite = True
-        for j in range(N_STATES):
-            if not math.isfinite(x[j]):
-                finite = False
-        if not finite:
-            for j in range(N_STATES):
-                x[j] = prev[j]
-            done -= 1
-            status = _NON_FINITE
-            break
-        if p.air_spring_height + x[0] - x[2] <= 0.0:
-            status = _VOLUME
-            break
-    exo = exogenous((k0 + done) * dt, model)
-    f_t, a_s, a_u, _ = forces(x, p, exo)
-    for j in range(N_STATES):
-        y[j] = x[j]
-    y[5] = a_u
-    y[6] = a_s
+    x_start = x.copy()
+    exo0 = exogenous(k0 * dt, model)
+    status, done, exo = advance(x, u, model, k0, dt, n, exo0, kbuf, xs)
+    if status == NON_FINITE:
+        done -= 1
+        x[:] = x_start
+        _, _, exo = advance(x, u, model, k0, dt, done, exo0, kbuf, xs)
+    f_t, _, _, _ = measure_at(x, p, exo, y)
     rsd = (x[0] - x[2]) / p.rattle_space
     rtf = relative_tire_force(f_t, exo[1], p)
     return status, done, rsd, rtf
@@ -192,7 +174,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._u = 0.0
         self._rsd = 0.0
         self._rtf = 0.0
-        self._status = _OK
+        self._status = OK
 
     # -- helpers --------------------------------------------------------------------
     def _build_road(self, offset: int) -> None:
@@ -216,9 +198,9 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
             "u": self._u,
             "rsd": self._rsd,
             "rtf": self._rtf,
-            "z_s_ddot": float(self._y[6]),
+            "z_s_ddot": float(self._y[Y_ZS_DDOT]),
             "state": self._x.copy(),
-            "status": _STATUS_TEXT[self._status],
+            "status": Status(self._status).label,
         }
 
     # -- the Gymnasium API ------------------------------------------------------------
@@ -237,7 +219,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._k = 0
         self._steps = 0
         self._u = 0.0
-        self._status = _OK
+        self._status = OK
         _, _, self._rsd, self._rtf = _advance(self._model, self._x, 0.0, 0, self.dt, 0, self._y)
         return self._observation(), self._info()
 
@@ -245,7 +227,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self, action: npt.ArrayLike
     ) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Hold the voltage ``action`` (V) over one control period."""
-        if self._status != _OK:
+        if self._status != OK:
             raise RuntimeError("step() after the episode terminated; call reset()")
         a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         u = min(max(a, -self.voltage_limit), self.voltage_limit) if math.isfinite(a) else a
@@ -257,9 +239,9 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._steps += 1
         self._status = int(status)
         self._rsd, self._rtf = float(rsd), float(rtf)
-        terminated = self._status != _OK
+        terminated = self._status != OK
         truncated = not terminated and self._steps >= self.max_steps
-        a_s = float(self._y[6])
+        a_s = float(self._y[Y_ZS_DDOT])
         reward = -a_s * a_s
         if abs(self._rsd) > 1.0:
             reward -= self.rsd_penalty
@@ -277,7 +259,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         x = self._x
         return (
             f"t={self._k * self.dt:8.4f} s  z_s={x[0]: .5f} m  z_u={x[2]: .5f} m  "
-            f"p_as={x[4]: .4g} Pa  u={self._u: .3f} V  a_s={self._y[6]: .3f} m/s^2  "
+            f"p_as={x[4]: .4g} Pa  u={self._u: .3f} V  a_s={self._y[Y_ZS_DDOT]: .3f} m/s^2  "
             f"RSD={self._rsd: .3f}  RTF={self._rtf: .3f}"
         )
 

@@ -61,13 +61,14 @@ from ..controllers.passive import PassiveConfig
 from ..controllers.proposed import N_HEAD, ProposedConfig
 from ..observer import N_OBSERVER as N_OBS
 from ..plant import (
+    N_MEASUREMENTS,
     N_STATES,
     STATE_NAMES,
     PlantModel,
     dynamics,
     exogenous,
-    forces,
-    plant_outputs,
+    measure,
+    measure_at,
     relative_tire_force,
     rhs,
 )
@@ -105,10 +106,10 @@ FloatArray = npt.NDArray[np.float64]
 def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.NonlinearIOSystem:
     """The quarter car as a time-varying ``NonlinearIOSystem`` with input ``u`` (V).
 
-    States :data:`..plant.STATE_NAMES`; outputs the measurement vector (as
-    ``controllers.MEASUREMENTS``). With ``u = 0`` it is the passive suspension. The
-    scenario's controller is not used; its initial state is
-    ``scenario.initial_state.as_array()``.
+    States :data:`..plant.STATE_NAMES`; outputs the measurement vector
+    (:data:`..plant.MEASUREMENTS`, filled by :func:`..plant.measure`). With ``u = 0`` it
+    is the passive suspension. The scenario's controller is not used; its initial state
+    is ``scenario.initial_state.as_array()``.
     """
     model = build_model(scenario)
 
@@ -116,9 +117,9 @@ def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.
         return dynamics(t, x, u[0], model)
 
     def outfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
-        xa = np.ascontiguousarray(x, dtype=np.float64)
-        out = plant_outputs(float(t), xa, model)
-        return np.array([*xa, out[5], out[4]])
+        y = np.empty(N_MEASUREMENTS)
+        measure(float(t), np.ascontiguousarray(x, dtype=np.float64), model, y)
+        return y
 
     return control.nlsys(
         updfcn,
@@ -196,17 +197,13 @@ def _road_plant(
 
     The exogenous inputs are the model's (mass variation, disturbances) with the road
     replaced by ``(z_r, z_r_dot)``; the dynamics are :func:`..plant.rhs` and
-    :func:`..plant.forces`.
+    :func:`..plant.measure_at`.
     """
     e = exogenous(t, model)
     exo = (e[0], e[1], z_r, z_r_dot, e[4], e[5])
     p = model.params
     rhs(x, u, p, exo, dx)
-    f_t, a_s, a_u, _ = forces(x, p, exo)
-    for i in range(N_STATES):
-        y[i] = x[i]
-    y[N_STATES] = a_u
-    y[N_STATES + 1] = a_s
+    f_t = measure_at(x, p, exo, y)[0]  # the measurement vector first, then:
     y[_Y_DEFLECTION] = x[0] - x[2]
     y[_Y_DEFLECTION + 1] = f_t
     y[_Y_DEFLECTION + 2] = relative_tire_force(f_t, e[1], p)

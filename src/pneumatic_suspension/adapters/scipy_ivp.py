@@ -41,12 +41,20 @@ from ..controllers._law import (
     nominal_g,
     virtual_control,
 )
-from ..controllers.interface import MEASUREMENTS, Y_ZU_DDOT
 from ..controllers.proposed import N_HEAD, ProposedConfig
 from ..network import rbf_step, rbf_weight_rate
 from ..observer import N_OBSERVER as N_OBS
 from ..observer import eso_rhs
-from ..plant import N_STATES, STATE_NAMES, PlantModel, dynamics, plant_outputs, plant_rhs
+from ..plant import (
+    N_MEASUREMENTS,
+    N_STATES,
+    STATE_NAMES,
+    Y_ZU_DDOT,
+    PlantModel,
+    dynamics,
+    measure,
+    plant_rhs,
+)
 from ..scenario import Scenario
 from ..simulator import build_model, compile_controller
 
@@ -156,19 +164,16 @@ def _proposed_rhs(
     dz: FloatArray,
     diag: FloatArray,
     w: FloatArray,
+    y: FloatArray,
 ) -> tuple[int, float]:
     """d/dt of ``z = [plant (5), observer (4), weights (n)]`` written into ``dz``.
 
-    :func:`proposed_controller_rhs` on the noise-free measurement of the plant state at
-    ``t``, then the plant under its voltage. Returns ``(status, u)`` as it does (``dz``
-    is NaN when the status is not 0).
+    :func:`proposed_controller_rhs` on the noise-free measurement ``y`` (scratch, (7,))
+    of the plant state at ``t``, then the plant under its voltage. Returns ``(status,
+    u)`` as it does (``dz`` is NaN when the status is not 0).
     """
     x = z[:N_STATES]
-    outputs = plant_outputs(t, x, model)
-    y = np.empty(N_STATES + 2)
-    y[:N_STATES] = x
-    y[Y_ZU_DDOT] = outputs[5]
-    y[Y_ZU_DDOT + 1] = outputs[4]
+    measure(t, x, model, y)
     status, u = proposed_controller_rhs(t, y, z[N_STATES:], p, u_max, dz[N_STATES:], diag, w)
     if status != 0:
         for i in range(N_STATES):
@@ -201,6 +206,7 @@ class ProposedClosedLoop:
         self.diagnostic_names: tuple[str, ...] = ProposedConfig.diagnostics
         self._diag = np.zeros(_N_DIAG)
         self._w = np.zeros(max(self.n_weights, 1))
+        self._y = np.zeros(N_MEASUREMENTS)
 
     def _evaluate(
         self, t: float, z: FloatArray, diag: FloatArray, w: FloatArray
@@ -208,7 +214,9 @@ class ProposedClosedLoop:
         """``(dz, status, u)`` of the compiled right-hand side at ``(t, z)``."""
         dz = np.empty(self.n_states)
         z = np.ascontiguousarray(z, dtype=np.float64)
-        status, u = _proposed_rhs(float(t), z, self.model, self.params, self.u_max, dz, diag, w)
+        status, u = _proposed_rhs(
+            float(t), z, self.model, self.params, self.u_max, dz, diag, w, self._y
+        )
         return dz, status, u
 
     def __call__(self, t: float, z: FloatArray) -> FloatArray:
@@ -232,13 +240,9 @@ class ProposedClosedLoop:
         return self.voltage(t, z)[1]["ppf_margin"]
 
     def measurement(self, t: float, z: FloatArray) -> FloatArray:
-        """The noise-free measurement vector (as ``MEASUREMENTS``) at ``(t, z)``."""
-        x = np.ascontiguousarray(z[:N_STATES], dtype=np.float64)
-        out = plant_outputs(float(t), x, self.model)
-        y = np.empty(len(MEASUREMENTS))
-        y[:N_STATES] = x
-        y[Y_ZU_DDOT] = out[5]
-        y[Y_ZU_DDOT + 1] = out[4]
+        """The noise-free measurement vector (as ``plant.MEASUREMENTS``) at ``(t, z)``."""
+        y = np.empty(N_MEASUREMENTS)
+        measure(float(t), np.ascontiguousarray(z[:N_STATES], dtype=np.float64), self.model, y)
         return y
 
 

@@ -58,6 +58,7 @@ from numba import types
 from pydantic import BaseModel, ConfigDict, Field
 
 from ..parameters import QuarterCarParameters
+from ..plant import MEASUREMENTS
 
 STEP_SIGNATURE = types.Tuple((types.float64, types.int64))(
     types.float64,
@@ -71,9 +72,6 @@ STEP_SIGNATURE = types.Tuple((types.float64, types.int64))(
 of a controller step (``@njit(STEP_SIGNATURE, cache=True)``)."""
 STEP_TYPE = types.FunctionType(STEP_SIGNATURE)
 
-MEASUREMENTS = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot")
-"""The measurement channels (m, m/s, m, m/s, Pa, m/s^2, m/s^2), in the order of ``y``."""
-N_MEASUREMENTS = len(MEASUREMENTS)
 
 ENTRY_POINT_GROUP = "pneumatic_suspension.controllers"
 """Entry-point group through which installed packages provide controllers: each entry
