@@ -119,6 +119,9 @@ def test_one_status_enumeration() -> None:
     assert describe(NON_FINITE)[0] == "non_finite"
     messages = {1: "ppf: e1 crossed the bound"}
     assert describe(CONTROLLER + 1, messages) == ("ppf", "ppf: e1 crossed the bound")
-    assert describe(CONTROLLER + 2, messages) == ("controller_2", "controller status 2")
+    assert describe(CONTROLLER + 2, messages) == (
+        "controller_2",
+        "controller status 2 (not one of its status_messages)",
+    )
     with pytest.raises(ValueError):
         describe(7)
