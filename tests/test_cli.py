@@ -89,7 +89,14 @@ def test_simulate_writes_every_file(
     assert isinstance(full["rsd_within_limit"], bool)
     assert "rms_acc" in stdout and "max |RSD|" in stdout and "max |RTF|" in stdout
     assert "ok" in stdout and str(out / "metrics.json") in stdout
-    assert err == "running paper ...\n"  # the one line before the run, nothing else
+    # a 0.4 s run: both windows are shorter than one period of the weightings' 0.4 Hz
+    # band limit, and say so (their numbers are still written)
+    assert err.splitlines() == ["running paper ..."] + [
+        f"warning: window {w} spans {s:g} s, less than one period (2.5 s) of the weightings' "
+        "lowest band limit (0.4 Hz): its rms_acc_weighted, rms_acc_wk and vdv do not "
+        "represent that band"
+        for w, s in (("full", 0.4), ("steady", 0.2))
+    ]
 
 
 def test_scenario_toml_round_trip_repeats_the_run(
@@ -132,8 +139,9 @@ def test_record_every_zero_writes_online_metrics_only(
     code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out, "--record-every", "0")
     assert code == 0, err
     doc = strict_json(out / "metrics.json")
-    assert doc["metrics"] == {}
+    assert doc["metrics"] == {"full": None, "steady": None}  # no signals: no offline metrics
     assert doc["online_metrics"]["full"]["rms_acc"] > 0.0
+    assert "metrics[steady] not computed from the recorded signals" in err
     assert not (out / "response.png").exists()
     assert "no plots" in err and "rms_acc" in stdout
 

@@ -119,7 +119,13 @@ def test_save_writes_what_simulate_writes(proposed_run: SimulationResult, tmp_pa
     header = (out / "timeseries.csv").read_text(encoding="utf-8").splitlines()[0].split(",")
     assert header == list(proposed_run.signals)
     assert ps.load_scenario(out / "scenario.toml") == proposed_run.scenario
-    assert saved.notes == ()
+    # a 2.2 s run: every window is shorter than one period of the 0.4 Hz band limit
+    assert [n.split(" spans ")[0] for n in saved.notes] == [
+        "window full",
+        "window steady",
+        "window 0.1-0.2",
+    ]
+    assert all("less than one period (2.5 s)" in n for n in saved.notes)
 
 
 def test_save_notes_what_it_left_out(tmp_path: Path) -> None:
@@ -127,7 +133,18 @@ def test_save_notes_what_it_left_out(tmp_path: Path) -> None:
     saved = r.save(tmp_path / "o", windows=[(0.01, 0.02)])
     assert [p.name for p in saved.files] == ["scenario.toml", "timeseries.csv", "metrics.json"]
     assert any("no plots" in n for n in saved.notes)
-    assert any("window 0.01-0.02 s" in n for n in saved.notes)
+    assert "no plots" in saved.notes[-1]
+    assert saved.notes[:-1] == tuple(
+        f"metrics[{w}] not computed from the recorded signals: window {w} ({span} s) holds "
+        "0 recorded sample(s), fewer than the 2 metrics need; nothing was recorded "
+        "(record_every = 0)"
+        for w, span in (("full", "[0, inf]"), ("steady", "[2, inf]"), ("0.01-0.02", "[0.01, 0.02]"))
+    )
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text())["metrics"] == {
+        "full": None,
+        "steady": None,
+        "0.01-0.02": None,
+    }
 
 
 def test_a_failing_save_leaves_the_folder_as_it_was(

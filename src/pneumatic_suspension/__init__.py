@@ -22,7 +22,9 @@ from .controllers import (
     register_controller,
 )
 from .controllers.contract import check_controller
+from .metric_registry import MetricWindowWarning
 from .parameters import QuarterCarParameters, paper_parameters
+from .plotting import plot_comparison
 from .result import SimulationResult
 from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
 from .simulator import SimulationError, check_scenario, run_scenario, simulate
@@ -36,6 +38,7 @@ __all__ = [
     "ControllerConfig",
     "ControllerContractError",
     "EsoBacksteppingConfig",
+    "MetricWindowWarning",
     "PassiveConfig",
     "PrescribedPerformance",
     "ProposedConfig",
@@ -53,6 +56,7 @@ __all__ = [
     "load_scenario",
     "paper_parameters",
     "paper_scenario",
+    "plot_comparison",
     "register_controller",
     "run_scenario",
     "simulate",

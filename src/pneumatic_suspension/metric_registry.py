@@ -12,6 +12,7 @@ this list.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Literal
 
 __all__ = [
@@ -19,15 +20,77 @@ __all__ = [
     "OFFLINE_METRIC_KEYS",
     "ONLINE_METRIC_KEYS",
     "TABLE_METRIC_KEYS",
+    "MIN_WINDOW_DURATION",
+    "MIN_WINDOW_SAMPLES",
     "WINDOW_NAMES",
     "Metric",
+    "MetricWindowWarning",
+    "Window",
     "metric",
+    "resolve_window",
     "units_legend",
+    "window_label",
 ]
 
 #: Windows the compiled loop accumulates metrics over: the whole run, and from
 #: ``scenario.metrics.steady_start`` on.
 WINDOW_NAMES: tuple[str, ...] = ("full", "steady")
+
+#: A metrics window as every API and command names it: ``"full"`` (the whole run),
+#: ``"steady"`` (from ``scenario.metrics.steady_start`` to the end) or ``(start, end)``
+#: in s (on the command line ``--window full``, ``--window steady`` or ``--window T0 T1``).
+Window = str | tuple[float, float]
+
+#: Fewer recorded samples than this in a window is an error: there is nothing to
+#: average (an RMS of one sample is that sample).
+MIN_WINDOW_SAMPLES = 2
+
+#: A window shorter than this (s) gets a warning: one period of the lowest band limit of
+#: the comfort weightings (ISO 2631-1 Wk's high-pass f1 = 0.4 Hz; the lowest pole of the
+#: paper's W(s), eq. 98, is at 0.40 Hz as well), so its weighted RMS and VDV do not
+#: represent the band they weight.
+MIN_WINDOW_DURATION = 1.0 / 0.4
+
+
+class MetricWindowWarning(UserWarning):
+    """A metrics window was cut short by the run's end or is shorter than
+    :data:`MIN_WINDOW_DURATION`: its numbers are computed but do not mean what the
+    window's name suggests."""
+
+
+def window_label(window: Window) -> str:
+    """The key of ``window`` in ``metrics.json`` and the tables: ``"full"``,
+    ``"steady"`` or ``"T0-T1"`` (``%g`` seconds)."""
+    return resolve_window(window, 0.0)[0]
+
+
+def resolve_window(window: Window, steady_start: float) -> tuple[str, tuple[float, float]]:
+    """``(label, (start, end))`` of ``window`` (s; ``end`` may be ``inf``).
+
+    Raises ``ValueError`` naming the window and the valid forms for anything else
+    (an unknown name, a start after the end, a negative or NaN bound).
+    """
+    if isinstance(window, str):
+        if window == "full":
+            return "full", (0.0, math.inf)
+        if window == "steady":
+            return "steady", (float(steady_start), math.inf)
+        raise ValueError(
+            f"window = {window!r}: not a window; use 'full', 'steady' or a (start, end) pair in s"
+        )
+    try:
+        t0, t1 = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"window = {window!r}: not a window; use 'full', 'steady' or a (start, end) pair in s"
+        ) from None
+    if math.isnan(t0) or math.isnan(t1) or t0 < 0.0:
+        raise ValueError(f"window = {window!r}: need 0 <= start < end (s; end may be inf)")
+    if t0 > t1:
+        raise ValueError(f"window = {window!r}: its start must not be after its end (s)")
+    if t0 == t1:
+        raise ValueError(f"window = {window!r}: empty (start == end); need start < end (s)")
+    return f"{t0:g}-{t1:g}", (t0, t1)
 
 
 @dataclasses.dataclass(frozen=True)

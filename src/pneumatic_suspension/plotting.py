@@ -16,6 +16,7 @@ from ._core import RECORD_COLUMNS
 from ._io import atomic_write
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from .result import SimulationResult
@@ -25,6 +26,7 @@ __all__ = [
     "PLOT_SIGNALS",
     "SIGNAL_UNITS",
     "controller_figure",
+    "plot_comparison",
     "plot_signals",
     "save_figure",
     "write_plots",
@@ -73,22 +75,88 @@ def _title(result: SimulationResult, what: str = "") -> str:
     return f"{result.scenario.name} - {result.scenario.controller.name}{what}{status}"
 
 
-def plot_signals(
-    result: SimulationResult, signals: Sequence[str] = PLOT_SIGNALS, *, fig: Figure | None = None
-) -> Figure:
-    """One panel per signal over time (what ``SimulationResult.plot`` draws)."""
+def _panels(
+    signals: Sequence[str], fig: Figure | None, axes: Axes | Sequence[Axes] | None
+) -> tuple[Figure, list[Axes]]:
+    """The figure and one Axes per signal: ``axes`` if given, else the axes ``fig``
+    already has (one per signal: drawing again overlays), else new ones."""
+    if axes is not None:
+        from matplotlib.axes import Axes as _Axes
+
+        panels = [axes] if isinstance(axes, _Axes) else list(axes)
+        if len(panels) != len(signals):
+            raise ValueError(
+                f"ax: {len(panels)} Axes given for {len(signals)} signals ({', '.join(signals)})"
+            )
+        owner = panels[0].get_figure()
+        assert owner is not None
+        return owner, panels  # type: ignore[return-value]
     if fig is None:
         import matplotlib.pyplot as plt
 
         fig = plt.figure(figsize=(8, 1.9 * len(signals)), constrained_layout=True)
-    axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, name in zip(axes, signals, strict=True):
-        ax.plot(result.t, result[name], lw=0.9)
+    if len(fig.axes) == len(signals):
+        return fig, list(fig.axes)
+    if fig.axes:
+        raise ValueError(
+            f"fig has {len(fig.axes)} Axes, not one per signal ({len(signals)}): pass a new "
+            "figure, or ax= the Axes to draw into"
+        )
+    return fig, list(fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0])
+
+
+def plot_signals(
+    result: SimulationResult,
+    signals: Sequence[str] = PLOT_SIGNALS,
+    *,
+    fig: Figure | None = None,
+    axes: Axes | Sequence[Axes] | None = None,
+    label: str | None = None,
+) -> Figure:
+    """One panel per signal over time (what ``SimulationResult.plot`` draws); into
+    ``axes`` or the axes ``fig`` already has, when given (see :func:`plot_comparison`)."""
+    missing = [n for n in signals if n not in result.signals]
+    if missing:
+        raise ValueError(
+            f"signals {', '.join(missing)} were not recorded; recorded: {', '.join(result.signals)}"
+        )
+    fig, panels = _panels(signals, fig, axes)
+    for ax, name in zip(panels, signals, strict=True):
+        ax.plot(result.t, result[name], lw=0.9, label=label)
         unit = SIGNAL_UNITS.get(name, "")
         ax.set_ylabel(f"{name} [{unit}]" if unit else name)
         ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(_title(result))
+        if label is not None:
+            ax.legend(loc="upper right", fontsize="small")
+    panels[-1].set_xlabel("t [s]")
+    if not panels[0].get_title():
+        panels[0].set_title(_title(result))
+    return fig
+
+
+def plot_comparison(
+    results: Sequence[SimulationResult],
+    signals: Sequence[str] = PLOT_SIGNALS,
+    *,
+    labels: Sequence[str] | None = None,
+    fig: Figure | None = None,
+    axes: Sequence[Axes] | None = None,
+) -> Figure:
+    """Several runs overlaid: one panel per signal, one line per run, a legend.
+
+    ``labels`` name the runs (default ``"scenario (controller)"``, with the stop status
+    of a run that ended early). Without ``fig`` or ``axes`` a pyplot figure is made.
+    """
+    if not results:
+        raise ValueError("plot_comparison: no results given")
+    if labels is None:
+        labels = [_title(r).replace(" - ", " (", 1) + ")" for r in results]
+    elif len(labels) != len(results):
+        raise ValueError(f"labels: {len(labels)} labels for {len(results)} results")
+    fig, panels = _panels(signals, fig, axes)
+    for result, label in zip(results, labels, strict=True):
+        plot_signals(result, signals, axes=panels, label=label)
+    panels[0].set_title(f"{len(results)} runs")
     return fig
 
 

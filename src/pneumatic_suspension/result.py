@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -14,10 +15,19 @@ import numpy.typing as npt
 
 from . import metrics as _metrics
 from ._io import atomic_write, staged_folder, write_json, write_text
+from .metric_registry import (
+    MIN_WINDOW_DURATION,
+    MIN_WINDOW_SAMPLES,
+    MetricWindowWarning,
+    Window,
+    resolve_window,
+    window_label,
+)
 from .plotting import PLOT_SIGNALS, plot_signals, write_plots
 
 if TYPE_CHECKING:
     import pandas as pd
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from .scenario import Scenario
@@ -40,6 +50,25 @@ class SimulationResult:
     stop_time: float = math.nan
     online_metrics: dict[str, dict[str, float]] = dataclasses.field(default_factory=dict)
 
+    #: The metrics :meth:`__repr__` shows (of the online ``full`` window).
+    SUMMARY_METRICS = ("rms_acc", "rms_acc_weighted", "max_abs_rsd", "max_abs_rtf")
+
+    def __repr__(self) -> str:
+        """One line: scenario, controller, status, duration, samples and headline
+        metrics (not the arrays: ``result.signals`` has those)."""
+        t = self.signals.get("t", np.empty(0))
+        recorded = f"{t.size} samples of {len(self.signals)} signals" if t.size else "no signals"
+        head = (
+            f"SimulationResult(scenario={self.scenario.name!r}, "
+            f"controller={self.scenario.controller.name!r}, status={self.status!r}, "
+            f"t = 0 .. {self.stop_time:g} s, {recorded}"
+        )
+        full = self.online_metrics.get("full", {})
+        shown = [f"{k}={full[k]:.4g}" for k in self.SUMMARY_METRICS if k in full]
+        return head + (f"; full: {', '.join(shown)})" if shown else ")")
+
+    __str__ = __repr__
+
     @property
     def completed(self) -> bool:
         return self.status == "ok"
@@ -58,17 +87,72 @@ class SimulationResult:
         except KeyError:
             raise KeyError(f"no signal {name!r}; signals: {', '.join(self.signals)}") from None
 
-    def metrics(self, window: tuple[float, float] | None = None) -> dict[str, Any]:
-        """Comfort and safety metrics of the recorded signals over ``window`` (s)."""
-        if self.t.size < 2:
-            raise ValueError("metrics need at least 2 recorded samples (record_every > 0)")
+    def metrics(self, window: Window | None = "full") -> dict[str, Any]:
+        """Comfort and safety metrics of the recorded signals over ``window``.
+
+        ``window``: ``"full"`` (the whole run; also ``None``), ``"steady"`` (from
+        ``scenario.metrics.steady_start``) or ``(start, end)`` in s (``end`` may be
+        ``inf``). A window with fewer than
+        :data:`~pneumatic_suspension.metric_registry.MIN_WINDOW_SAMPLES` recorded samples
+        is a ``ValueError``; one cut short by the run's end, or shorter than
+        :data:`~pneumatic_suspension.metric_registry.MIN_WINDOW_DURATION`, is computed
+        with a :class:`~pneumatic_suspension.metric_registry.MetricWindowWarning`.
+        """
+        out, notes = self._window_metrics("full" if window is None else window)
+        for note in notes:
+            warnings.warn(note, MetricWindowWarning, stacklevel=2)
+        return out
+
+    def check_window(self, window: Window) -> tuple[str, tuple[float, float], list[str]]:
+        """``(label, (start, end), warnings)`` of ``window`` on this run's recording.
+
+        Raises ``ValueError`` for a malformed window or one with fewer than
+        ``MIN_WINDOW_SAMPLES`` recorded samples; the warnings say when it is cut short
+        (its end is after the last recorded sample, or the run stopped early) or
+        shorter than ``MIN_WINDOW_DURATION``.
+        """
+        label, (t0, t1) = resolve_window(window, self.scenario.metrics.steady_start)
+        t = self.signals.get("t", np.empty(0))
+        inside = t[(t >= t0) & (t <= t1)]
+        if inside.size < MIN_WINDOW_SAMPLES:
+            span = (
+                f"the recording spans t = {t[0]:g} .. {t[-1]:g} s"
+                if t.size
+                else "nothing was recorded (record_every = 0)"
+            )
+            raise ValueError(
+                f"window {label} ([{t0:g}, {t1:g}] s) holds {inside.size} recorded "
+                f"sample(s), fewer than the {MIN_WINDOW_SAMPLES} metrics need; {span}"
+            )
+        notes: list[str] = []
+        step = float(t[1] - t[0])
+        if not self.completed and t1 > inside[-1] + 0.5 * step:
+            notes.append(
+                f"window {label} is cut short: the run stopped at t = {inside[-1]:g} s "
+                f"({self.status})"
+            )
+        elif math.isfinite(t1) and t1 > inside[-1] + 0.5 * step:
+            notes.append(
+                f"window {label} is cut short: it ends at {t1:g} s, the recording at "
+                f"{inside[-1]:g} s"
+            )
+        span = float(inside[-1] - inside[0])
+        if span < MIN_WINDOW_DURATION:
+            notes.append(
+                f"window {label} spans {span:g} s, less than one period "
+                f"({MIN_WINDOW_DURATION:g} s) of the weightings' lowest band limit (0.4 Hz): "
+                "its rms_acc_weighted, rms_acc_wk and vdv do not represent that band"
+            )
+        return label, (t0, t1), notes
+
+    def _window_metrics(self, window: Window) -> tuple[dict[str, Any], list[str]]:
         missing = [n for n in ("z_s_ddot", "RSD", "RTF", "u", "z_s") if n not in self.signals]
         if missing:
             raise ValueError(
                 f"metrics need the recorded signals {', '.join(missing)}, which this run did "
                 "not record (simulation.record_signals); its online_metrics have them"
             )
-        win = (0.0, math.inf) if window is None else window
+        _, win, notes = self.check_window(window)
         out: dict[str, Any] = _metrics.compute_metrics(
             self.t,
             body_acceleration=self["z_s_ddot"],
@@ -84,7 +168,7 @@ class SimulationResult:
             margin = self["ppf_margin"][mask]
             out["ppf_min_margin"] = float(np.min(margin))
             out["ppf_violated"] = bool(np.min(margin) <= 0.0 or self.status == "ppf")
-        return out
+        return out, notes
 
     def to_dataframe(self) -> pd.DataFrame:
         """The signals as a pandas DataFrame indexed by nothing (``t`` is a column)."""
@@ -93,7 +177,8 @@ class SimulationResult:
         return pd.DataFrame(self.signals)
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write every signal as one CSV column (written atomically)."""
+        """Write every signal as one CSV column (written atomically; ``to_parquet`` and
+        ``to_mat`` write the same signals with the run's metadata)."""
         path = Path(path)
         cols = list(self.signals)
         data = np.column_stack([self.signals[c] for c in cols]) if cols else np.empty((0, 0))
@@ -110,47 +195,103 @@ class SimulationResult:
         signals: Sequence[str] = PLOT_SIGNALS,
         *,
         fig: Figure | None = None,
+        ax: Axes | Sequence[Axes] | None = None,
+        label: str | None = None,
     ) -> Figure:
         """One panel per signal over time; returns the matplotlib Figure.
 
-        Without ``fig`` a pyplot figure is made (``plt.show()`` shows it; the backend is
-        matplotlib's choice, left alone); pass a ``matplotlib.figure.Figure`` to draw into
-        it instead.
+        Without ``fig`` or ``ax`` a pyplot figure is made (``plt.show()`` shows it; the
+        backend is matplotlib's choice, left alone). ``fig``: draw into that Figure (into
+        its axes if it has one per signal, so a second ``plot(fig=fig)`` overlays);
+        ``ax``: the Axes (one per signal) to draw into. ``label`` names the lines
+        (legend). Several runs on one figure: :func:`pneumatic_suspension.plot_comparison`.
         """
-        return plot_signals(self, signals, fig=fig)
+        return plot_signals(self, signals, fig=fig, axes=ax, label=label)
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        """Write every signal as one float64 Parquet column (written atomically).
+
+        The file's schema metadata holds ``pneumatic_suspension.scenario`` (the full
+        scenario as TOML), ``.status``, ``.message``, ``.stop_time`` and ``.version``
+        (the package's); ``pandas.read_parquet`` / ``polars.read_parquet`` read it.
+        """
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in self.signals.items()})
+        table = table.replace_schema_metadata(
+            {f"pneumatic_suspension.{k}": str(v) for k, v in self._metadata().items()}
+        )
+        path = Path(path)
+        atomic_write(path, lambda f: pq.write_table(table, f), mode="wb")
+        return path
+
+    def to_mat(self, path: str | os.PathLike[str]) -> Path:
+        """Write a MATLAB ``.mat`` file (``scipy.io.savemat``, format 5; atomically).
+
+        Each signal is a variable of its own name (a column vector, SI units as in
+        ``docs/architecture.md``); ``metadata`` is a struct with ``scenario``
+        (the name), ``controller``, ``status``, ``message``, ``stop_time`` (s),
+        ``version`` and ``scenario_toml`` (the full scenario); ``online_metrics`` a
+        struct of one struct per window. In MATLAB: ``r = load("run.mat"); plot(r.t,
+        r.z_s)``.
+        """
+        from scipy.io import savemat
+
+        clash = sorted(set(self.signals) & {"metadata", "online_metrics"})
+        if clash:
+            raise ValueError(f"to_mat: signals named {clash} clash with the metadata variables")
+        variables: dict[str, Any] = {
+            k: np.asarray(v, dtype=np.float64).reshape(-1, 1) for k, v in self.signals.items()
+        }
+        variables["metadata"] = self._metadata()
+        variables["online_metrics"] = {
+            w: {k: float(v) for k, v in m.items()} for w, m in self.online_metrics.items()
+        }
+        path = Path(path)
+        atomic_write(path, lambda f: savemat(f, variables, oned_as="column"), mode="wb")
+        return path
+
+    def _metadata(self) -> dict[str, Any]:
+        from . import __version__
+
+        return {
+            "scenario": self.scenario.name,
+            "controller": self.scenario.controller.name,
+            "status": self.status,
+            "message": self.message,
+            "stop_time": float(self.stop_time),
+            "version": __version__,
+            "scenario_toml": self.scenario.to_toml(),
+        }
 
     def metrics_by_window(
-        self, windows: Sequence[tuple[float, float]] = ()
+        self, windows: Sequence[Window] = ()
     ) -> tuple[dict[str, dict[str, Any] | None], list[str]]:
         """Offline metrics of the recorded signals per window, and notes.
 
-        Windows ``"full"`` (the whole run), ``"steady"`` (from
-        ``scenario.metrics.steady_start``) and ``"T0-T1"`` for each ``(T0, T1)`` of
-        ``windows`` (s). A window with fewer than 2 recorded samples is left out (with a
-        note, unless it is ``full`` or ``steady``); one whose metrics cannot be computed
-        (e.g. a recording rate below 400 Hz) is ``None`` with a note.
+        Windows ``"full"``, ``"steady"`` and each of ``windows`` (``"full"``,
+        ``"steady"`` or ``(start, end)`` in s, keyed ``"T0-T1"``). A window whose
+        metrics cannot be computed (fewer than 2 recorded samples, a recording rate
+        below 400 Hz) is ``None`` with a note; one cut short or shorter than
+        ``MIN_WINDOW_DURATION`` has its metrics and a note (see :meth:`check_window`).
         """
         out: dict[str, dict[str, Any] | None] = {}
         notes: list[str] = []
-        t = self.signals.get("t", np.empty(0))
-        steady = self.scenario.metrics.steady_start
-        named = [("full", (0.0, math.inf)), ("steady", (steady, math.inf))]
-        named += [(f"{t0:g}-{t1:g}", (t0, t1)) for t0, t1 in windows]
-        for name, window in named:
-            if int(np.count_nonzero((t >= window[0]) & (t <= window[1]))) < 2:
-                if name not in ("full", "steady"):
-                    notes.append(f"window {name} s: fewer than 2 recorded samples, left out")
+        for window in ("full", "steady", *windows):
+            name = window_label(window)
+            if name in out:
                 continue
             try:
-                out[name] = self.metrics(window)
+                out[name], window_notes = self._window_metrics(window)
             except ValueError as exc:
                 out[name] = None
                 notes.append(f"metrics[{name}] not computed from the recorded signals: {exc}")
+            else:
+                notes.extend(window_notes)
         return out, notes
 
-    def metrics_document(
-        self, windows: Sequence[tuple[float, float]] = ()
-    ) -> tuple[dict[str, Any], list[str]]:
+    def metrics_document(self, windows: Sequence[Window] = ()) -> tuple[dict[str, Any], list[str]]:
         """The content of ``metrics.json`` (how the run ended, the offline metrics of
         :meth:`metrics_by_window` and the online metrics), and notes."""
         offline, notes = self.metrics_by_window(windows)
@@ -170,7 +311,7 @@ class SimulationResult:
         folder: str | os.PathLike[str],
         *,
         plots: bool = True,
-        windows: Sequence[tuple[float, float]] = (),
+        windows: Sequence[Window] = (),
     ) -> SavedRun:
         """Write the run into ``folder`` (created): ``scenario.toml`` (the full
         scenario: running it repeats the run), ``timeseries.csv`` (every recorded

@@ -30,7 +30,7 @@ from .controllers.interface import (
     ControllerContractError,
     controller_from_dict,
 )
-from .metric_registry import ONLINE_METRIC_KEYS, WINDOW_NAMES
+from .metric_registry import MIN_WINDOW_SAMPLES, ONLINE_METRIC_KEYS, WINDOW_NAMES
 from .parameters import QuarterCarParameters
 from .plant import N_MEASUREMENTS, STATE_NAMES, PlantModel, measure
 from .result import SimulationResult
@@ -152,8 +152,8 @@ def _online_metrics(acc: npt.NDArray[np.float64], dt: float) -> dict[str, dict[s
     for w, name in enumerate(WINDOW_NAMES[: acc.shape[0]]):
         r = acc[w]
         n = r[_core.ACC_COUNT]
-        if n == 0:
-            out[name] = {"n_samples": 0.0}
+        if n < MIN_WINDOW_SAMPLES:  # nothing to average: no numbers, only the count
+            out[name] = {"n_samples": n}
             continue
         settling = (
             math.nan

@@ -20,13 +20,16 @@ from pathlib import Path
 from typing import Any
 
 from ..controllers.interface import load_plugin, resolve_plugin
+from ..metric_registry import WINDOW_NAMES, Window, resolve_window
 from ..scenario import Scenario
 
 __all__ = [
+    "WINDOW_HELP",
     "add_plugin_option",
     "check_output_folder",
     "load_cli_plugins",
     "merge_plugins",
+    "parse_window",
     "with_plugins",
 ]
 
@@ -62,6 +65,38 @@ def with_plugins(scenario: Scenario, plugins: tuple[str, ...]) -> Scenario:
     if not plugins:
         return scenario
     return scenario.replace(plugins=merge_plugins(scenario.model_dump(), plugins))
+
+
+#: The ``--window`` vocabulary of every command (the API's: ``"full"``, ``"steady"`` or a
+#: ``(start, end)`` pair, :data:`pneumatic_suspension.metric_registry.Window`).
+WINDOW_HELP = (
+    "full (the whole run), steady (from metrics.steady_start) or T0 T1 (s; T0-T1, the key "
+    "metrics.json uses, is accepted too)"
+)
+
+
+def parse_window(tokens: list[str], option: str = "--window") -> Window:
+    """``["full"]``, ``["steady"]``, ``["T0", "T1"]`` or ``["T0-T1"]`` as a
+    :data:`~pneumatic_suspension.metric_registry.Window` (``ValueError`` naming the
+    option and the valid forms otherwise; the bounds are checked by
+    :func:`~pneumatic_suspension.metric_registry.resolve_window`)."""
+    given = " ".join(tokens)
+    window: Window
+    try:
+        if len(tokens) == 1 and tokens[0] in WINDOW_NAMES:
+            window = tokens[0]
+        elif len(tokens) == 1 and "-" in tokens[0][1:]:
+            head, tail = tokens[0].rsplit("-", 1)
+            window = (float(head), float(tail))
+        elif len(tokens) == 2:
+            window = (float(tokens[0]), float(tokens[1]))
+        else:
+            raise ValueError
+        resolve_window(window, 0.0)
+    except ValueError as exc:
+        why = f" ({str(exc).split(': ', 1)[-1]})" if str(exc) else ""
+        raise ValueError(f"{option} {given}: not a window{why}; use {WINDOW_HELP}") from None
+    return window
 
 
 def check_output_folder(out: Path, option: str = "--out") -> None:

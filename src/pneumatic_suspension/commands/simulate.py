@@ -10,12 +10,19 @@ from typing import Any
 
 from ..controllers import controller_names
 from ..controllers.interface import ControllerConfig
-from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend
+from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend, window_label
 from ..report import write_simulate_report
 from ..result import SimulationResult
 from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
-from . import add_plugin_option, check_output_folder, load_cli_plugins, with_plugins
+from . import (
+    WINDOW_HELP,
+    add_plugin_option,
+    check_output_folder,
+    load_cli_plugins,
+    parse_window,
+    with_plugins,
+)
 
 __all__ = ["register"]
 
@@ -46,13 +53,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--window",
-        metavar=("T0", "T1"),
-        nargs=2,
-        type=float,
+        metavar="WINDOW",
+        nargs="+",
         action="append",
         default=[],
-        help="also report the metrics over [T0, T1] s (repeatable); 'full' and 'steady' "
-        "are always reported",
+        help=f"also report the metrics over WINDOW: {WINDOW_HELP} (repeatable); 'full' "
+        "and 'steady' are always reported",
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     add_plugin_option(p)
@@ -66,7 +72,13 @@ def register(subparsers: Any) -> None:
         "baseline run (by default the one whose controller is passive, else the first).",
     )
     p.add_argument("runs", metavar="DIR", type=Path, nargs="+", help="simulate output folders")
-    p.add_argument("--window", default="full", help="metrics window to compare (default full)")
+    p.add_argument(
+        "--window",
+        metavar="WINDOW",
+        nargs="+",
+        default=["full"],
+        help=f"metrics window to compare: {WINDOW_HELP} (default full)",
+    )
     p.add_argument("--baseline", metavar="DIR", type=Path, help="the baseline run's folder")
     p.set_defaults(func=cmd_compare)
 
@@ -114,9 +126,7 @@ OUTPUT_SIGNALS = ("t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_d
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     out: Path = args.out
-    for t0, t1 in args.window:
-        if not (0.0 <= t0 < t1):
-            raise ValueError(f"--window {t0:g} {t1:g}: need 0 <= T0 < T1 (s)")
+    windows = [parse_window(tokens) for tokens in args.window]
     check_output_folder(out)
     plugins = load_cli_plugins(args)
     scenario = with_plugins(load_scenario(args.scenario), plugins)
@@ -136,7 +146,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             abort=abort,
         )
     )
-    windows = [(float(t0), float(t1)) for t0, t1 in args.window]
     saved = result.save(out, plots=not args.no_plots, windows=windows)
     written = [*saved.files, write_simulate_report(out, saved.files)]  # report.html
     print_summary(result, written)
@@ -214,6 +223,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from ..metrics import comparison_markdown, comparison_table
 
+    window = window_label(parse_window(args.window))
     docs: dict[str, dict[str, Any]] = {}
     labels: dict[Path, str] = {}
     for run in [*args.runs, *([args.baseline] if args.baseline else [])]:
@@ -226,10 +236,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             raise ValueError(f"{path}: no such file (is {run} a simulate output?)") from None
         except (OSError, json.JSONDecodeError) as exc:
             raise ValueError(f"{path}: cannot read: {exc}") from None
-        metrics = (doc.get("metrics") or {}).get(args.window)
+        metrics = (doc.get("metrics") or {}).get(window)
         if not isinstance(metrics, dict):
-            have = ", ".join(sorted(doc.get("metrics") or {})) or "none"
-            raise ValueError(f"{path}: no metrics for window {args.window!r} (has: {have})")
+            have = ", ".join(k for k, v in (doc.get("metrics") or {}).items() if v) or "none"
+            raise ValueError(
+                f"{path}: no metrics for window {window!r} (has: {have}; simulate "
+                "--window adds one)"
+            )
         label = f"{run.name} ({doc.get('controller', '?')})"
         if label in docs:  # two folders of the same name and controller: use the path
             label = f"{run} ({doc.get('controller', '?')})"
@@ -243,7 +256,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     # the registry's comparable metrics (not flags, window bounds or counts), in its order
     keys = [k for k in TABLE_METRIC_KEYS if any(k in d for d in docs.values())]
     table = comparison_table(docs, baseline=base, keys=keys)
-    print(f"window {args.window}; baseline {base}\n")
+    print(f"window {window}; baseline {base}\n")
     print(comparison_markdown(table))
     print(f"Units: {units_legend(keys)}.")
     return 0

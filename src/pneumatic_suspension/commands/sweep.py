@@ -32,7 +32,13 @@ from ..sweeps import (
     run_tune,
     summarize_sweep,
 )
-from . import add_plugin_option, check_output_folder, load_cli_plugins, merge_plugins
+from . import (
+    add_plugin_option,
+    check_output_folder,
+    load_cli_plugins,
+    merge_plugins,
+    parse_window,
+)
 
 __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 
@@ -111,8 +117,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("out", metavar="DIR", type=Path, help="folder of a sweep")
     p.add_argument(
-        "--window", choices=("steady", "full"), default="steady",
-        help="metric window (default steady: after metrics.steady_start)",
+        "--window", metavar="WINDOW", nargs="+", default=["steady"],
+        help="metric window: full or steady (default steady: after metrics.steady_start); "
+        "a sweep's table holds these two windows only (its runs record no signals)",
     )  # fmt: skip
     p.set_defaults(func=cmd_plot_sweep)
 
@@ -202,8 +209,14 @@ def _print_summary(out: Path, window: str) -> None:
 
 def cmd_plot_sweep(args: argparse.Namespace) -> int:
     """``plot-sweep``: summary and plots of a finished sweep."""
-    written = plot_sweep(args.out, window=args.window)
-    _print_summary(args.out, args.window)
+    window = parse_window(args.window)
+    if not isinstance(window, str):
+        raise ValueError(
+            f"--window {' '.join(args.window)}: a sweep's table holds the windows full and "
+            "steady only (its runs record no signals to window afterwards)"
+        )
+    written = plot_sweep(args.out, window=window)
+    _print_summary(args.out, window)
     for path in written.values():
         print(f"wrote {path}")
     return 0
