@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pneumatic_suspension import sweeps
 from pneumatic_suspension.scenario import load_scenario
 from pneumatic_suspension.sweeps import (
     SweepError,
@@ -211,8 +213,8 @@ def test_results_table_columns_and_files(tmp_path: Path) -> None:
     manifest = json.loads((out / "sweep.json").read_text())
     assert manifest["scenario_ids"] == df["scenario_id"].tolist()
     assert df["scenario_index"].tolist() == list(range(8))
-    for col in ("scenario_id", "controller", "plant.sprung_mass", "road.speed", "road_seed",
-                "controller.name", "road.road_class", "full.rms_acc_weighted",
+    for col in ("scenario_id", "controller.name", "plant.sprung_mass", "road.speed", "road_seed",
+                "road.road_class", "full.rms_acc_weighted",
                 "steady.rms_acc_weighted", "full.max_abs_rsd", "steady.max_abs_rtf",
                 "status", "failed", "error", "stop_time_s", "runtime_s"):  # fmt: skip
         assert col in df.columns, col
@@ -221,6 +223,93 @@ def test_results_table_columns_and_files(tmp_path: Path) -> None:
     assert np.isfinite(df["steady.rms_acc_weighted"]).all()
     assert (df["stop_time_s"] == 0.5).all()
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), df)
+
+
+def test_one_column_per_fact_with_its_dtype_and_every_field_that_made_the_row(
+    tmp_path: Path,
+) -> None:
+    import pyarrow.parquet as pq
+
+    from pneumatic_suspension import __version__
+    from pneumatic_suspension.sweeps import load_results, results_metadata, tidy
+
+    path = tmp_path / "small.toml"
+    spec = small_spec()
+    # one scenario refused before it starts: its flags and counts have no value
+    spec["grid"]["initial_state.z_s"] = [0.05, 0.06]
+    tomli_w = pytest.importorskip("tomli_w")
+    path.write_text(tomli_w.dumps(spec), encoding="utf-8")
+    out = tmp_path / "run"
+    df = run_sweep(path, out, workers=2, progress=False)
+    assert len(df) == 16
+    # the controller given by name is the one column controller.name
+    assert "controller" not in df and df["controller.name"].tolist()[:8] == ["passive"] * 8
+    assert list(df.columns).count("controller.name") == 1
+    # the fixed fields are columns too: a row says everything that produced it
+    for key, value in SHORT.items():
+        assert (df[key] == value).all() and df[key].dtype == "float64", key
+    assert (df["disturbances.mass_variation"] == '{"type":"zero"}').all()
+    assert df["road"].iloc[0] == json.dumps(spec["fixed"]["road"], sort_keys=True,
+                                            separators=(",", ":"))  # fmt: skip
+    # true dtypes: flags nullable booleans, counts nullable integers
+    assert df["full.rsd_within_limit"].dtype == "boolean"
+    assert df["steady.rtf_within_limit"].dtype == "boolean"
+    assert df["full.n_samples"].dtype == "Int64" and df["road_seed"].dtype == "Int64"
+    assert df["failed"].dtype == bool and df["initial_state.z_s"].dtype == "float64"
+    refused = df["status"] == "rejected"
+    assert refused.sum() == 4 and df.loc[refused, "full.rsd_within_limit"].isna().all()
+    assert df.loc[refused, "full.n_samples"].isna().all()
+    ok = df[~df["failed"]]
+    assert (ok["full.n_samples"] == 501).all() and (ok["steady.n_samples"] == 301).all()
+    assert ok["full.rsd_within_limit"].tolist() == (ok["full.max_abs_rsd"] < 1.0).tolist()
+    # the file reads back the same in pandas and in polars, with the same types
+    pd.testing.assert_frame_equal(load_results(out), df)
+    pl = pytest.importorskip("polars")
+    frame = pl.read_parquet(out / "results.parquet")
+    assert frame.columns == list(df.columns)
+    assert frame.schema["full.rsd_within_limit"] == pl.Boolean
+    assert frame.schema["full.n_samples"] == pl.Int64
+    assert frame.schema["failed"] == pl.Boolean
+    assert frame["full.n_samples"].null_count() == 4
+    assert frame["full.rms_acc"].to_list()[1] == df["full.rms_acc"].iloc[1]
+    # the schema metadata carries the sweep file and the package version
+    meta = results_metadata(out)
+    assert meta["sweep"] == path.read_text(encoding="utf-8") and meta["version"] == __version__
+    assert meta["spec_hash"] == json.loads((out / "sweep.json").read_text())["spec_hash"]
+    assert load_scenario({**tomllib.loads(meta["base_scenario"])}).name == "paper"
+    assert pq.read_schema(out / "results.parquet").metadata[b"pneumatic_suspension.version"]
+    # the long view: one row per scenario x window x metric
+    long = load_results(out, tidy=True)
+    pd.testing.assert_frame_equal(long, tidy(df))
+    n_metrics = len(sweeps.metric_columns())
+    assert len(long) == 16 * n_metrics
+    assert list(long.columns[-3:]) == ["window", "metric", "value"]
+    assert set(long["window"]) == {"full", "steady"} and long["value"].dtype == "float64"
+    row = long[(long["scenario_id"] == df["scenario_id"].iloc[1]) & (long["window"] == "steady")
+               & (long["metric"] == "rms_acc_weighted")]  # fmt: skip
+    assert row["value"].tolist() == [df["steady.rms_acc_weighted"].iloc[1]]
+    assert row["controller.name"].tolist() == [df["controller.name"].iloc[1]]
+    flags = long[(long["metric"] == "rsd_within_limit") & (long["window"] == "full")]
+    assert flags["value"].tolist()[:2] == [float(v) for v in df["full.rsd_within_limit"][:2]]
+    with pytest.raises(SweepError, match="no such file"):
+        load_results(tmp_path / "nothing")
+
+
+def test_resume_upgrades_chunks_of_the_earlier_layout(tmp_path: Path) -> None:
+    """Chunks written with float flags and counts, no fixed columns and a ``controller``
+    column beside ``controller.name`` are read back in the current layout."""
+    spec = load_sweep(small_spec())
+    out = tmp_path / "run"
+    df = run_sweep(spec, out, workers=2, progress=False)
+    chunk = out / "chunks" / "chunk-000000.parquet"
+    old = pd.read_parquet(chunk).drop(columns=[*SHORT, "road", "disturbances.mass_variation"])
+    old.insert(2, "controller", old["controller.name"])
+    for column in sweeps.metric_columns():
+        old[column] = old[column].astype("float64")
+    old.to_parquet(chunk, index=False)
+    (out / "results.parquet").unlink()
+    again = run_sweep(spec, out, workers=1, progress=False)
+    pd.testing.assert_frame_equal(again, df)
 
 
 def test_same_table_on_1_and_2_workers_and_on_dask(tmp_path: Path) -> None:

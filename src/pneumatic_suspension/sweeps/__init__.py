@@ -15,7 +15,7 @@ from .columns import DESCRIPTOR_FIELDS, METRIC_NAMES, STATUS_COLUMNS, metric_col
 from .execute import run_chunk
 from .plan import PlannedScenario, SweepPlan, apply_updates, derive_road_seed, expand_sweep
 from .spec import Distribution, RandomSpec, SweepError, SweepSpec, load_sweep, sweep_from_dict
-from .store import SweepProgress, run_sweep
+from .store import SweepProgress, load_results, results_metadata, run_sweep, tidy
 from .tune import CostSpec, OptimizerSpec, ParameterRange, TuneSpec, load_tune, run_tune
 
 __all__ = [
@@ -37,13 +37,16 @@ __all__ = [
     "check_scenario_field",
     "derive_road_seed",
     "expand_sweep",
+    "load_results",
     "load_sweep",
     "load_tune",
     "metric_columns",
     "plot_sweep",
+    "results_metadata",
     "run_chunk",
     "run_sweep",
     "run_tune",
     "summarize_sweep",
     "sweep_from_dict",
+    "tidy",
 ]

@@ -163,21 +163,53 @@ class SweepPlan:
         data["name"] = f"{self.name}-{planned.scenario_id}"
         return data
 
+    def column_of(self, key: str) -> str:
+        """The result column of the varied or fixed field ``key``: ``key`` itself, but
+        ``controller.name`` for a controller given by name (its preset: the name is
+        the fact, and a second column of it would repeat it)."""
+        kind = self.column_kinds.get(key)
+        if kind is None and key in dict(self.fixed):
+            kind = _kind([dict(self.fixed)[key]])
+        return "controller.name" if key == "controller" and kind == "str" else key
+
+    @property
+    def fixed_columns(self) -> dict[str, tuple[Any, str]]:
+        """Column -> (value, kind) of each ``[fixed]`` field that no varied column or
+        descriptor already holds (in file order): every row says what produced it."""
+        taken = {self.column_of(k) for k in self.varied_fields} | set(DESCRIPTOR_FIELDS)
+        out: dict[str, tuple[Any, str]] = {}
+        for key, value in self.fixed:
+            column = self.column_of(key)
+            if column not in taken and key not in self.varied_fields:
+                kind = _kind([value])
+                out[column] = (_cell(value, kind), kind)
+        return out
+
     def row_prefix(self, i: int) -> dict[str, Any]:
         """The identifying columns of scenario ``i``'s result row."""
         planned = self.scenarios[i]
         row: dict[str, Any] = {"scenario_index": planned.index, "scenario_id": planned.scenario_id}
         for key in self.varied_fields:
-            row[key] = _cell(planned.values[key], self.column_kinds[key])
+            row[self.column_of(key)] = _cell(planned.values[key], self.column_kinds[key])
+        for column, (value, _) in self.fixed_columns.items():
+            row[column] = value
         for key in DESCRIPTOR_FIELDS:
             if key not in row:
                 row[key] = planned.descriptors.get(key)
         row["road_seed"] = planned.road_seed
         return row
 
+    def field_kinds(self) -> dict[str, str]:
+        """Column -> kind (``float``, ``int``, ``bool``, ``str``, ``json``) of the
+        varied and fixed columns."""
+        kinds = {self.column_of(k): self.column_kinds[k] for k in self.varied_fields}
+        kinds.update({c: kind for c, (_, kind) in self.fixed_columns.items()})
+        return kinds
+
     def columns(self) -> list[str]:
         """Every column of the results table, in order."""
-        prefix = ["scenario_index", "scenario_id", *self.varied_fields]
+        prefix = ["scenario_index", "scenario_id", *(self.column_of(k) for k in self.varied_fields)]
+        prefix += [c for c in self.fixed_columns if c not in prefix]
         prefix += [k for k in DESCRIPTOR_FIELDS if k not in prefix]
         return [*prefix, "road_seed", *metric_columns(), *STATUS_COLUMNS]
 

@@ -16,12 +16,13 @@ from typing import Any
 import pandas as pd
 
 from .._io import atomic_write, write_json
+from ..metric_registry import metric
 from .columns import metric_columns
 from .execute import Pool
 from .plan import SweepPlan, expand_sweep
 from .spec import SweepError, SweepSpec, load_sweep
 
-__all__ = ["SweepProgress", "run_sweep"]
+__all__ = ["SweepProgress", "load_results", "results_metadata", "run_sweep", "tidy"]
 
 
 def _frame(
@@ -37,21 +38,95 @@ def _frame(
         records.append(rec)
     columns = plan.columns()
     extra = sorted({k for r in records for k in r} - set(columns))
-    df = pd.DataFrame.from_records(records, columns=[*columns, *extra])
+    return _typed(plan, pd.DataFrame.from_records(records, columns=[*columns, *extra]))
+
+
+#: pandas dtype of a metric column by its registry kind: flags are nullable booleans and
+#: counts nullable integers (a failed run has no value), the rest float64.
+_METRIC_DTYPES = {"flag": "boolean", "count": "Int64", "value": "float64", "window": "float64"}
+#: pandas dtype of a varied or fixed column by its kind (text and JSON stay strings).
+_FIELD_DTYPES = {"float": "float64", "int": "int64", "bool": "bool"}
+
+
+def _typed(plan: SweepPlan, df: pd.DataFrame) -> pd.DataFrame:
+    """Each column with its true dtype (see ``docs/sweeps.md``, "Results"); also
+    upgrades chunks written before the flags and counts were typed (resume)."""
+    df = df.copy()
+    columns = plan.columns()
+    missing = [c for c in columns if c not in df]
+    if missing:  # a chunk of an earlier layout (no fixed columns): fill them from the plan
+        prefixes = [plan.row_prefix(int(i)) for i in df["scenario_index"]]
+        for column in missing:
+            df[column] = [p.get(column) for p in prefixes]
+    renamed = {k for k in plan.varied_fields if plan.column_of(k) != k}
+    df = df[[*columns, *(c for c in df.columns if c not in columns and c not in renamed)]]
     df["scenario_index"] = df["scenario_index"].astype("int64")
     df["road_seed"] = df["road_seed"].astype("Int64")
     df["failed"] = df["failed"].astype(bool)
-    for key, kind in plan.column_kinds.items():
-        if kind == "float":
-            df[key] = df[key].astype("float64")
-        elif kind == "int":
-            df[key] = df[key].astype("int64")
+    for key, kind in plan.field_kinds().items():
+        if kind in _FIELD_DTYPES:
+            df[key] = df[key].astype(_FIELD_DTYPES[kind])
     for key in ("plant.sprung_mass", "road.speed"):
-        if key not in plan.column_kinds:
+        if key not in plan.field_kinds():
             df[key] = pd.to_numeric(df[key], errors="coerce").astype("float64")
-    for key in metric_columns():
-        df[key] = df[key].astype("float64")
+    for column in metric_columns():
+        kind = metric(column.split(".", 1)[1]).kind
+        values = df[column]
+        if kind == "flag" and values.dtype != "boolean":
+            values = pd.to_numeric(values, errors="coerce").astype("boolean")
+        elif kind == "count" and values.dtype != "Int64":
+            values = pd.to_numeric(values, errors="coerce").astype("Int64")
+        df[column] = values.astype(_METRIC_DTYPES[kind])
     return df
+
+
+def tidy(df: pd.DataFrame) -> pd.DataFrame:
+    """The long ("tidy") view of a results table for plotting libraries (seaborn,
+    plotnine, altair): one row per scenario x window x metric.
+
+    Columns: every non-metric column of ``df`` (the scenario's fields, status, ...),
+    then ``window`` (``full``, ``steady``), ``metric`` (a registry name) and ``value``
+    (float64; flags as 1.0 / 0.0, a missing value as NaN).
+    """
+    metrics = [c for c in df.columns if c in set(metric_columns())]
+    ids = [c for c in df.columns if c not in set(metrics)]
+    values = df[metrics].astype("float64")
+    long = pd.concat([df[ids], values], axis=1).melt(
+        id_vars=ids, value_vars=metrics, var_name="column", value_name="value"
+    )
+    parts = long.pop("column").str.split(".", n=1, expand=True)
+    position = len(ids)
+    long.insert(position, "window", parts[0])
+    long.insert(position + 1, "metric", parts[1])
+    long["value"] = long["value"].astype("float64")
+    return long
+
+
+def load_results(out_dir: str | Path, *, tidy: bool = False) -> pd.DataFrame:
+    """``DIR/results.parquet`` of a finished sweep (its dtypes as written), or its
+    :func:`tidy` view."""
+    path = Path(out_dir) / "results.parquet"
+    if not path.exists():
+        raise SweepError(f"{path}: no such file (has the sweep in {out_dir} finished?)")
+    df = pd.read_parquet(path)
+    return _tidy(df) if tidy else df
+
+
+_tidy = tidy
+
+
+def results_metadata(out_dir: str | Path) -> dict[str, str]:
+    """The sweep's own entries of ``DIR/results.parquet``'s schema metadata:
+    ``sweep`` (the sweep file's text), ``version`` (the package's), ``spec_hash`` and
+    ``base_scenario`` (the base scenario as TOML, every default filled in)."""
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(Path(out_dir) / "results.parquet").metadata or {}
+    prefix = _META_PREFIX.encode()
+    return {k[len(prefix) :].decode(): v.decode() for k, v in meta.items() if k.startswith(prefix)}
+
+
+_META_PREFIX = "pneumatic_suspension."
 
 
 @dataclass(frozen=True)
@@ -70,8 +145,34 @@ def _chunk_path(out_dir: Path, k: int) -> Path:
     return out_dir / "chunks" / f"chunk-{k:06d}.parquet"
 
 
-def _write_parquet(df: pd.DataFrame, path: Path) -> None:
-    atomic_write(path, lambda f: df.to_parquet(f, index=False), mode="wb")
+def _write_parquet(df: pd.DataFrame, path: Path, metadata: Mapping[str, str]) -> None:
+    """``df`` as Parquet with ``metadata`` (prefixed ``pneumatic_suspension.``) beside
+    pandas' own schema metadata (which keeps the nullable dtypes)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    extra = {f"{_META_PREFIX}{k}".encode(): v.encode() for k, v in metadata.items()}
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
+    atomic_write(path, lambda f: pq.write_table(table, f), mode="wb")
+
+
+def _metadata(spec: SweepSpec, plan: SweepPlan, source: str | None) -> dict[str, str]:
+    """The schema metadata of the sweep's Parquet files (see :func:`results_metadata`)."""
+    import tomli_w
+
+    from .. import __version__
+    from ..scenario import Scenario
+
+    text = source if source is not None else tomli_w.dumps(
+        spec.model_dump(mode="json", exclude_none=True)
+    )
+    return {
+        "sweep": text,
+        "version": __version__,
+        "spec_hash": plan.spec_hash,
+        "base_scenario": Scenario.model_validate(plan.base).to_toml(),
+    }
 
 
 def _chunk_done(path: Path, ids: Sequence[str]) -> bool:
@@ -167,10 +268,15 @@ def run_sweep(
             written (raising from it stops the sweep; finished chunks are kept).
         force: discard the results of a different sweep in ``out_dir``.
     """
+    source = None
     if not isinstance(spec, SweepSpec):
+        if isinstance(spec, str | Path):
+            with contextlib.suppress(OSError, UnicodeDecodeError):
+                source = Path(spec).read_text(encoding="utf-8")
         spec = load_sweep(spec)
     out = Path(out_dir)
     plan = expand_sweep(spec)
+    metadata = _metadata(spec, plan, source)
     ids = [s.scenario_id for s in plan.scenarios]
 
     def unfinished() -> list[int]:
@@ -183,7 +289,7 @@ def run_sweep(
     # a folder of this sweep keeps its chunks through _prepare_dir: check them once, here
     resumed = unfinished() if _holds_this_sweep(out, plan) else None
     if resumed == []:  # finished: no pool, no cluster
-        return _combine(out, plan)
+        return _combine(out, plan, metadata)
     # connect (to a scheduler) before anything is written: an unreachable one leaves no files
     with Pool(workers, scheduler) as pool:
         _prepare_dir(out, plan, force)
@@ -199,7 +305,9 @@ def run_sweep(
                 }
                 for k, rows in pool.run(payloads):
                     chunk = plan.chunk(k)
-                    _write_parquet(_frame(plan, list(chunk), rows), _chunk_path(out, k))
+                    _write_parquet(
+                        _frame(plan, list(chunk), rows), _chunk_path(out, k), metadata
+                    )
                     done_chunks += 1
                     done += len(chunk)
                     if bar is not None:
@@ -212,15 +320,15 @@ def run_sweep(
         finally:
             if bar is not None:
                 bar.close()
-    return _combine(out, plan)
+    return _combine(out, plan, metadata)
 
 
-def _combine(out: Path, plan: SweepPlan) -> pd.DataFrame:
-    frames = [pd.read_parquet(_chunk_path(out, k)) for k in range(plan.n_chunks)]
+def _combine(out: Path, plan: SweepPlan, metadata: Mapping[str, str]) -> pd.DataFrame:
+    frames = [_typed(plan, pd.read_parquet(_chunk_path(out, k))) for k in range(plan.n_chunks)]
     df = pd.concat(frames, ignore_index=True) if frames else _frame(plan, [], [])
     df = df.sort_values("scenario_index", kind="stable").reset_index(drop=True)
     expected = [s.scenario_id for s in plan.scenarios]
     if df["scenario_id"].tolist() != expected:  # pragma: no cover - internal error
         raise SweepError(f"{out}: the chunks do not hold every scenario exactly once")
-    _write_parquet(df, out / "results.parquet")
+    _write_parquet(df, out / "results.parquet", metadata)
     return df
