@@ -217,7 +217,7 @@ def _episode(env, seed: int, n: int) -> tuple[list[FloatArray], list[float]]:
     obs, _ = env.reset(seed=seed)
     observations, rewards = [obs], []
     for i in range(n):
-        obs, reward, terminated, truncated, _ = env.step(np.array([3.0 * math.sin(0.3 * i)]))
+        obs, reward, terminated, truncated, _ = env.step(np.array([0.3 * math.sin(0.3 * i)]))
         observations.append(obs)
         rewards.append(float(reward))
         if terminated or truncated:
@@ -228,16 +228,20 @@ def _episode(env, seed: int, n: int) -> tuple[list[FloatArray], list[float]]:
 def test_gym_env_contract() -> None:
     from gymnasium.utils.env_checker import check_env
 
-    from pneumatic_suspension.adapters.gym_env import PneumaticSuspensionEnv
+    from pneumatic_suspension.adapters.gym_env import OBSERVATION_BOUND, PneumaticSuspensionEnv
 
     env = PneumaticSuspensionEnv(max_time=1.0)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # unbounded observation, volts action
+        warnings.simplefilter("error")  # normalised action, finite observation bounds
         check_env(env, skip_render_check=True)
+        # what gymnasium.make returns: the registered id, with its TimeLimit
+        check_env(gym.make("PneumaticSuspension-v0", max_time=1.0).unwrapped)
     obs, info = env.reset(seed=0)
     assert obs.shape == (7,) and obs.dtype == np.float64
     assert env.action_space.shape == (1,)
-    assert env.action_space.high[0] == 10.0  # the paper scenario has no valve limit
+    assert env.action_space.low[0] == -1.0 and env.action_space.high[0] == 1.0
+    assert env.voltage_limit == 10.0  # the paper scenario has no valve limit
+    assert np.all(env.observation_space.high == OBSERVATION_BOUND)
     steps = 0
     truncated = False
     while not truncated:
@@ -249,18 +253,66 @@ def test_gym_env_contract() -> None:
     assert steps == 100 and info["t"] == pytest.approx(1.0)
 
 
+def test_gym_action_is_normalised_and_observation_scaled() -> None:
+    from pneumatic_suspension.adapters.gym_env import OBSERVATION_SCALES, PneumaticSuspensionEnv
+
+    env = PneumaticSuspensionEnv(paper_scenario("passive", actuator__voltage_limit=4.0),
+                                 max_time=0.1)  # fmt: skip
+    obs, info = env.reset(seed=0)
+    scales = np.array([s for _, s, _ in OBSERVATION_SCALES])
+    assert [n for n, _, _ in OBSERVATION_SCALES] == ["z_s", "z_s_dot", "z_u", "z_u_dot",
+                                                    "p_as", "z_u_ddot", "z_s_ddot"]  # fmt: skip
+    np.testing.assert_allclose(obs * scales, info["measurement"], rtol=1e-15)
+    assert obs[4] == pytest.approx(info["state"][4] / 1e5, rel=1e-15)  # p_as in 1e5 Pa
+    for action, volts in ((0.5, 2.0), (-1.0, -4.0), (3.0, 4.0), (-7.0, -4.0)):
+        env.reset(seed=0)
+        *_, info = env.step(np.array([action]))
+        assert info["u"] == volts
+    # the reward, term by term: -z_s_ddot^2 and the penalties
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(np.array([0.25]))
+    expected = (
+        -(info["z_s_ddot"] ** 2) - 10.0 * (abs(info["rsd"]) > 1) - 10.0 * (abs(info["rtf"]) > 1)
+    )
+    assert reward == expected
+    # a measurement beyond the bound is clipped, and info says so
+    obs, _ = env.reset(seed=0, options={"initial_state": [0.0, 0.0, 0.0, 0.0, 2.0e6]})
+    assert obs[4] == 10.0 and env._info()["clipped"]
+
+
+def test_gym_rollout_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "gym_rollout.py"
+    spec = importlib.util.spec_from_file_location("gym_rollout", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--steps", "50"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split() == ["policy", "steps", "t_end", "[s]", "return", "comfort",
+                                "penalties"]  # fmt: skip
+    rows = {line.split()[0]: [float(v) for v in line.split()[1:]] for line in lines[1:]}
+    assert set(rows) == {"zero", "skyhook"}
+    for steps, t_end, ret, comfort, penalties in rows.values():
+        assert steps == 50 and t_end == pytest.approx(0.5)
+        assert ret == pytest.approx(comfort + penalties, rel=1e-3) and ret < 0.0
+    assert rows["zero"] != rows["skyhook"]
+
+
 def test_gym_env_steps_the_simulator_plant() -> None:
     from pneumatic_suspension.adapters.gym_env import PneumaticSuspensionEnv
 
     sc = paper_scenario("passive", simulation__duration=0.5)
     env = PneumaticSuspensionEnv(sc, control_period=0.01, max_time=0.5)
-    obs, _ = env.reset(seed=0)
-    states = [obs[:5]]
-    accelerations = [obs[6]]
+    _, info = env.reset(seed=0)
+    states = [info["measurement"][:5]]
+    accelerations = [info["measurement"][6]]
     for _ in range(50):
-        obs, *_ = env.step(np.zeros(1))
-        states.append(obs[:5])
-        accelerations.append(obs[6])
+        *_, info = env.step(np.zeros(1))
+        states.append(info["measurement"][:5])
+        accelerations.append(info["measurement"][6])
     ours = simulate(sc, record_every=100).signals
     x = np.array(states)
     for j, name in enumerate(STATE_NAMES):
@@ -278,7 +330,7 @@ def test_gym_env_same_seed_same_episode() -> None:
         actuator__voltage_limit=5.0,
     )
     env = PneumaticSuspensionEnv(sc, control_period=0.005, max_time=0.5)
-    assert env.action_space.high[0] == 5.0
+    assert env.voltage_limit == 5.0
     a_obs, a_rew = _episode(env, 11, 100)
     b_obs, b_rew = _episode(env, 11, 100)
     c_obs, _ = _episode(env, 12, 100)
@@ -303,6 +355,7 @@ def test_gym_register_and_make() -> None:
 
     register_env()
     register_env()  # idempotent
+    assert gym.spec(ENV_ID).max_episode_steps == 1000
     env = gym.make(ENV_ID, max_time=0.05)
     obs, _ = env.reset(seed=1)
     assert obs.shape == (7,)

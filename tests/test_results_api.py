@@ -45,8 +45,14 @@ def test_named_windows_and_pairs_are_one_vocabulary(run3: SimulationResult) -> N
     assert steady["n_samples"] == 2601
     assert resolve_window("steady", 0.4) == ("steady", (0.4, math.inf))
     assert resolve_window((2, 3), 0.4) == ("2-3", (2.0, 3.0))
-    for bad, why in [("stead", "not a window"), ((3.0, 2.0), "its start must not be after"),
-                     ((1.0, 1.0), "empty"), ((-1.0, 2.0), "0 <= start"), ((1.0,), "not a")]:  # fmt: skip
+    bad_windows = [
+        ("stead", "not a window"),
+        ((3.0, 2.0), "its start must not be after"),
+        ((1.0, 1.0), "empty"),
+        ((-1.0, 2.0), "0 <= start"),
+        ((1.0,), "not a"),
+    ]
+    for bad, why in bad_windows:
         with pytest.raises(ValueError, match=why):
             run3.metrics(bad)  # type: ignore[arg-type]
 
@@ -73,7 +79,7 @@ def test_a_window_cut_short_by_the_run_warns(run2: SimulationResult) -> None:
 
 
 def test_a_window_shorter_than_the_weightings_band_warns(run3: SimulationResult) -> None:
-    assert MIN_WINDOW_DURATION == pytest.approx(2.5)  # one period of Wk's f1 = 0.4 Hz
+    assert pytest.approx(2.5) == MIN_WINDOW_DURATION  # one period of Wk's f1 = 0.4 Hz
     with pytest.warns(ps.MetricWindowWarning, match=r"window 1-2 spans 1 s, less than one"):
         run3.metrics((1.0, 2.0))
     with warnings.catch_warnings():
@@ -98,8 +104,8 @@ def test_every_command_takes_the_same_windows(
     )
     a, b = tmp_path / "a", tmp_path / "b"
     for out, ctrl in ((a, "passive"), (b, "backstepping")):
-        code, _, err = _cli(capsys, "simulate", path, "--out", out, "--controller", ctrl,
-                            "--window", "0.2", "2.9", "--window", "steady", "--no-plots")  # fmt: skip
+        args = ("--controller", ctrl, "--window", "0.2", "2.9", "--window", "steady")
+        code, _, err = _cli(capsys, "simulate", path, "--out", out, *args, "--no-plots")
         assert code == 0, err
     for window in (["0.2", "2.9"], ["0.2-2.9"], ["steady"], ["full"]):
         code, out, err = _cli(capsys, "compare", a, b, "--window", *window)

@@ -115,14 +115,14 @@ class SimulationResult:
         t = self.signals.get("t", np.empty(0))
         inside = t[(t >= t0) & (t <= t1)]
         if inside.size < MIN_WINDOW_SAMPLES:
-            span = (
+            recording = (
                 f"the recording spans t = {t[0]:g} .. {t[-1]:g} s"
                 if t.size
                 else "nothing was recorded (record_every = 0)"
             )
             raise ValueError(
                 f"window {label} ([{t0:g}, {t1:g}] s) holds {inside.size} recorded "
-                f"sample(s), fewer than the {MIN_WINDOW_SAMPLES} metrics need; {span}"
+                f"sample(s), fewer than the {MIN_WINDOW_SAMPLES} metrics need; {recording}"
             )
         notes: list[str] = []
         step = float(t[1] - t[0])
@@ -136,10 +136,10 @@ class SimulationResult:
                 f"window {label} is cut short: it ends at {t1:g} s, the recording at "
                 f"{inside[-1]:g} s"
             )
-        span = float(inside[-1] - inside[0])
-        if span < MIN_WINDOW_DURATION:
+        length = float(inside[-1] - inside[0])
+        if length < MIN_WINDOW_DURATION:
             notes.append(
-                f"window {label} spans {span:g} s, less than one period "
+                f"window {label} spans {length:g} s, less than one period "
                 f"({MIN_WINDOW_DURATION:g} s) of the weightings' lowest band limit (0.4 Hz): "
                 "its rms_acc_weighted, rms_acc_wk and vdv do not represent that band"
             )

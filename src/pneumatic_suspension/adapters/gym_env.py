@@ -1,22 +1,41 @@
 """A Gymnasium environment: the agent drives the air-spring valve of the quarter car.
 
 Needs the ``gym`` extra (``pip install pneumatic-suspension[gym]``); gymnasium is
-imported by this module only.
+imported by this module only. Importing it registers the environment, so::
 
-* **action** - the valve voltage (V), ``Box(-limit, limit, (1,), float64)``, ``limit``
-  the scenario's ``actuator.voltage_limit`` or 10 V if it has none; out-of-range actions
-  are clipped. The voltage is held over one control period.
+    import gymnasium as gym
+    import pneumatic_suspension.adapters.gym_env  # registers PneumaticSuspension-v0
+    env = gym.make("PneumaticSuspension-v0", scenario=..., max_time=10.0)
+    # or, importing the module on the way:
+    env = gym.make("pneumatic_suspension.adapters.gym_env:PneumaticSuspension-v0")
+
+``gymnasium.make`` wraps it in a ``TimeLimit`` of ``max_episode_steps = 1000`` steps
+(the default ``max_time`` / ``control_period`` = 10 s / 0.01 s; pass
+``max_episode_steps=`` with another episode length; the environment truncates at
+``max_time`` itself as well).
+
+* **action** - the normalised valve voltage ``a`` in ``Box(-1, 1, (1,), float64)``; the
+  valve gets ``u = a * limit`` (V), ``limit`` the scenario's ``actuator.voltage_limit``
+  or 10 V if it has none. Out-of-range actions are clipped to [-1, 1]. The voltage is
+  held over one control period.
 * **observation** - the measurement vector ``z_s, z_s_dot, z_u, z_u_dot, p_as,
-  z_u_ddot, z_s_ddot`` (m, m/s, m, m/s, Pa, m/s^2, m/s^2), shape (7,), float64, at the
-  end of the control period, with the scenario's sensor noise (drawn from the
-  environment's ``np_random``).
+  z_u_ddot, z_s_ddot`` at the end of the control period, with the scenario's sensor
+  noise (drawn from the environment's ``np_random``), each divided by its scale in
+  :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2,
+  so that typical values are O(1)) and clipped to ``[-OBSERVATION_BOUND,
+  OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (7,), float64)``. ``info["measurement"]``
+  is the same vector in SI units, unscaled and unclipped; ``info["clipped"]`` says whether
+  any entry was clipped.
 * **reward** (per control period, from the true state at its end)::
 
       r = -z_s_ddot^2 - rsd_penalty * [|RSD| > 1] - rtf_penalty * [|RTF| > 1]
           - failure_penalty * [terminated]
 
-  ``RSD = (z_s - z_u)/z_R`` (rattle-space use, eq. 13), RTF the relative dynamic tire
-  load (eq. 12, ``plant.relative_tire_force``: 1 at lift-off); defaults 10, 10 and 1000.
+  (``z_s_ddot`` in m/s^2, so the comfort term is in (m/s^2)^2.) ``RSD = (z_s -
+  z_u)/z_R`` (rattle-space use, eq. 13), RTF the relative dynamic tire load (eq. 12,
+  ``plant.relative_tire_force``: 1 at lift-off); defaults 10, 10 and 1000. A non-finite
+  reward is ``-failure_penalty``. ``info`` holds ``z_s_ddot``, ``rsd``, ``rtf`` and
+  ``u`` (V) to split it.
 * **terminated** - the air-spring volume left its valid region (``z_as0 + z_s - z_u <=
   0``, eq. 6) or the state became non-finite (the last finite state is returned);
   **truncated** - ``max_time`` (s) reached.
@@ -56,10 +75,27 @@ from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import build_model
 from ..status import NON_FINITE, OK, Status
 
-__all__ = ["ENV_ID", "PneumaticSuspensionEnv", "register_env"]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION_BOUND", "OBSERVATION_SCALES",
+           "PneumaticSuspensionEnv", "register_env"]  # fmt: skip
 
 ENV_ID = "PneumaticSuspension-v0"
 DEFAULT_VOLTAGE_LIMIT = 10.0  # V
+#: The registered TimeLimit: the default max_time (10 s) over the default control period.
+MAX_EPISODE_STEPS = 1000
+
+#: (measurement, scale, unit): the observation is the measurement divided by its scale.
+OBSERVATION_SCALES: tuple[tuple[str, float, str], ...] = (
+    ("z_s", 0.1, "m"),
+    ("z_s_dot", 1.0, "m/s"),
+    ("z_u", 0.1, "m"),
+    ("z_u_dot", 1.0, "m/s"),
+    ("p_as", 1.0e5, "Pa"),
+    ("z_u_ddot", 100.0, "m/s^2"),
+    ("z_s_ddot", 10.0, "m/s^2"),
+)
+#: The scaled observation is clipped to [-OBSERVATION_BOUND, OBSERVATION_BOUND].
+OBSERVATION_BOUND = 10.0
+_SCALES = np.array([scale for _, scale, _ in OBSERVATION_SCALES])
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -157,11 +193,9 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self.failure_penalty = float(failure_penalty)
         limit = sc.actuator.voltage_limit
         self.voltage_limit = DEFAULT_VOLTAGE_LIMIT if limit is None else float(limit)
-        self.action_space = spaces.Box(
-            -self.voltage_limit, self.voltage_limit, shape=(1,), dtype=np.float64
-        )
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float64)
         self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(N_MEASUREMENTS,), dtype=np.float64
+            -OBSERVATION_BOUND, OBSERVATION_BOUND, shape=(N_MEASUREMENTS,), dtype=np.float64
         )
         self._noise_std = sc.sensors.noise_std()
         self._iso_road = isinstance(self.scenario.road, ISO8608Road)
@@ -175,6 +209,8 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._rsd = 0.0
         self._rtf = 0.0
         self._status = OK
+        self._measurement = np.zeros(N_MEASUREMENTS)
+        self._clipped = False
 
     # -- helpers --------------------------------------------------------------------
     def _build_road(self, offset: int) -> None:
@@ -187,9 +223,14 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
             self._model_seed = seed
 
     def _observation(self) -> FloatArray:
-        obs = self._y.copy()
+        """The scaled, clipped observation; keeps the SI measurement for ``info``."""
+        y = self._y.copy()
         if np.any(self._noise_std > 0.0):
-            obs += self._noise_std * self.np_random.standard_normal(N_MEASUREMENTS)
+            y += self._noise_std * self.np_random.standard_normal(N_MEASUREMENTS)
+        self._measurement = y
+        scaled = y / _SCALES
+        obs = np.clip(scaled, -OBSERVATION_BOUND, OBSERVATION_BOUND)
+        self._clipped = bool(np.any(obs != scaled))
         return obs
 
     def _info(self) -> dict[str, Any]:
@@ -200,6 +241,8 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
             "rtf": self._rtf,
             "z_s_ddot": float(self._y[Y_ZS_DDOT]),
             "state": self._x.copy(),
+            "measurement": self._measurement.copy(),
+            "clipped": self._clipped,
             "status": Status(self._status).label,
         }
 
@@ -221,16 +264,18 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._u = 0.0
         self._status = OK
         _, _, self._rsd, self._rtf = _advance(self._model, self._x, 0.0, 0, self.dt, 0, self._y)
-        return self._observation(), self._info()
+        obs = self._observation()
+        return obs, self._info()
 
     def step(
         self, action: npt.ArrayLike
     ) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Hold the voltage ``action`` (V) over one control period."""
+        """Hold the voltage ``action * limit`` (V; ``action`` in [-1, 1]) over one
+        control period."""
         if self._status != OK:
             raise RuntimeError("step() after the episode terminated; call reset()")
         a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
-        u = min(max(a, -self.voltage_limit), self.voltage_limit) if math.isfinite(a) else a
+        u = self.voltage_limit * min(max(a, -1.0), 1.0) if math.isfinite(a) else a
         self._u = u
         status, done, rsd, rtf = _advance(
             self._model, self._x, u, self._k, self.dt, self.n_sub, self._y
@@ -251,7 +296,8 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
             reward -= self.failure_penalty
         if not math.isfinite(reward):
             reward = -self.failure_penalty
-        return self._observation(), reward, terminated, truncated, self._info()
+        obs = self._observation()
+        return obs, reward, terminated, truncated, self._info()
 
     def render(self) -> str | None:
         if self.render_mode != "ansi":
@@ -266,10 +312,15 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
 
 def register_env() -> None:
     """Register :class:`PneumaticSuspensionEnv` with gymnasium as ``PneumaticSuspension-v0``
-    (idempotent); then ``gymnasium.make("PneumaticSuspension-v0", scenario=...)``."""
+    with ``max_episode_steps = MAX_EPISODE_STEPS`` (idempotent; done when this module is
+    imported); then ``gymnasium.make("PneumaticSuspension-v0", scenario=...)``."""
     if ENV_ID in gym.registry:
         return
     gym.register(
         id=ENV_ID,
         entry_point="pneumatic_suspension.adapters.gym_env:PneumaticSuspensionEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
     )
+
+
+register_env()

@@ -43,9 +43,11 @@ def _frame(
 
 #: pandas dtype of a metric column by its registry kind: flags are nullable booleans and
 #: counts nullable integers (a failed run has no value), the rest float64.
-_METRIC_DTYPES = {"flag": "boolean", "count": "Int64", "value": "float64", "window": "float64"}
+_METRIC_DTYPES: dict[str, Any] = {
+    "flag": "boolean", "count": "Int64", "value": "float64", "window": "float64"
+}  # fmt: skip
 #: pandas dtype of a varied or fixed column by its kind (text and JSON stay strings).
-_FIELD_DTYPES = {"float": "float64", "int": "int64", "bool": "bool"}
+_FIELD_DTYPES: dict[str, Any] = {"float": "float64", "int": "int64", "bool": "bool"}
 
 
 def _typed(plan: SweepPlan, df: pd.DataFrame) -> pd.DataFrame:
@@ -164,8 +166,10 @@ def _metadata(spec: SweepSpec, plan: SweepPlan, source: str | None) -> dict[str,
     from .. import __version__
     from ..scenario import Scenario
 
-    text = source if source is not None else tomli_w.dumps(
-        spec.model_dump(mode="json", exclude_none=True)
+    text = (
+        source
+        if source is not None
+        else tomli_w.dumps(spec.model_dump(mode="json", exclude_none=True))
     )
     return {
         "sweep": text,
@@ -305,9 +309,7 @@ def run_sweep(
                 }
                 for k, rows in pool.run(payloads):
                     chunk = plan.chunk(k)
-                    _write_parquet(
-                        _frame(plan, list(chunk), rows), _chunk_path(out, k), metadata
-                    )
+                    _write_parquet(_frame(plan, list(chunk), rows), _chunk_path(out, k), metadata)
                     done_chunks += 1
                     done += len(chunk)
                     if bar is not None:
