@@ -5,6 +5,7 @@ Compiled (numba) plant, roads, observer and controllers; one entry function,
 """
 
 from . import _numba_cache  # noqa: F401  (first: keys numba's cache on all the sources)
+from ._version import __version__ as __version__
 from .controllers import (
     MEASUREMENTS,
     STEP_SIGNATURE,
@@ -28,8 +29,6 @@ from .plotting import plot_comparison
 from .result import SimulationResult
 from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
 from .simulator import SimulationError, check_scenario, run_scenario, simulate
-
-__version__ = "0.1.0"
 
 __all__ = [
     "MEASUREMENTS",

@@ -253,7 +253,7 @@ class SimulationResult:
         return path
 
     def _metadata(self) -> dict[str, Any]:
-        from . import __version__
+        from ._version import __version__
 
         return {
             "scenario": self.scenario.name,

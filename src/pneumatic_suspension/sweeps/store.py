@@ -163,7 +163,7 @@ def _metadata(spec: SweepSpec, plan: SweepPlan, source: str | None) -> dict[str,
     """The schema metadata of the sweep's Parquet files (see :func:`results_metadata`)."""
     import tomli_w
 
-    from .. import __version__
+    from .._version import __version__
     from ..scenario import Scenario
 
     text = (
