@@ -294,11 +294,11 @@ def test_gym_rollout_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
     assert lines[0].split() == ["policy", "steps", "t_end", "[s]", "return", "comfort",
                                 "penalties"]  # fmt: skip
     rows = {line.split()[0]: [float(v) for v in line.split()[1:]] for line in lines[1:]}
-    assert set(rows) == {"zero", "skyhook"}
+    assert set(rows) == {"zero", "velocity"}
     for steps, t_end, ret, comfort, penalties in rows.values():
         assert steps == 50 and t_end == pytest.approx(0.5)
         assert ret == pytest.approx(comfort + penalties, rel=1e-3) and ret < 0.0
-    assert rows["zero"] != rows["skyhook"]
+    assert rows["zero"] != rows["velocity"]
 
 
 def test_gym_env_steps_the_simulator_plant() -> None:
