@@ -140,6 +140,16 @@ def image_data_uri(path: Path) -> str:
     return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
 
 
+def figure_files(written: Sequence[Path]) -> list[Path]:
+    """The figures (PNG, SVG) among the files a command ``written``, in order."""
+    return [p for p in written if p.suffix.lower() in _IMAGE_TYPES]
+
+
+def captioned(figures: Sequence[Path], captions: Mapping[str, str]) -> list[Figure]:
+    """``figures`` with their ``captions`` by file name (the file's stem when not listed)."""
+    return [Figure(p, captions.get(p.name, p.stem)) for p in figures]
+
+
 def render_report(report: Report) -> str:
     """The HTML page of ``report`` (every text escaped, every figure embedded)."""
     import jinja2
@@ -284,7 +294,7 @@ def simulate_report(out: Path, figures: Sequence[Path]) -> Report:
         kind="simulate",
         facts=facts,
         tables=tables,
-        figures=[Figure(p, _SIMULATE_CAPTIONS.get(p.name, p.stem)) for p in figures],
+        figures=captioned(figures, _SIMULATE_CAPTIONS),
         sources=[("scenario.toml", toml_text)],
     )
 
@@ -292,8 +302,7 @@ def simulate_report(out: Path, figures: Sequence[Path]) -> Report:
 def write_simulate_report(out: Path, written: Sequence[Path]) -> Path:
     """Write ``out/report.html`` of a ``simulate`` run; ``written``: the files it wrote
     (its PNGs are embedded)."""
-    figures = [p for p in written if p.suffix.lower() in _IMAGE_TYPES]
-    return write_report(simulate_report(out, figures), out / REPORT_NAME)
+    return write_report(simulate_report(out, figure_files(written)), out / REPORT_NAME)
 
 
 # -- the paper reproduction ---------------------------------------------------------------
@@ -484,7 +493,7 @@ def sweep_report(out: Path, spec: SweepSpec, window: str, figures: Sequence[Path
         kind="sweep",
         facts=facts,
         tables=tables,
-        figures=[Figure(p, _SWEEP_CAPTIONS.get(p.name, p.stem)) for p in figures],
+        figures=captioned(figures, _SWEEP_CAPTIONS),
         sources=[("sweep", spec_toml), ("base scenario", base_toml)],
     )
 
@@ -492,5 +501,4 @@ def sweep_report(out: Path, spec: SweepSpec, window: str, figures: Sequence[Path
 def write_sweep_report(out: Path, spec: SweepSpec, window: str, written: Sequence[Path]) -> Path:
     """Write ``out/report.html`` of a sweep; ``written``: the files ``plot_sweep`` wrote
     (its PNGs are embedded)."""
-    figures = [p for p in written if p.suffix.lower() in _IMAGE_TYPES]
-    return write_report(sweep_report(out, spec, window, figures), out / REPORT_NAME)
+    return write_report(sweep_report(out, spec, window, figure_files(written)), out / REPORT_NAME)

@@ -3,8 +3,7 @@
 Nothing here re-types the model: the plant is :func:`..plant.plant_rhs` (through
 :func:`..plant.dynamics`) and the proposed controller is assembled from the same compiled
 pieces its discrete step uses (:func:`..observer.eso_rhs`,
-:func:`..controllers._law.virtual_control`, :func:`..controllers._law.backstepping_voltage`,
-:func:`..controllers._law.nominal_f2`, :func:`..controllers._law.nominal_g`,
+:func:`..controllers._law.virtual_control`, :func:`..controllers._law.law_voltage`,
 :func:`..network.rbf_step`, :func:`..network.rbf_weight_rate`).
 
 * :func:`passive_rhs` - the passive plant (valve shut, ``u = 0``), ``f(t, x)``;
@@ -34,13 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ..controllers._law import (
-    STATUS_MESSAGES,
-    backstepping_voltage,
-    nominal_f2,
-    nominal_g,
-    virtual_control,
-)
+from ..controllers._law import STATUS_MESSAGES, law_voltage, virtual_control
 from ..controllers.proposed import N_HEAD, ProposedConfig
 from ..network import rbf_step, rbf_weight_rate
 from ..observer import N_OBSERVER as N_OBS
@@ -140,10 +133,8 @@ def proposed_controller_rhs(
     xin = (y1, xh[1], x3, x4)
     # h = 0: output, exact derivative and norm; the weights are left as they are
     comp, comp_dot, w_norm = rbf_step(net, w, xin, (xh[1], d[1], x4, x4d), z2, 0.0)
-    f2 = nominal_f2(p, xh[0], xh[1], x3, x4, xh[2])
-    g = nominal_g(p, xh[0], x3)
-    u = backstepping_voltage(
-        alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
+    u = law_voltage(
+        alpha1, z1zeta, (xh[0], xh[1], x3, x4, xh[2], xh[3]), d[1], comp, comp_dot, p, diag
     )
     u = min(max(u, -u_max), u_max)
     diag[D.W_norm] = w_norm

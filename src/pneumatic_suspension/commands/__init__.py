@@ -14,6 +14,7 @@ NaN and inf as ``null``), a run's files with ``SimulationResult.save``.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -25,13 +26,53 @@ from ..scenario import Scenario
 
 __all__ = [
     "WINDOW_HELP",
+    "add_force_option",
+    "add_out_option",
     "add_plugin_option",
+    "add_scenario_argument",
     "check_output_folder",
     "load_cli_plugins",
     "merge_plugins",
     "parse_window",
+    "positive_float",
     "with_plugins",
 ]
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number greater than 0")
+    return value
+
+
+def add_scenario_argument(p: argparse.ArgumentParser) -> None:
+    """The positional ``SCENARIO.toml`` (``args.scenario``, a path)."""
+    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+
+
+def add_out_option(p: argparse.ArgumentParser, default: Path | None = None) -> None:
+    """``--out DIR`` (``args.out``): required, or ``default`` when given (its help says
+    so). The command checks it with :func:`check_output_folder` before any work."""
+    if default is None:
+        p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    else:
+        p.add_argument(
+            "--out", metavar="DIR", type=Path, default=default,
+            help=f"output folder (default: {default})",
+        )  # fmt: skip
+
+
+def add_force_option(p: argparse.ArgumentParser) -> None:
+    """``--force`` (``args.force``): a sweep's folder holding another sweep's results is
+    emptied instead of refused."""
+    p.add_argument(
+        "--force", action="store_true", help="discard the results of a different sweep in DIR"
+    )
 
 
 def add_plugin_option(p: argparse.ArgumentParser) -> None:

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._io import write_json
-from . import check_output_folder
+from . import add_out_option, add_scenario_argument, check_output_folder
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -58,8 +58,8 @@ def register(subparsers: Any) -> None:
         "runs of the compiled simulator on small sine roads (DIR/sine_check.csv; the "
         "largest discrepancy in DIR/summary.json). Needs the 'control' extra.",
     )
-    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    add_scenario_argument(p)
+    add_out_option(p)
     p.add_argument("--fmin", metavar="HZ", type=float, default=0.1, help="lowest frequency")
     p.add_argument("--fmax", metavar="HZ", type=float, default=100.0, help="highest frequency")
     p.add_argument("--points", metavar="N", type=int, default=300, help="frequencies (log)")

@@ -3,25 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
-from . import check_output_folder
+from . import add_out_option, check_output_folder, positive_float
 
 __all__ = ["positive_float", "register"]
-
-
-def positive_float(text: str) -> float:
-    """An argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number greater than 0")
-    return value
 
 
 def register(subparsers: Any) -> None:
@@ -33,13 +21,7 @@ def register(subparsers: Any) -> None:
         "the metrics (DIR/metrics.json, DIR/metrics.md), the figures and DIR/report.html "
         "(figures, metrics and the paper's claims on one self-contained page) into DIR.",
     )
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        type=Path,
-        default=Path("results/paper"),
-        help="output folder (default: results/paper)",
-    )
+    add_out_option(p, default=Path("results/paper"))
     p.add_argument(
         "--duration",
         metavar="S",

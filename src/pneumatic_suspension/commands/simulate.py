@@ -17,7 +17,9 @@ from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
 from . import (
     WINDOW_HELP,
+    add_out_option,
     add_plugin_option,
+    add_scenario_argument,
     check_output_folder,
     load_cli_plugins,
     parse_window,
@@ -38,8 +40,8 @@ def register(subparsers: Any) -> None:
         "The scenario and the overrides are validated before DIR is touched. Exit code 1 "
         "if the run stopped early (the files of the partial run are written).",
     )
-    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    add_scenario_argument(p)
+    add_out_option(p)
     p.add_argument(
         "--controller",
         metavar="NAME",
@@ -88,7 +90,7 @@ def register(subparsers: Any) -> None:
         description="Validate SCENARIO.toml: every field, and the initial state against "
         "the controller's domain (e.g. the prescribed-performance funnel).",
     )
-    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+    add_scenario_argument(p)
     add_plugin_option(p)
     p.set_defaults(func=cmd_validate)
 

@@ -33,11 +33,14 @@ from ..sweeps import (
     summarize_sweep,
 )
 from . import (
+    add_force_option,
+    add_out_option,
     add_plugin_option,
     check_output_folder,
     load_cli_plugins,
     merge_plugins,
     parse_window,
+    positive_float,
 )
 
 __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
@@ -60,16 +63,6 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"{value} must be a finite number > 0")
     return value
 
 
@@ -96,12 +89,10 @@ def register(subparsers: Any) -> None:
         "resumes: finished chunks are kept.",
     )
     p.add_argument("sweep_file", metavar="SWEEP.toml", type=Path, help="sweep file")
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    add_out_option(p)
     _add_execution(p)
     add_plugin_option(p)
-    p.add_argument(
-        "--force", action="store_true", help="discard the results of a different sweep in DIR"
-    )
+    add_force_option(p)
     p.add_argument(
         "--report", action="store_true",
         help="also plot it (as plot-sweep) and write DIR/report.html",
@@ -131,17 +122,12 @@ def register(subparsers: Any) -> None:
         "the distribution of the weighted RMS acceleration, max|RSD|, max|RTF| and the rate "
         "of PPF violations; DIR/report.html shows it all on one page.",
     )
-    p.add_argument(
-        "--out", metavar="DIR", type=Path, default=Path("robustness"),
-        help="output folder (default ./robustness)",
-    )  # fmt: skip
+    add_out_option(p, default=Path("robustness"))
     _add_execution(p)
     p.add_argument(
-        "--duration", metavar="S", type=_positive_float, help="simulated time per run (s)"
+        "--duration", metavar="S", type=positive_float, help="simulated time per run (s)"
     )
-    p.add_argument(
-        "--force", action="store_true", help="discard the results of a different sweep in DIR"
-    )
+    add_force_option(p)
     p.set_defaults(func=cmd_robustness)
 
     p = subparsers.add_parser(
@@ -152,7 +138,7 @@ def register(subparsers: Any) -> None:
         "DIR/best_scenario.toml and DIR/tuning.json.",
     )
     p.add_argument("tune_file", metavar="TUNE.toml", type=Path, help="tuning file")
-    p.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    add_out_option(p)
     _add_execution(p)
     add_plugin_option(p)
     p.set_defaults(func=cmd_tune)

@@ -1,44 +1,19 @@
 """Controllers. Each is one file: a registered, validated config and its compiled step,
-written against the public :mod:`.interface`."""
+written against the public :mod:`.interface` (re-exported here: its ``__all__``)."""
 
+from . import interface
 from .backstepping import BacksteppingConfig
 from .eso_backstepping import EsoBacksteppingConfig
-from .interface import (
-    ENTRY_POINT_GROUP,
-    MEASUREMENTS,
-    STEP_SIGNATURE,
-    CompiledController,
-    ControllerConfig,
-    ControllerContractError,
-    Y,
-    controller_from_dict,
-    controller_names,
-    layout,
-    load_entry_points,
-    load_plugin,
-    register_controller,
-)
+from .interface import *  # noqa: F403  (the public interface, as listed in its __all__)
 from .passive import PassiveConfig
 from .ppf import PrescribedPerformance
 from .proposed import ProposedConfig
 
 __all__ = [
-    "ENTRY_POINT_GROUP",
-    "MEASUREMENTS",
-    "STEP_SIGNATURE",
+    *interface.__all__,
     "BacksteppingConfig",
-    "CompiledController",
-    "ControllerConfig",
-    "ControllerContractError",
     "EsoBacksteppingConfig",
     "PassiveConfig",
     "PrescribedPerformance",
     "ProposedConfig",
-    "Y",
-    "controller_from_dict",
-    "controller_names",
-    "layout",
-    "load_entry_points",
-    "load_plugin",
-    "register_controller",
 ]

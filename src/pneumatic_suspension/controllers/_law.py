@@ -265,6 +265,37 @@ def backstepping_voltage(
     return u
 
 
+#: The states ``(x1, x2, x3, x4, x5, x6)`` a law controller has, measured or estimated
+#: (m, m/s, m, m/s, m/s^2, m/s^3; x6: the lumped pressure disturbance, 0 without observer).
+LawStates = tuple[float, float, float, float, float, float]
+
+
+@njit(cache=True, inline="always")
+def law_voltage(
+    alpha1: Jet,
+    z1zeta: Jet,
+    x: LawStates,
+    a: float,
+    comp: float,
+    comp_dot: float,
+    p: npt.NDArray[np.float64],
+    diag: npt.NDArray[np.float64],
+) -> float:
+    """Eq. (46) at the states ``x`` the controller has: f2 and g of eq. (23) there, the
+    voltage of :func:`backstepping_voltage` (``a``: the time derivative of x2 the law
+    assumes, m/s^2; ``comp``, ``comp_dot``: as there), and the diagnostics xhat1, xhat2,
+    xhat5, xhat6 (the states used)."""
+    x1, x2, x3, x4, x5, x6 = x
+    f2 = nominal_f2(p, x1, x2, x3, x4, x5)
+    g = nominal_g(p, x1, x3)
+    u = backstepping_voltage(alpha1, z1zeta, x2, a, x5, x6, f2, g, comp, comp_dot, p, diag)
+    diag[D.xhat1] = x1
+    diag[D.xhat2] = x2
+    diag[D.xhat5] = x5
+    diag[D.xhat6] = x6
+    return u
+
+
 class LawConfig(ControllerConfig):
     """Gains and options of the shared backstepping law (paper Table 2)."""
 

@@ -13,15 +13,7 @@ from typing import ClassVar, Literal
 
 from numba import njit
 
-from ._law import (
-    LawConfig,
-    backstepping_voltage,
-    nominal_f1,
-    nominal_f1_rate,
-    nominal_f2,
-    nominal_g,
-    virtual_control,
-)
+from ._law import LawConfig, law_voltage, nominal_f1, nominal_f1_rate, virtual_control
 from .interface import STEP_SIGNATURE, Y, register_controller
 
 FULL_STATE = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
@@ -39,7 +31,6 @@ class BacksteppingConfig(LawConfig):
 
 
 P = BacksteppingConfig.P
-D = BacksteppingConfig.D
 
 
 @njit(STEP_SIGNATURE, cache=True)
@@ -56,13 +47,7 @@ def backstepping_step(t, y, state, p, sample_period, diag):
     if status != 0:
         return math.nan, status
     f1_dot = nominal_f1_rate(p, x2, a, x4, x4d)
-    f2 = nominal_f2(p, x1, x2, x3, x4, x5)
-    g = nominal_g(p, x1, x3)
-    u = backstepping_voltage(alpha1, z1zeta, x2, a, x5, 0.0, f2, g, f1, f1_dot, p, diag)
-    diag[D.xhat1] = x1
-    diag[D.xhat2] = x2
-    diag[D.xhat5] = x5
-    diag[D.xhat6] = 0.0
+    u = law_voltage(alpha1, z1zeta, (x1, x2, x3, x4, x5, 0.0), a, f1, f1_dot, p, diag)
     return u, 0
 
 

@@ -22,11 +22,9 @@ from ..parameters import QuarterCarParameters
 from ._law import (
     LAW_PARAMETERS,
     LawConfig,
-    backstepping_voltage,
+    law_voltage,
     nominal_f1,
     nominal_f1_rate,
-    nominal_f2,
-    nominal_g,
     virtual_control,
 )
 from .interface import STEP_SIGNATURE, Y, register_controller
@@ -92,7 +90,6 @@ class EsoBacksteppingConfig(FunnelConfig):
 
 
 P = FunnelConfig.P
-D = FunnelConfig.D
 
 
 @njit(cache=True, inline="always")
@@ -118,15 +115,8 @@ def observer_front(t, y, state, p, diag):
 @njit(cache=True, inline="always")
 def observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p, h, diag):
     """Eq. (46) with the estimates, then the observer's step to the next sample."""
-    f2 = nominal_f2(p, xh[0], xh[1], x3, x4, xh[2])
-    g = nominal_g(p, xh[0], x3)
-    u = backstepping_voltage(
-        alpha1, z1zeta, xh[1], d[1], xh[2], xh[3], f2, g, comp, comp_dot, p, diag
-    )
-    diag[D.xhat1] = xh[0]
-    diag[D.xhat2] = xh[1]
-    diag[D.xhat5] = xh[2]
-    diag[D.xhat6] = xh[3]
+    x = (xh[0], xh[1], x3, x4, xh[2], xh[3])
+    u = law_voltage(alpha1, z1zeta, x, d[1], comp, comp_dot, p, diag)
     observer_step(state, y1, x3, x4, u, p[P.observer_bandwidth], p[P.first_order_hold], p, h)
     return u
 
