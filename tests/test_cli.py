@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -287,17 +289,19 @@ def test_reproduce_calls_the_study(
 ) -> None:
     calls: list[tuple[Path, float, float]] = []
 
-    def fake(out_dir: Path, *, duration: float, dt: float) -> dict[str, Any]:
+    def fake(out_dir: Path, *, duration: float, dt: float, log: Any) -> dict[str, Any]:
         calls.append((out_dir, duration, dt))
+        log("running passive (1/4) ...")  # progress goes to stderr, the table to stdout
         out_dir.mkdir(parents=True)
         (out_dir / "metrics.md").write_text("| controller | rms_acc |\n")
         return {}
 
     monkeypatch.setattr(paper, "reproduce", fake, raising=False)
     out = tmp_path / "paper"
-    code, stdout, _ = run(capsys, "reproduce", "--out", out, "--duration", "0.5")
+    code, stdout, stderr = run(capsys, "reproduce", "--out", out, "--duration", "0.5")
     assert code == 0 and calls == [(out, 0.5, 1e-4)]
-    assert "| controller | rms_acc |" in stdout
+    assert "| controller | rms_acc |" in stdout and "running passive" not in stdout
+    assert stderr.splitlines() == ["running passive (1/4) ..."]
     code, _, err = run(capsys, "reproduce", "--dt", "0")
     assert code == 2 and "greater than 0" in err
 
@@ -550,3 +554,31 @@ def test_api_bad_arguments_name_what_is_wrong() -> None:
     r = simulate(sc, duration=0.05)
     with pytest.raises(ValueError, match=r"its start must not be after its end"):
         r.metrics((0.04, 0.01))
+
+
+# -- every command's --help shows an example --------------------------------------------------
+def _subcommands() -> dict[str, argparse.ArgumentParser]:
+    parser = cli.build_parser()
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return dict(action.choices)
+
+
+def test_every_subcommand_help_has_an_example(capsys: pytest.CaptureFixture[str]) -> None:
+    """``COMMAND --help`` ends with ``Example:`` and a copy-pasteable command line of that
+    command (its own line, not re-wrapped), for every registered subcommand."""
+    commands = _subcommands()
+    assert {"simulate", "reproduce", "sweep", "robustness", "tune"} <= set(commands)
+    for name in commands:
+        code, out, _ = run(capsys, name, "--help")
+        assert code == 0, name
+        lines = out.splitlines()
+        heads = [i for i, line in enumerate(lines) if line in ("Example:", "Examples:")]
+        assert heads, f"{name} --help has no Example: section"
+        shown = lines[heads[-1] + 1 :]
+        assert shown and all(ln.startswith("  pneumatic-suspension ") for ln in shown), name
+        assert any(ln.split()[1] == name for ln in shown), f"{name}: the example runs {shown}"
+        for line in shown:  # each example is a valid invocation (parsed, not run)
+            args = cli.build_parser().parse_args(shlex.split(line)[1:])
+            assert args.command == line.split()[1]
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and "\nExamples:\n  pneumatic-suspension reproduce" in out

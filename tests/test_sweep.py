@@ -526,7 +526,14 @@ def test_cli_sweep_and_plot_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[
     path.write_text(tomli_w.dumps(small_spec()), encoding="utf-8")
     out = tmp_path / "run"
     assert cli.main(["sweep", str(path), "--out", str(out), "--workers", "2"]) == 0
-    assert "8 scenarios (0 failed)" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "8 scenarios (0 failed)" in captured.out
+    # progress on stderr (not a terminal here: one line per chunk written, the last 8/8)
+    progress = captured.err.splitlines()
+    assert progress[0] == f"running sweep {small_spec()['name']} -> {out} ..."
+    n_chunks = -(-8 // small_spec().get("chunk_size", 16))
+    assert progress[1:] and all(ln.startswith("chunk ") for ln in progress[1:])
+    assert progress[-1].startswith(f"chunk {n_chunks}/{n_chunks}: 8/8 scenarios (")
     assert len(pd.read_parquet(out / "results.parquet")) == 8
     assert cli.main(["plot-sweep", str(out)]) == 0
     assert (out / "summary.md").exists()

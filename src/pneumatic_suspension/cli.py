@@ -49,15 +49,26 @@ def _command_modules() -> list[Any]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand registered."""
+    from .commands import ExampleHelpFormatter, examples
+
     parser = argparse.ArgumentParser(
         prog="pneumatic-suspension",
         description="Quarter-car pneumatic active suspension: simulate scenarios, "
-        "reproduce the paper's study, sweep parameters.",
+        "reproduce the paper's study, sweep parameters. COMMAND --help shows a command's "
+        "options and an example.",
+        epilog=examples(
+            "reproduce --out results/paper",
+            "simulate examples/scenarios/paper.toml --out out/paper --controller backstepping",
+            "sweep examples/sweeps/robustness.toml --out out/robustness",
+        ),
+        formatter_class=ExampleHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _command_modules():
         module.register(subparsers)
+    for sub in subparsers.choices.values():  # keep the lines of each "Example:" epilog
+        sub.formatter_class = ExampleHelpFormatter
     return parser
 
 

@@ -26,11 +26,13 @@ from ..scenario import Scenario
 
 __all__ = [
     "WINDOW_HELP",
+    "ExampleHelpFormatter",
     "add_force_option",
     "add_out_option",
     "add_plugin_option",
     "add_scenario_argument",
     "check_output_folder",
+    "examples",
     "load_cli_plugins",
     "merge_plugins",
     "parse_window",
@@ -73,6 +75,26 @@ def add_force_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--force", action="store_true", help="discard the results of a different sweep in DIR"
     )
+
+
+class ExampleHelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, but an ``Example:`` / ``Examples:`` epilog keeps its lines
+    (the commands stay copy-pasteable); descriptions are wrapped as usual."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith(("Example:", "Examples:")):
+            return "\n".join(indent + line for line in text.splitlines())
+        return super()._fill_text(text, width, indent)
+
+
+def examples(*commands: str) -> str:
+    """The ``epilog`` of a subcommand: ``Example:`` and each command line, indented.
+
+    Every subcommand has one (``tests/test_cli.py`` checks ``--help``); the command line
+    sets :class:`ExampleHelpFormatter` on each subparser so the lines are kept.
+    """
+    head = "Example:" if len(commands) == 1 else "Examples:"
+    return "\n".join([head, *(f"  pneumatic-suspension {c}" for c in commands)])
 
 
 def add_plugin_option(p: argparse.ArgumentParser) -> None:

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._io import write_json
-from . import add_out_option, add_scenario_argument, check_output_folder
+from . import add_out_option, add_scenario_argument, check_output_folder, examples
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -57,6 +57,7 @@ def register(subparsers: Any) -> None:
         "force (DIR/frequency_response.csv, DIR/frequency_response.png), checked against "
         "runs of the compiled simulator on small sine roads (DIR/sine_check.csv; the "
         "largest discrepancy in DIR/summary.json). Needs the 'control' extra.",
+        epilog=examples("frequency-response examples/scenarios/paper.toml --out out/fr"),
     )
     add_scenario_argument(p)
     add_out_option(p)

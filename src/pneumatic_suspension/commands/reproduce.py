@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from . import add_out_option, check_output_folder, positive_float
+from . import add_out_option, check_output_folder, examples, positive_float
 
 __all__ = ["positive_float", "register"]
 
@@ -20,6 +20,7 @@ def register(subparsers: Any) -> None:
         description="Run the paper's section 4.1 set-up with every controller and write "
         "the metrics (DIR/metrics.json, DIR/metrics.md), the figures and DIR/report.html "
         "(figures, metrics and the paper's claims on one self-contained page) into DIR.",
+        epilog=examples("reproduce --out results/paper"),
     )
     add_out_option(p, default=Path("results/paper"))
     p.add_argument(
@@ -39,6 +40,11 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=cmd_reproduce)
 
 
+def _progress(line: str) -> None:
+    """A progress line of the study, on stderr (stdout keeps the metrics table)."""
+    print(line, file=sys.stderr, flush=True)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from ..experiments import paper
 
@@ -48,7 +54,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 1
     out: Path = args.out
     check_output_folder(out)
-    reproduce(out, duration=args.duration, dt=args.dt)
+    reproduce(out, duration=args.duration, dt=args.dt, log=_progress)
     table = out / "metrics.md"
     if table.is_file():
         sys.stdout.write(table.read_text(encoding="utf-8"))

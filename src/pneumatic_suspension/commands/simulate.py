@@ -21,6 +21,7 @@ from . import (
     add_plugin_option,
     add_scenario_argument,
     check_output_folder,
+    examples,
     load_cli_plugins,
     parse_window,
     with_plugins,
@@ -39,6 +40,11 @@ def register(subparsers: Any) -> None:
         "DIR/report.html (all of it on one self-contained page). "
         "The scenario and the overrides are validated before DIR is touched. Exit code 1 "
         "if the run stopped early (the files of the partial run are written).",
+        epilog=examples(
+            "simulate examples/scenarios/paper.toml --out out/paper",
+            "simulate examples/scenarios/paper.toml --out out/bs --controller backstepping "
+            "--window 2 10",
+        ),
     )
     add_scenario_argument(p)
     add_out_option(p)
@@ -72,6 +78,7 @@ def register(subparsers: Any) -> None:
         description="Read DIR/metrics.json of several `simulate` outputs and print one "
         "table (markdown): a column per run, and the %% change of each run against the "
         "baseline run (by default the one whose controller is passive, else the first).",
+        epilog=examples("compare out/passive out/paper --window steady"),
     )
     p.add_argument("runs", metavar="DIR", type=Path, nargs="+", help="simulate output folders")
     p.add_argument(
@@ -89,6 +96,7 @@ def register(subparsers: Any) -> None:
         help="check a scenario without running it",
         description="Validate SCENARIO.toml: every field, and the initial state against "
         "the controller's domain (e.g. the prescribed-performance funnel).",
+        epilog=examples("validate examples/scenarios/iso_c_highway.toml"),
     )
     add_scenario_argument(p)
     add_plugin_option(p)
@@ -99,6 +107,7 @@ def register(subparsers: Any) -> None:
         help="list the registered controllers",
         description="List the controllers: the built-in ones, those installed packages "
         "provide (entry points) and those of --plugin.",
+        epilog=examples("controllers --plugin examples/controllers/pd.py"),
     )
     add_plugin_option(p)
     p.set_defaults(func=cmd_controllers)
@@ -108,6 +117,7 @@ def register(subparsers: Any) -> None:
         help="print a scenario as TOML with every default filled in",
         description="Print SCENARIO.toml, or the paper's section 4.1 set-up for CONTROLLER, "
         "or (with neither) the default scenario, as TOML with every default filled in.",
+        epilog=examples("show-scenario --paper proposed"),
     )
     group = p.add_mutually_exclusive_group()
     group.add_argument(

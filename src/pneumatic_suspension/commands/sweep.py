@@ -24,6 +24,7 @@ import numpy as np
 
 from ..report import write_sweep_report
 from ..sweeps import (
+    SweepProgress,
     SweepSpec,
     load_sweep,
     load_tune,
@@ -37,6 +38,7 @@ from . import (
     add_out_option,
     add_plugin_option,
     check_output_folder,
+    examples,
     load_cli_plugins,
     merge_plugins,
     parse_window,
@@ -87,6 +89,9 @@ def register(subparsers: Any) -> None:
         "and write DIR/sweep.json, DIR/chunks/*.parquet and DIR/results.parquet (one row "
         "per scenario: varied fields, road seed, metrics, status). Running it again "
         "resumes: finished chunks are kept.",
+        epilog=examples(
+            "sweep examples/sweeps/robustness.toml --out out/robustness --workers 2 --report"
+        ),
     )
     p.add_argument("sweep_file", metavar="SWEEP.toml", type=Path, help="sweep file")
     add_out_option(p)
@@ -105,6 +110,7 @@ def register(subparsers: Any) -> None:
         description="Read DIR/results.parquet and write DIR/summary.md (per controller: "
         "failure and PPF-violation rates, distributions of the weighted RMS acceleration, "
         "max|RSD| and max|RTF|), DIR/boxplots.png and DIR/heatmap_rms_acc_weighted.png.",
+        epilog=examples("plot-sweep out/robustness --window steady"),
     )
     p.add_argument("out", metavar="DIR", type=Path, help="folder of a sweep")
     p.add_argument(
@@ -121,6 +127,7 @@ def register(subparsers: Any) -> None:
         "450-650 kg x ISO 8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller "
         "the distribution of the weighted RMS acceleration, max|RSD|, max|RTF| and the rate "
         "of PPF violations; DIR/report.html shows it all on one page.",
+        epilog=examples("robustness --out out/robustness --duration 5"),
     )
     add_out_option(p, default=Path("robustness"))
     _add_execution(p)
@@ -136,6 +143,7 @@ def register(subparsers: Any) -> None:
         description="Minimise the cost of TUNE.toml (a metric aggregated over its sweep) "
         "under limits on metrics, over the parameter ranges it gives, and write "
         "DIR/best_scenario.toml and DIR/tuning.json.",
+        epilog=examples("tune examples/sweeps/tune.toml --out out/tune"),
     )
     p.add_argument("tune_file", metavar="TUNE.toml", type=Path, help="tuning file")
     add_out_option(p)
@@ -151,6 +159,36 @@ def _with_plugins(spec: SweepSpec, plugins: tuple[str, ...]) -> SweepSpec:
     return spec.with_fixed({"plugins": merge_plugins(spec.base_dict(), plugins)})
 
 
+def _progress() -> Any:
+    """The ``progress`` of :func:`run_sweep` for the commands: a tqdm bar on a terminal
+    (``None``), else one line per written chunk on stderr (logs, CI)."""
+    if sys.stderr.isatty():
+        return None
+
+    def line(p: SweepProgress) -> None:
+        print(
+            f"chunk {p.chunks_done}/{p.n_chunks}: {p.scenarios_done}/{p.n_scenarios} "
+            f"scenarios ({p.elapsed_s:.1f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return line
+
+
+def _run(spec: SweepSpec, args: argparse.Namespace) -> Any:
+    """``run_sweep`` of ``spec`` into ``args.out``, announced and with progress on stderr."""
+    print(f"running sweep {spec.name} -> {args.out} ...", file=sys.stderr, flush=True)
+    return run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        force=args.force,
+        progress=_progress(),
+    )
+
+
 def _report(df: Any, out: Path) -> None:
     n_failed = int(df["failed"].sum())
     print(f"{len(df)} scenarios ({n_failed} failed) -> {out / 'results.parquet'}")
@@ -161,7 +199,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     plugins = load_cli_plugins(args)
     spec = _with_plugins(load_sweep(args.sweep_file), plugins)
     check_output_folder(args.out)
-    df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
+    df = _run(spec, args)
     _report(df, args.out)
     if args.report:
         written = plot_sweep(args.out)
@@ -223,7 +261,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     check_output_folder(args.out)
-    df = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force)
+    df = _run(spec, args)
     _report(df, args.out)
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
@@ -240,6 +278,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if plugins:
         spec = spec.model_copy(update={"sweep": _with_plugins(spec.sweep, plugins)})
     check_output_folder(args.out)
+    opt = spec.optimizer
+    print(
+        f"tuning {spec.name}: differential evolution over {', '.join(spec.ranges())} "
+        f"(maxiter {opt.maxiter}, popsize {opt.popsize}) -> {args.out} ...",
+        file=sys.stderr,
+        flush=True,
+    )
     report = run_tune(spec, args.out, workers=args.workers, scheduler=args.scheduler)
     best = ", ".join(f"{k} = {v:.6g}" for k, v in report["best_parameters"].items())
     met = "met" if report["constraints_met"] else "NOT met"

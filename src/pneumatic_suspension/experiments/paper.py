@@ -198,6 +198,8 @@ def reproduce(
 
     Returns the ``metrics.json`` content. ``duration`` (s) may be shortened (CI); the
     steady window is ``t >= 2 s`` (empty, then reported as null, if duration < 2 s).
+    ``log`` is called with a line before and after each controller's run (progress;
+    ``None``: silent).
     """
 
     from ..scenario import paper_scenario
@@ -210,7 +212,9 @@ def reproduce(
     }
     results = {}
     timings = {}
-    for name, sc in scenarios.items():
+    for i, (name, sc) in enumerate(scenarios.items(), start=1):
+        if log is not None:
+            log(f"running {name} ({i}/{len(scenarios)}, {duration:g} s simulated) ...")
         t0 = time.perf_counter()
         results[name] = run_scenario(sc, on_error="return")
         timings[name] = time.perf_counter() - t0
