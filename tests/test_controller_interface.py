@@ -71,7 +71,7 @@ def test_pd_layout_is_generated_from_its_fields(pd: type[ControllerConfig]) -> N
     assert (pd.P.kp, pd.P.kd, pd.P.u_max) == (1, 2, 3)
     assert (pd.D.u_p, pd.D.u_d) == (0, 1)
     ctrl = check_controller({"name": "pd", "kp": 123.0, "u_max": 7.0})
-    np.testing.assert_array_equal(ctrl.params, [550.0, 123.0, 40.0, 7.0])
+    np.testing.assert_array_equal(ctrl.params, [550.0, 123.0, 30.0, 7.0])
     assert ctrl.measures == ("z_s", "z_s_dot") and ctrl.initial_state.shape == (0,)
 
 
@@ -303,3 +303,13 @@ def test_undeclared_measurements_are_nan_in_the_loop(pd: type[ControllerConfig])
     y = ctrl.mask(np.arange(7.0))
     assert y[:2].tolist() == [0.0, 1.0] and np.all(np.isnan(y[2:]))
     assert math.isnan(ctrl.mask(np.ones(7))[Y.p_as])
+
+
+def test_pd_example_defaults_stay_in_the_valid_region() -> None:
+    """The documented example with its default gains runs the paper's set-up and the bump
+    to the end (kp = 400 V/m, the old default, left the valid region within 1.3 s)."""
+    ps.load_plugin(str(PD_FILE))
+    for path, duration in (("paper.toml", 10.0), ("bump.toml", 3.0)):
+        sc = ps.load_scenario(ROOT / "examples" / "scenarios" / path)
+        r = ps.simulate(sc, controller={"name": "pd"}, duration=duration, record_every=0)
+        assert r.completed, (path, r.status)

@@ -17,8 +17,8 @@ class PDConfig(ControllerConfig):
     """PD on the body displacement z_s (valve voltage from z_s and z_s_dot)."""
 
     name: Literal["pd"] = "pd"
-    kp: float = Field(400.0, ge=0.0, le=1.0e6, description="proportional gain (V/m)")
-    kd: float = Field(40.0, ge=0.0, le=1.0e6, description="derivative gain (V s/m)")
+    kp: float = Field(50.0, ge=0.0, le=1.0e6, description="proportional gain (V/m)")
+    kd: float = Field(30.0, ge=0.0, le=1.0e6, description="derivative gain (V s/m)")
     u_max: float = Field(10.0, gt=0.0, le=1.0e3, description="voltage limit (V)")
 
     measures: ClassVar = ("z_s", "z_s_dot")  # the step is given only these (others NaN)
