@@ -4,16 +4,24 @@ written against the public :mod:`.interface` (re-exported here: its ``__all__``)
 from . import interface
 from .backstepping import BacksteppingConfig
 from .eso_backstepping import EsoBacksteppingConfig
+from .groundhook import GroundhookConfig
+from .hybrid import HybridConfig
 from .interface import *  # noqa: F403  (the public interface, as listed in its __all__)
+from .lqr import LqrConfig
 from .passive import PassiveConfig
 from .ppf import PrescribedPerformance
 from .proposed import ProposedConfig
+from .skyhook import SkyhookConfig
 
 __all__ = [
     *interface.__all__,
     "BacksteppingConfig",
     "EsoBacksteppingConfig",
+    "GroundhookConfig",
+    "HybridConfig",
+    "LqrConfig",
     "PassiveConfig",
     "PrescribedPerformance",
     "ProposedConfig",
+    "SkyhookConfig",
 ]

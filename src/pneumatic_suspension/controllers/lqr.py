@@ -1,0 +1,242 @@
+"""LQR on the plant linearised at the static equilibrium, with a steady-state Kalman
+filter (docs/controllers.md, "Baselines").
+
+Design model: the nominal plant's :func:`~pneumatic_suspension.plant.rhs` (eqs. 1-8)
+linearised at ``x = 0, u = 0`` by central differences (exact here: the only nonlinear
+terms of eq. 8 are products that vanish at the equilibrium), state
+``x = [z_s, z_s_dot, z_u, z_u_dot, p_as]``, road at zero. The cost
+
+    J = int  q_acc z_s_ddot^2 + q_susp (z_s - z_u)^2 + q_tire (z_u - z_r)^2 + r_u u^2  dt
+
+is on outputs ``C_z x`` (``z_s_ddot`` is a row of the linear model and does not depend on
+``u``: no cross term), so ``Q = C_z' W C_z``, ``R = r_u``, ``N = 0``: ``control.lqr``
+gives ``u = -K x``.
+
+Estimator: the road cannot be measured, so the filter runs on the relative state
+``xi = [z_s - z_u, z_s_dot, z_u - z_r, z_u_dot, p_as]`` (``xi = T x`` when the road is
+zero, so the gain is ``K T^-1``), where the road enters only through its velocity
+``z_r_dot`` (white for an ISO 8608 road at constant speed: intensity
+``4 pi^2 G_d(n0) n0^2 v``), with process noise on the body acceleration and the pressure
+rate for what the nominal model leaves out. Measured: ``z_s_ddot``, the deflection
+``z_s - z_u`` (from the ``z_s`` and ``z_u`` channels: a deflection sensor) and ``p_as``.
+Discretised at the sample period (ZOH), the steady-state gain comes from
+``control.dlqe``; each step corrects the prior with the measurement
+(``xi = xi^- + M (y - C xi^-)``, ``M = P C' (C P C' + R)^-1``), applies
+``u = -K T^-1 xi`` clipped to the valve limit, and predicts with the applied voltage.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+from pydantic import Field
+
+from .. import plant as _plant
+from ..parameters import QuarterCarParameters
+from .interface import STEP_SIGNATURE, ControllerConfig, Y, register_controller
+
+N_X = 5
+N_Y = 3
+# offsets in the packed design block: K (5), Ad (5x5), Bd (5), C (3x5), M (5x3)
+K_AT = 0
+AD_AT = K_AT + N_X
+BD_AT = AD_AT + N_X * N_X
+C_AT = BD_AT + N_X
+M_AT = C_AT + N_Y * N_X
+DESIGN_SIZE = M_AT + N_X * N_Y
+
+# xi = T x (road at zero): deflection z_s - z_u replaces z_s, tire deflection z_u
+RELATIVE = np.eye(N_X)
+RELATIVE[0, 2] = -1.0
+
+
+def linear_model(
+    plant: QuarterCarParameters,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``(A, B, E)`` of ``x' = A x + B u + E [z_r, z_r_dot]``: plant.rhs linearised at the
+    equilibrium (x = 0, u = 0, road 0) by central differences (SI units)."""
+    p = plant.compiled()
+
+    def f(x: npt.NDArray[np.float64], u: float, z_r: float, z_r_dot: float) -> Any:
+        dx = np.empty(N_X)
+        exo = (p.sprung_mass, 0.0, z_r, z_r_dot, 0.0, 0.0)
+        _plant.rhs(np.ascontiguousarray(x), u, p, exo, dx)
+        return dx
+
+    zero = np.zeros(N_X)
+    a = np.empty((N_X, N_X))
+    for i in range(N_X):
+        step = 1.0 if i == 4 else 1.0e-6  # Pa for the pressure, m and m/s otherwise
+        e = np.zeros(N_X)
+        e[i] = step
+        a[:, i] = (f(e, 0.0, 0.0, 0.0) - f(-e, 0.0, 0.0, 0.0)) / (2.0 * step)
+    b = ((f(zero, 1.0e-3, 0.0, 0.0) - f(zero, -1.0e-3, 0.0, 0.0)) / 2.0e-3)[:, None]
+    e_r = (f(zero, 0.0, 1e-6, 0.0) - f(zero, 0.0, -1e-6, 0.0)) / 2.0e-6
+    e_rd = (f(zero, 0.0, 0.0, 1e-6) - f(zero, 0.0, 0.0, -1e-6)) / 2.0e-6
+    return a, b, np.column_stack([e_r, e_rd])
+
+
+def _control() -> Any:
+    try:
+        import control
+    except ImportError:
+        raise ValueError(
+            "controller 'lqr' is designed with python-control, which is not installed: "
+            "pip install 'pneumatic-suspension[control]'"
+        ) from None
+    return control
+
+
+class LqrConfig(ControllerConfig):
+    """LQR on the linearised plant (pressure included) with a steady-state Kalman filter."""
+
+    name: Literal["lqr"] = "lqr"
+    q_acc: float = Field(1.0, ge=0.0, le=1.0e9, description="weight on z_s_ddot^2 (s^4/m^2)")
+    q_susp: float = Field(100.0, ge=0.0, le=1.0e12, description="weight on (z_s - z_u)^2 (1/m^2)")
+    q_tire: float = Field(1.0e3, ge=0.0, le=1.0e12, description="weight on (z_u - z_r)^2 (1/m^2)")
+    r_u: float = Field(3.0e-4, gt=0.0, le=1.0e9, description="weight on u^2 (1/V^2)")
+    static_pressure: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0e7,
+        description="pressure the compression term of eq. 8 adds to p_as (Pa): 0 for the "
+        "paper's air spring; the static charge for an absolute-pressure one",
+    )
+    road_intensity: float = Field(
+        2.0e-3,
+        gt=0.0,
+        le=1.0e3,
+        description="intensity of the road velocity z_r_dot the filter expects (m^2/s); "
+        "ISO 8608 class C at 20 m/s: 4 pi^2 G_d n0^2 v = 2.0e-3",
+    )
+    body_noise: float = Field(
+        1.0, ge=0.0, le=1.0e6, description="process noise on z_s_ddot (m^2/s^3), model error"
+    )
+    pressure_noise: float = Field(
+        1.0e6, ge=0.0, le=1.0e15, description="process noise on p_as' (Pa^2/s), model error"
+    )
+    acc_noise: float = Field(
+        0.05, gt=0.0, le=1.0e3, description="std of the z_s_ddot measurement (m/s^2)"
+    )
+    deflection_noise: float = Field(
+        1.0e-4, gt=0.0, le=1.0, description="std of the deflection measurement (m)"
+    )
+    pressure_noise_std: float = Field(
+        50.0, gt=0.0, le=1.0e6, description="std of the p_as measurement (Pa)"
+    )
+
+    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_u", "p_as", "z_s_ddot")
+    parameter_names: ClassVar[tuple[str, ...]] = ("voltage_limit", "design")
+    diagnostics: ClassVar[tuple[str, ...]] = (
+        "deflection_hat", "z_s_dot_hat", "tire_deflection_hat", "z_u_dot_hat", "p_as_hat",
+        "u_demand",
+    )  # fmt: skip
+
+    # -- the design ------------------------------------------------------------------
+    def design_model(
+        self, plant: QuarterCarParameters
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """``(A, B, E)`` of the linear model (:func:`linear_model`) with the compression
+        stiffness of ``static_pressure`` (eq. 8: ``-kappa p_0/z_as0 (z_s_dot - z_u_dot)``)."""
+        a, b, e = linear_model(plant)
+        c = plant.polytropic_index * self.static_pressure / plant.air_spring_height
+        a[4, 1] -= c
+        a[4, 3] += c
+        return a, b, e
+
+    def output_map(self, a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """``C_z``: rows z_s_ddot, z_s - z_u, z_u (the tire deflection, road at zero)."""
+        return np.vstack([a[1], RELATIVE[0], np.eye(N_X)[2]])
+
+    def gain(self, plant: QuarterCarParameters) -> npt.NDArray[np.float64]:
+        """The LQR gain ``K`` (1, 5) on ``x`` (``control.lqr``, ``Q = C_z' W C_z``)."""
+        control = _control()
+        a, b, _ = self.design_model(plant)
+        cz = self.output_map(a)
+        q = cz.T @ np.diag([self.q_acc, self.q_susp, self.q_tire]) @ cz
+        k, _, _ = control.lqr(a, b, q, np.array([[self.r_u]]))
+        return np.asarray(k, dtype=np.float64)
+
+    def estimator(
+        self, plant: QuarterCarParameters, sample_period: float
+    ) -> tuple[npt.NDArray[np.float64], ...]:
+        """``(Ad, Bd, C, M)`` of the discrete Kalman filter on ``xi`` (module docstring)."""
+        from scipy.signal import cont2discrete
+
+        control = _control()
+        a, b, e = self.design_model(plant)
+        t_inv = np.linalg.inv(RELATIVE)
+        a_xi = RELATIVE @ a @ t_inv
+        b_xi = RELATIVE @ b
+        # the road height drops out in relative coordinates (translation invariance);
+        # its velocity enters the tire deflection directly and through the tire damping
+        e_xi = RELATIVE @ e[:, 1] - np.eye(N_X)[2]
+        g = np.column_stack([e_xi, np.eye(N_X)[1], np.eye(N_X)[4]])
+        c = np.vstack([a_xi[1], np.eye(N_X)[0], np.eye(N_X)[4]])  # z_s_ddot, deflection, p
+        ad, bgd, *_ = cont2discrete((a_xi, np.hstack([b_xi, g]), c, 0.0), sample_period)
+        bd, gd = bgd[:, :1], bgd[:, 1:]
+        qn = np.diag([self.road_intensity, self.body_noise, self.pressure_noise]) / sample_period
+        rn = np.diag([self.acc_noise, self.deflection_noise, self.pressure_noise_std]) ** 2
+        _, p_prior, _ = control.dlqe(ad, gd, c, qn, rn)
+        m = p_prior @ c.T @ np.linalg.inv(c @ p_prior @ c.T + rn)
+        return ad, bd, c, m
+
+    def parameters(
+        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+    ) -> dict[str, Any]:
+        k_xi = self.gain(plant) @ np.linalg.inv(RELATIVE)
+        ad, bd, c, m = self.estimator(plant, sample_period)
+        design = np.concatenate([k_xi.ravel(), ad.ravel(), bd.ravel(), c.ravel(), m.ravel()])
+        return {"voltage_limit": voltage_limit, "design": design}
+
+    def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The prior at t = 0: the measured deflection and pressure, the rest 0."""
+        xi = np.zeros(N_X)
+        xi[0] = y0[Y.z_s] - y0[Y.z_u]
+        xi[4] = y0[Y.p_as]
+        return xi
+
+
+P = LqrConfig.P
+D = LqrConfig.D
+
+
+@njit(STEP_SIGNATURE, cache=True)
+def lqr_step(t, y, state, p, sample_period, diag):
+    g = p[P.design :]
+    meas = (y[Y.z_s_ddot], y[Y.z_s] - y[Y.z_u], y[Y.p_as])
+    innov = np.empty(N_Y)
+    for i in range(N_Y):
+        s = meas[i]
+        for j in range(N_X):
+            s -= g[C_AT + i * N_X + j] * state[j]
+        innov[i] = s
+    xi = np.empty(N_X)  # the corrected estimate
+    for j in range(N_X):
+        s = state[j]
+        for i in range(N_Y):
+            s += g[M_AT + j * N_Y + i] * innov[i]
+        xi[j] = s
+    u = 0.0
+    for j in range(N_X):
+        u -= g[K_AT + j] * xi[j]
+    diag[D.deflection_hat] = xi[0]
+    diag[D.z_s_dot_hat] = xi[1]
+    diag[D.tire_deflection_hat] = xi[2]
+    diag[D.z_u_dot_hat] = xi[3]
+    diag[D.p_as_hat] = xi[4]
+    diag[D.u_demand] = u
+    lim = p[P.voltage_limit]
+    u = min(max(u, -lim), lim)
+    for j in range(N_X):  # the prior one sample later, with the voltage applied
+        s = g[BD_AT + j] * u
+        for i in range(N_X):
+            s += g[AD_AT + j * N_X + i] * xi[i]
+        state[j] = s
+    return u, 0
+
+
+register_controller(LqrConfig, step=lqr_step)
