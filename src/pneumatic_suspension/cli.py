@@ -26,7 +26,7 @@ from .scenario import ScenarioError, format_validation_error
 from .simulator import SimulationError
 
 #: Modules of :mod:`pneumatic_suspension.commands` whose ``register(subparsers)`` is called.
-COMMAND_MODULES = ("simulate", "reproduce", "sweep", "frequency_response")
+COMMAND_MODULES = ("simulate", "reproduce", "sweep", "frequency_response", "check_design")
 
 EXIT_OK = 0
 EXIT_SIMULATION = 1

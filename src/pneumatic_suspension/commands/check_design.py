@@ -1,0 +1,71 @@
+"""``check-design``: the paper's stability condition, the start-up demand and the funnel's
+feasibility for a scenario's funnel controller (:mod:`..design_check`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from .._io import jsonable
+from ..design_check import check_design, format_check
+from ..scenario import load_scenario
+from . import add_plugin_option, load_cli_plugins, with_plugins
+
+__all__ = ["register"]
+
+EXIT_FAILS = 1
+
+
+def register(subparsers: Any) -> None:
+    """Add ``check-design``."""
+    p = subparsers.add_parser(
+        "check-design",
+        help="check a funnel controller's design before a run (Gamma > 0, start-up demand)",
+        description="For the scenario's funnel controller (eso_backstepping, proposed): the "
+        "paper's stability condition (Gamma of eq. 56 from the gains, the observer "
+        "bandwidth, the nominal model and the stated bounds; its smallest eigenvalue), "
+        "the voltage the law asks at t = 0 against the valve limit, and whether the funnel "
+        "is feasible for the actuator. Exit code 1 if a condition fails.",
+    )
+    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+    p.add_argument(
+        "--deflection-bound",
+        metavar="M",
+        type=float,
+        help="|z_s - z_u| bound of the Lipschitz region (m; default the rattle space z_R)",
+    )
+    p.add_argument(
+        "--velocity-bound",
+        metavar="M_S",
+        type=float,
+        default=1.0,
+        help="|z_s_dot - z_u_dot| bound of the Lipschitz region (m/s; default 1)",
+    )
+    p.add_argument(
+        "--x5-bound",
+        metavar="M_S2",
+        type=float,
+        default=10.0,
+        help="|x5| = |A_as p_as/m| bound of the Lipschitz region (m/s^2; default 10)",
+    )
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    add_plugin_option(p)
+    p.set_defaults(func=cmd_check_design)
+
+
+def cmd_check_design(args: argparse.Namespace) -> int:
+    plugins = load_cli_plugins(args)
+    scenario = with_plugins(load_scenario(args.scenario), plugins)
+    report = check_design(
+        scenario,
+        deflection_bound=args.deflection_bound,
+        velocity_bound=args.velocity_bound,
+        x5_bound=args.x5_bound,
+    )
+    if args.json:
+        print(json.dumps(jsonable(report), indent=2))
+    else:
+        print(format_check(report))
+    return 0 if report["ok"] else EXIT_FAILS

@@ -1,0 +1,222 @@
+"""``check_design``: what the paper's proof asks of a funnel controller's design, and what
+its start-up asks of the valve, for one scenario, before it is run.
+
+* **Stability condition** (section 3.3, eqs. 26, 51-58): the matrix Gamma of eq. 56 from
+  the gains k1, k2, k3, the observer bandwidth w0, the nominal model and the bounds the
+  proof needs (stated: the Lipschitz constants of eq. 27 hold on a region of the state,
+  and eq. 51 needs ``|u|_max``); Gamma > 0 is the theorem's hypothesis.
+* **Start-up demand**: the voltage the law asks at t = 0 (its compiled step called once on
+  the initial measurement, built without a voltage limit), against the valve's limit.
+* **Funnel feasibility**: the initial error inside the funnel (Remark 3) and the start-up
+  demand within the limit.
+
+The Lipschitz constants of eq. 27 in the scaled errors ``eps1 = x1~``, ``eps2 = x2~/w0``,
+``eps5 = x5~/w0^2`` (``x~ = x - xhat``), on the region ``|z_s - z_u| <= deflection_bound``
+(the bellow height ``h >= h_min = z_as0 - deflection_bound``), ``|z_s_dot - z_u_dot| <=
+velocity_bound``, ``|x5| <= x5_bound``::
+
+    c1 = k_s/m,  c2 = c_a w0/m                       (f1 = -(k_s (x1-x3) + c_a (x2-x4))/m)
+    c3 = kappa x5_b v_b/h_min^2,  c4 = kappa x5_b w0/h_min,  c5 = kappa v_b w0^2/h_min
+    c6 = kappa R T k_v/(m h_min^2)                   (|dg/dx1| on the region)
+
+``phi_i = ||P M||, ||P N||, ||P K||`` with ``A' P + P A = -I`` (eq. 26's A).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.linalg import solve_continuous_lyapunov
+
+from .controllers.eso_backstepping import FunnelConfig
+from .scenario import Scenario
+from .simulator import build_model, compile_controller, initial_measurement, nominal_plant
+
+# eq. (26)
+ESO_A = np.array([[-4.0, 1, 0, 0], [-6.0, 0, 1, 0], [-4.0, 0, 0, 1], [-1.0, 0, 0, 0]])
+ESO_M, ESO_N, ESO_K = np.eye(4)[:, 1], np.eye(4)[:, 2], np.eye(4)[:, 3]
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignBounds:
+    """The region the Lipschitz constants of eq. 27 hold on, and ``|u|_max`` of eq. 51."""
+
+    deflection: float  # m
+    relative_velocity: float  # m/s
+    x5: float  # m/s^2
+    u_max: float  # V
+
+
+def gamma_matrix(
+    k1: float, k2: float, k3: float, w0: float, xi: float, c: tuple[float, ...]
+) -> npt.NDArray[np.float64]:
+    """Gamma of eq. (56) from the gains, the bandwidth, Xi and ``c = (c1, ..., c5)``."""
+    c1, c2, c3, c4, c5 = c[:5]
+    w1 = c1 + k2 * w0
+    w2 = c2
+    w3 = c3
+    w4 = (k1 * k2 + c4 + 1.0) * w0
+    w5 = c5 + k3 * w0**2
+    w6 = w0**3
+    g = np.zeros((7, 7))
+    np.fill_diagonal(g, [k1, k2 - 0.5, k3, xi, xi, xi, xi])
+    for i, j, w in ((1, 3, w1), (1, 4, w2), (2, 3, w3), (2, 4, w4), (2, 5, w5), (2, 6, w6)):
+        g[i, j] = g[j, i] = -w / 2.0
+    return g
+
+
+def stability_condition(
+    cfg: FunnelConfig, scenario: Scenario, bounds: DesignBounds
+) -> dict[str, Any]:
+    """Gamma of eq. (56) for the scenario's gains, bandwidth and nominal plant."""
+    plant = nominal_plant(scenario)
+    k1, k2, k3 = cfg.k1, cfg.k2, cfg.k3
+    w0 = cfg.observer.observer_bandwidth
+    m = cfg.nominal_sprung_mass
+    kappa = plant.polytropic_index
+    h_min = plant.air_spring_height - bounds.deflection
+    if h_min <= 0.0:
+        raise ValueError(
+            f"--deflection-bound {bounds.deflection:g} m: must be below the bellow height "
+            f"z_as0 = {plant.air_spring_height:g} m (eq. 6)"
+        )
+    v_b, x5_b = bounds.relative_velocity, bounds.x5
+    c = (
+        plant.spring_stiffness / m,
+        plant.damper_coefficient * w0 / m,
+        kappa * x5_b * v_b / h_min**2,
+        kappa * x5_b * w0 / h_min,
+        kappa * v_b * w0**2 / h_min,
+        kappa * plant.gas_constant * plant.gas_temperature * plant.valve_gain / (m * h_min**2),
+    )
+    p = solve_continuous_lyapunov(ESO_A.T, -np.eye(4))  # A' P + P A = -I
+    phi = tuple(float(np.linalg.norm(p @ v)) for v in (ESO_M, ESO_N, ESO_K))
+    xi = (
+        w0
+        - phi[0] * (c[0] + c[1]) / w0
+        - phi[1] * (c[2] + c[3] + c[4]) / w0**2
+        - phi[1] * c[5] * bounds.u_max / w0**2
+        - 1.0
+    )
+    gamma = gamma_matrix(k1, k2, k3, w0, xi, c)
+    eig = np.linalg.eigvalsh(gamma)
+    # a necessary condition (the 2x2 minor of z3 and eps6): k3 Xi > w0^6 / 4
+    return {
+        "gains": {"k1": k1, "k2": k2, "k3": k3, "observer_bandwidth": w0},
+        "bounds": dataclasses.asdict(bounds) | {"h_min": h_min},
+        "lipschitz": {f"c{i + 1}": v for i, v in enumerate(c)},
+        "phi": {f"phi{i + 1}": v for i, v in enumerate(phi)},
+        "Xi": xi,
+        "gamma": gamma.tolist(),
+        "lambda_min": float(eig[0]),
+        "minor_z3_eps6": k3 * xi - w0**6 / 4.0,
+        "holds": bool(eig[0] > 0.0),
+    }
+
+
+def startup_demand(scenario: Scenario) -> float:
+    """The voltage (V) the controller asks at t = 0: its step called once on the initial
+    measurement, the controller built without a voltage limit."""
+    free = scenario.with_updates({"actuator.voltage_limit": None})
+    model = build_model(free)
+    ctrl = compile_controller(free, model)
+    y0 = ctrl.mask(initial_measurement(free, model))
+    state = ctrl.initial_state.copy()
+    diag = np.zeros(len(ctrl.diagnostic_names))
+    dt = free.simulation.dt * free.simulation.steps_per_sample
+    u, _ = ctrl.step(0.0, np.ascontiguousarray(y0), state, ctrl.params, dt, diag)
+    return float(u)
+
+
+def check_design(
+    scenario: Scenario,
+    *,
+    deflection_bound: float | None = None,
+    velocity_bound: float = 1.0,
+    x5_bound: float = 10.0,
+) -> dict[str, Any]:
+    """The stability condition, the start-up demand and the funnel's feasibility for the
+    scenario's funnel controller (module docstring). ``deflection_bound`` defaults to the
+    rattle space z_R; ``|u|_max`` is the valve limit, or without one the start-up demand
+    (the least the law asks). ``ok`` is false if any condition fails."""
+    cfg = scenario.controller
+    if not isinstance(cfg, FunnelConfig):
+        raise ValueError(
+            f"controller.name = {cfg.name!r}: check-design applies to the funnel controllers "
+            "(eso_backstepping, proposed)"
+        )
+    for label, v in (("--velocity-bound", velocity_bound), ("--x5-bound", x5_bound)):
+        if not (math.isfinite(v) and v > 0.0):
+            raise ValueError(f"{label} {v:g}: must be a positive number")
+    limit = scenario.actuator.voltage_limit
+    u0 = startup_demand(scenario)
+    u_max = float(limit) if limit is not None else abs(u0)
+    bound = scenario.plant.rattle_space if deflection_bound is None else deflection_bound
+    if not (math.isfinite(bound) and bound > 0.0):
+        raise ValueError(f"--deflection-bound {bound:g}: must be a positive number (m)")
+    stability = stability_condition(
+        cfg, scenario, DesignBounds(bound, velocity_bound, x5_bound, u_max)
+    )
+    e1 = float(scenario.initial_state.z_s)
+    ppf = cfg.ppf
+    lower, upper = -ppf.kappa_lower * ppf.rho_0, ppf.kappa_upper * ppf.rho_0
+    inside = bool(lower < e1 < upper)
+    within = bool(limit is None or abs(u0) <= float(limit))
+    return {
+        "scenario": scenario.name,
+        "controller": cfg.name,
+        "stability": stability,
+        "startup": {
+            "u0": u0,
+            "voltage_limit": limit,
+            "within_limit": within,
+        },
+        "funnel": {
+            "e1_0": e1,
+            "lower": lower,
+            "upper": upper,
+            "inside": inside,
+            "feasible": inside and within,
+        },
+        "ok": bool(stability["holds"] and inside and within),
+    }
+
+
+def format_check(report: dict[str, Any]) -> str:
+    """The report of :func:`check_design` as text."""
+    s, st, f = report["stability"], report["startup"], report["funnel"]
+    b, g = s["bounds"], s["gains"]
+
+    def verdict(ok: bool) -> str:
+        return "ok" if ok else "FAILS"
+
+    lim = st["voltage_limit"]
+    lines = [
+        f"check-design {report['scenario']} (controller {report['controller']})",
+        "stability condition (eqs. 56-58: Gamma > 0)",
+        f"  gains k1 = {g['k1']:g}, k2 = {g['k2']:g}, k3 = {g['k3']:g} 1/s; "
+        f"observer bandwidth w0 = {g['observer_bandwidth']:g} rad/s",
+        f"  bounds: |z_s - z_u| <= {b['deflection']:g} m (h >= {b['h_min']:g} m), "
+        f"|z_s_dot - z_u_dot| <= {b['relative_velocity']:g} m/s, |x5| <= {b['x5']:g} m/s^2, "
+        f"|u|_max = {b['u_max']:.4g} V"
+        + ("" if lim is not None else " (no limit: the start-up demand)"),
+        "  Lipschitz (eq. 27): " + ", ".join(f"{k} = {v:.4g}" for k, v in s["lipschitz"].items()),
+        "  " + ", ".join(f"{k} = {v:.4g}" for k, v in s["phi"].items()) + f"; Xi = {s['Xi']:.6g}",
+        f"  lambda_min(Gamma) = {s['lambda_min']:.6g}; k3 Xi - w0^6/4 = "
+        f"{s['minor_z3_eps6']:.4g} (must be > 0)",
+        f"  Gamma > 0: {verdict(s['holds'])}",
+        "start-up demand (the law at t = 0, no limit)",
+        f"  u(0) = {st['u0']:.6g} V; limit "
+        + ("none" if lim is None else f"{lim:g} V")
+        + f": {verdict(st['within_limit'])}",
+        "funnel",
+        f"  e1(0) = {f['e1_0']:.6g} m in ({f['lower']:.6g}, {f['upper']:.6g}) m: "
+        f"{verdict(f['inside'])}",
+        f"  feasible for the actuator (inside and within the limit): {verdict(f['feasible'])}",
+        f"design: {'ok' if report['ok'] else 'FAILS'}",
+    ]
+    return "\n".join(lines)

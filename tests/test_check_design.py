@@ -1,0 +1,103 @@
+"""check-design: Gamma of eq. 56, the start-up demand and the funnel's feasibility."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_lyapunov
+
+from pneumatic_suspension import design_check
+from pneumatic_suspension.scenario import load_scenario, paper_scenario
+from pneumatic_suspension.simulator import build_model, compile_controller, initial_measurement
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_gamma_matrix_entries_as_eq_56() -> None:
+    k1, k2, k3, w0, xi = 3.0, 4.0, 5.0, 2.0, 7.0
+    c = (0.1, 0.2, 0.3, 0.4, 0.5)
+    g = design_check.gamma_matrix(k1, k2, k3, w0, xi, c)
+    w = [c[0] + k2 * w0, c[1], c[2], (k1 * k2 + c[3] + 1) * w0, c[4] + k3 * w0**2, w0**3]
+    want = np.array([
+        [k1, 0, 0, 0, 0, 0, 0],
+        [0, k2 - 0.5, 0, -w[0] / 2, -w[1] / 2, 0, 0],
+        [0, 0, k3, -w[2] / 2, -w[3] / 2, -w[4] / 2, -w[5] / 2],
+        [0, -w[0] / 2, -w[2] / 2, xi, 0, 0, 0],
+        [0, -w[1] / 2, -w[3] / 2, 0, xi, 0, 0],
+        [0, 0, -w[4] / 2, 0, 0, xi, 0],
+        [0, 0, -w[5] / 2, 0, 0, 0, xi],
+    ])  # fmt: skip
+    np.testing.assert_array_equal(g, want)
+    # small couplings: positive definite; large ones: not
+    assert np.linalg.eigvalsh(design_check.gamma_matrix(1, 1, 1, 0.01, 10, (0,) * 5))[0] > 0
+    assert np.linalg.eigvalsh(g)[0] < 0
+
+
+def test_the_paper_design_against_its_own_condition() -> None:
+    sc = paper_scenario("proposed")
+    r = design_check.check_design(sc)
+    s = r["stability"]
+    w0, m, kappa = 150.0, 550.0, 1.4
+    h_min = 0.18 - 0.04
+    assert s["lipschitz"]["c1"] == pytest.approx(16000.0 / m, rel=1e-14)
+    assert s["lipschitz"]["c2"] == pytest.approx(2300.0 * w0 / m, rel=1e-14)
+    assert s["lipschitz"]["c5"] == pytest.approx(kappa * 1.0 * w0**2 / h_min, rel=1e-14)
+    p = solve_continuous_lyapunov(design_check.ESO_A.T, -np.eye(4))
+    np.testing.assert_allclose(design_check.ESO_A.T @ p + p @ design_check.ESO_A, -np.eye(4),
+                               atol=1e-12)  # fmt: skip
+    assert s["phi"]["phi1"] == pytest.approx(np.linalg.norm(p[:, 1]), rel=1e-12)
+    g = np.array(s["gamma"])
+    assert s["lambda_min"] == pytest.approx(np.linalg.eigvalsh(g)[0], rel=1e-12)
+    # the z3-eps6 minor alone: k3 Xi < w0^6/4 by twelve orders of magnitude
+    assert s["minor_z3_eps6"] == pytest.approx(5.0 * s["Xi"] - w0**6 / 4, rel=1e-12)
+    assert not s["holds"] and not r["ok"]
+    # no valve limit in the paper: |u|_max is the start-up demand
+    assert s["bounds"]["u_max"] == pytest.approx(abs(r["startup"]["u0"]))
+    assert r["funnel"]["inside"] and r["funnel"]["feasible"]
+
+
+def test_startup_demand_is_the_step_at_t0_without_a_limit() -> None:
+    sc = paper_scenario("eso_backstepping").with_updates({"actuator.voltage_limit": 10.0})
+    u0 = design_check.startup_demand(sc)
+    free = sc.with_updates({"actuator.voltage_limit": None})
+    model = build_model(free)
+    ctrl = compile_controller(free, model)
+    diag = np.zeros(len(ctrl.diagnostic_names))
+    u, _ = ctrl.step(0.0, ctrl.mask(initial_measurement(free, model)),
+                     ctrl.initial_state.copy(), ctrl.params, 1e-4, diag)  # fmt: skip
+    assert u0 == u and abs(u0) > 100.0
+    r = design_check.check_design(sc)
+    assert not r["startup"]["within_limit"] and not r["funnel"]["feasible"]
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "pneumatic_suspension.cli", "check-design", *args],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )  # fmt: skip
+
+
+def test_check_design_command() -> None:
+    p = _cli("examples/scenarios/paper.toml")
+    assert p.returncode == 1, p.stderr
+    assert "Gamma > 0: FAILS" in p.stdout and "u(0) = -1141" in p.stdout
+    p = _cli("examples/scenarios/paper.toml", "--json", "--velocity-bound", "0.5")
+    assert p.returncode == 1
+    data = json.loads(p.stdout)
+    assert data["stability"]["bounds"]["relative_velocity"] == 0.5 and data["ok"] is False
+    p = _cli("examples/scenarios/iso_c_baselines.toml")
+    assert p.returncode == 2 and "funnel controllers" in p.stderr and not p.stdout
+    p = _cli("examples/scenarios/paper.toml", "--deflection-bound", "0.5")
+    assert p.returncode == 2 and "--deflection-bound 0.5" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_a_bound_out_of_range_is_refused() -> None:
+    sc = load_scenario(ROOT / "examples" / "scenarios" / "paper.toml")
+    with pytest.raises(ValueError, match="--x5-bound"):
+        design_check.check_design(sc, x5_bound=-1.0)
