@@ -43,7 +43,7 @@ import pneumatic_suspension as ps
 from pneumatic_suspension import _core
 from pneumatic_suspension._signals import zero_signal
 from pneumatic_suspension.adapters.scipy_ivp import passive_rhs, proposed_closed_loop
-from pneumatic_suspension.controllers import CompiledController
+from pneumatic_suspension.controllers import CompiledController, controller_from_dict
 from pneumatic_suspension.controllers.proposed import proposed_step
 from pneumatic_suspension.plant import PlantModel, advance, exogenous
 from pneumatic_suspension.simulator import (
@@ -353,6 +353,34 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
+BASELINES = ("skyhook", "groundhook", "hybrid", "lqr")
+
+
+def step_costs(sc: ps.Scenario, repeat: int, n_steps: int) -> dict[str, float]:
+    """ns per call of each controller's step alone (the proposed one and the baselines),
+    in the same compiled loop as the breakdown, at the equilibrium measurement."""
+    model = build_model(sc)
+    dt = sc.simulation.dt
+    y0 = np.zeros(7)
+    out: dict[str, float] = {}
+    for name in ("proposed", *BASELINES):
+        var_sc = sc.replace(controller=controller_from_dict(name))
+        ctrl = compile_controller(var_sc, model)
+        p = np.ascontiguousarray(ctrl.params, dtype=np.float64)
+        diag = np.zeros(max(len(ctrl.diagnostic_names), 1))
+        state0 = var_sc.controller.build(nominal_plant(var_sc), dt, y0).initial_state
+
+        def run(
+            c: CompiledController = ctrl, cp: Any = p, cd: Any = diag, s0: Any = state0
+        ) -> None:
+            state = np.ascontiguousarray(s0, dtype=np.float64).copy()
+            _controller_loop(c.step, cp, state, cd, y0, dt, n_steps)
+
+        run()
+        out[name] = best_of(repeat, run)[0] * 1e9 / n_steps
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
@@ -450,6 +478,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name:68s} {value:8.0f}" if "ms" not in name else
                   f"  {name:68s} {value:8.2f}")  # fmt: skip
 
+    costs = step_costs(scenario("proposed", duration, dt), max(repeat, 5), n_steps)
+    print("\ncontroller step alone (ns per call; budget for a baseline: 2x proposed):")
+    for name, value in costs.items():
+        print(f"  {name:12s} {value:8.1f}   {value / costs['proposed']:.2f}x proposed")
+
     if not args.skip_jit:
         jt = jit_times(dt)
         cold = jt["cold"]["first"] - jt["cold"]["steady"]
@@ -472,6 +505,7 @@ def main(argv: list[str] | None = None) -> int:
         "proposed": summary["proposed"],
         "jit_cold_s": summary["jit_cold_s"],
         "jit_warm_s": summary["jit_warm_s"],
+        "controller_step_ns": costs,
     }
     print(json.dumps(final))
     return 0
