@@ -95,6 +95,8 @@ def test_check_design_command() -> None:
     p = _cli("examples/scenarios/paper.toml", "--deflection-bound", "0.5")
     assert p.returncode == 2 and "--deflection-bound 0.5" in p.stderr
     assert "Traceback" not in p.stderr
+    p = _cli("examples/scenarios/paper.toml", "--velocity-bound", "-1")
+    assert p.returncode == 2 and "--velocity-bound" in p.stderr and not p.stdout
 
 
 def test_a_bound_out_of_range_is_refused() -> None:

@@ -5,13 +5,18 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
 from .._io import jsonable
 from ..design_check import check_design, format_check
 from ..scenario import load_scenario
-from . import add_plugin_option, load_cli_plugins, with_plugins
+from . import (
+    add_plugin_option,
+    add_scenario_argument,
+    load_cli_plugins,
+    positive_float,
+    with_plugins,
+)
 
 __all__ = ["register"]
 
@@ -29,24 +34,24 @@ def register(subparsers: Any) -> None:
         "the voltage the law asks at t = 0 against the valve limit, and whether the funnel "
         "is feasible for the actuator. Exit code 1 if a condition fails.",
     )
-    p.add_argument("scenario", metavar="SCENARIO.toml", type=Path, help="scenario file")
+    add_scenario_argument(p)
     p.add_argument(
         "--deflection-bound",
         metavar="M",
-        type=float,
+        type=positive_float,
         help="|z_s - z_u| bound of the Lipschitz region (m; default the rattle space z_R)",
     )
     p.add_argument(
         "--velocity-bound",
         metavar="M_S",
-        type=float,
+        type=positive_float,
         default=1.0,
         help="|z_s_dot - z_u_dot| bound of the Lipschitz region (m/s; default 1)",
     )
     p.add_argument(
         "--x5-bound",
         metavar="M_S2",
-        type=float,
+        type=positive_float,
         default=10.0,
         help="|x5| = |A_as p_as/m| bound of the Lipschitz region (m/s^2; default 10)",
     )
