@@ -243,5 +243,5 @@ def test_baselines_from_the_cli_a_scenario_file_and_a_sweep(tmp_path: Path) -> N
         '[fixed]\n"simulation.duration" = 0.3\n"simulation.dt" = 1e-3\n'
     )
     df = run_sweep(load_sweep(sweep), tmp_path / "sweep", workers=1)
-    assert sorted(df["controller"]) == sorted(BASELINES)
+    assert sorted(df["controller.name"]) == sorted(BASELINES)
     assert (df["status"] == "ok").all()
