@@ -81,6 +81,17 @@ def pressure_loop_voltage(
     return area / (gas_rt * valve_gain) * inflow
 
 
+def damper_cancellation_field(default: float) -> Any:
+    """The ``damper_cancellation`` field (beta, in [0, 1]) with a law's own default."""
+    return Field(
+        default,
+        ge=0.0,
+        le=1.0,
+        description="fraction beta of the passive damper's force c_a (z_s_dot - z_u_dot) "
+        "the actuator cancels (-)",
+    )
+
+
 class ForceLawConfig(ControllerConfig):
     """A velocity-feedback force law with the inner pressure loop (module docstring)."""
 
@@ -92,13 +103,7 @@ class ForceLawConfig(ControllerConfig):
         description="feed the rate p_des' forward (from the measured accelerations); "
         "off: the loop follows p_des through k_p alone",
     )
-    damper_cancellation: float = Field(
-        0.0,
-        ge=0.0,
-        le=1.0,
-        description="fraction beta of the passive damper's force c_a (z_s_dot - z_u_dot) "
-        "the actuator cancels (-)",
-    )
+    damper_cancellation: float = damper_cancellation_field(0.0)
     static_pressure: float = Field(
         0.0,
         ge=0.0,

@@ -9,7 +9,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from ._force_law import ForceLawConfig, force_law_step
+from ._force_law import ForceLawConfig, damper_cancellation_field, force_law_step
 from .interface import register_controller
 
 
@@ -18,13 +18,7 @@ class GroundhookConfig(ForceLawConfig):
 
     name: Literal["groundhook"] = "groundhook"
     c_gnd: float = Field(500.0, ge=0.0, le=1.0e6, description="groundhook damping c_gnd (N s/m)")
-
-    damper_cancellation: float = Field(
-        0.5,
-        ge=0.0,
-        le=1.0,
-        description="fraction beta of the passive damper's force the actuator cancels (-)",
-    )
+    damper_cancellation: float = damper_cancellation_field(0.5)
 
     def damping(self) -> tuple[float, float]:
         return 0.0, self.c_gnd

@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from ._force_law import ForceLawConfig, force_law_step
+from ._force_law import ForceLawConfig, damper_cancellation_field, force_law_step
 from .interface import register_controller
 
 
@@ -20,13 +20,7 @@ class HybridConfig(ForceLawConfig):
     alpha: float = Field(
         0.8, ge=0.0, le=1.0, description="blend: 1 is skyhook, 0 is groundhook (-)"
     )
-
-    damper_cancellation: float = Field(
-        0.7,
-        ge=0.0,
-        le=1.0,
-        description="fraction beta of the passive damper's force the actuator cancels (-)",
-    )
+    damper_cancellation: float = damper_cancellation_field(0.7)
 
     def damping(self) -> tuple[float, float]:
         return self.alpha * self.c_sky, (1.0 - self.alpha) * self.c_gnd

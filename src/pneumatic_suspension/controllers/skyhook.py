@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from ._force_law import ForceLawConfig, force_law_step
+from ._force_law import ForceLawConfig, damper_cancellation_field, force_law_step
 from .interface import register_controller
 
 
@@ -16,13 +16,7 @@ class SkyhookConfig(ForceLawConfig):
 
     name: Literal["skyhook"] = "skyhook"
     c_sky: float = Field(3000.0, ge=0.0, le=1.0e6, description="skyhook damping c_sky (N s/m)")
-
-    damper_cancellation: float = Field(
-        0.7,
-        ge=0.0,
-        le=1.0,
-        description="fraction beta of the passive damper's force the actuator cancels (-)",
-    )
+    damper_cancellation: float = damper_cancellation_field(0.7)
 
     def damping(self) -> tuple[float, float]:
         return self.c_sky, 0.0
