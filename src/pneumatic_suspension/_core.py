@@ -59,7 +59,7 @@ ACC_LAST_VIOLATED, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(11, 15)
 N_ACC = 15
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float) -> float:
     """One sample through second-order sections (transposed direct form II, as
     ``scipy.signal.sosfilt``). ``sos`` (n, 6) with a0 = 1, ``zi`` (n, 2) updated."""
@@ -71,7 +71,7 @@ def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float
     return x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _accumulate(
     acc: npt.NDArray[np.float64],
     windows: npt.NDArray[np.float64],
@@ -111,7 +111,7 @@ def _accumulate(
         r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _put(
     rec: npt.NDArray[np.float64], rows: npt.NDArray[np.int64], signal: int, j: int, value: float
 ) -> None:
@@ -171,6 +171,7 @@ def _loop(
     kbuf = np.empty((4, N_STATES))
     xs = np.empty(N_STATES)
     y = np.empty(N_MEASUREMENTS)
+    vals = np.empty(N_RECORD)  # the recorded columns of one step
     zi_p = np.zeros((sos_paper.shape[0], 2))
     zi_k = np.zeros((sos_wk.shape[0], 2))
     noisy = False
@@ -216,20 +217,22 @@ def _loop(
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
         if record_every > 0 and (k % record_every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
-            _put(rec, rows, 0, j, t)
+            vals[0] = t
             for i in range(N_STATES):
-                _put(rec, rows, 1 + i, j, x[i])
-            _put(rec, rows, 6, j, exo[2])
-            _put(rec, rows, 7, j, exo[3])
-            _put(rec, rows, 8, j, a_s)
-            _put(rec, rows, 9, j, a_u)
-            _put(rec, rows, 10, j, u)
-            _put(rec, rows, 11, j, u_cmd)
-            _put(rec, rows, 12, j, f_t)
-            _put(rec, rows, 13, j, rsd)
-            _put(rec, rows, 14, j, rtf)
-            _put(rec, rows, 15, j, m_s)
-            _put(rec, rows, 16, j, p.effective_area * x[4] / m_s)
+                vals[1 + i] = x[i]
+            vals[6] = exo[2]
+            vals[7] = exo[3]
+            vals[8] = a_s
+            vals[9] = a_u
+            vals[10] = u
+            vals[11] = u_cmd
+            vals[12] = f_t
+            vals[13] = rsd
+            vals[14] = rtf
+            vals[15] = m_s
+            vals[16] = p.effective_area * x[4] / m_s
+            for i in range(N_RECORD):
+                _put(rec, rows, i, j, vals[i])
             for i in range(n_diag):
                 _put(rec, rows, N_RECORD + i, j, diag[i])
             n_rows += 1

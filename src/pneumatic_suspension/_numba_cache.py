@@ -1,11 +1,11 @@
 """Numba's on-disk cache, invalidated by any change to the package's sources.
 
-Every compiled function here is ``@njit(cache=True)``, and most of them inline functions
-of other modules (the controller steps inline ``_law``, ``observer``, ``network``,
-``ppf``, ``_jets``; the loop inlines the plant and the signals). Numba keys a cache
-entry on the defining file's modification time and size only, so after an edit of an
-inlined module (or an upgrade that leaves one file's stamp unchanged) it would load the
-*old* machine code.
+Every compiled function here is ``@njit(cache=True)``, and the hot helpers are inlined
+into their callers by LLVM (``forceinline=True``: the controller steps inline ``_law``,
+``observer``, ``network``, ``ppf``, ``_jets``; the loop inlines the plant and the
+signals; docs/architecture.md, "Compilation"). Numba keys a cache entry on the defining
+file's modification time and size only, so after an edit of an inlined module (or an
+upgrade that leaves one file's stamp unchanged) it would load the *old* machine code.
 
 Importing this module (``pneumatic_suspension/__init__.py`` does, first) puts two cache
 locators in front of numba's own for the files of this package: the same ``__pycache__``

@@ -124,7 +124,7 @@ def spatial_signal(
     return Signal(SPATIAL, _params(speed, dx, lead_in), table, 0.0, float(dx))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _spatial_eval(
     table: npt.NDArray[np.float64], dx: float, lead_in: float, x: float
 ) -> tuple[float, float]:
@@ -151,7 +151,7 @@ def _spatial_eval(
     return v, d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def signal_eval(s: Signal, t: float) -> tuple[float, float]:
     """Value and time derivative of signal ``s`` at time ``t`` (s)."""
     kind = s.kind

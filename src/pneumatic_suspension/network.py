@@ -60,7 +60,7 @@ class NetworkSettings(BaseModel):
         return np.full(self.n_nodes, self.initial_weight)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _activation(
     net: npt.NDArray[np.float64],
     i: int,
@@ -82,7 +82,7 @@ def _activation(
     return s, -2.0 * inv_s2 * proj * s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def rbf_step(
     net: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64],
@@ -120,7 +120,7 @@ def rbf_step(
     return out, out_dot, math.sqrt(norm2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def rbf_weight_rate(
     net: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64],

@@ -55,7 +55,7 @@ def observer_initial_state(y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float6
     return np.array([y0[0], 0.0, 0.0, 0.0, y0[0], y0[3]])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def observer_step(
     state: npt.NDArray[np.float64],
     y1: float,
@@ -86,7 +86,7 @@ def observer_step(
 Obs = tuple[float, float, float, float]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def eso_rhs(
     xh: Obs, y1: float, x3: float, x4: float, u: float, w0: float, p: npt.NDArray[np.float64]
 ) -> Obs:
@@ -104,12 +104,12 @@ def eso_rhs(
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _axpy(x: Obs, h: float, k: Obs) -> Obs:
     return x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def eso_advance(
     xh: Obs,
     y1: float,

@@ -62,7 +62,7 @@ class PlantModel(NamedTuple):
 Exogenous = tuple[float, float, float, float, float, float]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def exogenous(t: float, model: PlantModel) -> Exogenous:
     """The time-dependent inputs at t: ``(m_s, dm, z_r, z_r_dot, d, p_dist)``.
 
@@ -76,7 +76,7 @@ def exogenous(t: float, model: PlantModel) -> Exogenous:
     return model.params.sprung_mass + dm, dm, z_r, z_r_dot, d, pd
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def static_tire_load(p: PlantParams) -> float:
     """``(m_s + m_u) g`` (N) with the *mean* sprung mass: the contact force at the state 0.
 
@@ -88,7 +88,7 @@ def static_tire_load(p: PlantParams) -> float:
     return (p.sprung_mass + p.unsprung_mass) * p.gravity
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def relative_tire_force(f_tire: float, dm: float, p: PlantParams) -> float:
     """RTF (eq. 12): the dynamic tire load over the static load of the current weight.
 
@@ -101,7 +101,7 @@ def relative_tire_force(f_tire: float, dm: float, p: PlantParams) -> float:
     return (f_tire + dw) / (static_tire_load(p) + dw)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def forces(
     x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous
 ) -> tuple[float, float, float, float]:
@@ -130,7 +130,7 @@ def forces(
     return f_tire, z_s_ddot, z_u_ddot, p.air_spring_height + deflection
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def rhs(
     x: npt.NDArray[np.float64],
     u: float,
@@ -169,7 +169,7 @@ def dynamics(t: float, x: npt.ArrayLike, u: float, model: PlantModel) -> npt.NDA
     return dx
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def measure_at(
     x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous, y: npt.NDArray[np.float64]
 ) -> tuple[float, float, float, float]:
@@ -194,7 +194,7 @@ def measure(
     measure_at(x, model.params, exogenous(t, model), y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def rk4_step(
     x: npt.NDArray[np.float64],
     u: float,
@@ -226,7 +226,7 @@ def rk4_step(
         x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def rk4_checked(
     x: npt.NDArray[np.float64],
     u: float,
@@ -243,9 +243,8 @@ def rk4_checked(
     not positive, eq. 6); x holds the new state in every case.
 
     The closed loop, which needs the plant at every step, calls this with the exogenous
-    inputs it evaluates anyway: it takes ``p``, not the model, because the model's
-    signal arrays, passed into an inlined function with loops, cost reference counting
-    at every step (measured: about twice the time per step).
+    inputs it evaluates anyway (it takes ``p``, not the model, so no signal array
+    enters the step).
     """
     rk4_step(x, u, p, exo0, exo_mid, exo1, h, k, xs)
     for j in range(N_STATES):
@@ -256,7 +255,7 @@ def rk4_checked(
     return OK
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def advance(
     x: npt.NDArray[np.float64],
     u: float,

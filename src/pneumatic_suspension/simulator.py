@@ -133,6 +133,8 @@ def _jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
     """The controller step as a compiled function, or the plain one (slow path)."""
     step = ctrl.step
     if hasattr(step, "py_func"):
+        if not getattr(step, "signatures", True):  # a lazy dispatcher: compile on first use
+            step.compile(STEP_SIGNATURE)
         return step, True
     try:
         compiled = njit(STEP_SIGNATURE)(step)

@@ -14,7 +14,7 @@ from typing import ClassVar, Literal
 from numba import njit
 
 from ._law import LawConfig, law_voltage, nominal_f1, nominal_f1_rate, virtual_control
-from .interface import STEP_SIGNATURE, Y, register_controller
+from .interface import Y, register_controller
 
 FULL_STATE = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
 
@@ -33,7 +33,7 @@ class BacksteppingConfig(LawConfig):
 P = BacksteppingConfig.P
 
 
-@njit(STEP_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def backstepping_step(t, y, state, p, sample_period, diag):
     x1 = y[Y.z_s]
     x2 = y[Y.z_s_dot]

@@ -27,7 +27,7 @@ from ._law import (
     nominal_f1_rate,
     virtual_control,
 )
-from .interface import STEP_SIGNATURE, Y, register_controller
+from .interface import Y, register_controller
 from .ppf import PrescribedPerformance
 
 # observer bandwidth (rad/s), first-order hold (1/0), wheel states measured (1/0)
@@ -92,7 +92,7 @@ class EsoBacksteppingConfig(FunnelConfig):
 P = FunnelConfig.P
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def observer_front(t, y, state, p, diag):
     """What the observer-based controllers share before their compensation term:
     the measured x1, x3, x4 (and x4'), the estimates ``xh``, their derivatives ``d``
@@ -112,7 +112,7 @@ def observer_front(t, y, state, p, diag):
     return y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p, h, diag):
     """Eq. (46) with the estimates, then the observer's step to the next sample."""
     x = (xh[0], xh[1], x3, x4, xh[2], xh[3])
@@ -121,7 +121,7 @@ def observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p
     return u
 
 
-@njit(STEP_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def eso_backstepping_step(t, y, state, p, sample_period, diag):
     y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status = observer_front(t, y, state, p, diag)
     if status != 0:

@@ -6,7 +6,7 @@ from typing import ClassVar, Literal
 
 from numba import njit
 
-from .interface import STEP_SIGNATURE, ControllerConfig, register_controller
+from .interface import ControllerConfig, register_controller
 
 
 class PassiveConfig(ControllerConfig):
@@ -16,7 +16,7 @@ class PassiveConfig(ControllerConfig):
     measures: ClassVar[tuple[str, ...]] = ()
 
 
-@njit(STEP_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def passive_step(t, y, state, params, sample_period, diagnostics):
     return 0.0, 0
 

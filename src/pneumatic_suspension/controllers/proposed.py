@@ -23,7 +23,7 @@ from ..observer import N_HELD, N_OBSERVER
 from ..parameters import QuarterCarParameters
 from ._law import DIAGNOSTICS
 from .eso_backstepping import FunnelConfig, observer_front, observer_voltage
-from .interface import STEP_SIGNATURE, register_controller
+from .interface import register_controller
 
 # state: the observer's estimates, its held samples, then the network's weights
 N_HEAD = N_OBSERVER + N_HELD
@@ -55,7 +55,7 @@ P = ProposedConfig.P
 D = ProposedConfig.D
 
 
-@njit(STEP_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def proposed_step(t, y, state, p, sample_period, diag):
     y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status = observer_front(t, y, state, p, diag)
     if status != 0:
