@@ -10,12 +10,14 @@ machine code is cached on disk and reused for every controller. With
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
 import numpy.typing as npt
 from numba import njit, types
 
+from ._compiling import ensure_compiled
 from ._signals import zero_signal
 from .controllers.interface import STEP_TYPE
 from .parameters import PlantParams
@@ -260,12 +262,15 @@ _F8 = types.float64
 _I8 = types.int64
 _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
+MODEL_TYPE = _model_type()
+MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
+"""Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
 LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     STEP_TYPE,
     _A1,
     _A1,
     _A1,
-    _model_type(),
+    MODEL_TYPE,
     _A1,
     _F8,
     _I8,
@@ -287,5 +292,12 @@ LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     _A1,
 )
 
-run_closed_loop = njit(LOOP_SIGNATURE, cache=True, nogil=True)(_loop)
-"""The compiled :func:`_loop` (releases the GIL, so batches run on threads)."""
+run_closed_loop = njit(cache=True, nogil=True)(_loop)
+"""The compiled :func:`_loop` (releases the GIL, so batches run on threads): compiled
+for :data:`LOOP_SIGNATURE` alone, on first use (:func:`compiled_loop`)."""
+
+
+def compiled_loop() -> Any:
+    """:data:`run_closed_loop`, compiled (or loaded from numba's cache) the first time."""
+    ensure_compiled(run_closed_loop, LOOP_SIGNATURE, "the closed loop", freeze=True)
+    return run_closed_loop

@@ -9,6 +9,9 @@ Subcommands live in :mod:`pneumatic_suspension.commands`, one module per group, 
   message on stderr, exit code 1 (the command has written what was computed);
 * ``Ctrl-C`` exits with 130;
 * anything else is a bug and propagates with its traceback.
+
+A compile on a cold numba cache (the first run after installing or editing the
+package) is shown on stderr while it lasts (:func:`~._compiling.stderr_progress`).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from . import __version__
+from ._compiling import set_progress, stderr_progress
 from .scenario import ScenarioError, format_validation_error
 from .simulator import SimulationError
 
@@ -91,6 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if func is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    previous = set_progress(stderr_progress())
     try:
         return int(func(args))
     except ScenarioError as exc:
@@ -105,6 +110,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        set_progress(previous)
     return EXIT_USAGE
 
 

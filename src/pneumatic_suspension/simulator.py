@@ -22,6 +22,7 @@ from numba import njit
 from numba.core.errors import NumbaError
 
 from . import _core
+from ._compiling import ensure_compiled
 from .controllers.interface import (
     MEASUREMENTS,
     STEP_SIGNATURE,
@@ -62,6 +63,7 @@ def build_model(scenario: Scenario) -> PlantModel:
 
 def initial_measurement(scenario: Scenario, model: PlantModel) -> npt.NDArray[np.float64]:
     """The noise-free measurement vector at t = 0 (for controllers' initial states)."""
+    ensure_compiled(measure, _core.MEASURE_SIGNATURE, "the plant's measurement")
     y0 = np.empty(N_MEASUREMENTS)
     measure(0.0, scenario.initial_state.as_array(), model, y0)
     return y0
@@ -134,7 +136,7 @@ def _jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
     step = ctrl.step
     if hasattr(step, "py_func"):
         if not getattr(step, "signatures", True):  # a lazy dispatcher: compile on first use
-            step.compile(STEP_SIGNATURE)
+            ensure_compiled(step, STEP_SIGNATURE, f"controller {ctrl.name!r}")
         return step, True
     try:
         compiled = njit(STEP_SIGNATURE)(step)
@@ -351,6 +353,7 @@ def run_scenario(
     """Run a validated scenario (``record=False``: online metrics only; ``abort``: a
     :func:`new_abort_flag` that stops the run from another thread)."""
     sim = sc.simulation
+    loop = _core.compiled_loop()  # first, so that a cold compile is announced at once
     model = build_model(sc)
     ctrl = compile_controller(sc, model)
     step, compiled = _jit_step(ctrl)
@@ -373,7 +376,8 @@ def run_scenario(
     sos_paper, sos_wk = weighting_filters(sim.dt)
     limit = sc.actuator.voltage_limit
     u_max = math.inf if limit is None else float(limit)
-    loop = _core.run_closed_loop if compiled else _core._loop
+    if not compiled:
+        loop = _core._loop
     n_diag = len(ctrl.diagnostic_names)
     diag = np.zeros(n_diag + DIAG_GUARD)  # a guard: writes past the declared ones show
     diag[n_diag:] = GUARD_VALUE

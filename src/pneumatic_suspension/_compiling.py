@@ -1,0 +1,124 @@
+"""Compiling on first use, and saying so.
+
+The closed loop and each controller step are compiled the first time a run needs them
+(:func:`ensure_compiled`); numba stores the machine code in its on-disk cache
+(:mod:`._numba_cache`), so later runs, in any process, load it in a fraction of a
+second. On an empty cache (a fresh install, or after any edit of the package) the
+compile takes seconds: it is logged on the ``pneumatic_suspension`` logger (INFO, when
+it starts and when it is done, with the time), and a progress hook, if one is installed
+(:func:`set_progress`; the command line installs :func:`stderr_progress`), is told the
+elapsed time until it is done.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any, TextIO
+
+LOG = logging.getLogger("pneumatic_suspension")
+
+ProgressHook = Callable[[str, float, bool], None]
+"""``hook(what, elapsed_s, done)``: called when a compile starts (0 s), every
+:data:`TICK` s while it runs, and once when it is done (``done=True``)."""
+TICK = 0.25  # s
+
+_hook: ProgressHook | None = None
+_lock = threading.Lock()  # one compile at a time (threads of a sweep wait for it)
+_ready: set[tuple[int, Any]] = set()  # (id(dispatcher), argument types) compiled here
+
+
+def set_progress(hook: ProgressHook | None) -> ProgressHook | None:
+    """Install the progress hook (None: none); returns the previous one."""
+    global _hook
+    previous, _hook = _hook, hook
+    return previous
+
+
+def is_cached(dispatcher: Any, signature: Any) -> bool | None:
+    """Whether numba's on-disk cache holds ``dispatcher`` for ``signature`` (None: not
+    known, e.g. a numba whose private cache layout differs). Reads the cache index only."""
+    try:
+        cache = dispatcher._cache
+        key = cache._index_key(signature.args, dispatcher.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # pragma: no cover - numba internals changed
+        return None
+
+
+def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool = False) -> None:
+    """Compile ``dispatcher`` for ``signature`` (numba: loaded from the cache if there)
+    unless that is done; ``freeze``: then allow no other specialisation (later calls
+    convert their arguments to this one, as for a dispatcher given its signature, e.g.
+    a controller step passed to the loop as a first-class function).
+
+    ``what`` names it for the user ("the closed loop", "controller 'proposed'"); a
+    compile that the cache does not spare is logged and shown (module docstring)."""
+    if not hasattr(dispatcher, "overloads"):  # NUMBA_DISABLE_JIT=1: a plain function
+        return
+    key = (id(dispatcher), signature.args)
+    if key in _ready:
+        return
+    with _lock:
+        if key in _ready:  # another thread did it meanwhile
+            return
+        if signature.args not in dispatcher.overloads:
+            if is_cached(dispatcher, signature) is not False:
+                dispatcher.compile(signature)
+            else:
+                with _announced(what):
+                    dispatcher.compile(signature)
+        if freeze:
+            dispatcher.disable_compile()
+        _ready.add(key)
+
+
+@contextmanager
+def _announced(what: str) -> Iterator[None]:
+    LOG.info("compiling %s (first run only; cached for later runs)", what)
+    hook = _hook
+    start = time.perf_counter()
+    stop = threading.Event()
+    ticker = None
+    if hook is not None:
+        hook(what, 0.0, False)
+
+        def tick() -> None:
+            while not stop.wait(TICK):
+                hook(what, time.perf_counter() - start, False)
+
+        ticker = threading.Thread(target=tick, name="compile-progress", daemon=True)
+        ticker.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        if ticker is not None:
+            ticker.join()
+        elapsed = time.perf_counter() - start
+        if hook is not None:
+            hook(what, elapsed, True)
+        LOG.info("compiled %s in %.1f s", what, elapsed)
+
+
+def stderr_progress(stream: TextIO | None = None) -> ProgressHook:
+    """A progress hook writing to ``stream`` (default stderr): on a terminal one line
+    per compile, its elapsed time updated in place; otherwise a line when it starts and
+    one when it is done."""
+
+    def hook(what: str, elapsed: float, done: bool) -> None:
+        out = stream if stream is not None else sys.stderr
+        live = out.isatty()
+        if done:
+            line = f"compiled {what} in {elapsed:.1f} s"
+            out.write(f"\r{line:<78}\n" if live else f"{line}\n")
+        elif elapsed == 0.0 or live:
+            text = f"compiling {what} (first run only) ... {elapsed:4.1f} s"
+            out.write(f"\r{text:<78}" if live else f"compiling {what} (first run only) ...\n")
+        out.flush()
+
+    return hook
