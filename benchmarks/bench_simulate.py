@@ -15,9 +15,14 @@ disturbances):
   recording and its Python post-processing);
 * JIT time: first call in a fresh process with an empty numba cache ("cold") and again
   with that cache filled ("warm"): import of the package through the first completed
-  0.1 s simulation, minus the steady-state time of that same run.
+  0.1 s simulation, minus the steady-state time of that same run;
+* the command line's first ``simulate examples/scenarios/paper.toml`` and first
+  ``reproduce``, each in a fresh process on an empty cache (then ``simulate`` warm):
+  wall and CPU seconds (user + sys of the child; less sensitive to other load) and the
+  load average (``scripts/compile_profile.py`` lists the compile per function).
 
-The last line is one JSON object with the per-simulated-second times (s/s).
+The last line is one JSON object with the per-simulated-second times (s/s) and the
+cold times (``simulate_cold_s``, ``simulate_cold_cpu_s``, ``reproduce_cold_s``, ...).
 """
 
 from __future__ import annotations
@@ -27,12 +32,14 @@ import json
 import math
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
 import textwrap
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -339,6 +346,40 @@ def jit_times(dt: float) -> dict[str, dict[str, float]]:
     return out
 
 
+def cold_commands() -> dict[str, dict[str, float]]:
+    """Wall and CPU (user + sys of the child) seconds of the first ``simulate`` of the
+    paper scenario and the first ``reproduce``, each in a fresh process on an empty numba
+    cache (``NUMBA_CACHE_DIR`` a new temporary folder), then ``simulate`` again warm."""
+    root = Path(__file__).resolve().parents[1]
+    paper = root / "examples" / "scenarios" / "paper.toml"
+    cli = [sys.executable, "-m", "pneumatic_suspension.cli"]
+    runs = {
+        "simulate_cold": ("simulate", [*cli, "simulate", str(paper), "--out"]),
+        "simulate_warm": ("simulate", [*cli, "simulate", str(paper), "--out"]),
+        "reproduce_cold": ("reproduce", [*cli, "reproduce", "--out"]),
+    }
+    out: dict[str, dict[str, float]] = {}
+    caches: dict[str, str] = {}
+    with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
+        for label, (command, argv) in runs.items():
+            if label.endswith("_cold"):
+                caches[command] = tempfile.mkdtemp(prefix=f"cache-{command}-", dir=tmp)
+            env = dict(os.environ, NUMBA_CACHE_DIR=caches[command])
+            folder = Path(tmp) / label
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            proc = subprocess.run(
+                [*argv, str(folder)], env=env, capture_output=True, text=True, check=False
+            )
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            if proc.returncode != 0:
+                raise RuntimeError(f"{label} failed:\n{proc.stderr[-2000:]}")
+            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            out[label] = {"wall": wall, "cpu": cpu, "load": os.getloadavg()[0]}
+    return out
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -464,6 +505,14 @@ def main(argv: list[str] | None = None) -> int:
             )
         summary["jit_cold_s"] = cold
         summary["jit_warm_s"] = warm
+        commands = cold_commands()
+        print("\ncommand line, fresh process (wall s / CPU s = user + sys of the child; load):")
+        for label, v in commands.items():
+            print(f"  {label:15s} {v['wall']:7.2f} s wall  {v['cpu']:7.2f} s CPU  "
+                  f"(load average {v['load']:.2f})")  # fmt: skip
+        for label, v in commands.items():
+            summary[f"{label}_s"] = v["wall"]
+            summary[f"{label}_cpu_s"] = v["cpu"]
     else:
         summary["jit_cold_s"] = None
         summary["jit_warm_s"] = None
@@ -472,6 +521,7 @@ def main(argv: list[str] | None = None) -> int:
         "proposed": summary["proposed"],
         "jit_cold_s": summary["jit_cold_s"],
         "jit_warm_s": summary["jit_warm_s"],
+        **{k: v for k, v in summary.items() if k.startswith(("simulate_", "reproduce_"))},
     }
     print(json.dumps(final))
     return 0

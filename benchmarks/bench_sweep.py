@@ -6,6 +6,8 @@ ISO 8608 classes A-C, Latin-hypercube speeds 10-30 m/s, 10 s at dt = 1e-4 s), ru
 (a) by the batch runner (``run_sweep``, threads, all cores; also with 1 thread for the
     scaling),
 (b) by a plain serial loop over ``simulate()`` with recording on, as a user would,
+(d) by the batch runner on 2 s runs (as many scenario-seconds as (a): the per-run
+    overhead, road synthesis included, against the simulation),
 (c) by the batch runner on a Dask ``LocalCluster`` (2 worker processes, 1 thread each;
     the cluster start-up is reported separately and not timed).
 
@@ -13,9 +15,11 @@ Then the peak resident memory (``resource.getrusage``, a fresh process per point
 batch grows, for the batch runner (no recording) and for the serial loop keeping its
 results. The last line is one JSON object::
 
-    {"batch": X, "serial": X, "dask_local": X, "peak_rss_mb": M}
+    {"batch": X, "batch_short": X, "short_over_long": R, "serial": X, "dask_local": X,
+     "peak_rss_mb": M}
 
-(scenario-s per s; ``peak_rss_mb`` of the batch runner at the largest batch).
+(scenario-s per s; ``short_over_long`` = batch_short / batch; ``peak_rss_mb`` of the
+batch runner at the largest batch). ``--quick`` stops after (a) and (d).
 
     .venv/bin/python benchmarks/bench_sweep.py [--scenarios 27] [--serial 6]
 """
@@ -35,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 DURATION = 10.0  # s
+SHORT = 2.0  # s, the short runs of (d)
 DT = 1.0e-4  # s
 
 
@@ -104,11 +109,13 @@ def simulated_seconds(df: Any) -> float:
     return float(df["stop_time_s"].sum())
 
 
-def run_batch(n: int, workers: int | None, scheduler: Any = None) -> tuple[float, float]:
+def run_batch(
+    n: int, workers: int | None, scheduler: Any = None, duration: float = DURATION
+) -> tuple[float, float]:
     """(scenario-seconds simulated, wall seconds) of ``run_sweep`` on ``n`` scenarios."""
     from pneumatic_suspension.sweeps import load_sweep, run_sweep
 
-    spec = load_sweep(sweep_dict(n))
+    spec = load_sweep(sweep_dict(n, duration))
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         df = run_sweep(spec, Path(tmp) / "out", workers=workers, scheduler=scheduler,
@@ -165,6 +172,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", type=int, default=27, help="batch / Dask scenarios")
     parser.add_argument("--serial", type=int, default=6, help="serial simulate() scenarios")
+    parser.add_argument("--quick", action="store_true", help="only (a) and (d)")
     parser.add_argument("--child", nargs=2, metavar=("MODE", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -184,6 +192,20 @@ def main() -> None:
           f"{sim_1 / wall_1:8.1f} scenario-s/s")  # fmt: skip
     print(f"(a) batch runner, {cores} threads: {n:4d} scenarios {wall_b:7.2f} s "
           f"{batch:8.1f} scenario-s/s  (x{wall_1 / wall_b:.2f} vs 1 thread)")  # fmt: skip
+
+    # short runs: the same scenario-seconds in 2 s runs (per-run overhead shows)
+    n_short = n * int(DURATION / SHORT)
+    run_batch(2, None, duration=SHORT)  # warm-up of the 2 s roads' grid sizes
+    sim_sh, wall_sh = run_batch(n_short, None, duration=SHORT)
+    short = sim_sh / wall_sh
+    share = f"{short / batch:.0%} of the {DURATION:g} s runs' rate"
+    print(f"(d) batch runner, {SHORT:g} s runs: {n_short:4d} scenarios {wall_sh:7.2f} s "
+          f"{short:8.1f} scenario-s/s  ({share})")  # fmt: skip
+
+    if args.quick:
+        print(json.dumps({"batch": round(batch, 1), "batch_short": round(short, 1),
+                          "short_over_long": round(short / batch, 3)}))  # fmt: skip
+        return
 
     run_serial(1)
     sim_s, wall_s, _ = run_serial(args.serial)
@@ -224,6 +246,8 @@ def main() -> None:
                 peak_batch = max(peak_batch, p["peak_mb"])
     summary = {
         "batch": round(batch, 1),
+        "batch_short": round(short, 1),
+        "short_over_long": round(short / batch, 3),
         "serial": round(serial, 1),
         "dask_local": round(dask_rate, 1),
         "peak_rss_mb": round(peak_batch, 1),

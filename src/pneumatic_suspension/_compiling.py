@@ -18,9 +18,27 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, TextIO
+from typing import Any, TextIO, TypeVar
+
+from numba import njit
+from numba.core.dispatcher import Dispatcher
 
 LOG = logging.getLogger("pneumatic_suspension")
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def inlined(func: _F) -> Dispatcher[_F]:
+    """``@inlined``: a compiled helper that its callers inline, for the hot paths (the
+    plant, the signals, the loop's pieces, the laws and their jets).
+
+    ``forceinline=True`` inlines it at the LLVM level (machine code as fast as numba's
+    own ``inline="always"``, which copies the helper's IR into every call site and
+    re-types it there: most of the cold compile time); without NRT (``_nrt=False``),
+    so the arrays it is handed cost no reference counting in the caller's hot loop (it
+    may read and write arrays, not allocate them). Cached like every function here."""
+    return njit(cache=True, forceinline=True, _nrt=False)(func)  # type: ignore[call-overload]
+
 
 ProgressHook = Callable[[str, float, bool], None]
 """``hook(what, elapsed_s, done)``: called when a compile starts (0 s), every
@@ -44,8 +62,10 @@ def is_cached(dispatcher: Any, signature: Any) -> bool | None:
     known, e.g. a numba whose private cache layout differs). Reads the cache index only."""
     try:
         cache = dispatcher._cache
-        key = cache._index_key(signature.args, dispatcher.targetctx.codegen())
-        return key in cache._cache_file._load_index()
+        codegen = dispatcher.targetctx.codegen()
+        index = cache._cache_file._load_index()
+        # the entry's key holds the signature as it was compiled: whole or its arguments
+        return any(cache._index_key(sig, codegen) in index for sig in (signature, signature.args))
     except Exception:  # pragma: no cover - numba internals changed
         return None
 

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit, types
 
-from ._compiling import ensure_compiled
+from ._compiling import ensure_compiled, inlined
 from ._signals import zero_signal
 from .controllers.interface import STEP_TYPE
 from .parameters import PlantParams
@@ -61,7 +61,7 @@ ACC_LAST_VIOLATED, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(11, 15)
 N_ACC = 15
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float) -> float:
     """One sample through second-order sections (transposed direct form II, as
     ``scipy.signal.sosfilt``). ``sos`` (n, 6) with a0 = 1, ``zi`` (n, 2) updated."""
@@ -73,7 +73,7 @@ def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float
     return x
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def _accumulate(
     acc: npt.NDArray[np.float64],
     windows: npt.NDArray[np.float64],
@@ -113,7 +113,7 @@ def _accumulate(
         r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def _put(
     rec: npt.NDArray[np.float64], rows: npt.NDArray[np.int64], signal: int, j: int, value: float
 ) -> None:

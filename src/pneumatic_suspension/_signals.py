@@ -34,6 +34,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from ._compiling import inlined
+
 ZERO = 0
 CONSTANT = 1
 SINE = 2
@@ -116,15 +118,26 @@ def spatial_signal(
     d = np.asarray(slopes, dtype=np.float64)
     if h.ndim != 1 or h.shape != d.shape or h.size < 2:
         raise ValueError("spatial signal needs two 1-D arrays of equal length >= 2")
+    return spatial_table_signal(np.ascontiguousarray(np.stack([h, d], axis=1)), dx, speed, lead_in)
+
+
+def spatial_table_signal(
+    table: npt.NDArray[np.float64], dx: float, speed: float, lead_in: float
+) -> Signal:
+    """:func:`spatial_signal` of a ready ``(M, 2)`` C-contiguous float64 table (heights,
+    slopes), used as it is: not copied (a shared road profile), only read."""
+    if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] < 2:
+        raise ValueError(f"spatial signal needs an (M >= 2, 2) table, got {table.shape}")
+    if table.dtype != np.float64 or not table.flags.c_contiguous:
+        raise ValueError("spatial signal table must be C-contiguous float64")
     if not (dx > 0.0 and speed > 0.0 and lead_in >= 0.0):
         raise ValueError(
             f"spatial signal: need dx > 0, speed > 0, lead_in >= 0 ({dx}, {speed}, {lead_in})"
         )
-    table = np.ascontiguousarray(np.stack([h, d], axis=1))
     return Signal(SPATIAL, _params(speed, dx, lead_in), table, 0.0, float(dx))
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def _spatial_eval(
     table: npt.NDArray[np.float64], dx: float, lead_in: float, x: float
 ) -> tuple[float, float]:
@@ -151,7 +164,7 @@ def _spatial_eval(
     return v, d
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def signal_eval(s: Signal, t: float) -> tuple[float, float]:
     """Value and time derivative of signal ``s`` at time ``t`` (s)."""
     kind = s.kind

@@ -17,8 +17,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ._compiling import inlined
 
 N_INPUTS = 4
 # packed layout: [n, Lambda_h, delta_h, sigma, c_0 (4 values), c_1, ...]
@@ -60,7 +61,7 @@ class NetworkSettings(BaseModel):
         return np.full(self.n_nodes, self.initial_weight)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def _activation(
     net: npt.NDArray[np.float64],
     i: int,
@@ -82,7 +83,7 @@ def _activation(
     return s, -2.0 * inv_s2 * proj * s
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rbf_step(
     net: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64],
@@ -120,7 +121,7 @@ def rbf_step(
     return out, out_dot, math.sqrt(norm2)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rbf_weight_rate(
     net: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64],

@@ -23,9 +23,9 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
+from ._compiling import inlined
 from .controllers._law import nominal_f1, nominal_f2, nominal_g
 
 N_OBSERVER = 4
@@ -55,7 +55,7 @@ def observer_initial_state(y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float6
     return np.array([y0[0], 0.0, 0.0, 0.0, y0[0], y0[3]])
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def observer_step(
     state: npt.NDArray[np.float64],
     y1: float,
@@ -86,7 +86,7 @@ def observer_step(
 Obs = tuple[float, float, float, float]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def eso_rhs(
     xh: Obs, y1: float, x3: float, x4: float, u: float, w0: float, p: npt.NDArray[np.float64]
 ) -> Obs:
@@ -104,12 +104,12 @@ def eso_rhs(
     )
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def _axpy(x: Obs, h: float, k: Obs) -> Obs:
     return x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def eso_advance(
     xh: Obs,
     y1: float,

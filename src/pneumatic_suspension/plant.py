@@ -31,6 +31,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from ._compiling import inlined
 from ._signals import Signal, signal_eval
 from .parameters import PlantParams
 from .status import NON_FINITE, OK, VOLUME
@@ -62,7 +63,7 @@ class PlantModel(NamedTuple):
 Exogenous = tuple[float, float, float, float, float, float]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def exogenous(t: float, model: PlantModel) -> Exogenous:
     """The time-dependent inputs at t: ``(m_s, dm, z_r, z_r_dot, d, p_dist)``.
 
@@ -76,7 +77,7 @@ def exogenous(t: float, model: PlantModel) -> Exogenous:
     return model.params.sprung_mass + dm, dm, z_r, z_r_dot, d, pd
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def static_tire_load(p: PlantParams) -> float:
     """``(m_s + m_u) g`` (N) with the *mean* sprung mass: the contact force at the state 0.
 
@@ -88,7 +89,7 @@ def static_tire_load(p: PlantParams) -> float:
     return (p.sprung_mass + p.unsprung_mass) * p.gravity
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def relative_tire_force(f_tire: float, dm: float, p: PlantParams) -> float:
     """RTF (eq. 12): the dynamic tire load over the static load of the current weight.
 
@@ -101,7 +102,7 @@ def relative_tire_force(f_tire: float, dm: float, p: PlantParams) -> float:
     return (f_tire + dw) / (static_tire_load(p) + dw)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def forces(
     x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous
 ) -> tuple[float, float, float, float]:
@@ -130,7 +131,7 @@ def forces(
     return f_tire, z_s_ddot, z_u_ddot, p.air_spring_height + deflection
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rhs(
     x: npt.NDArray[np.float64],
     u: float,
@@ -169,7 +170,7 @@ def dynamics(t: float, x: npt.ArrayLike, u: float, model: PlantModel) -> npt.NDA
     return dx
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def measure_at(
     x: npt.NDArray[np.float64], p: PlantParams, exo: Exogenous, y: npt.NDArray[np.float64]
 ) -> tuple[float, float, float, float]:
@@ -194,7 +195,7 @@ def measure(
     measure_at(x, model.params, exogenous(t, model), y)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rk4_step(
     x: npt.NDArray[np.float64],
     u: float,
@@ -226,7 +227,7 @@ def rk4_step(
         x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rk4_checked(
     x: npt.NDArray[np.float64],
     u: float,
@@ -255,7 +256,7 @@ def rk4_checked(
     return OK
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def advance(
     x: npt.NDArray[np.float64],
     u: float,

@@ -28,8 +28,12 @@ The spec base class and the tabulation helpers it shares with
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 import warnings
+from collections import OrderedDict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -45,6 +49,7 @@ from pneumatic_suspension._signals import (
     evaluate,
     sine_signal,
     spatial_signal,
+    spatial_table_signal,
     step_signal,
     zero_signal,
 )
@@ -190,6 +195,75 @@ class StepRoad(SignalSpec):
 # ---------------------------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=16)
+def _spectral_grid(
+    length: float, n_min: float, n_max: float
+) -> tuple[int, npt.NDArray[np.intp], FloatArray, npt.NDArray[np.complex128]]:
+    """For a road of ``length`` m generated in ``[n_min, n_max]`` cycles/m: the grid size
+    ``M``, the indices ``k`` of the generated frequencies, all frequencies ``k/length``
+    (cycles/m, ``k = 0..M/2``) and the slope factor ``2 pi i k/length`` (the x-derivative
+    of ``e^{2 pi i n x}``). Read-only arrays, shared by the roads of that grid."""
+    m = int(next_fast_len(math.ceil(8.0 * n_max * length), real=True))
+    k = np.arange(m // 2 + 1)
+    n = k / length
+    sel = (k > 0) & (n >= n_min) & (n <= n_max)
+    if m % 2 == 0:
+        sel[-1] = False  # the Nyquist bin cannot carry an arbitrary phase
+    idx = np.flatnonzero(sel)
+    slope_factor = np.asarray(1j * _TWO_PI * n, dtype=np.complex128)
+    for a in (idx, n, slope_factor):
+        a.flags.writeable = False
+    return m, idx, n, slope_factor
+
+
+class ProfileCache:
+    """A thread-safe LRU cache of road profiles, bounded by the bytes it holds.
+
+    ``get(key, make)`` returns the cached ``(table, dx)`` or stores ``make()``; the least
+    recently used entries are dropped while the tables exceed ``max_bytes`` (an entry
+    larger than the budget is returned but not kept). A sweep over speeds, masses or
+    controllers on a few roads synthesises each road once (the FFT of a 2 km road costs
+    more than a short run); the heights are those of a fresh synthesis, bit for bit.
+    """
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = int(max_bytes)
+        self._entries: OrderedDict[tuple[object, ...], tuple[FloatArray, float]] = OrderedDict()
+        self._lock = threading.Lock()
+        self.nbytes = 0
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._entries.clear()
+            self.nbytes = 0
+
+    def get(
+        self, key: tuple[object, ...], make: Callable[[], tuple[FloatArray, float]]
+    ) -> tuple[FloatArray, float]:
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is not None:
+                self._entries.move_to_end(key)
+                return hit
+        value = make()  # outside the lock: threads synthesise different roads at once
+        size = value[0].nbytes
+        with self._lock:
+            if key not in self._entries and size <= self.max_bytes:
+                self._entries[key] = value
+                self.nbytes += size
+                while self.nbytes > self.max_bytes:
+                    _, (old, _) = self._entries.popitem(last=False)
+                    self.nbytes -= old.nbytes
+            return self._entries.get(key, value)
+
+
+PROFILE_CACHE = ProfileCache(max_bytes=64 * 2**20)
+"""The ISO 8608 profiles of this process (64 MiB: 25 roads of the default 2 km)."""
+
+
 class ISO8608Road(SignalSpec):
     """Random road of an ISO 8608 class driven at constant ``speed``.
 
@@ -292,31 +366,47 @@ class ISO8608Road(SignalSpec):
     def _band(self) -> tuple[int, npt.NDArray[np.intp]]:
         """The grid size ``M`` and the indices ``k`` of the generated frequencies
         ``k/length`` in ``[n_min, n_max]`` (one rule for the validation and the road)."""
-        m = int(next_fast_len(math.ceil(8.0 * self.n_max * self.length), real=True))
-        k = np.arange(m // 2 + 1)
-        n = k / self.length
-        sel = (k > 0) & (n >= self.n_min) & (n <= self.n_max)
-        if m % 2 == 0:
-            sel[-1] = False  # the Nyquist bin cannot carry an arbitrary phase
-        return m, np.flatnonzero(sel)
+        m, idx, _, _ = _spectral_grid(self.length, self.n_min, self.n_max)
+        return m, idx
 
-    def heights(self) -> tuple[FloatArray, FloatArray, float]:
-        """The unfaded profile on its grid: ``(h, dh/dx, dx)``, shapes ``(M,)``, m, 1, m.
+    def profile_key(self) -> tuple[object, ...]:
+        """The fields the spatial profile depends on (not ``speed``, not ``lead_in``:
+        the evaluator drives the profile and fades it in)."""
+        return (
+            self.road_class, self.seed, self.n0, self.waviness, self.n_min, self.n_max,
+            self.length,
+        )  # fmt: skip
 
-        ``h[j]`` is the height at ``x = j*dx`` (one period, ``M*dx = length``).
-        """
-        m, idx = self._band()
+    def _synthesise(self) -> tuple[FloatArray, float]:
+        """The ``(M, 2)`` table of heights and slopes (the two inverse FFTs written into
+        its columns) and its ``dx`` (m)."""
+        m, idx, n, slope_factor = _spectral_grid(self.length, self.n_min, self.n_max)
         dx = self.length / m
-        n = np.arange(m // 2 + 1) / self.length
         rng = np.random.default_rng(self.seed)
         phases = rng.uniform(0.0, _TWO_PI, size=idx.size)
         amplitudes = np.sqrt(2.0 * self.gd(n[idx]) / self.length)
         spectrum = np.zeros(m // 2 + 1, dtype=np.complex128)
         # irfft(X)[j] = (1/M) sum_k 2 Re(X_k e^{j 2 pi k j / M}) for 0 < k < M/2.
         spectrum[idx] = 0.5 * m * amplitudes * np.exp(1j * phases)
-        h = np.asarray(irfft(spectrum, m), dtype=np.float64)
-        slope = np.asarray(irfft(spectrum * (1j * _TWO_PI * n), m), dtype=np.float64)
-        return h, slope, dx
+        table = np.empty((m, 2))
+        irfft(spectrum, m, out=table[:, 0])  # heights h
+        irfft(spectrum * slope_factor, m, out=table[:, 1])  # slopes dh/dx
+        return table, dx
+
+    def _table(self) -> tuple[FloatArray, float]:
+        """The profile's ``(M, 2)`` table of heights and slopes and its ``dx`` (m), from
+        :data:`PROFILE_CACHE` (synthesised once per :meth:`profile_key`; shared, never
+        written: the compiled evaluator only reads it)."""
+        return PROFILE_CACHE.get(self.profile_key(), self._synthesise)
+
+    def heights(self) -> tuple[FloatArray, FloatArray, float]:
+        """The unfaded profile on its grid: ``(h, dh/dx, dx)``, shapes ``(M,)``, m, 1, m.
+
+        ``h[j]`` is the height at ``x = j*dx`` (one period, ``M*dx = length``). Copies
+        (the shared table of :data:`PROFILE_CACHE` is not handed out).
+        """
+        table, dx = self._table()
+        return table[:, 0].copy(), table[:, 1].copy(), dx
 
     def at_distance(self, x: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Height (m) and slope dz/dx (1) of the faded-in road at distances ``x`` (m, >= 0).
@@ -353,8 +443,8 @@ class ISO8608Road(SignalSpec):
                 f"{distance:.0f} m; raise road.length for a road that does not repeat",
                 stacklevel=2,
             )
-        h, slope, dx = self.heights()
-        return spatial_signal(h, slope, dx, self.speed, self.lead_in)
+        table, dx = self._table()
+        return spatial_table_signal(table, dx, self.speed, self.lead_in)
 
 
 # ---------------------------------------------------------------------------------------

@@ -10,37 +10,37 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .._compiling import inlined
 
 Jet = tuple[float, float, float]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jadd(a: Jet, b: Jet) -> Jet:
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jsub(a: Jet, b: Jet) -> Jet:
     return a[0] - b[0], a[1] - b[1], a[2] - b[2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jscale(c: float, a: Jet) -> Jet:
     return c * a[0], c * a[1], c * a[2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jshift(a: Jet, c: float) -> Jet:
     return a[0] + c, a[1], a[2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jmul(a: Jet, b: Jet) -> Jet:
     return a[0] * b[0], a[1] * b[0] + a[0] * b[1], a[2] * b[0] + 2.0 * a[1] * b[1] + a[0] * b[2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jdiv(a: Jet, b: Jet) -> Jet:
     q0 = a[0] / b[0]
     q1 = (a[1] - q0 * b[1]) / b[0]
@@ -48,12 +48,12 @@ def jdiv(a: Jet, b: Jet) -> Jet:
     return q0, q1, q2
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jinv(b: Jet) -> Jet:
     return jdiv((1.0, 0.0, 0.0), b)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def jlog(a: Jet) -> Jet:
     r = a[1] / a[0]
     return math.log(a[0]), r, a[2] / a[0] - r * r

@@ -33,9 +33,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 from pydantic import Field
 
+from .._compiling import inlined
 from ..parameters import QuarterCarParameters
 from ._jets import Jet, jdiv, jmul, jscale, jsub
 from .interface import ControllerConfig, layout
@@ -136,14 +136,14 @@ def pack_law(**kwargs: Any) -> npt.NDArray[np.float64]:
     return np.array([float(values[n]) for n in LAW_PARAMETERS])
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def nominal_f1(p: npt.NDArray[np.float64], x1: float, x2: float, x3: float, x4: float) -> float:
     """f1 of eq. (23): the nominal suspension force per unit nominal mass (m/s^2)."""
     ks, ca = p[P.spring_stiffness], p[P.damper_coefficient]
     return -(ks * (x1 - x3) + ca * (x2 - x4)) / p[P.nominal_mass]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def nominal_f1_rate(
     p: npt.NDArray[np.float64], x1d: float, x2d: float, x4: float, x4d: float
 ) -> float:
@@ -152,7 +152,7 @@ def nominal_f1_rate(
     return -(ks * (x1d - x4) + ca * (x2d - x4d)) / p[P.nominal_mass]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def nominal_f2(
     p: npt.NDArray[np.float64], x1: float, x2: float, x3: float, x4: float, x5: float
 ) -> float:
@@ -160,14 +160,14 @@ def nominal_f2(
     return -p[P.polytropic_index] / (p[P.air_spring_height] + x1 - x3) * x5 * (x2 - x4)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def nominal_g(p: npt.NDArray[np.float64], x1: float, x3: float) -> float:
     """g of eq. (23): the valve's input gain on x5 (m/s^3 per V)."""
     kappa, rt, valve = p[P.polytropic_index], p[P.gas_rt], p[P.valve_gain]
     return kappa * rt * valve / (p[P.nominal_mass] * (p[P.air_spring_height] + x1 - x3))
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def virtual_control(
     t: float,
     x1: float,
@@ -220,7 +220,7 @@ def virtual_control(
     return alpha1, jmul(z1, zeta), 0
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def backstepping_voltage(
     alpha1: Jet,
     z1zeta: Jet,

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import Field
 
+from .._compiling import inlined
 from ..observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
 from ..parameters import QuarterCarParameters
 from ._law import (
@@ -92,7 +93,7 @@ class EsoBacksteppingConfig(FunnelConfig):
 P = FunnelConfig.P
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def observer_front(t, y, state, p, diag):
     """What the observer-based controllers share before their compensation term:
     the measured x1, x3, x4 (and x4'), the estimates ``xh``, their derivatives ``d``
@@ -112,7 +113,7 @@ def observer_front(t, y, state, p, diag):
     return y1, x3, x4, x4d, xh, d, alpha1, z1zeta, status
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def observer_voltage(alpha1, z1zeta, y1, x3, x4, xh, d, comp, comp_dot, state, p, h, diag):
     """Eq. (46) with the estimates, then the observer's step to the next sample."""
     x = (xh[0], xh[1], x3, x4, xh[2], xh[3])

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .._compiling import inlined
 from ..paper_preset import PAPER_RHO_INF
 from ._jets import Jet, jdiv, jinv, jlog, jscale, jshift
 
@@ -77,21 +78,21 @@ class PrescribedPerformance(BaseModel):
             )
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rho(t: float, rho_0: float, rho_inf: float, phi: float) -> Jet:
     """rho(t) of eq. (16) and its first two time derivatives."""
     e = (rho_0 - rho_inf) * math.exp(-phi * t)
     return e + rho_inf, -phi * e, phi * phi * e
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def rho_dot(t: float, rho_0: float, rho_inf: float, phi: float) -> Jet:
     """d rho/dt and its first two time derivatives."""
     e = (rho_0 - rho_inf) * math.exp(-phi * t)
     return -phi * e, phi * phi * e, -phi * phi * phi * e
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def transform(mu: Jet, kappa_lower: float, kappa_upper: float) -> tuple[Jet, Jet]:
     """``z1 = S^-1(mu)`` (eq. 21) and ``dz1/dmu``, both as jets along the path."""
     up = jscale(-1.0, jshift(mu, -kappa_upper))  # kappa_upper - mu
