@@ -270,7 +270,7 @@ def backstepping_voltage(
 LawStates = tuple[float, float, float, float, float, float]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@inlined
 def law_voltage(
     alpha1: Jet,
     z1zeta: Jet,
