@@ -270,12 +270,13 @@ def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
     ``KeyboardInterrupt`` is re-raised. A further Ctrl-C while the run winds down is
     absorbed. For command lines and notebooks."""
     flag = new_abort_flag()
+    futures: list[Future[T]] = []
     with ThreadPoolExecutor(1, thread_name_prefix="simulate") as pool:
-        future = pool.submit(run, flag)
-        try:
-            return future.result()
+        try:  # a Ctrl-C even while the run is being submitted sets the flag
+            futures.append(pool.submit(run, flag))
+            return futures[0].result()
         except KeyboardInterrupt:
-            wind_down(flag, [future])
+            wind_down(flag, futures)
             raise
 
 
