@@ -10,12 +10,14 @@ machine code is cached on disk and reused for every controller. With
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
 import numpy.typing as npt
 from numba import njit, types
 
+from ._compiling import ensure_compiled, inlined
 from ._signals import zero_signal
 from .controllers.interface import STEP_TYPE
 from .parameters import PlantParams
@@ -59,7 +61,7 @@ ACC_LAST_VIOLATED, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(11, 15)
 N_ACC = 15
 
 
-@njit(cache=True, inline="always")
+@inlined
 def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float) -> float:
     """One sample through second-order sections (transposed direct form II, as
     ``scipy.signal.sosfilt``). ``sos`` (n, 6) with a0 = 1, ``zi`` (n, 2) updated."""
@@ -71,7 +73,7 @@ def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float
     return x
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _accumulate(
     acc: npt.NDArray[np.float64],
     windows: npt.NDArray[np.float64],
@@ -111,7 +113,7 @@ def _accumulate(
         r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _put(
     rec: npt.NDArray[np.float64], rows: npt.NDArray[np.int64], signal: int, j: int, value: float
 ) -> None:
@@ -171,6 +173,7 @@ def _loop(
     kbuf = np.empty((4, N_STATES))
     xs = np.empty(N_STATES)
     y = np.empty(N_MEASUREMENTS)
+    vals = np.empty(N_RECORD)  # the recorded columns of one step
     zi_p = np.zeros((sos_paper.shape[0], 2))
     zi_k = np.zeros((sos_wk.shape[0], 2))
     noisy = False
@@ -216,20 +219,22 @@ def _loop(
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
         if record_every > 0 and (k % record_every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
-            _put(rec, rows, 0, j, t)
+            vals[0] = t
             for i in range(N_STATES):
-                _put(rec, rows, 1 + i, j, x[i])
-            _put(rec, rows, 6, j, exo[2])
-            _put(rec, rows, 7, j, exo[3])
-            _put(rec, rows, 8, j, a_s)
-            _put(rec, rows, 9, j, a_u)
-            _put(rec, rows, 10, j, u)
-            _put(rec, rows, 11, j, u_cmd)
-            _put(rec, rows, 12, j, f_t)
-            _put(rec, rows, 13, j, rsd)
-            _put(rec, rows, 14, j, rtf)
-            _put(rec, rows, 15, j, m_s)
-            _put(rec, rows, 16, j, p.effective_area * x[4] / m_s)
+                vals[1 + i] = x[i]
+            vals[6] = exo[2]
+            vals[7] = exo[3]
+            vals[8] = a_s
+            vals[9] = a_u
+            vals[10] = u
+            vals[11] = u_cmd
+            vals[12] = f_t
+            vals[13] = rsd
+            vals[14] = rtf
+            vals[15] = m_s
+            vals[16] = p.effective_area * x[4] / m_s
+            for i in range(N_RECORD):
+                _put(rec, rows, i, j, vals[i])
             for i in range(n_diag):
                 _put(rec, rows, N_RECORD + i, j, diag[i])
             n_rows += 1
@@ -257,12 +262,15 @@ _F8 = types.float64
 _I8 = types.int64
 _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
+MODEL_TYPE = _model_type()
+MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
+"""Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
 LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     STEP_TYPE,
     _A1,
     _A1,
     _A1,
-    _model_type(),
+    MODEL_TYPE,
     _A1,
     _F8,
     _I8,
@@ -284,5 +292,12 @@ LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     _A1,
 )
 
-run_closed_loop = njit(LOOP_SIGNATURE, cache=True, nogil=True)(_loop)
-"""The compiled :func:`_loop` (releases the GIL, so batches run on threads)."""
+run_closed_loop = njit(cache=True, nogil=True)(_loop)
+"""The compiled :func:`_loop` (releases the GIL, so batches run on threads): compiled
+for :data:`LOOP_SIGNATURE` alone, on first use (:func:`compiled_loop`)."""
+
+
+def compiled_loop() -> Any:
+    """:data:`run_closed_loop`, compiled (or loaded from numba's cache) the first time."""
+    ensure_compiled(run_closed_loop, LOOP_SIGNATURE, "the closed loop", freeze=True)
+    return run_closed_loop

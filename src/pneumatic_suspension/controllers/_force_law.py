@@ -39,6 +39,7 @@ from typing import Any, ClassVar
 from numba import njit
 from pydantic import Field
 
+from .._compiling import inlined
 from ..parameters import QuarterCarParameters
 from .interface import STEP_SIGNATURE, ControllerConfig, Y
 
@@ -55,7 +56,7 @@ PRESSURE_LOOP_PARAMETERS = (
 )
 
 
-@njit(cache=True, inline="always")
+@inlined
 def pressure_loop_voltage(
     p_des: float,
     p_des_dot: float,
