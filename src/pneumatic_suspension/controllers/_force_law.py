@@ -41,7 +41,7 @@ from pydantic import Field
 
 from .._compiling import inlined
 from ..parameters import QuarterCarParameters
-from .interface import STEP_SIGNATURE, ControllerConfig, Y
+from .interface import ControllerConfig, Y
 
 PRESSURE_LOOP_PARAMETERS = (
     "pressure_gain",  # k_p (1/s)
@@ -153,7 +153,7 @@ P = ForceLawConfig.P
 D = ForceLawConfig.D
 
 
-@njit(STEP_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def force_law_step(t, y, state, p, sample_period, diag):
     zs_dot = y[Y.z_s_dot]
     zu_dot = y[Y.z_u_dot]

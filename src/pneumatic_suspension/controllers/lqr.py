@@ -36,7 +36,7 @@ from pydantic import Field
 
 from .. import plant as _plant
 from ..parameters import QuarterCarParameters
-from .interface import STEP_SIGNATURE, ControllerConfig, Y, register_controller
+from .interface import ControllerConfig, Y, register_controller
 
 N_X = 5
 N_Y = 3
@@ -204,7 +204,7 @@ P = LqrConfig.P
 D = LqrConfig.D
 
 
-@njit(STEP_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def lqr_step(t, y, state, p, sample_period, diag):
     g = p[P.design :]
     meas = (y[Y.z_s_ddot], y[Y.z_s] - y[Y.z_u], y[Y.p_as])
