@@ -1,8 +1,10 @@
 """Subcommands of the ``pneumatic-suspension`` command line.
 
 Each module listed in :data:`pneumatic_suspension.cli.COMMAND_MODULES` defines
-``register(subparsers)``, which adds its subparsers; each subparser sets
-``func=callable(args) -> int`` (the exit code). Errors are not handled here: a command
+``register(subparsers)``, which gives its subcommands to :func:`add_commands`: each a
+:class:`Command` (its name, its ``arguments(p)`` and its ``func(args) -> int``, the exit
+code, whose docstring is the help, description and examples), declared with the
+:func:`command` decorator. Errors are not handled here: a command
 raises :class:`~pneumatic_suspension.scenario.ScenarioError`, ``ValueError`` or
 :class:`~pneumatic_suspension.simulator.SimulationError` and :func:`pneumatic_suspension.cli.main`
 turns them into messages and exit codes.
@@ -14,9 +16,11 @@ NaN and inf as ``null``), a run's files with ``SimulationResult.save``.
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +30,11 @@ from ..scenario import Scenario
 
 __all__ = [
     "WINDOW_HELP",
+    "Command",
     "ExampleHelpFormatter",
+    "add_commands",
+    "add_seconds_option",
+    "command",
     "add_force_option",
     "add_out_option",
     "add_plugin_option",
@@ -39,6 +47,11 @@ __all__ = [
     "positive_float",
     "with_plugins",
 ]
+
+
+#: The program name and the heads of an examples epilog (:func:`examples`).
+_PROG = "pneumatic-suspension"
+_EXAMPLE_HEADS = ("Example:", "Examples:")
 
 
 def positive_float(text: str) -> float:
@@ -69,6 +82,19 @@ def add_out_option(p: argparse.ArgumentParser, default: Path | None = None) -> N
         )  # fmt: skip
 
 
+def add_seconds_option(
+    p: argparse.ArgumentParser,
+    option: str,
+    help: str,
+    *,
+    type: Callable[[str], float] = float,
+    default: float | None = None,
+) -> None:
+    """A time ``option`` in seconds (``--duration``, ``--dt``: ``metavar S``; ``default``
+    when not given)."""
+    p.add_argument(option, metavar="S", type=type, default=default, help=help)
+
+
 def add_force_option(p: argparse.ArgumentParser) -> None:
     """``--force`` (``args.force``): a sweep's folder holding another sweep's results is
     emptied instead of refused."""
@@ -82,7 +108,7 @@ class ExampleHelpFormatter(argparse.HelpFormatter):
     (the commands stay copy-pasteable); descriptions are wrapped as usual."""
 
     def _fill_text(self, text: str, width: int, indent: str) -> str:
-        if text.startswith(("Example:", "Examples:")):
+        if text.startswith(_EXAMPLE_HEADS):
             return "\n".join(indent + line for line in text.splitlines())
         return super()._fill_text(text, width, indent)
 
@@ -94,7 +120,76 @@ def examples(*commands: str) -> str:
     sets :class:`ExampleHelpFormatter` on each subparser so the lines are kept.
     """
     head = "Example:" if len(commands) == 1 else "Examples:"
-    return "\n".join([head, *(f"  pneumatic-suspension {c}" for c in commands)])
+    return "\n".join([head, *(f"  {_PROG} {c}" for c in commands)])
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand, ``pneumatic-suspension NAME``, documented by ``func``'s docstring.
+
+    The docstring's first paragraph is the command's line in the command list (``help``),
+    the paragraphs after it its ``--help`` description, and its last paragraph
+    ``Example:`` / ``Examples:`` with one ``pneumatic-suspension ...`` command line each
+    (``--help`` ends with them, kept line by line; a line ending in a backslash goes on
+    on the next). ``arguments(p)`` adds the command's arguments to its subparser ``p``;
+    ``func(args)`` runs it and returns the exit code.
+    """
+
+    name: str
+    arguments: Callable[[argparse.ArgumentParser], None]
+    func: Callable[[argparse.Namespace], int]
+
+    def _paragraphs(self) -> list[str]:
+        paragraphs = inspect.cleandoc(self.func.__doc__ or "").split("\n\n")
+        if len(paragraphs) < 3 or paragraphs[-1].splitlines()[0] not in _EXAMPLE_HEADS:
+            raise ValueError(
+                f"command {self.name}: the docstring of {self.func.__qualname__} needs a "
+                "help line, a description and an Example: section"
+            )
+        return paragraphs
+
+    @property
+    def help(self) -> str:
+        """The line of the command list (argparse %-formats it: ``%`` is escaped)."""
+        return " ".join(self._paragraphs()[0].split()).replace("%", "%%")
+
+    @property
+    def description(self) -> str:
+        """The description of ``--help`` (argparse re-wraps it)."""
+        return "\n\n".join(self._paragraphs()[1:-1])
+
+    @property
+    def examples(self) -> tuple[str, ...]:
+        """The example command lines, without the leading ``pneumatic-suspension``."""
+        lines = self._paragraphs()[-1].splitlines()[1:]
+        return tuple(" ".join(line.split()).removeprefix(f"{_PROG} ") for line in lines)
+
+
+def command(
+    name: str, arguments: Callable[[argparse.ArgumentParser], None]
+) -> Callable[[Callable[[argparse.Namespace], int]], Command]:
+    """Decorator: the function ``func(args) -> int`` (its docstring documenting it, see
+    :class:`Command`) as the subcommand ``name`` whose arguments ``arguments(p)`` adds."""
+
+    def declare(func: Callable[[argparse.Namespace], int]) -> Command:
+        return Command(name, arguments, func)
+
+    return declare
+
+
+def add_commands(subparsers: Any, *commands: Command) -> None:
+    """Add a subparser for each of ``commands``: its help, description, ``Example:``
+    epilog (kept line by line by :class:`ExampleHelpFormatter`), arguments and ``func``."""
+    for command in commands:
+        p = subparsers.add_parser(
+            command.name,
+            help=command.help,
+            description=command.description,
+            epilog=examples(*command.examples),
+            formatter_class=ExampleHelpFormatter,
+        )
+        command.arguments(p)
+        p.set_defaults(func=command.func)
 
 
 def add_plugin_option(p: argparse.ArgumentParser) -> None:

@@ -11,8 +11,10 @@ from .._io import jsonable
 from ..design_check import check_design, format_check
 from ..scenario import load_scenario
 from . import (
+    add_commands,
     add_plugin_option,
     add_scenario_argument,
+    command,
     load_cli_plugins,
     positive_float,
     with_plugins,
@@ -23,17 +25,7 @@ __all__ = ["register"]
 EXIT_FAILS = 1
 
 
-def register(subparsers: Any) -> None:
-    """Add ``check-design``."""
-    p = subparsers.add_parser(
-        "check-design",
-        help="check a funnel controller's design before a run (Gamma > 0, start-up demand)",
-        description="For the scenario's funnel controller (eso_backstepping, proposed): the "
-        "paper's stability condition (Gamma of eq. 56 from the gains, the observer "
-        "bandwidth, the nominal model and the stated bounds; its smallest eigenvalue), "
-        "the voltage the law asks at t = 0 against the valve limit, and whether the funnel "
-        "is feasible for the actuator. Exit code 1 if a condition fails.",
-    )
+def _arguments(p: argparse.ArgumentParser) -> None:
     add_scenario_argument(p)
     p.add_argument(
         "--deflection-bound",
@@ -57,10 +49,20 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     add_plugin_option(p)
-    p.set_defaults(func=cmd_check_design)
 
 
+@command("check-design", _arguments)
 def cmd_check_design(args: argparse.Namespace) -> int:
+    """check a funnel controller's design before a run (Gamma > 0, start-up demand)
+
+    For the scenario's funnel controller (eso_backstepping, proposed): the paper's stability
+    condition (Gamma of eq. 56 from the gains, the observer bandwidth, the nominal model and the
+    stated bounds; its smallest eigenvalue), the voltage the law asks at t = 0 against the valve
+    limit, and whether the funnel is feasible for the actuator. Exit code 1 if a condition fails.
+
+    Example:
+      pneumatic-suspension check-design examples/scenarios/paper.toml
+    """
     plugins = load_cli_plugins(args)
     scenario = with_plugins(load_scenario(args.scenario), plugins)
     report = check_design(
@@ -74,3 +76,8 @@ def cmd_check_design(args: argparse.Namespace) -> int:
     else:
         print(format_check(report))
     return 0 if report["ok"] else EXIT_FAILS
+
+
+def register(subparsers: Any) -> None:
+    """Add ``check-design``."""
+    add_commands(subparsers, cmd_check_design)

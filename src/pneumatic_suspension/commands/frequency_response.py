@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._io import write_json
-from . import add_out_option, add_scenario_argument, check_output_folder, examples
+from . import add_commands, add_out_option, add_scenario_argument, check_output_folder, command
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -45,20 +45,7 @@ _MAX_CHECK_HZ = 100.0  # SineRoad.frequency's bound
 _SETTLE_DECADES = 9.0  # run until the slowest linear mode has decayed by e^-9 (~1e-4)
 
 
-def register(subparsers: Any) -> None:
-    """Add ``frequency-response``."""
-    p = subparsers.add_parser(
-        "frequency-response",
-        help="road-to-body/deflection/tire-force transmissibility, passive vs the "
-        "scenario's controller, checked by sine-road simulations",
-        description="Linearise the closed loop of SCENARIO.toml (and of the passive "
-        "suspension) at its equilibrium on a flat road and write the transmissibility "
-        "from road height to body acceleration, suspension deflection and dynamic tire "
-        "force (DIR/frequency_response.csv, DIR/frequency_response.png), checked against "
-        "runs of the compiled simulator on small sine roads (DIR/sine_check.csv; the "
-        "largest discrepancy in DIR/summary.json). Needs the 'control' extra.",
-        epilog=examples("frequency-response examples/scenarios/paper.toml --out out/fr"),
-    )
+def _arguments(p: argparse.ArgumentParser) -> None:
     add_scenario_argument(p)
     add_out_option(p)
     p.add_argument("--fmin", metavar="HZ", type=float, default=0.1, help="lowest frequency")
@@ -79,7 +66,6 @@ def register(subparsers: Any) -> None:
         default=2.0e-4,
         help="road amplitude of the sine-road simulations (m; default 2e-4)",
     )
-    p.set_defaults(func=cmd_frequency_response)
 
 
 def _check_args(args: argparse.Namespace) -> None:
@@ -173,7 +159,20 @@ def _rest_scenario(scenario: Scenario, x_rest: FloatArray) -> tuple[Scenario, li
     return rest, notes
 
 
+@command("frequency-response", _arguments)
 def cmd_frequency_response(args: argparse.Namespace) -> int:
+    """road-to-body/deflection/tire-force transmissibility, passive vs the scenario's controller,
+    checked by sine-road simulations
+
+    Linearise the closed loop of SCENARIO.toml (and of the passive suspension) at its equilibrium on
+    a flat road and write the transmissibility from road height to body acceleration, suspension
+    deflection and dynamic tire force (DIR/frequency_response.csv, DIR/frequency_response.png),
+    checked against runs of the compiled simulator on small sine roads (DIR/sine_check.csv; the
+    largest discrepancy in DIR/summary.json). Needs the 'control' extra.
+
+    Example:
+      pneumatic-suspension frequency-response examples/scenarios/paper.toml --out out/fr
+    """
     from ..scenario import load_scenario
 
     _check_args(args)
@@ -347,3 +346,8 @@ def _figure(
     axes[-1].set_xlabel("frequency [Hz]")
     fig.suptitle(f"road transmissibility: {title}")
     return fig
+
+
+def register(subparsers: Any) -> None:
+    """Add ``frequency-response``."""
+    add_commands(subparsers, cmd_frequency_response)

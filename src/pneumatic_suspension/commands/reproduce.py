@@ -7,37 +7,28 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from . import add_out_option, check_output_folder, examples, positive_float
+from . import (
+    add_commands,
+    add_out_option,
+    add_seconds_option,
+    check_output_folder,
+    command,
+    positive_float,
+)
 
 __all__ = ["positive_float", "register"]
 
 
-def register(subparsers: Any) -> None:
-    """Add ``reproduce``."""
-    p = subparsers.add_parser(
-        "reproduce",
-        help="reproduce the paper's study: the four controllers, metrics and figures",
-        description="Run the paper's section 4.1 set-up with every controller and write "
-        "the metrics (DIR/metrics.json, DIR/metrics.md), the figures and DIR/report.html "
-        "(figures, metrics and the paper's claims on one self-contained page) into DIR.",
-        epilog=examples("reproduce --out results/paper"),
-    )
+def _arguments(p: argparse.ArgumentParser) -> None:
     add_out_option(p, default=Path("results/paper"))
-    p.add_argument(
+    add_seconds_option(
+        p,
         "--duration",
-        metavar="S",
+        "simulated time (s; default 10, the paper's)",
         type=positive_float,
         default=10.0,
-        help="simulated time (s; default 10, the paper's)",
     )
-    p.add_argument(
-        "--dt",
-        metavar="S",
-        type=positive_float,
-        default=1.0e-4,
-        help="RK4 step (s; default 1e-4)",
-    )
-    p.set_defaults(func=cmd_reproduce)
+    add_seconds_option(p, "--dt", "RK4 step (s; default 1e-4)", type=positive_float, default=1.0e-4)
 
 
 def _progress(line: str) -> None:
@@ -45,7 +36,17 @@ def _progress(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+@command("reproduce", _arguments)
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    """reproduce the paper's study: the four controllers, metrics and figures
+
+    Run the paper's section 4.1 set-up with every controller and write the metrics
+    (DIR/metrics.json, DIR/metrics.md), the figures and DIR/report.html (figures, metrics and the
+    paper's claims on one self-contained page) into DIR.
+
+    Example:
+      pneumatic-suspension reproduce --out results/paper
+    """
     from ..experiments import paper
 
     reproduce = getattr(paper, "reproduce", None)
@@ -60,3 +61,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         sys.stdout.write(table.read_text(encoding="utf-8"))
     print(f"wrote {out}")
     return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``reproduce``."""
+    add_commands(subparsers, cmd_reproduce)

@@ -1,4 +1,4 @@
-"""``simulate``, ``validate``, ``controllers`` and ``show-scenario``."""
+"""``simulate``, ``compare``, ``validate``, ``controllers`` and ``show-scenario``."""
 
 from __future__ import annotations
 
@@ -17,11 +17,13 @@ from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
 from . import (
     WINDOW_HELP,
+    add_commands,
     add_out_option,
     add_plugin_option,
     add_scenario_argument,
+    add_seconds_option,
     check_output_folder,
-    examples,
+    command,
     load_cli_plugins,
     parse_window,
     with_plugins,
@@ -30,22 +32,7 @@ from . import (
 __all__ = ["register"]
 
 
-def register(subparsers: Any) -> None:
-    """Add ``simulate``, ``validate``, ``controllers`` and ``show-scenario``."""
-    p = subparsers.add_parser(
-        "simulate",
-        help="run one scenario and write its time series, metrics, scenario and plots",
-        description="Run SCENARIO.toml and write DIR/timeseries.csv, DIR/metrics.json, "
-        "DIR/scenario.toml (the full scenario: running it repeats the run), PNG plots and "
-        "DIR/report.html (all of it on one self-contained page). "
-        "The scenario and the overrides are validated before DIR is touched. Exit code 1 "
-        "if the run stopped early (the files of the partial run are written).",
-        epilog=examples(
-            "simulate examples/scenarios/paper.toml --out out/paper",
-            "simulate examples/scenarios/paper.toml --out out/bs --controller backstepping "
-            "--window 2 10",
-        ),
-    )
+def _simulate_arguments(p: argparse.ArgumentParser) -> None:
     add_scenario_argument(p)
     add_out_option(p)
     p.add_argument(
@@ -54,8 +41,8 @@ def register(subparsers: Any) -> None:
         help="replace the scenario's controller by NAME with its default settings "
         f"({', '.join(sorted(controller_names()))})",
     )
-    p.add_argument("--duration", metavar="S", type=float, help="simulated time (s)")
-    p.add_argument("--dt", metavar="S", type=float, help="RK4 step (s)")
+    add_seconds_option(p, "--duration", "simulated time (s)")
+    add_seconds_option(p, "--dt", "RK4 step (s)")
     p.add_argument(
         "--record-every", metavar="N", type=int, help="record every N-th step (0: metrics only)"
     )
@@ -70,55 +57,23 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     add_plugin_option(p)
-    p.set_defaults(func=cmd_simulate)
 
-    p = subparsers.add_parser(
-        "compare",
-        help="tabulate the metrics of several simulate runs with the %% change vs a baseline",
-        description="Read DIR/metrics.json of several `simulate` outputs and print one "
-        "table (markdown): a column per run, and the %% change of each run against the "
-        "baseline run (by default the one whose controller is passive, else the first).",
-        epilog=examples("compare out/passive out/paper --window steady"),
-    )
+
+def _compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("runs", metavar="DIR", type=Path, nargs="+", help="simulate output folders")
     p.add_argument(
-        "--window",
-        metavar="WINDOW",
-        nargs="+",
-        default=["full"],
+        "--window", metavar="WINDOW", nargs="+", default=["full"],
         help=f"metrics window to compare: {WINDOW_HELP} (default full)",
-    )
+    )  # fmt: skip
     p.add_argument("--baseline", metavar="DIR", type=Path, help="the baseline run's folder")
-    p.set_defaults(func=cmd_compare)
 
-    p = subparsers.add_parser(
-        "validate",
-        help="check a scenario without running it",
-        description="Validate SCENARIO.toml: every field, and the initial state against "
-        "the controller's domain (e.g. the prescribed-performance funnel).",
-        epilog=examples("validate examples/scenarios/iso_c_highway.toml"),
-    )
+
+def _validate_arguments(p: argparse.ArgumentParser) -> None:
     add_scenario_argument(p)
     add_plugin_option(p)
-    p.set_defaults(func=cmd_validate)
 
-    p = subparsers.add_parser(
-        "controllers",
-        help="list the registered controllers",
-        description="List the controllers: the built-in ones, those installed packages "
-        "provide (entry points) and those of --plugin.",
-        epilog=examples("controllers --plugin examples/controllers/pd.py"),
-    )
-    add_plugin_option(p)
-    p.set_defaults(func=cmd_controllers)
 
-    p = subparsers.add_parser(
-        "show-scenario",
-        help="print a scenario as TOML with every default filled in",
-        description="Print SCENARIO.toml, or the paper's section 4.1 set-up for CONTROLLER, "
-        "or (with neither) the default scenario, as TOML with every default filled in.",
-        epilog=examples("show-scenario --paper proposed"),
-    )
+def _show_scenario_arguments(p: argparse.ArgumentParser) -> None:
     group = p.add_mutually_exclusive_group()
     group.add_argument(
         "scenario", metavar="SCENARIO.toml", type=Path, nargs="?", help="scenario file"
@@ -126,7 +81,6 @@ def register(subparsers: Any) -> None:
     group.add_argument(
         "--paper", metavar="CONTROLLER", help="the paper's set-up (section 4.1) for CONTROLLER"
     )
-    p.set_defaults(func=cmd_show_scenario)
 
 
 # -- simulate ----------------------------------------------------------------------------
@@ -136,7 +90,20 @@ OUTPUT_SIGNALS = ("t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_d
                   "z_s_ddot", "u", "F_t", "RSD", "RTF")  # fmt: skip
 
 
+@command("simulate", _simulate_arguments)
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """run one scenario and write its time series, metrics, scenario and plots
+
+    Run SCENARIO.toml and write DIR/timeseries.csv, DIR/metrics.json, DIR/scenario.toml (the full
+    scenario: running it repeats the run), PNG plots and DIR/report.html (all of it on one
+    self-contained page). The scenario and the overrides are validated before DIR is touched.
+    Exit code 1 if the run stopped early (the files of the partial run are written).
+
+    Examples:
+      pneumatic-suspension simulate examples/scenarios/paper.toml --out out/paper
+      pneumatic-suspension simulate examples/scenarios/paper.toml --out out/bs \
+        --controller backstepping --window 2 10
+    """
     out: Path = args.out
     windows = [parse_window(tokens) for tokens in args.window]
     check_output_folder(out)
@@ -195,7 +162,16 @@ def print_summary(result: SimulationResult, written: list[Path]) -> None:
 
 
 # -- validate, controllers, show-scenario ------------------------------------------------
+@command("validate", _validate_arguments)
 def cmd_validate(args: argparse.Namespace) -> int:
+    """check a scenario without running it
+
+    Validate SCENARIO.toml: every field, and the initial state against the controller's domain (e.g.
+    the prescribed-performance funnel).
+
+    Example:
+      pneumatic-suspension validate examples/scenarios/iso_c_highway.toml
+    """
     plugins = load_cli_plugins(args)
     scenario = with_plugins(load_scenario(args.scenario), plugins)
     check_scenario(scenario)
@@ -208,7 +184,16 @@ def _first_doc_line(cls: type[ControllerConfig]) -> str:
     return doc.splitlines()[0].strip() if doc else ""
 
 
+@command("controllers", add_plugin_option)
 def cmd_controllers(args: argparse.Namespace) -> int:
+    """list the registered controllers
+
+    List the controllers: the built-in ones, those installed packages provide (entry points) and
+    those of --plugin.
+
+    Example:
+      pneumatic-suspension controllers --plugin examples/controllers/pd.py
+    """
     load_cli_plugins(args)
     controller_names()  # with the installed packages' controllers
     registry = ControllerConfig.registry
@@ -218,7 +203,16 @@ def cmd_controllers(args: argparse.Namespace) -> int:
     return 0
 
 
+@command("show-scenario", _show_scenario_arguments)
 def cmd_show_scenario(args: argparse.Namespace) -> int:
+    """print a scenario as TOML with every default filled in
+
+    Print SCENARIO.toml, or the paper's section 4.1 set-up for CONTROLLER, or (with neither) the
+    default scenario, as TOML with every default filled in.
+
+    Example:
+      pneumatic-suspension show-scenario --paper proposed
+    """
     if args.paper is not None:
         scenario = paper_scenario(args.paper)
     elif args.scenario is not None:
@@ -230,7 +224,17 @@ def cmd_show_scenario(args: argparse.Namespace) -> int:
 
 
 # -- compare ------------------------------------------------------------------------------
+@command("compare", _compare_arguments)
 def cmd_compare(args: argparse.Namespace) -> int:
+    """tabulate the metrics of several simulate runs with the % change vs a baseline
+
+    Read DIR/metrics.json of several `simulate` outputs and print one table (markdown): a column per
+    run, and the % change of each run against the baseline run (by default the one whose controller
+    is passive, else the first).
+
+    Example:
+      pneumatic-suspension compare out/passive out/paper --window steady
+    """
     import json
 
     from ..metrics import comparison_markdown, comparison_table
@@ -272,3 +276,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(comparison_markdown(table))
     print(f"Units: {units_legend(keys)}.")
     return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``simulate``, ``compare``, ``validate``, ``controllers`` and ``show-scenario``."""
+    add_commands(
+        subparsers, cmd_simulate, cmd_compare, cmd_validate, cmd_controllers, cmd_show_scenario
+    )

@@ -34,11 +34,13 @@ from ..sweeps import (
     summarize_sweep,
 )
 from . import (
+    add_commands,
     add_force_option,
     add_out_option,
     add_plugin_option,
+    add_seconds_option,
     check_output_folder,
-    examples,
+    command,
     load_cli_plugins,
     merge_plugins,
     parse_window,
@@ -80,19 +82,7 @@ def _add_execution(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def register(subparsers: Any) -> None:
-    """Add ``sweep``, ``plot-sweep``, ``robustness`` and ``tune``."""
-    p = subparsers.add_parser(
-        "sweep",
-        help="run a sweep file (grid x random samples) into a results table",
-        description="Expand SWEEP.toml, validate every scenario, then run them in chunks "
-        "and write DIR/sweep.json, DIR/chunks/*.parquet and DIR/results.parquet (one row "
-        "per scenario: varied fields, road seed, metrics, status). Running it again "
-        "resumes: finished chunks are kept.",
-        epilog=examples(
-            "sweep examples/sweeps/robustness.toml --out out/robustness --workers 2 --report"
-        ),
-    )
+def _sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sweep_file", metavar="SWEEP.toml", type=Path, help="sweep file")
     add_out_option(p)
     _add_execution(p)
@@ -102,54 +92,29 @@ def register(subparsers: Any) -> None:
         "--report", action="store_true",
         help="also plot it (as plot-sweep) and write DIR/report.html",
     )  # fmt: skip
-    p.set_defaults(func=cmd_sweep)
 
-    p = subparsers.add_parser(
-        "plot-sweep",
-        help="box plots, heat maps and a summary table of a finished sweep",
-        description="Read DIR/results.parquet and write DIR/summary.md (per controller: "
-        "failure and PPF-violation rates, distributions of the weighted RMS acceleration, "
-        "max|RSD| and max|RTF|), DIR/boxplots.png and DIR/heatmap_rms_acc_weighted.png.",
-        epilog=examples("plot-sweep out/robustness --window steady"),
-    )
+
+def _plot_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("out", metavar="DIR", type=Path, help="folder of a sweep")
     p.add_argument(
         "--window", metavar="WINDOW", nargs="+", default=["steady"],
         help="metric window: full or steady (default steady: after metrics.steady_start); "
         "a sweep's table holds these two windows only (its runs record no signals)",
     )  # fmt: skip
-    p.set_defaults(func=cmd_plot_sweep)
 
-    p = subparsers.add_parser(
-        "robustness",
-        help="the paper's controllers under varying passenger loads (sweep + plots)",
-        description=f"Run {ROBUSTNESS_SWEEP} (4 controllers x 5 constant sprung masses "
-        "450-650 kg x ISO 8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller "
-        "the distribution of the weighted RMS acceleration, max|RSD|, max|RTF| and the rate "
-        "of PPF violations; DIR/report.html shows it all on one page.",
-        epilog=examples("robustness --out out/robustness --duration 5"),
-    )
+
+def _robustness_arguments(p: argparse.ArgumentParser) -> None:
     add_out_option(p, default=Path("robustness"))
     _add_execution(p)
-    p.add_argument(
-        "--duration", metavar="S", type=positive_float, help="simulated time per run (s)"
-    )
+    add_seconds_option(p, "--duration", "simulated time per run (s)", type=positive_float)
     add_force_option(p)
-    p.set_defaults(func=cmd_robustness)
 
-    p = subparsers.add_parser(
-        "tune",
-        help="tune controller gains with differential evolution over a small sweep",
-        description="Minimise the cost of TUNE.toml (a metric aggregated over its sweep) "
-        "under limits on metrics, over the parameter ranges it gives, and write "
-        "DIR/best_scenario.toml and DIR/tuning.json.",
-        epilog=examples("tune examples/sweeps/tune.toml --out out/tune"),
-    )
+
+def _tune_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("tune_file", metavar="TUNE.toml", type=Path, help="tuning file")
     add_out_option(p)
     _add_execution(p)
     add_plugin_option(p)
-    p.set_defaults(func=cmd_tune)
 
 
 def _with_plugins(spec: SweepSpec, plugins: tuple[str, ...]) -> SweepSpec:
@@ -194,8 +159,18 @@ def _report(df: Any, out: Path) -> None:
     print(f"{len(df)} scenarios ({n_failed} failed) -> {out / 'results.parquet'}")
 
 
+@command("sweep", _sweep_arguments)
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """``sweep``: run a sweep file."""
+    """run a sweep file (grid x random samples) into a results table
+
+    Expand SWEEP.toml, validate every scenario, then run them in chunks and write
+    DIR/sweep.json, DIR/chunks/*.parquet and DIR/results.parquet (one row per scenario: varied
+    fields, road seed, metrics, status). Running it again resumes: finished chunks are kept.
+
+    Example:
+      pneumatic-suspension sweep examples/sweeps/robustness.toml --out out/robustness --workers 2 \
+        --report
+    """
     plugins = load_cli_plugins(args)
     spec = _with_plugins(load_sweep(args.sweep_file), plugins)
     check_output_folder(args.out)
@@ -231,8 +206,17 @@ def _print_summary(out: Path, window: str) -> None:
         )
 
 
+@command("plot-sweep", _plot_sweep_arguments)
 def cmd_plot_sweep(args: argparse.Namespace) -> int:
-    """``plot-sweep``: summary and plots of a finished sweep."""
+    """box plots, heat maps and a summary table of a finished sweep
+
+    Read DIR/results.parquet and write DIR/summary.md (per controller: failure and PPF-violation
+    rates, distributions of the weighted RMS acceleration, max|RSD| and max|RTF|), DIR/boxplots.png
+    and DIR/heatmap_rms_acc_weighted.png.
+
+    Example:
+      pneumatic-suspension plot-sweep out/robustness --window steady
+    """
     window = parse_window(args.window)
     if not isinstance(window, str):
         raise ValueError(
@@ -246,8 +230,18 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+@command("robustness", _robustness_arguments)
 def cmd_robustness(args: argparse.Namespace) -> int:
-    """``robustness``: the shipped robustness sweep, then its plots."""
+    """the paper's controllers under varying passenger loads (sweep + plots)
+
+    Run examples/sweeps/robustness.toml (4 controllers x 5 constant sprung masses 450-650 kg x ISO
+    8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller the distribution of the
+    weighted RMS acceleration, max|RSD|, max|RTF| and the rate of PPF violations; DIR/report.html
+    shows it all on one page.
+
+    Example:
+      pneumatic-suspension robustness --out out/robustness --duration 5
+    """
     spec = load_sweep(robustness_sweep_path())
     window = "steady"
     if args.duration is not None:
@@ -271,8 +265,16 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+@command("tune", _tune_arguments)
 def cmd_tune(args: argparse.Namespace) -> int:
-    """``tune``: gain tuning with differential evolution."""
+    """tune controller gains with differential evolution over a small sweep
+
+    Minimise the cost of TUNE.toml (a metric aggregated over its sweep) under limits on metrics,
+    over the parameter ranges it gives, and write DIR/best_scenario.toml and DIR/tuning.json.
+
+    Example:
+      pneumatic-suspension tune examples/sweeps/tune.toml --out out/tune
+    """
     plugins = load_cli_plugins(args)
     spec = load_tune(args.tune_file)
     if plugins:
@@ -293,3 +295,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     print(f"wrote {args.out / 'best_scenario.toml'}")
     print(f"wrote {args.out / 'tuning.json'}")
     return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``sweep``, ``plot-sweep``, ``robustness`` and ``tune``."""
+    add_commands(subparsers, cmd_sweep, cmd_plot_sweep, cmd_robustness, cmd_tune)
