@@ -93,6 +93,18 @@ def damper_cancellation_field(default: float) -> Any:
     )
 
 
+def static_pressure_field() -> Any:
+    """The ``static_pressure`` field (Pa, default 0: the paper's air spring) of the laws
+    that invert eq. (8) of the nominal plant (the force laws' pressure loop, LQR)."""
+    return Field(
+        0.0,
+        ge=0.0,
+        le=1.0e7,
+        description="pressure the compression term of eq. 8 adds to p_as (Pa): 0 for the "
+        "paper's air spring; the static charge for an absolute-pressure one",
+    )
+
+
 class ForceLawConfig(ControllerConfig):
     """A velocity-feedback force law with the inner pressure loop (module docstring)."""
 
@@ -105,13 +117,7 @@ class ForceLawConfig(ControllerConfig):
         "off: the loop follows p_des through k_p alone",
     )
     damper_cancellation: float = damper_cancellation_field(0.0)
-    static_pressure: float = Field(
-        0.0,
-        ge=0.0,
-        le=1.0e7,
-        description="pressure the compression term of eq. 8 adds to p_as (Pa): 0 for the "
-        "paper's air spring; the static charge for an absolute-pressure one",
-    )
+    static_pressure: float = static_pressure_field()
 
     measures: ClassVar[tuple[str, ...]] = (
         "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot",

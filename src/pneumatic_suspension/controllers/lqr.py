@@ -36,6 +36,7 @@ from pydantic import Field
 
 from .. import plant as _plant
 from ..parameters import QuarterCarParameters
+from ._force_law import static_pressure_field
 from .interface import ControllerConfig, Y, register_controller
 
 N_X = 5
@@ -98,13 +99,7 @@ class LqrConfig(ControllerConfig):
     q_susp: float = Field(100.0, ge=0.0, le=1.0e12, description="weight on (z_s - z_u)^2 (1/m^2)")
     q_tire: float = Field(1.0e3, ge=0.0, le=1.0e12, description="weight on (z_u - z_r)^2 (1/m^2)")
     r_u: float = Field(3.0e-4, gt=0.0, le=1.0e9, description="weight on u^2 (1/V^2)")
-    static_pressure: float = Field(
-        0.0,
-        ge=0.0,
-        le=1.0e7,
-        description="pressure the compression term of eq. 8 adds to p_as (Pa): 0 for the "
-        "paper's air spring; the static charge for an absolute-pressure one",
-    )
+    static_pressure: float = static_pressure_field()
     road_intensity: float = Field(
         2.0e-3,
         gt=0.0,
