@@ -582,3 +582,34 @@ def test_every_subcommand_help_has_an_example(capsys: pytest.CaptureFixture[str]
             assert args.command == line.split()[1]
     code, out, _ = run(capsys, "--help")
     assert code == 0 and "\nExamples:\n  pneumatic-suspension reproduce" in out
+
+
+def test_a_command_documents_its_example() -> None:
+    """A command's docstring gives its help, description and examples; one without an
+    ``Example:`` section is refused when the parser is built."""
+    from pneumatic_suspension.commands import add_commands, command
+
+    def cmd_bare(args: argparse.Namespace) -> int:
+        """the help line
+
+        Only a description.
+        """
+        return 0
+
+    def cmd_shown(args: argparse.Namespace) -> int:
+        """the % help line
+
+        The description.
+
+        Example:
+          pneumatic-suspension shown --fast \
+            --twice
+        """
+        return 0
+
+    sub = argparse.ArgumentParser().add_subparsers()
+    with pytest.raises(ValueError, match=r"command bare: .*cmd_bare needs .* Example: section"):
+        add_commands(sub, command("bare", lambda p: None)(cmd_bare))
+    shown = command("shown", lambda p: None)(cmd_shown)
+    assert (shown.help, shown.description) == ("the %% help line", "The description.")
+    assert shown.examples == ("shown --fast --twice",)
