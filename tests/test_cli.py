@@ -93,7 +93,9 @@ def test_simulate_writes_every_file(
     assert "ok" in stdout and str(out / "metrics.json") in stdout
     # a 0.4 s run: both windows are shorter than one period of the weightings' 0.4 Hz
     # band limit, and say so (their numbers are still written)
-    assert err.splitlines() == ["running paper ..."] + [
+    # (on a cold cache the first run also says what it compiles: those lines are left out)
+    lines = [ln for ln in err.splitlines() if not ln.startswith(("compiling ", "compiled "))]
+    assert lines == ["running paper ..."] + [
         f"warning: window {w} spans {s:g} s, less than one period (2.5 s) of the weightings' "
         "lowest band limit (0.4 Hz): its rms_acc_weighted, rms_acc_wk and vdv do not "
         "represent that band"
