@@ -13,6 +13,9 @@ disturbances):
   python-control on the continuous closed loop of ``adapters.scipy_ivp``;
 * a breakdown of our loop (plant RK4 alone, the controller step alone, metrics, the
   recording and its Python post-processing);
+* the real valve (``actuator.model = "valve"``) against the ideal actuator on
+  ``examples/scenarios/real_valve.toml`` (the ``"valve"`` entry of the JSON line: s/s of
+  both and their ratio);
 * JIT time: first call in a fresh process with an empty numba cache ("cold") and again
   with that cache filled ("warm"): import of the package through the first completed
   0.1 s simulation, minus the steady-state time of that same run;
@@ -549,9 +552,31 @@ def main(argv: list[str] | None = None) -> int:
     else:
         summary["jit_cold_s"] = None
         summary["jit_warm_s"] = None
+    # the real valve (actuator.model = "valve") against the ideal actuator on the same
+    # scenario: examples/scenarios/real_valve.toml (proposed, ISO 8608 class C, noisy
+    # sensors), ours with record=False
+    valve_file = os.path.join(os.path.dirname(__file__), "..", "examples", "scenarios",
+                              "real_valve.toml")  # fmt: skip
+    sc_valve = ps.load_scenario(valve_file).with_updates(
+        {"simulation.duration": duration, "simulation.dt": dt, "metrics.steady_start": 0.0}
+    )
+    sc_ideal = sc_valve.with_updates({"actuator.model": "ideal"})
+    t_valve = run_ours(sc_valve, False, max(repeat, 7))
+    t_ideal = run_ours(sc_ideal, False, max(repeat, 7))
+    print(
+        f"\nreal valve (examples/scenarios/real_valve.toml, proposed, record=False): "
+        f"{t_valve / n_steps * 1e9:.0f} ns/RK4 step; the same scenario on the ideal "
+        f"actuator {t_ideal / n_steps * 1e9:.0f} ns/step; ratio {t_valve / t_ideal:.2f}"
+    )
+    summary["valve"] = {
+        "simulator": t_valve / duration,
+        "ideal_same_scenario": t_ideal / duration,
+        "ratio": t_valve / t_ideal,
+    }
     final = {
         "passive": summary["passive"],
         "proposed": summary["proposed"],
+        "valve": summary["valve"],
         "jit_cold_s": summary["jit_cold_s"],
         "jit_warm_s": summary["jit_warm_s"],
         "controller_step_ns": costs,

@@ -68,7 +68,7 @@ def test_passive_rk4_vs_solve_ivp_vs_python_control(passive_paths) -> None:
         assert _rel_err(y_ivp[j], y_ct[j], ref) < 1e-8, name
     # the python-control outputs are the measurement vector
     out = np.asarray(resp.outputs)
-    assert out.shape == (7, ours["t"].size)
+    assert out.shape == (8, ours["t"].size)
     assert _rel_err(out[6], ours["z_s_ddot"], ours["z_s_ddot"]) < 1e-7
     assert _rel_err(out[5], ours["z_u_ddot"], ours["z_u_ddot"]) < 1e-7
 
@@ -237,7 +237,7 @@ def test_gym_env_contract() -> None:
         # what gymnasium.make returns: the registered id, with its TimeLimit
         check_env(gym.make("PneumaticSuspension-v0", max_time=1.0).unwrapped)
     obs, info = env.reset(seed=0)
-    assert obs.shape == (7,) and obs.dtype == np.float64
+    assert obs.shape == (8,) and obs.dtype == np.float64
     assert env.action_space.shape == (1,)
     assert env.action_space.low[0] == -1.0 and env.action_space.high[0] == 1.0
     assert env.voltage_limit == 10.0  # the paper scenario has no valve limit
@@ -358,7 +358,7 @@ def test_gym_register_and_make() -> None:
     assert gym.spec(ENV_ID).max_episode_steps == 1000
     env = gym.make(ENV_ID, max_time=0.05)
     obs, _ = env.reset(seed=1)
-    assert obs.shape == (7,)
+    assert obs.shape == (8,)
     n = 0
     while True:
         _, _, terminated, truncated, _ = env.step(np.zeros(1))

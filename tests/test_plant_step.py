@@ -48,7 +48,7 @@ def _scratch() -> tuple[np.ndarray, np.ndarray]:
 def test_measurement_is_the_state_and_the_accelerations_of_the_rhs() -> None:
     sc = paper_scenario("passive")  # sine road, mass variation and both disturbances
     model = build_model(sc)
-    assert MEASUREMENTS[:N_STATES] == STATE_NAMES and N_MEASUREMENTS == 7
+    assert MEASUREMENTS[:N_STATES] == STATE_NAMES and N_MEASUREMENTS == 8
     assert (MEASUREMENTS[Y_ZU_DDOT], MEASUREMENTS[Y_ZS_DDOT]) == ("z_u_ddot", "z_s_ddot")
     rng = np.random.default_rng(3)
     for t in (0.0, 0.37, 1.91):
@@ -58,6 +58,7 @@ def test_measurement_is_the_state_and_the_accelerations_of_the_rhs() -> None:
         dx = dynamics(t, x, 0.0, model)
         assert np.array_equal(y[:N_STATES], x)
         assert y[Y_ZS_DDOT] == dx[1] and y[Y_ZU_DDOT] == dx[3]
+        assert y[7] == x[0] - x[2] and MEASUREMENTS[7] == "deflection"
         assert dx[1] != 0.0 and dx[3] != 0.0 and dx[1] != dx[3]
 
 

@@ -19,17 +19,20 @@ from numba import njit, types
 
 from ._compiling import ensure_compiled, inlined
 from ._signals import zero_signal
+from .actuator import chamber_mass_flow, ideal_valve
 from .controllers.interface import STEP_TYPE
 from .parameters import PlantParams
 from .plant import (
     N_MEASUREMENTS,
     N_STATES,
+    SPOOL,
     PlantModel,
     exogenous,
     measure_at,
     relative_tire_force,
     rk4_checked,
 )
+from .sensors import delayed, sense
 from .status import CONTROLLER, INTERRUPTED, NON_FINITE, OK
 
 # Recorded columns (the controller's diagnostics follow them).
@@ -53,6 +56,12 @@ RECORD_COLUMNS = (
     "x5",
 )
 N_RECORD = len(RECORD_COLUMNS)
+# Recorded for the valve actuator only (rows -1 for the ideal one): spool position (-1..1),
+# absolute chamber pressure (Pa), mass flow into the chamber (kg/s). The diagnostics
+# follow them.
+VALVE_COLUMNS = ("spool", "p_abs", "mass_flow")
+PLANT_COLUMNS = RECORD_COLUMNS + VALVE_COLUMNS
+N_PLANT_COLUMNS = len(PLANT_COLUMNS)
 
 # Online accumulators, one row per metric window.
 ACC_COUNT, ACC_SUM_A2, ACC_MAX_A, ACC_SUM_AW2, ACC_SUM_AWK2, ACC_SUM_AWK4 = range(6)
@@ -138,7 +147,9 @@ def _loop(
     rows,
     u_min,
     u_max,
-    noise_std,
+    sensor_table,
+    sensor_delay,
+    sensor_faults,
     measured,
     noise_seed,
     windows,
@@ -152,13 +163,16 @@ def _loop(
     """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0.
 
     The controller runs every ``n_sub`` steps (sample period ``n_sub*dt``), its voltage
-    clipped to [u_min, u_max] and held. Column ``j`` of ``rec`` (one row per recorded
+    clipped to [u_min, u_max] and held. ``x`` has 5 entries (ideal actuator) or 6 (the
+    valve's spool last). Column ``j`` of ``rec`` (one row per recorded
     signal, so each signal is contiguous) gets the signals at step ``j*record_every``
-    (no recording if ``record_every <= 0``): signal ``i`` (``RECORD_COLUMNS`` then the
+    (no recording if ``record_every <= 0``): signal ``i`` (``PLANT_COLUMNS`` then the
     diagnostics) into row ``rows[i]`` of ``rec``, or nowhere if ``rows[i] < 0``; each row
     of ``windows`` (t_start, t_end) accumulates metrics into the same row of ``acc``.
-    ``measured[i] == 0`` sets channel ``i`` of the controller's measurement to NaN
-    (after the noise is drawn, so each channel's noise does not depend on the others).
+    The controller's measurement passes the sensor models (:mod:`.sensors`: the table
+    (3, n) of noise std, bias and resolution, the fault rows, ``sensor_delay`` samples);
+    then ``measured[i] == 0`` sets channel ``i`` to NaN (after the noise is drawn, so
+    each channel's noise does not depend on the others).
     ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
     within 1024 steps (status ``INTERRUPTED``).
 
@@ -170,22 +184,30 @@ def _loop(
     state at ``k*dt`` on return (the offending state if the run stopped).
     """
     p = model.params
-    kbuf = np.empty((4, N_STATES))
-    xs = np.empty(N_STATES)
+    valve = p.valve
+    n_x = x.shape[0]
+    kbuf = np.empty((4, n_x))
+    xs = np.empty(n_x)
     y = np.empty(N_MEASUREMENTS)
     vals = np.empty(N_RECORD)  # the recorded columns of one step
     zi_p = np.zeros((sos_paper.shape[0], 2))
     zi_k = np.zeros((sos_wk.shape[0], 2))
     noisy = False
-    for i in range(noise_std.shape[0]):
-        if noise_std[i] > 0.0:
+    plain_sensors = sensor_delay == 0 and sensor_faults.shape[0] == 0
+    for i in range(N_MEASUREMENTS):
+        if sensor_table[0, i] > 0.0:
             noisy = True
+        if sensor_table[1, i] != 0.0 or sensor_table[2, i] != 0.0:
+            plain_sensors = False
     if noisy:
         np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
+    held = np.full(N_MEASUREMENTS, math.nan)
+    delay_buffer = np.zeros((sensor_delay + 1, N_MEASUREMENTS))
+    n_samples = 0
     u = 0.0
     u_cmd = 0.0
     n_rows = 0
-    n_diag = min(diag.shape[0], rows.shape[0] - N_RECORD)  # diag may be padded to 1
+    n_diag = min(diag.shape[0], rows.shape[0] - N_PLANT_COLUMNS)  # diag may be padded to 1
     sample_period = n_sub * dt
     exo = exogenous(0.0, model)
     stop = OK
@@ -196,10 +218,15 @@ def _loop(
         m_s = exo[0]
         f_t, a_s, a_u, _ = measure_at(x, p, exo, y)
         if k % n_sub == 0:
-            if noisy:
-                for i in range(N_MEASUREMENTS):
-                    if noise_std[i] > 0.0:
-                        y[i] += noise_std[i] * np.random.standard_normal()  # noqa: NPY002
+            if plain_sensors:  # noise only (or nothing): the same draws as sense()
+                if noisy:
+                    for i in range(N_MEASUREMENTS):
+                        if sensor_table[0, i] > 0.0:
+                            y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
+            else:
+                sense(y, t, sensor_table, noisy, sensor_faults, held)
+                delayed(y, delay_buffer, n_samples)
+            n_samples += 1
             for i in range(N_MEASUREMENTS):  # the controller gets only what it measures
                 if measured[i] == 0.0:
                     y[i] = math.nan
@@ -235,8 +262,14 @@ def _loop(
             vals[16] = p.effective_area * x[4] / m_s
             for i in range(N_RECORD):
                 _put(rec, rows, i, j, vals[i])
+            if valve.model != 0.0:
+                p_abs = valve.static_pressure + x[4]
+                _put(rec, rows, N_RECORD, j, x[SPOOL])
+                _put(rec, rows, N_RECORD + 1, j, p_abs)
+                m_dot = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
+                _put(rec, rows, N_RECORD + 2, j, m_dot)
             for i in range(n_diag):
-                _put(rec, rows, N_RECORD + i, j, diag[i])
+                _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])
             n_rows += 1
         if stop != OK:
             return stop, k, n_rows
@@ -254,7 +287,9 @@ def _loop(
 
 def _model_type() -> types.Type:
     z = zero_signal()
-    sample = PlantModel(PlantParams(*([1.0] * len(PlantParams._fields))), z, z, z, z)
+    fields: dict[str, object] = dict.fromkeys(PlantParams._fields, 1.0)
+    fields["valve"] = ideal_valve()
+    sample = PlantModel(PlantParams(**fields), z, z, z, z)  # type: ignore[arg-type]
     return numba.typeof(sample)
 
 
@@ -280,7 +315,9 @@ LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
     types.int64[::1],
     _F8,
     _F8,
-    _A1,
+    _A2,
+    _I8,
+    _A2,
     _A1,
     _I8,
     _A2,

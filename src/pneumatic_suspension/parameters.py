@@ -19,6 +19,8 @@ from typing import NamedTuple
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
+from .actuator import ValveParams, ideal_valve
+
 # The valve gain sigma_pc * q_as (eqs. 7-8) and the bellow stiffness k_ap (eq. 10) are
 # not in the paper: the values filled in live with the paper's preset.
 from .paper_preset import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN
@@ -33,7 +35,9 @@ __all__ = [
 
 
 class PlantParams(NamedTuple):
-    """The compiled form of :class:`QuarterCarParameters` (plain floats, SI units)."""
+    """The compiled form of :class:`QuarterCarParameters` (plain floats, SI units) and
+    of the actuator (``valve``: :class:`~.actuator.ValveParams`, the ideal one unless the
+    scenario's ``[actuator] model = "valve"``)."""
 
     sprung_mass: float
     unsprung_mass: float
@@ -52,6 +56,7 @@ class PlantParams(NamedTuple):
     gravity: float
     tire_liftoff: float
     load_weight_change: float
+    valve: ValveParams
 
 
 @dataclass(frozen=True, config=ConfigDict(extra="forbid"))
@@ -130,8 +135,9 @@ class QuarterCarParameters:
     tire_liftoff: bool = True
     load_weight_change: bool = False
 
-    def compiled(self) -> PlantParams:
-        """The plain-float tuple the compiled plant reads."""
+    def compiled(self, valve: ValveParams | None = None) -> PlantParams:
+        """The plain-float tuple the compiled plant reads (``valve``: the compiled
+        actuator, default the paper's ideal one)."""
         return PlantParams(
             float(self.sprung_mass),
             float(self.unsprung_mass),
@@ -150,6 +156,7 @@ class QuarterCarParameters:
             float(self.gravity),
             1.0 if self.tire_liftoff else 0.0,
             1.0 if self.load_weight_change else 0.0,
+            ideal_valve() if valve is None else valve,
         )
 
 

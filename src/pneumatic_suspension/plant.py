@@ -12,8 +12,14 @@ The paper's fifth state ``x5 = A_as P_as / m_ch`` (eq. 9) is derived from it: wi
 sprung mass that varies in time the pressure is the physical state, the acceleration
 ``x5`` is not. Input ``u``: valve voltage (V).
 
-Measurement ``y`` (shape (7,), ordered as :data:`MEASUREMENTS`): the five states, then
-the wheel and body accelerations ``z_u_ddot``, ``z_s_ddot`` (m/s^2, eq. 1).
+With ``[actuator] model = "valve"`` (:mod:`.actuator`) the state has a sixth entry,
+``x[5]`` the valve spool position ``s`` (-1..1), and ``p_as`` is the chamber's absolute
+pressure minus its static charge: ``p_abs = static_pressure + p_as`` (Pa), on which the
+polytropic law acts; the ideal model (``valve.model == 0``) is the paper's eq. 8.
+
+Measurement ``y`` (shape (8,), ordered as :data:`MEASUREMENTS`): the five states, then
+the wheel and body accelerations ``z_u_ddot``, ``z_s_ddot`` (m/s^2, eq. 1), then the
+suspension deflection ``z_s - z_u`` (m).
 
 The dynamics are written once, in :func:`rhs` (given the exogenous inputs of
 :func:`exogenous`); :func:`plant_rhs` ``(t, x, u, model, dx)`` is the ``f(t, x, u, params)``
@@ -33,14 +39,26 @@ from numba import njit
 
 from ._compiling import inlined
 from ._signals import Signal, signal_eval
+from .actuator import chamber_mass_flow, spool_rate, valve_exogenous
 from .parameters import PlantParams
-from .status import NON_FINITE, OK, VOLUME
+from .status import NON_FINITE, OK, PRESSURE, VOLUME
 
 N_STATES = 5
 STATE_NAMES = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
+SPOOL = 5  # index of the spool position in the valve model's state
+N_VALVE_STATES = 6
 
-MEASUREMENTS = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot")
-Y_ZS, Y_ZS_DOT, Y_ZU, Y_ZU_DOT, Y_PAS, Y_ZU_DDOT, Y_ZS_DDOT = range(7)
+MEASUREMENTS = (
+    "z_s",
+    "z_s_dot",
+    "z_u",
+    "z_u_dot",
+    "p_as",
+    "z_u_ddot",
+    "z_s_ddot",
+    "deflection",
+)
+Y_ZS, Y_ZS_DOT, Y_ZU, Y_ZU_DOT, Y_PAS, Y_ZU_DDOT, Y_ZS_DDOT, Y_DEFLECTION = range(8)
 N_MEASUREMENTS = len(MEASUREMENTS)
 
 
@@ -60,21 +78,29 @@ class PlantModel(NamedTuple):
     pressure_disturbance: Signal
 
 
-Exogenous = tuple[float, float, float, float, float, float]
+Exogenous = tuple[float, float, float, float, float, float, float, float, float]
 
 
 @inlined
 def exogenous(t: float, model: PlantModel) -> Exogenous:
-    """The time-dependent inputs at t: ``(m_s, dm, z_r, z_r_dot, d, p_dist)``.
+    """The time-dependent inputs at t: ``(m_s, dm, z_r, z_r_dot, d, p_dist, p_supply,
+    leak, spool_free)``.
 
     True sprung mass m_s = sprung_mass + dm (kg), road height (m) and velocity (m/s),
-    body-acceleration disturbance d (m/s^2), pressure-rate disturbance (Pa/s).
+    body-acceleration disturbance d (m/s^2), pressure-rate disturbance (Pa/s); for the
+    valve model its fault-driven inputs (:func:`.actuator.valve_exogenous`: supply
+    pressure Pa abs, leak conductance m^3/(s Pa), 1 while the spool is free).
     """
     dm, _ = signal_eval(model.mass_variation, t)
     z_r, z_r_dot = signal_eval(model.road, t)
     d, _ = signal_eval(model.body_disturbance, t)
     pd, _ = signal_eval(model.pressure_disturbance, t)
-    return model.params.sprung_mass + dm, dm, z_r, z_r_dot, d, pd
+    v = model.params.valve
+    if v.model != 0.0:
+        p_supply, leak, free = valve_exogenous(t, v)
+    else:
+        p_supply, leak, free = 0.0, 0.0, 1.0
+    return model.params.sprung_mass + dm, dm, z_r, z_r_dot, d, pd, p_supply, leak, free
 
 
 @inlined
@@ -111,7 +137,7 @@ def forces(
     The dynamic tire force F_t (N, eq. 2 with lift-off), the two accelerations (m/s^2)
     and ``z_as0 + z_s - z_u`` (m), whose product with ``A_as`` is the volume (eq. 6).
     """
-    m_s, dm, z_r, z_r_dot, d, _ = exo
+    m_s, dm, z_r, z_r_dot, d = exo[0], exo[1], exo[2], exo[3], exo[4]
     deflection = x[0] - x[2]
     deflection_rate = x[1] - x[3]
     # eq. (2): dynamic tire force, positive when the tire unloads
@@ -145,9 +171,18 @@ def rhs(
     dx[1] = z_s_ddot
     dx[2] = x[3]
     dx[3] = z_u_ddot
-    # eq. (8) plus the lumped pressure disturbance of eq. (11)
-    inflow = p.gas_constant * p.gas_temperature * p.valve_gain * u / p.effective_area
-    dx[4] = p.polytropic_index / height * (inflow - x[4] * (x[1] - x[3])) + exo[5]
+    v = p.valve
+    if v.model == 0.0:
+        # eq. (8) plus the lumped pressure disturbance of eq. (11)
+        inflow = p.gas_constant * p.gas_temperature * p.valve_gain * u / p.effective_area
+        dx[4] = p.polytropic_index / height * (inflow - x[4] * (x[1] - x[3])) + exo[5]
+    else:
+        # eq. (8) on the absolute pressure, the ISO 6358 valve's mass flow (actuator.py)
+        p_abs = v.static_pressure + x[4]
+        m_dot = chamber_mass_flow(p_abs, x[SPOOL], v, exo[6], exo[7])
+        inflow = p.gas_constant * p.gas_temperature * m_dot / p.effective_area
+        dx[4] = p.polytropic_index / height * (inflow - p_abs * (x[1] - x[3])) + exo[5]
+        dx[SPOOL] = spool_rate(x[SPOOL], u, v, exo[8])
 
 
 @njit(cache=True)
@@ -165,7 +200,7 @@ def plant_rhs(
 def dynamics(t: float, x: npt.ArrayLike, u: float, model: PlantModel) -> npt.NDArray[np.float64]:
     """``f(t, x, u, params)``: the same :func:`plant_rhs`, returning a new array."""
     xa = np.ascontiguousarray(x, dtype=np.float64)
-    dx = np.empty(N_STATES)
+    dx = np.empty(xa.shape[0])
     plant_rhs(float(t), xa, float(u), model, dx)
     return dx
 
@@ -176,7 +211,7 @@ def measure_at(
 ) -> tuple[float, float, float, float]:
     """Write the noise-free measurement at state x (exogenous inputs ``exo``) into y.
 
-    ``y`` (7,) as :data:`MEASUREMENTS`. Returns :func:`forces` ``(F_t, z_s_ddot,
+    ``y`` (8,) as :data:`MEASUREMENTS`. Returns :func:`forces` ``(F_t, z_s_ddot,
     z_u_ddot, bellow_height)``, which the closed loop also needs.
     """
     out = forces(x, p, exo)
@@ -184,6 +219,7 @@ def measure_at(
         y[i] = x[i]
     y[Y_ZU_DDOT] = out[2]
     y[Y_ZS_DDOT] = out[1]
+    y[Y_DEFLECTION] = x[0] - x[2]
     return out
 
 
@@ -191,7 +227,7 @@ def measure_at(
 def measure(
     t: float, x: npt.NDArray[np.float64], model: PlantModel, y: npt.NDArray[np.float64]
 ) -> None:
-    """Write the noise-free measurement vector at time t (s), state x into y (7,)."""
+    """Write the noise-free measurement vector at time t (s), state x into y (8,)."""
     measure_at(x, model.params, exogenous(t, model), y)
 
 
@@ -210,7 +246,8 @@ def rk4_step(
     """Classical RK4 step of size h (s) in place on x, u held.
 
     ``exo0``, ``exo_mid``, ``exo1``: the exogenous inputs at t, t + h/2 and t + h
-    (evaluated once each); ``k`` (4, 5) and ``xs`` (5,) are scratch.
+    (evaluated once each); ``k`` (4, n) and ``xs`` (n,) are scratch, n = ``x.shape[0]``
+    (5, or 6 for the valve model).
     """
     n = x.shape[0]
     rhs(x, u, p, exo0, k[0])
@@ -240,19 +277,22 @@ def rk4_checked(
     xs: npt.NDArray[np.float64],
 ) -> int:
     """One :func:`rk4_step`, then the state checks: the status ``OK``, ``NON_FINITE``
-    (a state not finite) or ``VOLUME`` (air-spring volume ``A_as (z_as0 + z_s - z_u)``
-    not positive, eq. 6); x holds the new state in every case.
+    (a state not finite), ``VOLUME`` (air-spring volume ``A_as (z_as0 + z_s - z_u)``
+    not positive, eq. 6) or, for the valve model, ``PRESSURE`` (absolute chamber
+    pressure not positive); x holds the new state in every case.
 
     The closed loop, which needs the plant at every step, calls this with the exogenous
     inputs it evaluates anyway (it takes ``p``, not the model, so no signal array
     enters the step).
     """
     rk4_step(x, u, p, exo0, exo_mid, exo1, h, k, xs)
-    for j in range(N_STATES):
+    for j in range(x.shape[0]):
         if not math.isfinite(x[j]):
             return NON_FINITE
     if p.air_spring_height + x[0] - x[2] <= 0.0:
         return VOLUME
+    if p.valve.model != 0.0 and p.valve.static_pressure + x[4] <= 0.0:
+        return PRESSURE
     return OK
 
 
@@ -272,7 +312,7 @@ def advance(
 
     The run starts at step index ``k0`` (time ``k0*h``; step ``i`` spans
     ``[i*h, (i+1)*h]``, so every caller evaluates the same times); ``exo`` is
-    ``exogenous(k0*h, model)``; ``k`` (4, 5) and ``xs`` (5,) are scratch. Each step is
+    ``exogenous(k0*h, model)``; ``k`` (4, n) and ``xs`` (n,) are scratch. Each step is
     :func:`rk4_checked` with the exogenous inputs at t + h/2 and t + h; a status other
     than ``OK`` stops, x holding that state. Returns ``(status, steps_done, exogenous
     inputs at (k0 + steps_done)*h)``.

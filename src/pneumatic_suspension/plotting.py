@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ._core import RECORD_COLUMNS
+from ._core import PLANT_COLUMNS
 from ._io import atomic_write
 
 if TYPE_CHECKING:
@@ -163,14 +163,14 @@ def plot_comparison(
 def controller_figure(result: SimulationResult) -> Figure | None:
     """The controller's internals over time, or ``None`` if it recorded none.
 
-    The internals are the recorded signals beyond the loop's ``RECORD_COLUMNS`` (the
+    The internals are the recorded signals beyond the loop's ``PLANT_COLUMNS`` (the
     controller's diagnostics); a controller without known panels gets its first six
     diagnostics, one panel each.
     """
     from matplotlib.figure import Figure
 
     sig = result.signals
-    diagnostics = [n for n in sig if n not in RECORD_COLUMNS]
+    diagnostics = [n for n in sig if n not in PLANT_COLUMNS]
     if not diagnostics:
         return None
     panels: list[tuple[str, list[tuple[str, str, str]]]] = []

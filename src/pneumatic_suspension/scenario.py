@@ -44,6 +44,7 @@ from ._schema import (
     models_in,
     valid_range,
 )
+from .actuator import Actuator
 from .controllers.interface import (
     ControllerConfig,
     controller_from_dict,
@@ -51,9 +52,11 @@ from .controllers.interface import (
     resolve_plugin,
 )
 from .disturbances import Disturbance, NoDisturbance
+from .faults import Fault, check_faults
 from .paper_preset import PAPER_RHO_INF, PAPER_STEADY_START, paper_preset
 from .parameters import QuarterCarParameters
 from .roads import Road, SineRoad
+from .sensors import Sensors
 
 
 class _Frozen(BaseModel):
@@ -122,40 +125,6 @@ class SimulationSettings(_Frozen):
         return int(round(self.sample_period / self.dt))
 
 
-class Actuator(_Frozen):
-    """Valve limits. The paper has none; a real proportional valve saturates at +-10 V."""
-
-    voltage_limit: float | None = Field(
-        None, gt=0.0, le=1000.0, description="symmetric saturation |u| <= limit (V); none"
-    )
-
-
-class Sensors(_Frozen):
-    """Gaussian measurement noise (standard deviation per channel, SI) and its seed."""
-
-    z_s: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_s (m)")
-    z_s_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_s_dot (m/s)")
-    z_u: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_u (m)")
-    z_u_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_u_dot (m/s)")
-    p_as: float = Field(0.0, ge=0.0, le=1.0e6, description="noise std of p_as (Pa)")
-    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_u_ddot (m/s^2)")
-    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_s_ddot (m/s^2)")
-    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of the sensor noise")
-
-    def noise_std(self) -> npt.NDArray[np.float64]:
-        return np.array(
-            [
-                self.z_s,
-                self.z_s_dot,
-                self.z_u,
-                self.z_u_dot,
-                self.p_as,
-                self.z_u_ddot,
-                self.z_s_ddot,
-            ]
-        )
-
-
 class Disturbances(_Frozen):
     """Lumped disturbances of eq. (11) and the sprung-mass variation."""
 
@@ -203,6 +172,7 @@ class Scenario(_Frozen):
     simulation: SimulationSettings = Field(default_factory=SimulationSettings)
     actuator: Actuator = Field(default_factory=Actuator)
     sensors: Sensors = Field(default_factory=Sensors)
+    faults: tuple[Fault, ...] = Field((), description="timed faults ([[faults]], faults.py)")
     metrics: MetricSettings = Field(default_factory=MetricSettings)
 
     @model_validator(mode="before")
@@ -232,6 +202,15 @@ class Scenario(_Frozen):
                 "initial_state: air-spring height z_as0 + z_s - z_u = "
                 f"{height:.4g} m must be > 0 (the volume of eq. 6 must be positive)"
             )
+        act = self.actuator
+        if act.model == "valve" and act.static_pressure + self.initial_state.p_as <= 0.0:
+            raise ValueError(
+                f"initial_state.p_as = {self.initial_state.p_as:.6g} Pa: the absolute chamber "
+                f"pressure actuator.static_pressure + p_as = "
+                f"{act.static_pressure + self.initial_state.p_as:.6g} Pa must be > 0 (valid: "
+                f"p_as > {-act.static_pressure:.6g} Pa)"
+            )
+        check_faults(self.faults, self.simulation.duration, act.model)
         variation = self.disturbances.mass_variation
         if variation.type != "zero":
             lowest = variation.lowest(self.simulation.duration, self.simulation.dt)

@@ -31,6 +31,7 @@ from .controllers.interface import (
     ControllerContractError,
     controller_from_dict,
 )
+from .faults import plant_fault_times, sensor_fault_table
 from .metric_registry import MIN_WINDOW_SAMPLES, ONLINE_METRIC_KEYS, WINDOW_NAMES
 from .parameters import QuarterCarParameters
 from .plant import N_MEASUREMENTS, STATE_NAMES, PlantModel, measure
@@ -49,16 +50,48 @@ class SimulationError(RuntimeError):
 
 
 def build_model(scenario: Scenario) -> PlantModel:
-    """The compiled plant of a scenario (parameters, road, disturbances)."""
+    """The compiled plant of a scenario (parameters, actuator and its faults, road,
+    disturbances)."""
     sim = scenario.simulation
     dist = scenario.disturbances
+    plant = scenario.plant
+    valve = scenario.actuator.compiled(
+        plant.valve_gain, plant.gas_temperature, **plant_fault_times(scenario.faults)
+    )
     return PlantModel(
-        scenario.plant.compiled(),
+        plant.compiled(valve),
         scenario.road.build(sim.duration, sim.dt),
         dist.mass_variation.build(sim.duration, sim.dt),
         dist.body.build(sim.duration, sim.dt),
         dist.pressure.build(sim.duration, sim.dt),
     )
+
+
+def initial_plant_state(scenario: Scenario) -> npt.NDArray[np.float64]:
+    """The plant's state at t = 0: ``initial_state``, and for the valve actuator the spool
+    at rest (closed, 0) appended."""
+    x = scenario.initial_state.as_array()
+    if scenario.actuator.model == "valve":
+        x = np.append(x, 0.0)
+    return np.ascontiguousarray(x)
+
+
+def require_ideal_plant(scenario: Scenario, where: str) -> None:
+    """ValueError unless ``scenario`` runs the paper's ideal actuator with ideal sensors
+    and no faults: what the continuous-time adapters (``where``) model."""
+    if scenario.actuator.model != "ideal":
+        raise ValueError(
+            f"{where}: actuator.model = {scenario.actuator.model!r} is not supported here "
+            "(only the ideal actuator); run it with simulate"
+        )
+    if scenario.faults:
+        raise ValueError(f"{where}: faults are not supported here; run them with simulate")
+    s = scenario.sensors
+    if s.delay != 0 or np.any(s.table()[1:] != 0.0):
+        raise ValueError(
+            f"{where}: sensor delay, bias and resolution are not supported here (set them "
+            "to 0); run them with simulate"
+        )
 
 
 def initial_measurement(scenario: Scenario, model: PlantModel) -> npt.NDArray[np.float64]:
@@ -80,6 +113,14 @@ def compile_controller(scenario: Scenario, model: PlantModel) -> CompiledControl
         raise ControllerContractError(
             f"controller {cfg.name!r}: measurements() {measures} is not within its "
             f"declared measures {tuple(declared)}"
+        )
+    have = scenario.sensors.channels
+    missing = [] if have is None else [m for m in measures if m not in have]
+    if missing:
+        raise ValueError(
+            f"controller {cfg.name!r} measures {', '.join(map(repr, missing))}, which the "
+            f"car has no sensor for (sensors.channels = {list(have or ())}); add it or "
+            "choose a controller that measures only those"
         )
     y0 = np.where([n in measures for n in MEASUREMENTS], y0, math.nan)
     cfg.check_initial(y0)
@@ -324,7 +365,14 @@ def check_scenario(scenario: Scenario) -> None:
     recorded signal names. Raises ``ValueError`` / :class:`ScenarioError` naming the
     field. (Here, not in :mod:`.scenario`: it compiles the model, a higher layer.)"""
     ctrl = compile_controller(scenario, build_model(scenario))
-    recorded_signals(scenario, _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names))
+    recorded_signals(scenario, available_signals(scenario, ctrl))
+
+
+def available_signals(scenario: Scenario, ctrl: CompiledController) -> tuple[str, ...]:
+    """The signals a run can record: the plant's columns (the valve's only for the valve
+    actuator), then the controller's diagnostics."""
+    plant = _core.PLANT_COLUMNS if scenario.actuator.model == "valve" else _core.RECORD_COLUMNS
+    return plant + tuple(ctrl.diagnostic_names)
 
 
 def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:
@@ -362,14 +410,14 @@ def run_scenario(
     every = sim.record_every if record else 0
     # every every-th step, plus room for a stopping sample between two of them
     n_rec = n_steps // every + 2 if every > 0 else 0
-    names = _core.RECORD_COLUMNS + tuple(ctrl.diagnostic_names)
-    kept = recorded_signals(sc, names)
+    names = _core.PLANT_COLUMNS + tuple(ctrl.diagnostic_names)
+    kept = recorded_signals(sc, available_signals(sc, ctrl))
     rows = np.full(len(names), -1, dtype=np.int64)
     for row, name in enumerate(kept):
         rows[names.index(name)] = row
     _check_recording_fits(len(kept), n_rec, n_steps)
     rec = np.zeros((len(kept), n_rec))  # one row per recorded signal
-    x = np.ascontiguousarray(sc.initial_state.as_array())
+    x = initial_plant_state(sc)
     windows = metric_windows(sc)
     acc = np.zeros((windows.shape[0], _core.N_ACC))
     acc[:, _core.ACC_MIN_MARGIN] = math.inf
@@ -397,7 +445,9 @@ def run_scenario(
         rows,
         -u_max,
         u_max,
-        np.ascontiguousarray(sc.sensors.noise_std()),
+        sc.sensors.table(),
+        int(sc.sensors.delay),
+        sensor_fault_table(sc.faults),
         ctrl.measured_mask(),
         int(sc.sensors.seed),
         windows,
@@ -424,7 +474,8 @@ def run_scenario(
     )
     if status != OK:
         short, text = describe(int(status), ctrl.status_messages)
-        state = ", ".join(f"{n}={v:.6g}" for n, v in zip(STATE_NAMES, x, strict=True))
+        state_names = (*STATE_NAMES, "spool")[: x.shape[0]]
+        state = ", ".join(f"{n}={v:.6g}" for n, v in zip(state_names, x, strict=True))
         result.status = short
         result.message = (
             f"simulation stopped at t = {k_stop * sim.dt:.6g} s: {text}; state: {state}"

@@ -23,6 +23,7 @@ class Status(IntEnum):
     NON_FINITE = 1  # state or valve voltage not finite
     VOLUME = 2  # air-spring volume not positive (eq. 6)
     INTERRUPTED = 3  # the abort flag was set from outside
+    PRESSURE = 4  # absolute chamber pressure not positive (valve actuator)
     CONTROLLER = 100  # + the controller's own status
 
     @property
@@ -41,6 +42,7 @@ _MESSAGES = {
     Status.NON_FINITE: "state or valve voltage not finite (NaN/inf)",
     Status.VOLUME: "air-spring volume not positive (z_as0 + z_s - z_u <= 0, eq. 6)",
     Status.INTERRUPTED: "interrupted (abort flag set)",
+    Status.PRESSURE: "absolute air-spring pressure not positive (actuator.model = 'valve')",
     Status.CONTROLLER: "stopped by the controller",
 }
 
@@ -49,6 +51,7 @@ OK = int(Status.OK)
 NON_FINITE = int(Status.NON_FINITE)
 VOLUME = int(Status.VOLUME)
 INTERRUPTED = int(Status.INTERRUPTED)
+PRESSURE = int(Status.PRESSURE)
 CONTROLLER = int(Status.CONTROLLER)
 
 

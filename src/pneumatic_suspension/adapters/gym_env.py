@@ -72,7 +72,7 @@ from ..plant import (
 )
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import build_model
+from ..simulator import build_model, require_ideal_plant
 from ..status import NON_FINITE, OK, Status
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION_BOUND", "OBSERVATION_SCALES",
@@ -199,6 +199,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         )
         self._noise_std = sc.sensors.noise_std()
         self._iso_road = isinstance(self.scenario.road, ISO8608Road)
+        require_ideal_plant(self.scenario, "PneumaticSuspensionEnv")
         self._model: PlantModel = build_model(self.scenario)
         self._model_seed: int | None = None
         self._x = self.scenario.initial_state.as_array()

@@ -74,7 +74,7 @@ from ..plant import (
 )
 from ..roads import ZeroRoad
 from ..scenario import Disturbances, Scenario
-from ..simulator import build_model, compile_controller
+from ..simulator import build_model, compile_controller, require_ideal_plant
 from .scipy_ivp import (
     OBSERVER_STATE_NAMES,
     ClosedLoopError,
@@ -111,6 +111,7 @@ def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.
     is the passive suspension. The scenario's controller is not used; its initial state
     is ``scenario.initial_state.as_array()``.
     """
+    require_ideal_plant(scenario, "passive_system")
     model = build_model(scenario)
 
     def updfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
@@ -167,15 +168,15 @@ def proposed_closed_loop_system(
 ROAD_INPUTS = ("z_r", "z_r_dot")
 """The road inputs: height (m) and its time derivative (m/s)."""
 PLANT_INPUTS = (*ROAD_INPUTS, "u")
-PLANT_OUTPUTS = (*MEASUREMENTS, "deflection", "F_t", "RTF", "RSD")
-"""The plant's outputs: the measurement vector (m, m/s, m, m/s, Pa, m/s^2, m/s^2), the
-suspension deflection ``z_s - z_u`` (m), the dynamic tire force F_t (N, eq. 2, positive
+PLANT_OUTPUTS = (*MEASUREMENTS, "F_t", "RTF", "RSD")
+"""The plant's outputs: the measurement vector (m, m/s, m, m/s, Pa, m/s^2, m/s^2, and
+the suspension deflection ``z_s - z_u`` in m), the dynamic tire force F_t (N, eq. 2, positive
 when the tire unloads), RTF (-, eq. 12) and RSD (-, eq. 13)."""
 CONTINUOUS_CONTROLLERS = ("passive", "backstepping", "proposed")
 """Controllers with a continuous-time form (:func:`controller_system`)."""
 
 _N_OUT = len(PLANT_OUTPUTS)
-_Y_DEFLECTION = len(MEASUREMENTS)
+_Y_EXTRA = len(MEASUREMENTS)  # F_t, RTF, RSD follow the measurement vector
 
 
 class NoContinuousForm(ValueError):
@@ -200,14 +201,13 @@ def _road_plant(
     :func:`..plant.measure_at`.
     """
     e = exogenous(t, model)
-    exo = (e[0], e[1], z_r, z_r_dot, e[4], e[5])
+    exo = (e[0], e[1], z_r, z_r_dot, e[4], e[5], e[6], e[7], e[8])
     p = model.params
     rhs(x, u, p, exo, dx)
     f_t = measure_at(x, p, exo, y)[0]  # the measurement vector first, then:
-    y[_Y_DEFLECTION] = x[0] - x[2]
-    y[_Y_DEFLECTION + 1] = f_t
-    y[_Y_DEFLECTION + 2] = relative_tire_force(f_t, e[1], p)
-    y[_Y_DEFLECTION + 3] = (x[0] - x[2]) / p.rattle_space  # eq. (13)
+    y[_Y_EXTRA] = f_t
+    y[_Y_EXTRA + 1] = relative_tire_force(f_t, e[1], p)
+    y[_Y_EXTRA + 2] = (x[0] - x[2]) / p.rattle_space  # eq. (13)
 
 
 def _flat(scenario: Scenario, disturbances: bool) -> Scenario:
@@ -230,6 +230,7 @@ def plant_system(
     disturbances (eq. 11) stay inside as functions of ``t``; without, the system is time
     invariant (what a transfer function needs).
     """
+    require_ideal_plant(scenario, "plant_system")
     model = build_model(_flat(scenario, disturbances))
 
     def evaluate(t: float, x: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -296,6 +297,7 @@ def controller_system(
             name=label,
         )
         return gain, np.zeros(0)
+    require_ideal_plant(scenario, "controller_system")
     model = build_model(_flat(scenario, True))
     ctrl = compile_controller(scenario, model)
     limit = scenario.actuator.voltage_limit

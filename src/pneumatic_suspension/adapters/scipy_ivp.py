@@ -49,7 +49,7 @@ from ..plant import (
     plant_rhs,
 )
 from ..scenario import Scenario
-from ..simulator import build_model, compile_controller
+from ..simulator import build_model, compile_controller, require_ideal_plant
 
 P = ProposedConfig.P  # the proposed controller's parameter layout
 D = ProposedConfig.D
@@ -80,6 +80,7 @@ def passive_rhs(scenario: Scenario) -> Callable[[float, FloatArray], FloatArray]
     ``x`` as :data:`..plant.STATE_NAMES` (m, m/s, m, m/s, Pa); the initial state is
     ``scenario.initial_state.as_array()``.
     """
+    require_ideal_plant(scenario, "passive_rhs")
     model = build_model(scenario)
 
     def rhs(t: float, x: FloatArray) -> FloatArray:
@@ -253,6 +254,7 @@ def proposed_closed_loop(scenario: Scenario) -> tuple[ProposedClosedLoop, FloatA
         )
     if np.any(scenario.sensors.noise_std() > 0.0):
         raise ValueError("proposed_closed_loop: sensor noise is not supported (set it to 0)")
+    require_ideal_plant(scenario, "proposed_closed_loop")
     model = build_model(scenario)
     ctrl = compile_controller(scenario, model)  # calls scenario.controller.build(...)
     limit = scenario.actuator.voltage_limit

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .._core import RECORD_COLUMNS
+from .._core import PLANT_COLUMNS
 from ..scenario import Scenario, load_scenario
 from ..simulator import _jit_step, build_model, compile_controller, initial_measurement
 from .interface import (
@@ -59,7 +59,7 @@ def _check_array(name: str, label: str, a: Any, *, finite: bool) -> None:
 
 def _check_declared(name: str, ctrl: CompiledController) -> None:
     diag = ctrl.diagnostic_names
-    clash = sorted(set(diag) & set(RECORD_COLUMNS))
+    clash = sorted(set(diag) & set(PLANT_COLUMNS))
     if clash:
         raise _fail(name, f"diagnostics {clash} clash with recorded columns; rename them")
     if len(set(diag)) != len(diag):

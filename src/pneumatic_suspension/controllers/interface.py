@@ -6,7 +6,7 @@ A controller is a compiled *step* function with the signature :data:`STEP_SIGNAT
 
 called once per controller sample, at ``t = k * sample_period`` (s), with
 
-* ``y`` (shape (7,)): the measurement vector, ordered as :data:`MEASUREMENTS` (index it
+* ``y`` (shape (8,)): the measurement vector, ordered as :data:`MEASUREMENTS` (index it
   by name: ``y[Y.z_s]``). Only the channels the controller declares (``measures``) hold
   values; the others are NaN, so a read of an undeclared channel poisons the output and
   :func:`~pneumatic_suspension.check_controller` names it;
@@ -91,7 +91,7 @@ def layout(names: Sequence[str], typename: str = "Layout") -> Any:
 
 Y = layout(MEASUREMENTS, "Measurements")
 """Index of each measurement channel in ``y``: ``y[Y.z_s]``."""
-Y_ZS, Y_ZS_DOT, Y_ZU, Y_ZU_DOT, Y_PAS, Y_ZU_DDOT, Y_ZS_DDOT = Y
+Y_ZS, Y_ZS_DOT, Y_ZU, Y_ZU_DOT, Y_PAS, Y_ZU_DDOT, Y_ZS_DDOT, Y_DEFLECTION = Y
 
 
 _EXPLICIT_PARAMETERS: set[type] = set()  # config classes that list parameter_names

@@ -1,0 +1,340 @@
+"""The actuator: the paper's ideal valve (eqs. 7-8) or a real proportional valve.
+
+``[actuator] model = "ideal"`` (the default) is the paper's: mass flow
+``valve_gain * u`` without limit, the chamber pressure a perturbation ``p_as`` about an
+unspecified charge. ``model = "valve"`` is the plant a vehicle engineer would build:
+
+* the chamber on its **absolute** pressure ``p_abs = static_pressure + p_as`` (Pa), the
+  polytropic law ``dp_abs/dt = n/V (R T m_dot - p_abs dV/dt)``, ``V = A_as (z_as0 + z_s -
+  z_u)`` (eqs. 6, 8 on the absolute pressure), so the air spring's own stiffness
+  ``n p_abs A_as^2 / V`` comes out of the physics;
+* a proportional 3/3 valve: a spool ``s`` in [-1, 1] (first-order lag of time constant
+  ``spool_time_constant`` towards ``u / full_scale_voltage``, clipped to [-1, 1], a slew
+  rate, an overlap dead band); for ``s > 0`` the supply port (``supply_pressure``,
+  conductance ``sonic_conductance``) is open to the chamber, for ``s < 0`` the exhaust port
+  (``atmospheric_pressure``, ``exhaust_conductance``);
+* orifice flow by ISO 6358 (:func:`orifice_flow`), choked below the critical pressure
+  ratio ``b``, subsonic above it, linear (laminar) above ``laminar_pressure_ratio`` so the
+  law has a finite slope through zero pressure difference; the law itself reverses the
+  flow when the chamber is above the supply or below the atmosphere.
+
+The pydantic :class:`Actuator` is the scenario's ``[actuator]`` table; its
+:meth:`Actuator.compiled` packs the plain :class:`ValveParams` tuple the compiled plant
+reads (with the plant faults' times: :mod:`.faults`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, NamedTuple
+
+from numba import njit
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+#: ISO 6358 / ISO 8778 reference conditions (the "ANR" standard atmosphere): density
+#: rho0 (kg/m^3) at T0 (K), 100 kPa, 65% relative humidity.
+REFERENCE_DENSITY = 1.185
+REFERENCE_TEMPERATURE = 293.15
+
+IDEAL, VALVE = 0.0, 1.0  # ValveParams.model
+
+
+class ValveParams(NamedTuple):
+    """The compiled actuator (plain floats, SI). ``model`` 0: ideal (the others unused);
+    1: the valve. Fault times are ``inf`` when the fault does not happen."""
+
+    model: float
+    static_pressure: float  # Pa abs
+    supply_pressure: float  # Pa abs
+    atmospheric_pressure: float  # Pa abs
+    supply_conductance: float  # m^3/(s Pa)
+    exhaust_conductance: float  # m^3/(s Pa)
+    critical_pressure_ratio: float  # b (-)
+    laminar_pressure_ratio: float  # r_lam (-)
+    laminar_slope: float  # phi(r_lam) / (1 - r_lam) (-)
+    flow_scale: float  # rho0 sqrt(T0/T) (kg/m^3)
+    full_scale_voltage: float  # V
+    spool_time_constant: float  # s
+    spool_slew_rate: float  # 1/s
+    dead_band: float  # fraction of the spool stroke
+    stuck_time: float  # s (valve_stuck fault)
+    supply_loss_time: float  # s (supply_lost fault)
+    supply_decay_time: float  # s
+    leak_time: float  # s (leak fault)
+    leak_conductance: float  # m^3/(s Pa)
+
+
+def _phi_subsonic(r: float, b: float) -> float:
+    """ISO 6358 subsonic branch ``sqrt(1 - ((r - b)/(1 - b))^2)`` (Python floats)."""
+    return math.sqrt(1.0 - ((r - b) / (1.0 - b)) ** 2)
+
+
+def ideal_valve() -> ValveParams:
+    """The compiled form of the paper's ideal actuator (no valve, no fault)."""
+    inf = math.inf
+    return ValveParams(
+        model=IDEAL,
+        static_pressure=4e5,
+        supply_pressure=8e5,
+        atmospheric_pressure=1e5,
+        supply_conductance=0.0,
+        exhaust_conductance=0.0,
+        critical_pressure_ratio=0.3,
+        laminar_pressure_ratio=0.999,
+        laminar_slope=1.0,
+        flow_scale=1.0,
+        full_scale_voltage=10.0,
+        spool_time_constant=1.0,
+        spool_slew_rate=inf,
+        dead_band=0.0,
+        stuck_time=inf,
+        supply_loss_time=inf,
+        supply_decay_time=1.0,
+        leak_time=inf,
+        leak_conductance=0.0,
+    )
+
+
+class Actuator(BaseModel):
+    """The valve: the paper's ideal one (default) or a real proportional valve.
+
+    ``voltage_limit`` applies to both (the paper has none; a real proportional valve
+    saturates at +-10 V). The other fields are the real valve's (``model = "valve"``);
+    the conductances default to the sizing :meth:`conductances` documents.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    voltage_limit: float | None = Field(
+        None, gt=0.0, le=1000.0, description="symmetric saturation |u| <= limit (V); none"
+    )
+    model: Literal["ideal", "valve"] = Field(
+        "ideal", description="'ideal': the paper's eqs. 7-8; 'valve': ISO 6358 valve, p_abs"
+    )
+    static_pressure: float = Field(
+        4.0e5, gt=0.0, le=1.0e8, description="static charge of the chamber (Pa abs)"
+    )
+    supply_pressure: float = Field(8.0e5, gt=0.0, le=1.0e8, description="supply (Pa abs)")
+    atmospheric_pressure: float = Field(
+        1.01325e5, gt=0.0, le=1.0e7, description="atmosphere (Pa abs)"
+    )
+    sonic_conductance: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0e-3,
+        description="ISO 6358 C of the supply port (m^3/(s Pa)); none: sized from valve_gain",
+    )
+    exhaust_conductance: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0e-3,
+        description="ISO 6358 C of the exhaust port (m^3/(s Pa)); none: sized from valve_gain",
+    )
+    critical_pressure_ratio: float = Field(
+        0.3, ge=0.0, lt=0.99, description="ISO 6358 critical pressure ratio b (-)"
+    )
+    laminar_pressure_ratio: float = Field(
+        0.999, gt=0.0, lt=1.0, description="pressure ratio above which the flow is linear (-)"
+    )
+    full_scale_voltage: float = Field(
+        10.0, gt=0.0, le=1000.0, description="voltage that opens the spool fully (V)"
+    )
+    spool_time_constant: float = Field(
+        0.005, gt=0.0, le=1.0, description="first-order spool lag (s)"
+    )
+    spool_slew_rate: float | None = Field(
+        200.0, gt=0.0, le=1.0e6, description="spool slew-rate limit (stroke fractions/s); none"
+    )
+    dead_band: float = Field(
+        0.0, ge=0.0, lt=1.0, description="spool overlap: no flow while |s| <= dead_band (-)"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> Actuator:
+        if self.model == "ideal":
+            return self
+        if self.static_pressure <= self.atmospheric_pressure:
+            raise ValueError(
+                f"actuator.static_pressure = {self.static_pressure:.6g} Pa must be above "
+                f"actuator.atmospheric_pressure = {self.atmospheric_pressure:.6g} Pa (the "
+                "static charge is an absolute pressure above the atmosphere)"
+            )
+        if self.supply_pressure <= self.static_pressure:
+            raise ValueError(
+                f"actuator.supply_pressure = {self.supply_pressure:.6g} Pa must be above "
+                f"actuator.static_pressure = {self.static_pressure:.6g} Pa (the supply must "
+                "be able to fill the chamber at its static charge)"
+            )
+        if self.laminar_pressure_ratio <= self.critical_pressure_ratio:
+            raise ValueError(
+                f"actuator.laminar_pressure_ratio = {self.laminar_pressure_ratio} must be "
+                f"above actuator.critical_pressure_ratio = {self.critical_pressure_ratio} "
+                "(valid: b < r_lam < 1)"
+            )
+        return self
+
+    def phi(self, r: float) -> float:
+        """The ISO 6358 flow function phi(r) (Python twin of the compiled :func:`phi`:
+        tests hold them equal)."""
+        b, r_lam = self.critical_pressure_ratio, self.laminar_pressure_ratio
+        return float(phi(r, b, r_lam, _phi_subsonic(r_lam, b) / (1.0 - r_lam)))
+
+    def conductances(self, valve_gain: float, gas_temperature: float) -> tuple[float, float]:
+        """``(supply C, exhaust C)`` (m^3/(s Pa)): the given ones, or sized so that the
+        full-open flow at the static charge ``p0`` equals the ideal model's
+        ``valve_gain * full_scale_voltage`` both ways (the small-signal valve is then the
+        ideal one with the same ``valve_gain``):
+
+            C_supply  = valve_gain U_fs / (rho0 sqrt(T0/T) p_supply phi(p0 / p_supply))
+            C_exhaust = valve_gain U_fs / (rho0 sqrt(T0/T) p0 phi(p_atm / p0))
+        """
+        q = valve_gain * self.full_scale_voltage
+        scale = REFERENCE_DENSITY * math.sqrt(REFERENCE_TEMPERATURE / gas_temperature)
+        c_in = self.sonic_conductance
+        if c_in is None:
+            r = self.static_pressure / self.supply_pressure
+            c_in = q / (scale * self.supply_pressure * self.phi(r))
+        c_out = self.exhaust_conductance
+        if c_out is None:
+            r = self.atmospheric_pressure / self.static_pressure
+            c_out = q / (scale * self.static_pressure * self.phi(r))
+        return c_in, c_out
+
+    def equivalent_valve_gain(
+        self, valve_gain: float, gas_temperature: float
+    ) -> tuple[float, float]:
+        """The ideal model's ``valve_gain`` (kg/(s V)) the valve linearises to at the static
+        charge, filling and venting: ``C rho0 sqrt(T0/T) p_up phi(p_down/p_up) / U_fs``
+        (no dead band). With the default (sized) conductances both equal ``valve_gain``."""
+        c_in, c_out = self.conductances(valve_gain, gas_temperature)
+        scale = REFERENCE_DENSITY * math.sqrt(REFERENCE_TEMPERATURE / gas_temperature)
+        u = self.full_scale_voltage
+        p0, p_s, p_atm = self.static_pressure, self.supply_pressure, self.atmospheric_pressure
+        return (
+            c_in * scale * p_s * self.phi(p0 / p_s) / u,
+            c_out * scale * p0 * self.phi(p_atm / p0) / u,
+        )
+
+    def compiled(
+        self,
+        valve_gain: float,
+        gas_temperature: float,
+        *,
+        stuck_time: float = math.inf,
+        supply_loss_time: float = math.inf,
+        supply_decay_time: float = 1.0,
+        leak_time: float = math.inf,
+        leak_conductance: float = 0.0,
+    ) -> ValveParams:
+        """The plain-float tuple the compiled plant reads (``valve_gain`` kg/(s V) and the
+        gas temperature T (K) of the plant size the conductances)."""
+        if self.model == "ideal":
+            return ideal_valve()
+        b, r_lam = self.critical_pressure_ratio, self.laminar_pressure_ratio
+        c_in, c_out = self.conductances(valve_gain, gas_temperature)
+        slew = math.inf if self.spool_slew_rate is None else float(self.spool_slew_rate)
+        return ValveParams(
+            model=VALVE,
+            static_pressure=float(self.static_pressure),
+            supply_pressure=float(self.supply_pressure),
+            atmospheric_pressure=float(self.atmospheric_pressure),
+            supply_conductance=float(c_in),
+            exhaust_conductance=float(c_out),
+            critical_pressure_ratio=float(b),
+            laminar_pressure_ratio=float(r_lam),
+            laminar_slope=_phi_subsonic(r_lam, b) / (1.0 - r_lam),
+            flow_scale=REFERENCE_DENSITY * math.sqrt(REFERENCE_TEMPERATURE / gas_temperature),
+            full_scale_voltage=float(self.full_scale_voltage),
+            spool_time_constant=float(self.spool_time_constant),
+            spool_slew_rate=slew,
+            dead_band=float(self.dead_band),
+            stuck_time=float(stuck_time),
+            supply_loss_time=float(supply_loss_time),
+            supply_decay_time=float(supply_decay_time),
+            leak_time=float(leak_time),
+            leak_conductance=float(leak_conductance),
+        )
+
+
+# ------------------------------------------------------------------ compiled laws
+
+
+@njit(cache=True, inline="always")
+def phi(r: float, b: float, r_lam: float, laminar_slope: float) -> float:
+    """ISO 6358 flow function of the pressure ratio ``r = p_down/p_up`` in [0, 1]:
+    1 (choked, ``r <= b``), ``sqrt(1 - ((r - b)/(1 - b))^2)`` (subsonic) and, above
+    ``r_lam``, the line ``laminar_slope (1 - r)`` matched to it in value at ``r_lam``
+    (zero at ``r = 1`` with a finite slope)."""
+    if r <= b:
+        return 1.0
+    if r < r_lam:
+        q = (r - b) / (1.0 - b)
+        return math.sqrt(1.0 - q * q)
+    return laminar_slope * (1.0 - r)
+
+
+@njit(cache=True, inline="always")
+def orifice_flow(c: float, p1: float, p2: float, v: ValveParams) -> float:
+    """Mass flow (kg/s) through an orifice of sonic conductance ``c`` (m^3/(s Pa)) from
+    port 1 (``p1``, Pa abs) to port 2 (``p2``): ISO 6358 ``C rho0 sqrt(T0/T) p_up
+    phi(p_down/p_up)``, negative when ``p2 > p1`` (the flow reverses, the law is odd in
+    the pressure difference)."""
+    b, r_lam, slope = v.critical_pressure_ratio, v.laminar_pressure_ratio, v.laminar_slope
+    if p1 >= p2:
+        return c * v.flow_scale * p1 * phi(p2 / p1, b, r_lam, slope)
+    return -c * v.flow_scale * p2 * phi(p1 / p2, b, r_lam, slope)
+
+
+@njit(cache=True, inline="always")
+def port_opening(s: float, dead_band: float) -> float:
+    """The opening (-1..1) of spool position ``s``: zero inside the overlap
+    ``|s| <= dead_band``, then linear to 1 at the full stroke."""
+    if s > dead_band:
+        return (s - dead_band) / (1.0 - dead_band)
+    if s < -dead_band:
+        return (s + dead_band) / (1.0 - dead_band)
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def chamber_mass_flow(
+    p_abs: float, s: float, v: ValveParams, p_supply: float, leak: float
+) -> float:
+    """Mass flow into the chamber (kg/s) at chamber pressure ``p_abs`` (Pa abs), spool
+    ``s``, supply pressure ``p_supply`` (Pa abs) and leak conductance ``leak``
+    (m^3/(s Pa), to the atmosphere): supply port for an opening > 0, exhaust port for
+    < 0, the leak always."""
+    a = port_opening(s, v.dead_band)
+    m_dot = 0.0
+    if a > 0.0:
+        m_dot = a * orifice_flow(v.supply_conductance, p_supply, p_abs, v)
+    elif a < 0.0:
+        m_dot = -a * orifice_flow(v.exhaust_conductance, v.atmospheric_pressure, p_abs, v)
+    if leak > 0.0:
+        m_dot += orifice_flow(leak, v.atmospheric_pressure, p_abs, v)
+    return m_dot
+
+
+@njit(cache=True, inline="always")
+def spool_rate(s: float, u: float, v: ValveParams, free: float) -> float:
+    """ds/dt (1/s): the first-order lag towards ``clip(u / U_fs, -1, 1)``, limited to the
+    slew rate; zero once the valve is stuck (``free == 0``)."""
+    if free == 0.0:
+        return 0.0
+    cmd = min(max(u / v.full_scale_voltage, -1.0), 1.0)
+    rate = (cmd - s) / v.spool_time_constant
+    return min(max(rate, -v.spool_slew_rate), v.spool_slew_rate)
+
+
+@njit(cache=True, inline="always")
+def valve_exogenous(t: float, v: ValveParams) -> tuple[float, float, float]:
+    """The valve's time-dependent inputs at t (s), from the plant faults:
+    ``(supply pressure (Pa abs), leak conductance (m^3/(s Pa)), spool free (1/0))``.
+    The supply decays exponentially to the atmosphere from ``supply_loss_time``."""
+    p_supply = v.supply_pressure
+    if t >= v.supply_loss_time:
+        decay = math.exp(-(t - v.supply_loss_time) / v.supply_decay_time)
+        p_supply = v.atmospheric_pressure + (v.supply_pressure - v.atmospheric_pressure) * decay
+    leak = v.leak_conductance if t >= v.leak_time else 0.0
+    free = 0.0 if t >= v.stuck_time else 1.0
+    return p_supply, leak, free

@@ -1,0 +1,174 @@
+"""The sensors between the plant and the controller: the scenario's ``[sensors]``.
+
+Each controller sample, every channel of the noise-free measurement (``plant.measure_at``,
+ordered as :data:`~.plant.MEASUREMENTS`) passes, in this order, through
+
+1. its **bias** (added, SI units of the channel),
+2. its Gaussian **noise** (standard deviation per channel, drawn from one seeded stream
+   in channel order, only for the channels with noise: so adding a bias or a resolution
+   does not change any draw),
+3. its **quantisation** (``resolution`` q > 0: the reading ``q floor(y/q + 1/2)``, a
+   mid-tread converter),
+4. the **sensor faults** active at that time (``[[faults]]`` of type ``sensor_frozen``:
+   the channel repeats its last reading; ``sensor_dropout``: it reads 0),
+5. the **delay**: the controller gets the reading of ``delay`` samples earlier (the
+   first reading until then),
+
+and then the channels the controller does not declare are set to NaN. A real car's
+sensors: the body accelerometer (``z_s_ddot``), the suspension deflection sensor
+(``deflection``) and the chamber pressure sensor (``p_as``); ``channels`` lists the ones
+the car has, and a controller that measures another one is refused.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from .plant import MEASUREMENTS
+
+SENSOR_FROZEN, SENSOR_DROPOUT = 0.0, 1.0  # kinds in the compiled fault table
+# rows of the compiled sensor table (3, len(MEASUREMENTS))
+ROW_NOISE, ROW_BIAS, ROW_RESOLUTION = range(3)
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class SensorBias(_Frozen):
+    """A constant offset added to each channel (SI units of the channel)."""
+
+    z_s: float = Field(0.0, ge=-1.0, le=1.0, description="bias of z_s (m)")
+    z_s_dot: float = Field(0.0, ge=-10.0, le=10.0, description="bias of z_s_dot (m/s)")
+    z_u: float = Field(0.0, ge=-1.0, le=1.0, description="bias of z_u (m)")
+    z_u_dot: float = Field(0.0, ge=-10.0, le=10.0, description="bias of z_u_dot (m/s)")
+    p_as: float = Field(0.0, ge=-1.0e6, le=1.0e6, description="bias of p_as (Pa)")
+    z_u_ddot: float = Field(0.0, ge=-1000.0, le=1000.0, description="bias of z_u_ddot (m/s^2)")
+    z_s_ddot: float = Field(0.0, ge=-1000.0, le=1000.0, description="bias of z_s_ddot (m/s^2)")
+    deflection: float = Field(0.0, ge=-1.0, le=1.0, description="bias of deflection (m)")
+
+
+class SensorResolution(_Frozen):
+    """Quantisation step of each channel (SI units; 0: not quantised)."""
+
+    z_s: float = Field(0.0, ge=0.0, le=1.0, description="resolution of z_s (m)")
+    z_s_dot: float = Field(0.0, ge=0.0, le=10.0, description="resolution of z_s_dot (m/s)")
+    z_u: float = Field(0.0, ge=0.0, le=1.0, description="resolution of z_u (m)")
+    z_u_dot: float = Field(0.0, ge=0.0, le=10.0, description="resolution of z_u_dot (m/s)")
+    p_as: float = Field(0.0, ge=0.0, le=1.0e6, description="resolution of p_as (Pa)")
+    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="resolution of z_u_ddot (m/s^2)")
+    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="resolution of z_s_ddot (m/s^2)")
+    deflection: float = Field(0.0, ge=0.0, le=1.0, description="resolution of deflection (m)")
+
+
+class Sensors(_Frozen):
+    """The sensor models: Gaussian noise (std per channel, SI) and its seed, bias,
+    resolution, a delay in whole controller samples, and the channels the car has."""
+
+    z_s: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_s (m)")
+    z_s_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_s_dot (m/s)")
+    z_u: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_u (m)")
+    z_u_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_u_dot (m/s)")
+    p_as: float = Field(0.0, ge=0.0, le=1.0e6, description="noise std of p_as (Pa)")
+    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_u_ddot (m/s^2)")
+    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_s_ddot (m/s^2)")
+    deflection: float = Field(0.0, ge=0.0, le=1.0, description="noise std of deflection (m)")
+    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of the sensor noise")
+    delay: int = Field(
+        0, ge=0, le=10000, description="measurement delay (whole controller samples)"
+    )
+    bias: SensorBias = Field(default_factory=SensorBias)
+    resolution: SensorResolution = Field(default_factory=SensorResolution)
+    channels: tuple[str, ...] | None = Field(
+        None,
+        description="the channels the car has sensors for (none: every channel); a "
+        "controller that measures another one is refused",
+    )
+
+    @field_validator("channels")
+    @classmethod
+    def _known(cls, value: tuple[str, ...] | None) -> tuple[str, ...] | None:
+        if value is not None:
+            unknown = [c for c in value if c not in MEASUREMENTS]
+            if unknown:
+                raise ValueError(
+                    f"unknown sensor channel {', '.join(map(repr, unknown))}; valid: "
+                    f"{', '.join(MEASUREMENTS)}"
+                )
+        return value
+
+    def noise_std(self) -> npt.NDArray[np.float64]:
+        """Noise standard deviation per channel, as :data:`MEASUREMENTS`."""
+        return np.array([float(getattr(self, n)) for n in MEASUREMENTS])
+
+    def table(self) -> npt.NDArray[np.float64]:
+        """The compiled sensor table (3, n): noise std, bias, resolution per channel."""
+        return np.ascontiguousarray(
+            [
+                self.noise_std(),
+                [float(getattr(self.bias, n)) for n in MEASUREMENTS],
+                [float(getattr(self.resolution, n)) for n in MEASUREMENTS],
+            ],
+            dtype=np.float64,
+        )
+
+    @property
+    def ideal(self) -> bool:
+        """No noise, bias, quantisation or delay: the controller sees the plant."""
+        return not np.any(self.table() != 0.0) and self.delay == 0
+
+
+@njit(cache=True, inline="always")
+def sense(
+    y: npt.NDArray[np.float64],
+    t: float,
+    table: npt.NDArray[np.float64],
+    noisy: bool,
+    faults: npt.NDArray[np.float64],
+    held: npt.NDArray[np.float64],
+) -> None:
+    """Steps 1-4 of the module docstring in place on ``y`` (the noise-free measurement
+    at time t, s): bias, noise (``noisy``: any std > 0; numba's seeded legacy stream),
+    quantisation, then the sensor faults, rows ``(channel, kind, t_start, t_end)`` of
+    ``faults`` active for ``t_start <= t < t_end``. ``held`` (n,) is each channel's
+    last reading (NaN before the first), updated."""
+    n = y.shape[0]
+    for i in range(n):
+        y[i] += table[ROW_BIAS, i]
+    if noisy:
+        for i in range(n):
+            if table[ROW_NOISE, i] > 0.0:
+                y[i] += table[ROW_NOISE, i] * np.random.standard_normal()  # noqa: NPY002
+    for i in range(n):
+        q = table[ROW_RESOLUTION, i]
+        if q > 0.0:
+            y[i] = q * math.floor(y[i] / q + 0.5)
+    for f in range(faults.shape[0]):
+        if faults[f, 2] <= t < faults[f, 3]:
+            c = int(faults[f, 0])
+            if faults[f, 1] == SENSOR_DROPOUT:
+                y[c] = 0.0
+            elif not math.isnan(held[c]):  # frozen: the last reading (the first one at t=0)
+                y[c] = held[c]
+    for i in range(n):
+        held[i] = y[i]
+
+
+@njit(cache=True, inline="always")
+def delayed(y: npt.NDArray[np.float64], buffer: npt.NDArray[np.float64], j: int) -> None:
+    """Step 5: store reading number ``j`` (0, 1, ...) in the ring ``buffer`` (d+1, n) and
+    put into ``y`` the reading ``d`` samples older (reading 0 while ``j < d``)."""
+    d1 = buffer.shape[0]
+    if d1 == 1:
+        return
+    n = y.shape[0]
+    for i in range(n):
+        buffer[j % d1, i] = y[i]
+    src = (j - d1 + 1) % d1 if j >= d1 - 1 else 0
+    for i in range(n):
+        y[i] = buffer[src, i]
