@@ -299,10 +299,10 @@ def test_undeclared_measurements_are_nan_in_the_loop(pd: type[ControllerConfig])
     sc = ps.load_scenario({"controller": "pd"})
     ctrl = compile_controller(sc, build_model(sc))
     mask = ctrl.measured_mask()
-    assert mask.tolist() == [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    y = ctrl.mask(np.arange(7.0))
+    assert mask.tolist() == [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    y = ctrl.mask(np.arange(8.0))
     assert y[:2].tolist() == [0.0, 1.0] and np.all(np.isnan(y[2:]))
-    assert math.isnan(ctrl.mask(np.ones(7))[Y.p_as])
+    assert math.isnan(ctrl.mask(np.ones(8))[Y.p_as])
 
 
 def test_pd_example_defaults_stay_in_the_valid_region() -> None:

@@ -29,6 +29,7 @@ from pneumatic_suspension.status import (
     INTERRUPTED,
     NON_FINITE,
     OK,
+    PRESSURE,
     VOLUME,
     Status,
     describe,
@@ -111,9 +112,9 @@ def test_advance_stops_on_a_non_finite_state() -> None:
 
 
 def test_one_status_enumeration() -> None:
-    assert [int(s) for s in Status] == [OK, NON_FINITE, VOLUME, INTERRUPTED, CONTROLLER]
+    assert [int(s) for s in Status] == [OK, NON_FINITE, VOLUME, INTERRUPTED, PRESSURE, CONTROLLER]
     assert [s.label for s in Status] == [
-        "ok", "non_finite", "volume", "interrupted", "controller"
+        "ok", "non_finite", "volume", "interrupted", "pressure", "controller"
     ]  # fmt: skip
     assert describe(VOLUME) == ("volume", Status.VOLUME.message)
     assert "eq. 6" in Status.VOLUME.message

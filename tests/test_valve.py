@@ -376,20 +376,21 @@ def test_sensor_frozen_and_dropout_faults() -> None:
             {},
             [
                 {"type": "sensor_frozen", "channel": "z_s_ddot", "time": 0.1, "duration": 0.05},
-                {"type": "sensor_dropout", "channel": "p_as", "time": 0.2, "duration": 0.03},
+                {"type": "sensor_dropout", "channel": "z_u_ddot", "time": 0.2, "duration": 0.03},
             ],
         )
     )
     t = samples(r, "t")
     seen, a = samples(r, "seen_z_s_ddot"), truth(r, "z_s_ddot")
-    frozen = (t >= 0.1 - 1e-12) & (t < 0.15 - 1e-12)
+    frozen = (t >= 0.1) & (t < 0.1 + 0.05)  # the loop's own comparison
     first = np.argmax(frozen)
     assert np.all(seen[frozen] == a[first - 1])  # the last reading before the fault
     assert np.array_equal(seen[~frozen], a[~frozen])
-    dropped = (t >= 0.2 - 1e-12) & (t < 0.23 - 1e-12)
-    p = samples(r, "seen_p_as")
-    assert np.all(p[dropped] == 0.0) and np.array_equal(p[~dropped], truth(r, "p_as")[~dropped])
-    assert np.any(truth(r, "p_as")[dropped] != 0.0)
+    dropped = (t >= 0.2) & (t < 0.2 + 0.03)
+    au = samples(r, "seen_z_u_ddot")
+    assert np.all(au[dropped] == 0.0)
+    assert np.array_equal(au[~dropped], truth(r, "z_u_ddot")[~dropped])
+    assert np.all(truth(r, "z_u_ddot")[dropped] != 0.0)
 
 
 # --------------------------------------------------------------------------- faults
@@ -412,17 +413,17 @@ def test_valve_stuck_freezes_the_spool() -> None:
 
 def test_supply_lost_decays_to_the_atmosphere() -> None:
     sc = valve_scenario(
-        faults=[{"type": "supply_lost", "time": 0.1, "decay_time": 0.05}],
+        faults=[{"type": "supply_lost", "time": 0.5, "decay_time": 0.05}],
         simulation={"dt": 2.0e-4},
     )
-    run = fixed_volume(sc, 10.0, 1.5)
+    run = fixed_volume(sc, 10.0, 2.0)
     t, p = run[:, 0], run[:, 1]
     act = sc.actuator
-    before = p[t <= 0.1]
+    before = p[t < 0.5 - 1e-9]
     assert np.all(before <= act.supply_pressure) and before[-1] > 7.9e5
     # the chamber follows the supply down (flow reversed into the supply line)
     assert p[-1] == pytest.approx(act.atmospheric_pressure, rel=1e-3)
-    assert np.all(np.diff(p[t > 0.12]) < 0.0)
+    assert np.all(np.diff(p[t > 0.52]) < 0.0)
 
 
 def test_leak_drains_the_chamber_at_the_iso6358_rate() -> None:
@@ -431,7 +432,7 @@ def test_leak_drains_the_chamber_at_the_iso6358_rate() -> None:
     p = sc.plant
     run = fixed_volume(sc, 0.0, 0.2)
     t, pa = run[:, 0], run[:, 1]
-    assert np.all(pa[t <= 0.1] == 4.0e5)
+    assert np.all(pa[t < 0.1 - 1e-9] == 4.0e5)  # the step ending at 0.1 s sees it
     k = int(round(0.1 / 1e-4))
     # choked leak at 4 bar: dp/dt = -n R T C rho0 p_abs / V
     rate = -p.polytropic_index * p.gas_constant * T * c * 1.185 * 4.0e5
@@ -444,7 +445,10 @@ def test_faults_do_not_crash_a_closed_loop_run() -> None:
     sc = load_scenario(EXAMPLES / "faults.toml")
     assert [f.type for f in sc.faults] == ["sensor_frozen", "leak", "supply_lost"]
     r = run_scenario(sc, record=False, on_error="return")
-    assert r.status in ("ok", "volume", "pressure"), r.message
+    # it runs through the frozen sensor and the leak; with the supply lost the body
+    # sinks until the tracking error leaves the funnel (the controller's usual status)
+    assert r.status in ("ok", "volume", "pressure", "ppf"), r.message
+    assert r.stop_time > 7.5
 
 
 def test_a_sweep_over_actuator_fields_and_faults(tmp_path: Path) -> None:
@@ -471,5 +475,5 @@ base = "paper:passive"
     assert plan.n_scenarios == 4
     df = run_sweep(load_sweep(spec), tmp_path / "out", workers=1)
     assert len(df) == 4 and set(df["status"]) == {"ok"}
-    # the leak costs pressure: the body sinks further than without it
-    assert df["rms_acc"].nunique() == 4
+    # every combination rides differently (the charge sets the gas stiffness)
+    assert df["full.rms_acc"].nunique() == 4
