@@ -28,8 +28,9 @@ from __future__ import annotations
 import math
 from typing import Literal, NamedTuple
 
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ._compiling import inlined
 
 #: ISO 6358 / ISO 8778 reference conditions (the "ANR" standard atmosphere): density
 #: rho0 (kg/m^3) at T0 (K), 100 kPa, 65% relative humidity.
@@ -257,12 +258,11 @@ class Actuator(BaseModel):
 
 
 # ------------------------------------------------------------------ compiled laws
-# Plain compiled functions, not numba-inlined: the plant's rhs is inlined four times per
-# RK4 step into every stepping loop, and inlining the valve's branch there too multiplied
-# the compile time (LLVM still inlines the calls in the machine code).
+# @inlined (LLVM-level inlining): numba's inline="always" copied the valve's branch into
+# the four rhs calls of every RK4 stepping loop and multiplied the cold compile time.
 
 
-@njit(cache=True)
+@inlined
 def phi(r: float, b: float, r_lam: float, laminar_slope: float) -> float:
     """ISO 6358 flow function of the pressure ratio ``r = p_down/p_up`` in [0, 1]:
     1 (choked, ``r <= b``), ``sqrt(1 - ((r - b)/(1 - b))^2)`` (subsonic) and, above
@@ -276,7 +276,7 @@ def phi(r: float, b: float, r_lam: float, laminar_slope: float) -> float:
     return laminar_slope * (1.0 - r)
 
 
-@njit(cache=True)
+@inlined
 def orifice_flow(c: float, p1: float, p2: float, v: ValveParams) -> float:
     """Mass flow (kg/s) through an orifice of sonic conductance ``c`` (m^3/(s Pa)) from
     port 1 (``p1``, Pa abs) to port 2 (``p2``): ISO 6358 ``C rho0 sqrt(T0/T) p_up
@@ -288,7 +288,7 @@ def orifice_flow(c: float, p1: float, p2: float, v: ValveParams) -> float:
     return -c * v.flow_scale * p2 * phi(p1 / p2, b, r_lam, slope)
 
 
-@njit(cache=True)
+@inlined
 def port_opening(s: float, dead_band: float) -> float:
     """The opening (-1..1) of spool position ``s``: zero inside the overlap
     ``|s| <= dead_band``, then linear to 1 at the full stroke."""
@@ -299,7 +299,7 @@ def port_opening(s: float, dead_band: float) -> float:
     return 0.0
 
 
-@njit(cache=True)
+@inlined
 def chamber_mass_flow(
     p_abs: float, s: float, v: ValveParams, p_supply: float, leak: float
 ) -> float:
@@ -318,7 +318,7 @@ def chamber_mass_flow(
     return m_dot
 
 
-@njit(cache=True)
+@inlined
 def spool_rate(s: float, u: float, v: ValveParams, free: float) -> float:
     """ds/dt (1/s): the first-order lag towards ``clip(u / U_fs, -1, 1)``, limited to the
     slew rate; zero once the valve is stuck (``free == 0``)."""
@@ -329,7 +329,7 @@ def spool_rate(s: float, u: float, v: ValveParams, free: float) -> float:
     return min(max(rate, -v.spool_slew_rate), v.spool_slew_rate)
 
 
-@njit(cache=True)
+@inlined
 def valve_exogenous(t: float, v: ValveParams) -> tuple[float, float, float]:
     """The valve's time-dependent inputs at t (s), from the plant faults:
     ``(supply pressure (Pa abs), leak conductance (m^3/(s Pa)), spool free (1/0))``.

@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from ._compiling import inlined
 from .plant import MEASUREMENTS
 
 SENSOR_FROZEN, SENSOR_DROPOUT = 0.0, 1.0  # kinds in the compiled fault table
@@ -123,7 +123,7 @@ class Sensors(_Frozen):
         return not np.any(self.table() != 0.0) and self.delay == 0
 
 
-@njit(cache=True, inline="always")
+@inlined
 def sense(
     y: npt.NDArray[np.float64],
     t: float,
@@ -159,7 +159,7 @@ def sense(
         held[i] = y[i]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def delayed(y: npt.NDArray[np.float64], buffer: npt.NDArray[np.float64], j: int) -> None:
     """Step 5: store reading number ``j`` (0, 1, ...) in the ring ``buffer`` (d+1, n) and
     put into ``y`` the reading ``d`` samples older (reading 0 while ``j < d``)."""

@@ -23,7 +23,7 @@ imported by this module only. Importing it registers the environment, so::
   noise (drawn from the environment's ``np_random``), each divided by its scale in
   :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2,
   so that typical values are O(1)) and clipped to ``[-OBSERVATION_BOUND,
-  OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (7,), float64)``. ``info["measurement"]``
+  OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (8,), float64)``. ``info["measurement"]``
   is the same vector in SI units, unscaled and unclipped; ``info["clipped"]`` says whether
   any entry was clipped.
 * **reward** (per control period, from the true state at its end)::
@@ -114,7 +114,7 @@ def _advance(
 
     ``x`` is advanced in place; on a non-finite state it is restored to the last finite
     one (the finite steps are taken again from the start, which gives the same state).
-    ``y`` (7,) gets the noise-free measurement at the returned state. Returns
+    ``y`` (8,) gets the noise-free measurement at the returned state. Returns
     ``(status, steps_done, RSD, RTF)``.
     """
     p = model.params

@@ -102,7 +102,7 @@ def proposed_controller_rhs(
 ) -> tuple[int, float]:
     """The proposed controller in continuous time: ``(status, u)``, d/dt of its state.
 
-    ``y`` (7,): the measurement vector (as ``MEASUREMENTS``); ``zc = [observer (4),
+    ``y`` (8,): the measurement vector (as ``MEASUREMENTS``); ``zc = [observer (4),
     weights (n)]``, its derivative written into ``dzc``; ``w`` (n,) scratch for the
     weights. The same steps as ``controllers.proposed.proposed_step`` with the observer
     and the weights differentiated instead of advanced over a sample. Returns status 0,
@@ -160,7 +160,7 @@ def _proposed_rhs(
 ) -> tuple[int, float]:
     """d/dt of ``z = [plant (5), observer (4), weights (n)]`` written into ``dz``.
 
-    :func:`proposed_controller_rhs` on the noise-free measurement ``y`` (scratch, (7,))
+    :func:`proposed_controller_rhs` on the noise-free measurement ``y`` (scratch, (8,))
     of the plant state at ``t``, then the plant under its voltage. Returns ``(status,
     u)`` as it does (``dz`` is NaN when the status is not 0).
     """

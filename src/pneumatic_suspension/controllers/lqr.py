@@ -62,7 +62,7 @@ def linear_model(
 
     def f(x: npt.NDArray[np.float64], u: float, z_r: float, z_r_dot: float) -> Any:
         dx = np.empty(N_X)
-        exo = (p.sprung_mass, 0.0, z_r, z_r_dot, 0.0, 0.0)
+        exo = (p.sprung_mass, 0.0, z_r, z_r_dot, 0.0, 0.0, 0.0, 0.0, 1.0)  # plant.exogenous
         _plant.rhs(np.ascontiguousarray(x), u, p, exo, dx)
         return dx
 
