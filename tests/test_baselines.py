@@ -27,8 +27,8 @@ from pneumatic_suspension.sweeps import load_sweep, run_sweep
 ROOT = Path(__file__).resolve().parents[1]
 ISO_C = ROOT / "examples" / "scenarios" / "iso_c_baselines.toml"
 BASELINES = ("skyhook", "groundhook", "hybrid", "lqr")
-# a state off the equilibrium: z_s, z_s_dot, z_u, z_u_dot, p_as, z_u_ddot, z_s_ddot
-Y_TEST = np.array([0.012, 0.31, -0.004, -0.83, 2.1e4, 3.7, -1.9])
+# a state off the equilibrium: z_s, z_s_dot, z_u, z_u_dot, p_as, z_u_ddot, z_s_ddot, deflection
+Y_TEST = np.array([0.012, 0.31, -0.004, -0.83, 2.1e4, 3.7, -1.9, 0.016])
 
 
 def _built(controller: dict, **updates):
@@ -68,7 +68,7 @@ def test_force_laws_against_their_closed_forms(controller: dict, f_expected: flo
 
 def test_skyhook_pushes_against_the_body_velocity() -> None:
     _, ctrl = _built({"name": "skyhook", "damper_cancellation": 0.0})
-    y = np.zeros(7)
+    y = np.zeros(8)
     y[1] = 0.2  # body moving up, everything else at rest: force down, pressure to drop
     _, _, diag = _step(ctrl, y)
     assert diag["F_des"] < 0.0 and diag["u_demand"] < 0.0
@@ -108,7 +108,7 @@ def test_inner_loop_with_a_static_pressure_inverts_its_compression_term() -> Non
     x = Y_TEST[:5].copy()
     x[4] += p0
     dx = np.empty(5)
-    plant.rhs(x, u, p, (p.sprung_mass, 0.0, 0.0, 0.0, 0.0, 0.0), dx)
+    plant.rhs(x, u, p, (p.sprung_mass, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), dx)
     assert dx[4] == pytest.approx(p_des_dot + 40.0 * (p_des - Y_TEST[4]), rel=1e-12)
 
 
