@@ -29,6 +29,7 @@ from pneumatic_suspension.status import (
     INTERRUPTED,
     NON_FINITE,
     OK,
+    PRESSURE,
     VOLUME,
     Status,
     describe,
@@ -48,7 +49,7 @@ def _scratch() -> tuple[np.ndarray, np.ndarray]:
 def test_measurement_is_the_state_and_the_accelerations_of_the_rhs() -> None:
     sc = paper_scenario("passive")  # sine road, mass variation and both disturbances
     model = build_model(sc)
-    assert MEASUREMENTS[:N_STATES] == STATE_NAMES and N_MEASUREMENTS == 7
+    assert MEASUREMENTS[:N_STATES] == STATE_NAMES and N_MEASUREMENTS == 8
     assert (MEASUREMENTS[Y_ZU_DDOT], MEASUREMENTS[Y_ZS_DDOT]) == ("z_u_ddot", "z_s_ddot")
     rng = np.random.default_rng(3)
     for t in (0.0, 0.37, 1.91):
@@ -58,6 +59,7 @@ def test_measurement_is_the_state_and_the_accelerations_of_the_rhs() -> None:
         dx = dynamics(t, x, 0.0, model)
         assert np.array_equal(y[:N_STATES], x)
         assert y[Y_ZS_DDOT] == dx[1] and y[Y_ZU_DDOT] == dx[3]
+        assert y[7] == x[0] - x[2] and MEASUREMENTS[7] == "deflection"
         assert dx[1] != 0.0 and dx[3] != 0.0 and dx[1] != dx[3]
 
 
@@ -110,9 +112,9 @@ def test_advance_stops_on_a_non_finite_state() -> None:
 
 
 def test_one_status_enumeration() -> None:
-    assert [int(s) for s in Status] == [OK, NON_FINITE, VOLUME, INTERRUPTED, CONTROLLER]
+    assert [int(s) for s in Status] == [OK, NON_FINITE, VOLUME, INTERRUPTED, PRESSURE, CONTROLLER]
     assert [s.label for s in Status] == [
-        "ok", "non_finite", "volume", "interrupted", "controller"
+        "ok", "non_finite", "volume", "interrupted", "pressure", "controller"
     ]  # fmt: skip
     assert describe(VOLUME) == ("volume", Status.VOLUME.message)
     assert "eq. 6" in Status.VOLUME.message

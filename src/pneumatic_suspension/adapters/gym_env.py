@@ -21,9 +21,9 @@ imported by this module only. Importing it registers the environment, so::
 * **observation** - the measurement vector ``z_s, z_s_dot, z_u, z_u_dot, p_as,
   z_u_ddot, z_s_ddot`` at the end of the control period, with the scenario's sensor
   noise (drawn from the environment's ``np_random``), each divided by its scale in
-  :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2,
+  :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2, 0.1 m,
   so that typical values are O(1)) and clipped to ``[-OBSERVATION_BOUND,
-  OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (7,), float64)``. ``info["measurement"]``
+  OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (8,), float64)``. ``info["measurement"]``
   is the same vector in SI units, unscaled and unclipped; ``info["clipped"]`` says whether
   any entry was clipped.
 * **reward** (per control period, from the true state at its end)::
@@ -72,7 +72,7 @@ from ..plant import (
 )
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import build_model
+from ..simulator import build_model, require_ideal_plant
 from ..status import NON_FINITE, OK, Status
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION_BOUND", "OBSERVATION_SCALES",
@@ -92,6 +92,7 @@ OBSERVATION_SCALES: tuple[tuple[str, float, str], ...] = (
     ("p_as", 1.0e5, "Pa"),
     ("z_u_ddot", 100.0, "m/s^2"),
     ("z_s_ddot", 10.0, "m/s^2"),
+    ("deflection", 0.1, "m"),
 )
 #: The scaled observation is clipped to [-OBSERVATION_BOUND, OBSERVATION_BOUND].
 OBSERVATION_BOUND = 10.0
@@ -114,7 +115,7 @@ def _advance(
 
     ``x`` is advanced in place; on a non-finite state it is restored to the last finite
     one (the finite steps are taken again from the start, which gives the same state).
-    ``y`` (7,) gets the noise-free measurement at the returned state. Returns
+    ``y`` (8,) gets the noise-free measurement at the returned state. Returns
     ``(status, steps_done, RSD, RTF)``.
     """
     p = model.params
@@ -199,6 +200,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         )
         self._noise_std = sc.sensors.noise_std()
         self._iso_road = isinstance(self.scenario.road, ISO8608Road)
+        require_ideal_plant(self.scenario, "PneumaticSuspensionEnv")
         self._model: PlantModel = build_model(self.scenario)
         self._model_seed: int | None = None
         self._x = self.scenario.initial_state.as_array()

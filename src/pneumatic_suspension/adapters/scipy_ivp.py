@@ -49,7 +49,7 @@ from ..plant import (
     plant_rhs,
 )
 from ..scenario import Scenario
-from ..simulator import build_model, compile_controller
+from ..simulator import build_model, compile_controller, require_ideal_plant
 
 P = ProposedConfig.P  # the proposed controller's parameter layout
 D = ProposedConfig.D
@@ -80,6 +80,7 @@ def passive_rhs(scenario: Scenario) -> Callable[[float, FloatArray], FloatArray]
     ``x`` as :data:`..plant.STATE_NAMES` (m, m/s, m, m/s, Pa); the initial state is
     ``scenario.initial_state.as_array()``.
     """
+    require_ideal_plant(scenario, "passive_rhs")
     model = build_model(scenario)
 
     def rhs(t: float, x: FloatArray) -> FloatArray:
@@ -101,7 +102,7 @@ def proposed_controller_rhs(
 ) -> tuple[int, float]:
     """The proposed controller in continuous time: ``(status, u)``, d/dt of its state.
 
-    ``y`` (7,): the measurement vector (as ``MEASUREMENTS``); ``zc = [observer (4),
+    ``y`` (8,): the measurement vector (as ``MEASUREMENTS``); ``zc = [observer (4),
     weights (n)]``, its derivative written into ``dzc``; ``w`` (n,) scratch for the
     weights. The same steps as ``controllers.proposed.proposed_step`` with the observer
     and the weights differentiated instead of advanced over a sample. Returns status 0,
@@ -159,7 +160,7 @@ def _proposed_rhs(
 ) -> tuple[int, float]:
     """d/dt of ``z = [plant (5), observer (4), weights (n)]`` written into ``dz``.
 
-    :func:`proposed_controller_rhs` on the noise-free measurement ``y`` (scratch, (7,))
+    :func:`proposed_controller_rhs` on the noise-free measurement ``y`` (scratch, (8,))
     of the plant state at ``t``, then the plant under its voltage. Returns ``(status,
     u)`` as it does (``dz`` is NaN when the status is not 0).
     """
@@ -253,6 +254,7 @@ def proposed_closed_loop(scenario: Scenario) -> tuple[ProposedClosedLoop, FloatA
         )
     if np.any(scenario.sensors.noise_std() > 0.0):
         raise ValueError("proposed_closed_loop: sensor noise is not supported (set it to 0)")
+    require_ideal_plant(scenario, "proposed_closed_loop")
     model = build_model(scenario)
     ctrl = compile_controller(scenario, model)  # calls scenario.controller.build(...)
     limit = scenario.actuator.voltage_limit
