@@ -260,8 +260,9 @@ def test_gym_action_is_normalised_and_observation_scaled() -> None:
                                  max_time=0.1)  # fmt: skip
     obs, info = env.reset(seed=0)
     scales = np.array([s for _, s, _ in OBSERVATION_SCALES])
-    assert [n for n, _, _ in OBSERVATION_SCALES] == ["z_s", "z_s_dot", "z_u", "z_u_dot", "p_as",
-                                                    "z_u_ddot", "z_s_ddot", "deflection"]  # fmt: skip
+    assert [n for n, _, _ in OBSERVATION_SCALES] == [
+        "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot", "deflection"
+    ]  # fmt: skip
     np.testing.assert_allclose(obs * scales, info["measurement"], rtol=1e-15)
     assert obs[4] == pytest.approx(info["state"][4] / 1e5, rel=1e-15)  # p_as in 1e5 Pa
     for action, volts in ((0.5, 2.0), (-1.0, -4.0), (3.0, 4.0), (-7.0, -4.0)):
