@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
+from conftest import quarter_car_transmissibility
 from pneumatic_suspension import paper_scenario, simulate
 from pneumatic_suspension.plant import STATE_NAMES, dynamics
 from pneumatic_suspension.roads import SineRoad, ZeroRoad
@@ -25,7 +26,6 @@ control = pytest.importorskip("control")
 pc = pytest.importorskip("pneumatic_suspension.adapters.python_control")
 
 FloatArray = npt.NDArray[np.float64]
-ComplexArray = npt.NDArray[np.complex128]
 NO_DISTURBANCES = {
     "mass_variation": {"type": "zero"},
     "body": {"type": "zero"},
@@ -195,42 +195,6 @@ def test_linearize_keeps_the_signal_names() -> None:
     control.bode_plot(fr)
 
 
-def _quarter_car_closed_form(sc_plant, k_air: float) -> dict[str, ComplexArray]:
-    """The linear two-mass quarter car, written out from the parameters.
-
-    Linearising plant.py (eqs. 1-11) with the valve shut (u = 0), the road (z_r, z_r_dot),
-    no disturbance and the tire in contact, at a rest state (z_s*, 0, 0, 0, P*):
-
-    * eq. (1), (4), (10): m_s z_s'' = A_as P - (k_s + k_ap) d - c_a d',  d = z_s - z_u;
-      m_u z_u'' = (k_s + k_ap) d + c_a d' - A_as P - F_t,
-      F_t = k_t (z_u - z_r) + c_t (z_u' - z_r')  (eq. 2);
-    * eq. (8), u = 0: P' = -kappa P d' / (z_as0 + d). Linearised at (d*, P*) with d*' = 0:
-      dP' = -kappa P* / (z_as0 + d*) dd', so (zero initial conditions)
-      dP = -kappa P* / (z_as0 + d*) dd: the closed chamber is a spring
-      k_air = kappa A_as P* / (z_as0 + d*). At the static equilibrium P* = 0 (the
-      working pressure of the model is measured from it) and k_air = 0: the linearised
-      passive plant is then the mechanical quarter car with k = k_s + k_ap, and the
-      pressure mode (a pole at s = 0) is not reached by the road.
-
-    With K = k + c_a s (k = k_s + k_ap + k_air), T = k_t + c_t s and
-    D = (m_u s^2 + T)(m_s s^2 + K) + m_s s^2 K:
-    Z_s/Z_r = T K / D, Z_u/Z_r = T (m_s s^2 + K) / D, so
-    body acceleration s^2 T K / D, deflection -m_s s^2 T / D and tire force
-    F_t/Z_r = T (Z_u/Z_r - 1) = -s^2 T (m_u (m_s s^2 + K) + m_s K) / D.
-    """
-    s = 2j * np.pi * FREQS
-    m_s, m_u = sc_plant.sprung_mass, sc_plant.unsprung_mass
-    big_k = sc_plant.spring_stiffness + sc_plant.bellow_stiffness + k_air
-    big_k = big_k + sc_plant.damper_coefficient * s
-    tire = sc_plant.tire_stiffness + sc_plant.tire_damping * s
-    den = (m_u * s**2 + tire) * (m_s * s**2 + big_k) + m_s * s**2 * big_k
-    return {
-        "z_s_ddot": s**2 * tire * big_k / den,
-        "deflection": -m_s * s**2 * tire / den,
-        "F_t": -(s**2) * tire * (m_u * (m_s * s**2 + big_k) + m_s * big_k) / den,
-    }
-
-
 @pytest.mark.parametrize("z_s", [0.0, 0.01])
 def test_passive_transmissibility_is_the_linear_quarter_car(z_s: float) -> None:
     sc = paper_scenario("passive", disturbances=NO_DISTURBANCES)
@@ -243,12 +207,12 @@ def test_passive_transmissibility_is_the_linear_quarter_car(z_s: float) -> None:
     p_star = eq.plant_state[4]
     k_air = p.polytropic_index * p.effective_area * p_star / (p.air_spring_height + z_s)
     assert (k_air == 0.0) == (z_s == 0.0)
-    expected = _quarter_car_closed_form(p, k_air)
+    expected = quarter_car_transmissibility(p, k_air, FREQS)
     for i, name in enumerate(("z_s_ddot", "deflection", "F_t")):
         err = np.abs(got[i] - expected[name]) / np.abs(expected[name])
         assert np.max(err) < 1e-6, (name, float(np.max(err)))
     if z_s != 0.0:  # the air spring's stiffness shows: without it the curve is off
-        stiff = _quarter_car_closed_form(p, 0.0)["z_s_ddot"]
+        stiff = quarter_car_transmissibility(p, 0.0, FREQS)["z_s_ddot"]
         assert np.max(np.abs(got[0] - stiff) / np.abs(stiff)) > 1e-2
 
 

@@ -47,6 +47,7 @@ N_STATES = 5
 STATE_NAMES = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
 SPOOL = 5  # index of the spool position in the valve model's state
 N_VALVE_STATES = 6
+VALVE_STATE_NAMES = (*STATE_NAMES, "spool")  # the valve model's state (spool: -1..1)
 
 MEASUREMENTS = (
     "z_s",

@@ -34,7 +34,7 @@ from .controllers.interface import (
 from .faults import plant_fault_times, sensor_fault_table
 from .metric_registry import MIN_WINDOW_SAMPLES, ONLINE_METRIC_KEYS, WINDOW_NAMES
 from .parameters import QuarterCarParameters
-from .plant import N_MEASUREMENTS, STATE_NAMES, PlantModel, measure
+from .plant import N_MEASUREMENTS, STATE_NAMES, VALVE_STATE_NAMES, PlantModel, measure
 from .result import SimulationResult
 from .scenario import Scenario, load_scenario
 from .status import CONTROLLER, INTERRUPTED, OK, describe
@@ -76,14 +76,28 @@ def initial_plant_state(scenario: Scenario) -> npt.NDArray[np.float64]:
     return np.ascontiguousarray(x)
 
 
+def plant_state_names(scenario: Scenario) -> tuple[str, ...]:
+    """The names of the plant's state for ``scenario``: :data:`.plant.STATE_NAMES`, and
+    ``spool`` after them for the valve actuator (:data:`.plant.VALVE_STATE_NAMES`)."""
+    return VALVE_STATE_NAMES if scenario.actuator.model == "valve" else STATE_NAMES
+
+
 def require_ideal_plant(scenario: Scenario, where: str) -> None:
     """ValueError unless ``scenario`` runs the paper's ideal actuator with ideal sensors
-    and no faults: what the continuous-time adapters (``where``) model."""
+    and no faults: what the continuous-time adapters (``where``) without the valve model
+    cover (:func:`require_ideal_sensors_and_no_faults` for the others)."""
     if scenario.actuator.model != "ideal":
         raise ValueError(
             f"{where}: actuator.model = {scenario.actuator.model!r} is not supported here "
             "(only the ideal actuator); run it with simulate"
         )
+    require_ideal_sensors_and_no_faults(scenario, where)
+
+
+def require_ideal_sensors_and_no_faults(scenario: Scenario, where: str) -> None:
+    """ValueError if ``scenario`` has faults or sensor delay, bias or resolution: the
+    sampled loop applies them, a continuous-time system (``where``) has no room for
+    them. Both actuator models pass."""
     if scenario.faults:
         raise ValueError(f"{where}: faults are not supported here; run them with simulate")
     s = scenario.sensors
@@ -474,8 +488,7 @@ def run_scenario(
     )
     if status != OK:
         short, text = describe(int(status), ctrl.status_messages)
-        state_names = (*STATE_NAMES, "spool")[: x.shape[0]]
-        state = ", ".join(f"{n}={v:.6g}" for n, v in zip(state_names, x, strict=True))
+        state = ", ".join(f"{n}={v:.6g}" for n, v in zip(plant_state_names(sc), x, strict=True))
         result.status = short
         result.message = (
             f"simulation stopped at t = {k_stop * sim.dt:.6g} s: {text}; state: {state}"

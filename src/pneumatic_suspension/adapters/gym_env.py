@@ -37,15 +37,20 @@ imported by this module only. Importing it registers the environment, so::
   reward is ``-failure_penalty``. ``info`` holds ``z_s_ddot``, ``rsd``, ``rtf`` and
   ``u`` (V) to split it.
 * **terminated** - the air-spring volume left its valid region (``z_as0 + z_s - z_u <=
-  0``, eq. 6) or the state became non-finite (the last finite state is returned);
-  **truncated** - ``max_time`` (s) reached.
+  0``, eq. 6), for the valve actuator the absolute chamber pressure is not positive
+  (status ``pressure``), or the state became non-finite (the last finite state is
+  returned); **truncated** - ``max_time`` (s) reached.
 * **reset(seed=...)** - if the scenario's road is ISO 8608 its seed becomes
   ``road.seed + offset`` with ``offset = seed`` (or, without a seed, drawn from
   ``np_random``), so the same seed gives the same road, noise and episode.
 
 The plant is stepped and measured as the simulator does it (:func:`..plant.advance`,
 :func:`..plant.measure_at`) at the scenario's ``simulation.dt``; ``control_period``
-must be a whole multiple of it.
+must be a whole multiple of it. Both actuators (``[actuator] model``): with the ISO 6358
+valve the state (``info["state"]``) has the spool position as a sixth entry, starting
+closed (0), and the voltage drives the spool; the observation is the same measurement
+vector. Faults and sensor delay, bias and resolution are refused (sensor noise is
+drawn here, as documented above).
 """
 
 from __future__ import annotations
@@ -63,6 +68,7 @@ from numba import njit
 from ..plant import (
     N_MEASUREMENTS,
     N_STATES,
+    STATE_NAMES,
     Y_ZS_DDOT,
     PlantModel,
     advance,
@@ -72,7 +78,7 @@ from ..plant import (
 )
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import build_model, require_ideal_plant
+from ..simulator import build_model, initial_plant_state, require_ideal_sensors_and_no_faults
 from ..status import NON_FINITE, OK, Status
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION_BOUND", "OBSERVATION_SCALES",
@@ -116,11 +122,13 @@ def _advance(
     ``x`` is advanced in place; on a non-finite state it is restored to the last finite
     one (the finite steps are taken again from the start, which gives the same state).
     ``y`` (8,) gets the noise-free measurement at the returned state. Returns
-    ``(status, steps_done, RSD, RTF)``.
+    ``(status, steps_done, RSD, RTF)``. ``x`` has 5 entries, or 6 (the spool) for the
+    valve actuator.
     """
     p = model.params
-    kbuf = np.empty((4, N_STATES))
-    xs = np.empty(N_STATES)
+    n_x = x.shape[0]
+    kbuf = np.empty((4, n_x))
+    xs = np.empty(n_x)
     x_start = x.copy()
     exo0 = exogenous(k0 * dt, model)
     status, done, exo = advance(x, u, model, k0, dt, n, exo0, kbuf, xs)
@@ -200,10 +208,10 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         )
         self._noise_std = sc.sensors.noise_std()
         self._iso_road = isinstance(self.scenario.road, ISO8608Road)
-        require_ideal_plant(self.scenario, "PneumaticSuspensionEnv")
+        require_ideal_sensors_and_no_faults(self.scenario, "PneumaticSuspensionEnv")
         self._model: PlantModel = build_model(self.scenario)
         self._model_seed: int | None = None
-        self._x = self.scenario.initial_state.as_array()
+        self._x = initial_plant_state(self.scenario)
         self._y = np.zeros(N_MEASUREMENTS)
         self._k = 0  # RK4 steps done
         self._steps = 0  # control periods done
@@ -252,14 +260,23 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[FloatArray, dict[str, Any]]:
-        """Start an episode at ``scenario.initial_state`` (or ``options["initial_state"]``)."""
+        """Start an episode at ``scenario.initial_state`` (or ``options["initial_state"]``:
+        ``z_s, z_s_dot, z_u, z_u_dot, p_as``, and for the valve actuator optionally the
+        spool position after them; without it the spool starts closed)."""
         super().reset(seed=seed)
         if self._iso_road:
             offset = seed if seed is not None else int(self.np_random.integers(0, 2**31))
             self._build_road(offset)
-        x0 = self.scenario.initial_state.as_array()
+        x0 = initial_plant_state(self.scenario)
         if options and "initial_state" in options:
-            x0 = np.asarray(options["initial_state"], dtype=np.float64).reshape(N_STATES)
+            given = np.asarray(options["initial_state"], dtype=np.float64).ravel()
+            if given.size not in (N_STATES, x0.size):
+                names = ", ".join((*STATE_NAMES, "spool")[: x0.size])
+                raise ValueError(
+                    f"options['initial_state']: {given.size} values; expected {N_STATES} "
+                    f"or {x0.size} ({names})"
+                )
+            x0[: given.size] = given
         self._x = np.ascontiguousarray(x0, dtype=np.float64).copy()
         self._k = 0
         self._steps = 0

@@ -6,10 +6,11 @@ is docs/python-control.md.
 The road as an input (what a control researcher analyses):
 
 * :func:`plant_system` - the plant with inputs ``z_r``, ``z_r_dot`` (road height, m, and
-  velocity, m/s) and ``u`` (valve voltage, V); states :data:`..plant.STATE_NAMES`;
-  outputs :data:`PLANT_OUTPUTS` (the measurement vector, then the suspension deflection
-  ``z_s - z_u`` (m), the dynamic tire force ``F_t`` (N, eq. 2), ``RTF`` (eq. 12) and
-  ``RSD`` (eq. 13)). Its update calls the compiled plant (:func:`..plant.rhs`).
+  velocity, m/s) and ``u`` (valve voltage, V); states :data:`..plant.STATE_NAMES` (and
+  ``spool`` for the valve actuator, :data:`..plant.VALVE_STATE_NAMES`); outputs
+  :data:`PLANT_OUTPUTS` (the measurement vector, then the suspension deflection ``z_s -
+  z_u`` (m), the dynamic tire force ``F_t`` (N, eq. 2), ``RTF`` (eq. 12) and ``RSD``
+  (eq. 13)). Its update calls the compiled plant (:func:`..plant.rhs`).
 * :func:`controller_system` - the scenario's controller in continuous time, inputs the
   measurement vector, output ``u``: ``passive`` (a zero gain), ``backstepping`` (its
   law is static in the measurement: the compiled step itself) and ``proposed`` (the
@@ -22,6 +23,16 @@ The road as an input (what a control researcher analyses):
   (:func:`control.find_eqpt`); :func:`linearize` - :func:`control.linearize` there with
   every signal name kept; :func:`road_frequency_response` - the response to the road
   *height* (the ``z_r_dot`` channel folded in as ``j w z_r``).
+
+Both actuators (``[actuator] model``): the paper's ideal valve, and the ISO 6358 valve
+(:mod:`..actuator`: absolute chamber pressure, spool lag, slew-rate limit, dead band),
+whose spool is the sixth plant state ``spool``. The same compiled right-hand side as the
+simulator's (:func:`..plant.rhs`) in both. Faults and sensor delay, bias and resolution
+are refused (the sampled loop applies them; a continuous system has no room for them).
+
+The linearisation (:func:`linearize`, :class:`Equilibrium`,
+:func:`road_frequency_response`) lives in :mod:`.linearization`, which says what it does
+at the valve's seams (the dead band makes the small-signal valve gain zero at rest).
 
 Older, road-inside forms: :func:`passive_system` (input ``u`` only, the scenario's road
 and disturbances inside, time varying) and :func:`proposed_closed_loop_system` (no
@@ -44,9 +55,7 @@ Example::
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import control
@@ -74,7 +83,20 @@ from ..plant import (
 )
 from ..roads import ZeroRoad
 from ..scenario import Disturbances, Scenario
-from ..simulator import build_model, compile_controller, require_ideal_plant
+from ..simulator import (
+    build_model,
+    compile_controller,
+    initial_plant_state,
+    plant_state_names,
+    require_ideal_sensors_and_no_faults,
+)
+from .linearization import (
+    ROAD_INPUTS,
+    VALVE_LINEARIZATIONS,
+    Equilibrium,
+    linearize,
+    road_frequency_response,
+)
 from .scipy_ivp import (
     OBSERVER_STATE_NAMES,
     ClosedLoopError,
@@ -87,6 +109,7 @@ __all__ = [
     "PLANT_INPUTS",
     "PLANT_OUTPUTS",
     "ROAD_INPUTS",
+    "VALVE_LINEARIZATIONS",
     "Equilibrium",
     "NoContinuousForm",
     "closed_loop_system",
@@ -106,12 +129,13 @@ FloatArray = npt.NDArray[np.float64]
 def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.NonlinearIOSystem:
     """The quarter car as a time-varying ``NonlinearIOSystem`` with input ``u`` (V).
 
-    States :data:`..plant.STATE_NAMES`; outputs the measurement vector
-    (:data:`..plant.MEASUREMENTS`, filled by :func:`..plant.measure`). With ``u = 0`` it
-    is the passive suspension. The scenario's controller is not used; its initial state
-    is ``scenario.initial_state.as_array()``.
+    States :data:`..plant.STATE_NAMES` (and ``spool`` for the valve actuator); outputs
+    the measurement vector (:data:`..plant.MEASUREMENTS`, filled by
+    :func:`..plant.measure`). With ``u = 0`` it is the passive suspension. The
+    scenario's controller is not used; its initial state is
+    :func:`..simulator.initial_plant_state` (``scenario.initial_state``, the spool at 0).
     """
-    require_ideal_plant(scenario, "passive_system")
+    require_ideal_sensors_and_no_faults(scenario, "passive_system")
     model = build_model(scenario)
 
     def updfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
@@ -126,7 +150,7 @@ def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.
         updfcn,
         outfcn,
         inputs=["u"],
-        states=list(STATE_NAMES),
+        states=list(plant_state_names(scenario)),
         outputs=list(MEASUREMENTS),
         name=name,
     )
@@ -165,8 +189,6 @@ def proposed_closed_loop_system(
 # The road as an input
 # ---------------------------------------------------------------------------------------
 
-ROAD_INPUTS = ("z_r", "z_r_dot")
-"""The road inputs: height (m) and its time derivative (m/s)."""
 PLANT_INPUTS = (*ROAD_INPUTS, "u")
 PLANT_OUTPUTS = (*MEASUREMENTS, "F_t", "RTF", "RSD")
 """The plant's outputs: the measurement vector (m, m/s, m, m/s, Pa, m/s^2, m/s^2, and
@@ -225,17 +247,20 @@ def plant_system(
     """The plant as a ``NonlinearIOSystem`` with the road as an input.
 
     Inputs :data:`PLANT_INPUTS` (``z_r`` m, ``z_r_dot`` m/s, ``u`` V); states
-    :data:`..plant.STATE_NAMES`; outputs :data:`PLANT_OUTPUTS`. The scenario's road is
-    not used. With ``disturbances`` the scenario's mass variation and lumped
-    disturbances (eq. 11) stay inside as functions of ``t``; without, the system is time
-    invariant (what a transfer function needs).
+    :data:`..plant.STATE_NAMES`, and ``spool`` (-1..1) after them for the valve actuator
+    (``p_as`` is then the absolute chamber pressure minus ``actuator.static_pressure``);
+    outputs :data:`PLANT_OUTPUTS`. The scenario's road is not used. With
+    ``disturbances`` the scenario's mass variation and lumped disturbances (eq. 11) stay
+    inside as functions of ``t``; without, the system is time invariant (what a transfer
+    function needs). Its initial state is :func:`..simulator.initial_plant_state`.
     """
-    require_ideal_plant(scenario, "plant_system")
+    require_ideal_sensors_and_no_faults(scenario, "plant_system")
     model = build_model(_flat(scenario, disturbances))
+    states = plant_state_names(scenario)
 
     def evaluate(t: float, x: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
         xa = np.ascontiguousarray(x, dtype=np.float64)
-        dx = np.empty(N_STATES)
+        dx = np.empty(len(states))
         y = np.empty(_N_OUT)
         _road_plant(float(t), xa, float(u[0]), float(u[1]), float(u[2]), model, dx, y)
         return dx, y
@@ -244,7 +269,7 @@ def plant_system(
         lambda t, x, u, params: evaluate(t, x, u)[0],
         lambda t, x, u, params: evaluate(t, x, u)[1],
         inputs=list(PLANT_INPUTS),
-        states=list(STATE_NAMES),
+        states=list(states),
         outputs=list(PLANT_OUTPUTS),
         name=name,
     )
@@ -297,7 +322,7 @@ def controller_system(
             name=label,
         )
         return gain, np.zeros(0)
-    require_ideal_plant(scenario, "controller_system")
+    require_ideal_sensors_and_no_faults(scenario, "controller_system")
     model = build_model(_flat(scenario, True))
     ctrl = compile_controller(scenario, model)
     limit = scenario.actuator.voltage_limit
@@ -358,9 +383,10 @@ def closed_loop_system(
 
     Inputs :data:`ROAD_INPUTS`; outputs :data:`PLANT_OUTPUTS` and ``u`` (V); states the
     plant's then the controller's (names as in :func:`plant_system` and
-    :func:`controller_system`); ``x0`` the scenario's initial state with the
-    controller's initial state. ``disturbances`` as in :func:`plant_system`. Raises
-    :class:`NoContinuousForm` for a sampled-only controller.
+    :func:`controller_system`); ``x0`` the plant's initial state
+    (:func:`..simulator.initial_plant_state`) with the controller's initial state.
+    ``disturbances`` as in :func:`plant_system`. Raises :class:`NoContinuousForm` for a
+    sampled-only controller.
     """
     cfg = scenario.controller
     plant = plant_system(scenario, disturbances=disturbances)
@@ -369,10 +395,10 @@ def closed_loop_system(
         [plant, ctrl],
         inputs=list(ROAD_INPUTS),
         outputs=[*PLANT_OUTPUTS, "u"],
-        states=[*STATE_NAMES, *ctrl.state_labels],
+        states=[*plant.state_labels, *ctrl.state_labels],
         name=name or f"{cfg.name}_closed_loop",
     )
-    return system, np.concatenate([scenario.initial_state.as_array(), xc0])
+    return system, np.concatenate([initial_plant_state(scenario), xc0])
 
 
 def settled_time(scenario: Scenario) -> float:
@@ -386,29 +412,6 @@ def settled_time(scenario: Scenario) -> float:
     return 0.0
 
 
-@dataclasses.dataclass(frozen=True)
-class Equilibrium:
-    """An equilibrium of :func:`closed_loop_system` on a flat road.
-
-    ``states``: the closed-loop state (plant, then controller; names ``state_names``);
-    ``inputs``: the road inputs ``(z_r, z_r_dot) = (0, 0)``; ``t`` (s): the time it holds
-    at (the system may be time varying); ``valve_voltage`` (V): ``u`` there;
-    ``residual``: ``max |dx/dt|`` there (SI units of each state's rate).
-    """
-
-    states: FloatArray
-    inputs: FloatArray
-    t: float
-    state_names: tuple[str, ...]
-    valve_voltage: float
-    residual: float
-
-    @property
-    def plant_state(self) -> FloatArray:
-        """``z_s, z_s_dot, z_u, z_u_dot, p_as`` (m, m/s, m, m/s, Pa)."""
-        return self.states[:N_STATES]
-
-
 def equilibrium(
     scenario: Scenario,
     *,
@@ -419,14 +422,17 @@ def equilibrium(
     """The equilibrium of the scenario's closed loop on the zero road.
 
     Found with :func:`control.find_eqpt` from the rest state (``x = 0``, the controller's
-    state as it starts there). ``t`` (s): the time (default :func:`settled_time`); with
-    ``disturbances`` the mass variation and lumped disturbances are taken at ``t``.
+    state as it starts there; for a valve with a dead band, if that fails, from the
+    spool just past either edge of the overlap, where the valve has a gain). ``t`` (s):
+    the time (default :func:`settled_time`); with ``disturbances`` the mass variation and
+    lumped disturbances are taken at ``t``.
 
     ``z_s`` (m): the passive suspension (valve shut) rests wherever the air in the
     closed chamber puts it: one equilibrium per body height ``z_s`` (default 0: the
     static equilibrium, ``P_as = 0``), with ``P_as = (k_s + k_ap) z_s / A_as`` (eqs.
-    1, 4, 10). A controller regulates ``z_s`` to 0 itself: ``z_s`` is refused for it.
-    Raises ``ValueError`` if no equilibrium is found.
+    1, 4, 10; the same for the valve actuator, its spool at 0). A controller regulates
+    ``z_s`` to 0 itself: ``z_s`` is refused for it. Raises ``ValueError`` if no
+    equilibrium is found.
     """
     cfg = scenario.controller
     passive = isinstance(cfg, PassiveConfig)
@@ -446,34 +452,52 @@ def equilibrium(
     system, x0 = closed_loop_system(rest, disturbances=disturbances)
     u0 = np.zeros(len(ROAD_INPUTS))
     n = system.nstates
-    if passive:  # the height is chosen; dP_as/dt = 0 holds at any pressure at rest
-        i_zs = system.output_labels.index("z_s")
-        y0 = np.zeros(system.noutputs)
-        y0[i_zs] = 0.0 if z_s is None else float(z_s)
-        op = control.find_eqpt(
-            system,
-            x0,
-            u0,
-            y0,
-            t=t_eq,
-            iu=[0, 1],
-            iy=[i_zs],
-            idx=list(range(n - 1)),
-            return_result=True,
-        )
+    labels = system.state_labels
+    band = float(scenario.actuator.dead_band) if "spool" in labels else 0.0
+
+    def solve(x_start: FloatArray) -> tuple[Any, Any, Any]:
+        if passive:  # the height is chosen; dP_as/dt = 0 holds at any pressure at rest
+            i_zs = system.output_labels.index("z_s")
+            i_pas = labels.index("p_as")
+            y0 = np.zeros(system.noutputs)
+            y0[i_zs] = 0.0 if z_s is None else float(z_s)
+            return control.find_eqpt(
+                system,
+                x_start,
+                u0,
+                y0,
+                t=t_eq,
+                iu=[0, 1],
+                iy=[i_zs],
+                idx=[i for i in range(n) if i != i_pas],
+                return_result=True,
+            )
+        return control.find_eqpt(system, x_start, u0, t=t_eq, return_result=True)
+
+    # From rest, the spool closed. Inside a dead band the valve has no gain, so a Newton
+    # step there cannot find a spool held open (against a pressure disturbance): then
+    # start again just past each edge of the overlap.
+    starts = [x0]
+    if band > 0.0:
+        for sign in (1.0, -1.0):
+            x_edge = x0.copy()
+            x_edge[labels.index("spool")] = sign * (band + 0.01 * (1.0 - band))
+            starts.append(x_edge)
+    for x_start in starts:
+        x_eq, u_eq, result = solve(x_start)
+        if x_eq is None or not result.success:
+            continue
+        x_eq = np.asarray(x_eq, dtype=np.float64)
+        u_eq = np.asarray(u_eq, dtype=np.float64)
+        residual = float(np.max(np.abs(system._rhs(t_eq, x_eq, u_eq))))
+        if residual <= 1e-8 * (1.0 + float(np.max(np.abs(x_eq)))):
+            break
     else:
-        op = control.find_eqpt(system, x0, u0, t=t_eq, return_result=True)
-    x_eq, u_eq, result = op
-    if x_eq is None or not result.success:
-        raise ValueError(
-            f"equilibrium: none found for controller {cfg.name!r} at t = {t_eq:g} s "
-            f"({getattr(result, 'message', 'no solution')})"
-        )
-    x_eq = np.asarray(x_eq, dtype=np.float64)
-    u_eq = np.asarray(u_eq, dtype=np.float64)
-    residual = float(np.max(np.abs(system._rhs(t_eq, x_eq, u_eq))))
-    scale = 1.0 + float(np.max(np.abs(x_eq)))
-    if not residual <= 1e-8 * scale:
+        if x_eq is None or not result.success:
+            raise ValueError(
+                f"equilibrium: none found for controller {cfg.name!r} at t = {t_eq:g} s "
+                f"({getattr(result, 'message', 'no solution')})"
+            )
         raise ValueError(
             f"equilibrium: the solver stopped at max |dx/dt| = {residual:.3g} for controller "
             f"{cfg.name!r} at t = {t_eq:g} s; no equilibrium found"
@@ -486,80 +510,5 @@ def equilibrium(
         state_names=tuple(system.state_labels),
         valve_voltage=float(y[system.output_labels.index("u")]),
         residual=residual,
-    )
-
-
-def linearize(
-    system: control.NonlinearIOSystem,
-    point: Equilibrium,
-    *,
-    eps: float = 1e-6,
-    name: str | None = None,
-) -> control.StateSpace:
-    """:func:`control.linearize` of ``system`` at ``point`` (its state, inputs and
-    time) with every signal name kept (``copy_names=True``): the inputs, states and
-    outputs of the ``StateSpace`` are those of ``system``. ``eps``: the finite-difference
-    step, in each variable's own unit."""
-    return control.linearize(
-        system,
-        point.states,
-        point.inputs,
-        t=point.t,
-        eps=eps,
-        copy_names=True,
-        name=name or f"{system.name}_linearized",
-    )
-
-
-def road_frequency_response(
-    linear: control.StateSpace,
-    frequencies: npt.ArrayLike,
-    *,
-    outputs: Sequence[str] | None = None,
-    name: str | None = None,
-) -> control.FrequencyResponseData:
-    """The response of ``outputs`` to the road height ``z_r``, at ``frequencies`` (Hz).
-
-    ``linear`` has the inputs ``z_r`` and ``z_r_dot`` (:func:`linearize` of
-    :func:`closed_loop_system`); a road of height ``Z e^(j w t)`` has the velocity
-    ``j w Z e^(j w t)``, so ``H(j w) = H_z_r(j w) + j w H_z_r_dot(j w)`` (per metre of
-    road: the body acceleration in 1/s^2, the deflection in m/m, F_t in N/m). Returns a
-    ``FrequencyResponseData`` with one input ``z_r`` and the named outputs (for
-    :func:`control.bode_plot`); its ``omega`` is in rad/s.
-    """
-    f = np.asarray(frequencies, dtype=np.float64).ravel()
-    if f.size == 0 or not np.all(np.isfinite(f) & (f > 0.0)):
-        raise ValueError("road_frequency_response: frequencies must be finite and > 0 Hz")
-    names = list(outputs) if outputs is not None else list(linear.output_labels)
-    for out in names:
-        if out not in linear.output_labels:
-            raise ValueError(
-                f"road_frequency_response: output {out!r} is not one of "
-                f"{', '.join(linear.output_labels)}"
-            )
-    for inp in ROAD_INPUTS:
-        if inp not in linear.input_labels:
-            raise ValueError(
-                f"road_frequency_response: the system has no input {inp!r} "
-                f"(inputs: {', '.join(linear.input_labels)})"
-            )
-    omega = 2.0 * np.pi * f
-    rows = [linear.output_labels.index(o) for o in names]
-    cols = [linear.input_labels.index(i) for i in ROAD_INPUTS]
-    # G(j w) = C (j w I - A)^-1 B + D for the two road columns, solved per frequency
-    a, b, c, d = (np.asarray(m, dtype=np.float64) for m in (linear.A, linear.B, linear.C, linear.D))
-    b = b[:, cols]
-    c = c[rows, :]
-    d = d[np.ix_(rows, cols)]
-    eye = np.eye(a.shape[0])
-    h = np.empty((len(rows), f.size), dtype=np.complex128)
-    for k, w in enumerate(omega):
-        g = c @ np.linalg.solve(1j * w * eye - a, b.astype(np.complex128)) + d
-        h[:, k] = g[:, 0] + 1j * w * g[:, 1]
-    return control.FrequencyResponseData(
-        h[:, None, :],
-        omega,
-        inputs=["z_r"],
-        outputs=names,
-        name=name or f"{linear.name}_road",
+        dead_band=band,
     )

@@ -6,12 +6,15 @@ pieces its discrete step uses (:func:`..observer.eso_rhs`,
 :func:`..controllers._law.virtual_control`, :func:`..controllers._law.law_voltage`,
 :func:`..network.rbf_step`, :func:`..network.rbf_weight_rate`).
 
-* :func:`passive_rhs` - the passive plant (valve shut, ``u = 0``), ``f(t, x)``;
+* :func:`passive_rhs` - the passive plant (valve shut, ``u = 0``), ``f(t, x)``; either
+  actuator (the ISO 6358 valve adds the spool state);
 * :func:`proposed_closed_loop` - the proposed controller's closed loop written as one
   continuous-time ODE (what a scipy user would write): the observer and the adaptive law
   are integrated together with the plant, and the valve voltage is computed from the
   augmented state at every call. The discrete controller of the simulator (sampled, zero-
-  order hold) converges to it as its sample period goes to 0.
+  order hold) converges to it as its sample period goes to 0. The ideal actuator only
+  (its state layout is the 5-state plant's); for the valve actuator the same closed loop
+  is :func:`.python_control.closed_loop_system`.
 
 Example::
 
@@ -49,7 +52,12 @@ from ..plant import (
     plant_rhs,
 )
 from ..scenario import Scenario
-from ..simulator import build_model, compile_controller, require_ideal_plant
+from ..simulator import (
+    build_model,
+    compile_controller,
+    require_ideal_plant,
+    require_ideal_sensors_and_no_faults,
+)
 
 P = ProposedConfig.P  # the proposed controller's parameter layout
 D = ProposedConfig.D
@@ -75,12 +83,13 @@ class ClosedLoopError(RuntimeError):
 def passive_rhs(scenario: Scenario) -> Callable[[float, FloatArray], FloatArray]:
     """``f(t, x)`` of the passive quarter car (valve shut, ``u = 0``) for ``solve_ivp``.
 
-    The model (plant parameters, road, mass variation, disturbances) is
+    The model (plant parameters, actuator, road, mass variation, disturbances) is
     ``simulator.build_model(scenario)``; the scenario's controller is not used. State
-    ``x`` as :data:`..plant.STATE_NAMES` (m, m/s, m, m/s, Pa); the initial state is
-    ``scenario.initial_state.as_array()``.
+    ``x`` as :data:`..plant.STATE_NAMES` (m, m/s, m, m/s, Pa), and the spool after them
+    for the valve actuator (``simulator.plant_state_names``); the initial state is
+    ``simulator.initial_plant_state(scenario)``. Faults and sensor settings are refused.
     """
-    require_ideal_plant(scenario, "passive_rhs")
+    require_ideal_sensors_and_no_faults(scenario, "passive_rhs")
     model = build_model(scenario)
 
     def rhs(t: float, x: FloatArray) -> FloatArray:

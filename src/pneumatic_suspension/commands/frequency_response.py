@@ -3,7 +3,10 @@ against sine-road runs of the compiled (nonlinear, sampled) simulator.
 
 Needs the ``control`` extra. The scenario's plant and controller are used; its road is
 replaced by the input, and its disturbances, mass variation and sensor noise are
-switched off (a transfer function has no room for them; a note says so).
+switched off (a transfer function has no room for them; a note says so). Either actuator:
+for the ISO 6358 valve the linearisation is the local one (``python_control.linearize``
+with ``valve="local"``), so a spool resting inside its dead band gives the controller no
+small-signal authority (a note says so), as the small sine roads of the check see it.
 """
 
 from __future__ import annotations
@@ -140,7 +143,9 @@ def sine_transmissibility(
 
 
 def _rest_scenario(scenario: Scenario, x_rest: FloatArray) -> tuple[Scenario, list[str]]:
-    """The scenario at rest with no disturbance and no noise; notes of what changed."""
+    """The scenario at rest with no disturbance and no noise; notes of what changed.
+    ``x_rest``: the plant's rest state (the valve's spool, if given, is not: the
+    simulator starts it closed)."""
     from ..scenario import Disturbances, InitialState, Sensors
 
     notes = []
@@ -153,7 +158,9 @@ def _rest_scenario(scenario: Scenario, x_rest: FloatArray) -> tuple[Scenario, li
         update={
             "disturbances": Disturbances(),
             "sensors": Sensors(),
-            "initial_state": InitialState(**dict(zip(names, map(float, x_rest), strict=True))),
+            "initial_state": InitialState(
+                **dict(zip(names, map(float, x_rest[: len(names)]), strict=True))
+            ),
         }
     )
     return rest, notes
@@ -224,10 +231,18 @@ def cmd_frequency_response(args: argparse.Namespace) -> int:
             )
         settle = max(eq.t, 0.0) + _SETTLE_DECADES / slowest
         sc_rest, _ = _rest_scenario(sc, eq.plant_state)
+        spool = eq.plant_state[5] if eq.plant_state.size > 5 else math.nan
+        if label != "passive" and eq.dead_band > 0.0 and abs(spool) <= eq.dead_band:
+            note = (
+                f"the valve's spool rests inside its dead band (|s| = {abs(spool):.3g} <= "
+                f"{eq.dead_band:g}): the small-signal valve gain is zero, so the linearised "
+                f"{label} loop does not act (docs/python-control.md)"
+            )
+            notes.append(note)
+            print(f"note: {note}", file=sys.stderr)
         equilibria[label] = {
             "t": eq.t,
-            "plant_state": dict(zip(("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as"),
-                                    map(float, eq.plant_state), strict=True)),
+            "plant_state": dict(zip(eq.state_names, map(float, eq.plant_state), strict=False)),
             "valve_voltage": eq.valve_voltage,
             "residual": eq.residual,
             "slowest_pole": -slowest,
