@@ -111,7 +111,9 @@ def linearize(
     the compiled right-hand side): variable ``i`` is stepped by ``+-eps max(1,
     |x_i|)`` in its own unit (m, m/s, Pa, -, V), so a pressure of 1e5 Pa is stepped by
     0.1 Pa and round-off stays below 1e-9 relative; at a kink the result is the mean of
-    the two one-sided slopes (the gain of a small sinusoid through it).
+    the two one-sided slopes (the gain of a small sinusoid through it). At a point far
+    from an equilibrium (rates of 1e6 Pa/s with an open valve) raise ``eps``: the
+    round-off is about ``|dx/dt| 1e-16 / eps``.
 
     ``valve`` (valve actuator, a state named ``spool``): ``"local"`` (default) is the
     Jacobian at the point, in which a spool resting inside the dead band
