@@ -7,7 +7,9 @@ ISO 8608 classes A-C, Latin-hypercube speeds 10-30 m/s, 10 s at dt = 1e-4 s), ru
     scaling),
 (b) by a plain serial loop over ``simulate()`` with recording on, as a user would,
 (d) by the batch runner on 2 s runs (as many scenario-seconds as (a): the per-run
-    overhead, road synthesis included, against the simulation),
+    overhead, road synthesis included, against the simulation); (a) on all cores and
+    (d) alternate for ``--repeat`` rounds, each round's ratio from two back-to-back
+    measurements, and the medians are reported,
 (c) by the batch runner on a Dask ``LocalCluster`` (2 worker processes, 1 thread each;
     the cluster start-up is reported separately and not timed).
 
@@ -18,10 +20,11 @@ results. The last line is one JSON object::
     {"batch": X, "batch_short": X, "short_over_long": R, "serial": X, "dask_local": X,
      "peak_rss_mb": M}
 
-(scenario-s per s; ``short_over_long`` = batch_short / batch; ``peak_rss_mb`` of the
-batch runner at the largest batch). ``--quick`` stops after (a) and (d).
+(scenario-s per s, medians over the rounds; ``short_over_long`` = the median of the
+rounds' batch_short / batch; ``peak_rss_mb`` of the batch runner at the largest batch).
+``--quick`` stops after (a) and (d).
 
-    .venv/bin/python benchmarks/bench_sweep.py [--scenarios 27] [--serial 6]
+    .venv/bin/python benchmarks/bench_sweep.py [--scenarios 27] [--serial 6] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -173,6 +177,8 @@ def main() -> None:
     parser.add_argument("--scenarios", type=int, default=27, help="batch / Dask scenarios")
     parser.add_argument("--serial", type=int, default=6, help="serial simulate() scenarios")
     parser.add_argument("--quick", action="store_true", help="only (a) and (d)")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="rounds of (a) and (d), back to back; medians reported")  # fmt: skip
     parser.add_argument("--child", nargs=2, metavar=("MODE", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -186,25 +192,36 @@ def main() -> None:
     run_batch(2, 2)  # warm-up: numba cache, weighting filters
 
     sim_1, wall_1 = run_batch(n, 1)
-    sim_b, wall_b = run_batch(n, None)
-    batch = sim_b / wall_b
     print(f"(a) batch runner, 1 thread : {n:4d} scenarios {wall_1:7.2f} s "
           f"{sim_1 / wall_1:8.1f} scenario-s/s")  # fmt: skip
-    print(f"(a) batch runner, {cores} threads: {n:4d} scenarios {wall_b:7.2f} s "
-          f"{batch:8.1f} scenario-s/s  (x{wall_1 / wall_b:.2f} vs 1 thread)")  # fmt: skip
 
-    # short runs: the same scenario-seconds in 2 s runs (per-run overhead shows)
-    n_short = n * int(DURATION / SHORT)
-    run_batch(2, None, duration=SHORT)  # warm-up of the 2 s roads' grid sizes
-    sim_sh, wall_sh = run_batch(n_short, None, duration=SHORT)
-    short = sim_sh / wall_sh
-    share = f"{short / batch:.0%} of the {DURATION:g} s runs' rate"
+    # (a) and (d) alternate, `--repeat` rounds: each round's ratio compares two
+    # measurements taken back to back (other processes' load drifts between rounds)
+    n_short = n * int(DURATION / SHORT)  # the same scenario-seconds in 2 s runs
+    run_batch(2, None, duration=SHORT)  # warm-up of the 2 s runs
+    rounds: list[tuple[float, float, float, float]] = []
+    for r in range(args.repeat):
+        sim_b, wall_b = run_batch(n, None)
+        sim_sh, wall_sh = run_batch(n_short, None, duration=SHORT)
+        rounds.append((wall_b, sim_b / wall_b, wall_sh, sim_sh / wall_sh))
+        print(f"    round {r + 1}: {DURATION:g} s runs {sim_b / wall_b:7.1f}, {SHORT:g} s runs "
+              f"{sim_sh / wall_sh:7.1f} scenario-s/s, ratio {rounds[-1][3] / rounds[-1][1]:.3f}")  # fmt: skip
+    wall_b = statistics.median(r[0] for r in rounds)
+    batch = statistics.median(r[1] for r in rounds)
+    wall_sh = statistics.median(r[2] for r in rounds)
+    short = statistics.median(r[3] for r in rounds)
+    ratio = statistics.median(r[3] / r[1] for r in rounds)
+    median = f"median of {len(rounds)}" if len(rounds) > 1 else "1 round"
+    print(f"(a) batch runner, {cores} threads: {n:4d} scenarios {wall_b:7.2f} s "
+          f"{batch:8.1f} scenario-s/s  (x{wall_1 / wall_b:.2f} vs 1 thread; {median})")  # fmt: skip
     print(f"(d) batch runner, {SHORT:g} s runs: {n_short:4d} scenarios {wall_sh:7.2f} s "
-          f"{short:8.1f} scenario-s/s  ({share})")  # fmt: skip
+          f"{short:8.1f} scenario-s/s  ({median})")  # fmt: skip
+    print(f"    short / long: {ratio:.1%} of the {DURATION:g} s runs' rate "
+          f"(median of the rounds' ratios)")  # fmt: skip
 
     if args.quick:
         print(json.dumps({"batch": round(batch, 1), "batch_short": round(short, 1),
-                          "short_over_long": round(short / batch, 3)}))  # fmt: skip
+                          "short_over_long": round(ratio, 3)}))  # fmt: skip
         return
 
     run_serial(1)
@@ -247,7 +264,7 @@ def main() -> None:
     summary = {
         "batch": round(batch, 1),
         "batch_short": round(short, 1),
-        "short_over_long": round(short / batch, 3),
+        "short_over_long": round(ratio, 3),
         "serial": round(serial, 1),
         "dask_local": round(dask_rate, 1),
         "peak_rss_mb": round(peak_batch, 1),

@@ -72,16 +72,43 @@ def test_expansion_is_grid_times_samples_with_shared_draws_and_roads() -> None:
     ids = [s.scenario_id for s in plan.scenarios]
     assert len(set(ids)) == 8
     assert [s.scenario_id for s in expand_sweep(load_sweep(small_spec())).scenarios] == ids
-    # same road for both controllers at the same mass and speed, another for another mass
+    # one road (class B): the same for every controller, mass and speed
     seeds = [s.road_seed for s in plan.scenarios]
-    assert seeds[0:4] == seeds[4:8]
-    assert len(set(seeds[0:4])) == 4
-    assert all(isinstance(s, int) and s >= 0 for s in seeds)
+    assert len(set(seeds)) == 1
+    assert isinstance(seeds[0], int) and 0 <= seeds[0] < 2**63
     # another master seed: other draws, other roads, other ids
     other = expand_sweep(load_sweep(small_spec(seed=43)))
     assert other.scenarios[0].values["road.speed"] != speeds[0]
     assert other.scenarios[0].road_seed != seeds[0]
     assert other.scenarios[0].scenario_id != ids[0]
+
+
+def test_derived_road_seeds_per_road_and_per_scenario() -> None:
+    """``derive``: one road per road definition (class, band, length, ...; not the
+    speed), whatever else differs; ``per_scenario``: one per scenario but for its
+    controller (the speed and the load give other roads)."""
+    grid = {"controller": ["passive", "proposed"], "plant.sprung_mass": [500.0, 550.0],
+            "road.road_class": ["A", "C"]}  # fmt: skip
+    plan = expand_sweep(load_sweep(small_spec(grid=grid)))
+    by_class: dict[str, set[int]] = {}
+    for s in plan.scenarios:
+        by_class.setdefault(s.descriptors["road.road_class"], set()).add(s.road_seed)
+    assert len(by_class["A"]) == len(by_class["C"]) == 1 and by_class["A"] != by_class["C"]
+    # a road field other than the speed (its length) is another road
+    longer = small_spec(grid=grid)
+    longer["fixed"] = {**longer["fixed"], "road.length": 1500.0}
+    assert expand_sweep(load_sweep(longer)).scenarios[0].road_seed != plan.scenarios[0].road_seed
+    # the seed is a hash of the road without its seed and speed, and the master seed
+    road = load_scenario(plan.scenario_dict(0)).to_dict()["road"]
+    assert plan.scenarios[0].road_seed == sweeps.derive_road_seed(42, {"road": road})
+
+    per = expand_sweep(load_sweep(small_spec(road_seed="per_scenario")))
+    seeds = [s.road_seed for s in per.scenarios]
+    # same road for both controllers at the same mass and speed, another for another mass
+    assert seeds[0:4] == seeds[4:8]
+    assert len(set(seeds[0:4])) == 4
+    full = load_scenario(per.scenario_dict(5)).to_dict()
+    assert seeds[5] == sweeps.derive_road_seed(42, full, per="scenario")
 
 
 def test_controller_name_swaps_in_the_paper_preset() -> None:

@@ -245,10 +245,24 @@ class Scenario(_Frozen):
 
 def apply_dotted(data: Mapping[str, Any], updates: Iterable[tuple[str, Any]]) -> dict[str, Any]:
     """A deep copy of ``data`` with the dotted ``updates`` set in the given order."""
-    out = copy.deepcopy(dict(data))
+    out = _copy_data(dict(data))
     for dotted, value in updates:
-        set_dotted(out, dotted, copy.deepcopy(value))
+        set_dotted(out, dotted, _copy_data(value))
     return out
+
+
+def _copy_data(obj: Any) -> Any:
+    """A deep copy of plain data (dicts, lists, tuples, scalars; anything else through
+    ``copy.deepcopy``): a sweep copies its base scenario once per scenario."""
+    if isinstance(obj, dict):
+        return {k: _copy_data(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_copy_data(v) for v in obj]
+    if isinstance(obj, str | int | float | bool | None):
+        return obj
+    if isinstance(obj, tuple):
+        return tuple(_copy_data(v) for v in obj)
+    return copy.deepcopy(obj)
 
 
 def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:

@@ -8,7 +8,7 @@ import itertools
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import ValidationError
 
@@ -61,14 +61,28 @@ def apply_updates(base: Mapping[str, Any], updates: Sequence[tuple[str, Any]]) -
     return apply_dotted(base, resolved)
 
 
-def derive_road_seed(seed: int, scenario: Mapping[str, Any]) -> int:
-    """The road seed of a scenario (full dict) for the master ``seed`` (63 bits): a hash
-    of everything but the controller, the name, the description and the road seed."""
-    rest = {k: v for k, v in scenario.items() if k not in ("controller", "name", "description")}
-    road = dict(rest.get("road", {}))
+def derive_road_seed(
+    seed: int, scenario: Mapping[str, Any], per: Literal["road", "scenario"] = "road"
+) -> int:
+    """The road seed of a scenario (full dict) for the master ``seed`` (63 bits).
+
+    ``per="road"`` (``road_seed = "derive"``): a hash of the road's own fields but its
+    seed and its ``speed`` (for ISO 8608: the class, band, PSD law, length and lead-in),
+    so every scenario on the same road definition drives the same road, whatever its
+    controller, load, plant, speed or run length. ``per="scenario"``
+    (``road_seed = "per_scenario"``): a hash of everything but the controller, the name,
+    the description and the road seed (any other difference, the speed or the load
+    included, gives an independent road)."""
+    road = dict(scenario.get("road", {}))
     road.pop("seed", None)
-    rest["road"] = road
-    digest = hashlib.sha256(canonical_json({"seed": seed, "scenario": rest}).encode()).digest()
+    if per == "road":
+        road.pop("speed", None)
+        payload: dict[str, Any] = {"seed": seed, "road": road}
+    else:
+        rest = {k: v for k, v in scenario.items() if k not in ("controller", "name", "description")}
+        rest["road"] = road
+        payload = {"seed": seed, "scenario": rest}
+    digest = hashlib.sha256(canonical_json(payload).encode()).digest()
     return int.from_bytes(digest[:8], "big") >> 1
 
 
@@ -259,7 +273,8 @@ def expand_sweep(
     draws = spec.random.draws(spec.seed) if spec.random is not None else [{}]
     fixed_keys = {k for k, _ in fixed}
     explicit_seed = "road.seed" in fixed_keys or "road.seed" in (*grid_fields, *random_fields)
-    derive = spec.road_seed == "derive" and not explicit_seed
+    derive = spec.road_seed != "keep" and not explicit_seed
+    per: Literal["road", "scenario"] = "scenario" if spec.road_seed == "per_scenario" else "road"
 
     proto = SweepPlan(spec.name, spec.seed, spec.chunk_size, base, fixed, grid_fields,
                       random_fields, (), "")  # fmt: skip
@@ -293,7 +308,7 @@ def expand_sweep(
             road_seed: int | None = None
             road = full.get("road", {})
             if "seed" in road:
-                road_seed = derive_road_seed(spec.seed, full) if derive else int(road["seed"])
+                road_seed = derive_road_seed(spec.seed, full, per) if derive else int(road["seed"])
             descriptors = {k: _dotted_get(full, k) for k in DESCRIPTOR_FIELDS}
             scenarios.append(PlannedScenario(index, sid, values, road_seed, descriptors))
             index += 1

@@ -183,8 +183,9 @@ class SweepSpec(Strict):
     base_scenario: dict[str, Any] | None = Field(None, description="inline base scenario")
     seed: int = Field(0, ge=0, le=2**63 - 1, description="master seed")
     chunk_size: int = Field(16, ge=1, le=100_000, description="scenarios per chunk")
-    road_seed: Literal["derive", "keep"] = Field(
-        "derive", description="derive road seeds from (seed, scenario) or keep them"
+    road_seed: Literal["derive", "per_scenario", "keep"] = Field(
+        "derive",
+        description="derive road seeds from (seed, road) or (seed, scenario), or keep them",
     )
     grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
     random: RandomSpec | None = None

@@ -25,10 +25,10 @@ from .spec import SweepError, SweepSpec, load_sweep
 __all__ = ["SweepProgress", "load_results", "results_metadata", "run_sweep", "tidy"]
 
 
-def _frame(
+def _records(
     plan: SweepPlan, indices: Sequence[int], rows: Sequence[Mapping[str, Any]]
-) -> pd.DataFrame:
-    """The results rows of ``indices`` (``rows`` from :func:`run_chunk`, same order)."""
+) -> list[dict[str, Any]]:
+    """The result records of ``indices`` (``rows`` from :func:`run_chunk`, same order)."""
     records = []
     for i, row in zip(indices, rows, strict=True):
         rec = plan.row_prefix(i)
@@ -36,9 +36,64 @@ def _frame(
             raise RuntimeError("chunk rows out of order")
         rec.update({k: v for k, v in row.items() if k != "scenario_id"})
         records.append(rec)
+    return records
+
+
+def _frame(
+    plan: SweepPlan, indices: Sequence[int], rows: Sequence[Mapping[str, Any]]
+) -> pd.DataFrame:
+    """The results rows of ``indices`` (``rows`` from :func:`run_chunk`, same order),
+    each column with its dtype (:func:`_typed`: the definition of the table's types)."""
+    records = _records(plan, indices, rows)
     columns = plan.columns()
     extra = sorted({k for r in records for k in r} - set(columns))
     return _typed(plan, pd.DataFrame.from_records(records, columns=[*columns, *extra]))
+
+
+class _ChunkTables:
+    """The Arrow tables of a run's chunks. The first is built through pandas
+    (:func:`_frame`, then ``Table.from_pandas``), the definition of every column's type;
+    the next ones straight from their records in its schema (the same table, without
+    pandas' per-column conversions, which cost more than a short run), unless a value
+    does not fit it (then through pandas again)."""
+
+    def __init__(self, plan: SweepPlan) -> None:
+        self.plan = plan
+        self.schema: Any = None  # pa.Schema, once a chunk has typed every column
+
+    def build(self, indices: Sequence[int], rows: Sequence[Mapping[str, Any]]) -> Any:
+        import pyarrow as pa
+
+        if self.schema is not None:
+            table = _arrow_table(self.schema, _records(self.plan, indices, rows))
+            if table is not None:
+                return table
+        table = pa.Table.from_pandas(_frame(self.plan, indices, rows), preserve_index=False)
+        if self.schema is None and not any(pa.types.is_null(f.type) for f in table.schema):
+            self.schema = table.schema  # a column of only None has no type yet
+        return table
+
+
+def _arrow_table(schema: Any, records: Sequence[Mapping[str, Any]]) -> Any:
+    """``records`` as an Arrow table in ``schema`` (what ``Table.from_pandas`` of
+    their :func:`_frame` gives: NaN and None as null, flags as booleans, counts as
+    integers), or None if they have other columns or a value of another type."""
+    import pyarrow as pa
+
+    names = schema.names
+    if any(len(r) != len(names) for r in records):
+        return None
+    arrays = []
+    try:
+        for f in schema:
+            values = [r[f.name] for r in records]
+            if pa.types.is_boolean(f.type) or pa.types.is_integer(f.type):
+                cast = bool if pa.types.is_boolean(f.type) else int
+                values = [None if v is None or v != v else cast(v) for v in values]
+            arrays.append(pa.array(values, type=f.type, from_pandas=True))
+    except (KeyError, TypeError, ValueError, pa.ArrowException):
+        return None
+    return pa.Table.from_arrays(arrays, schema=schema)
 
 
 #: pandas dtype of a metric column by its registry kind: flags are nullable booleans and
@@ -52,34 +107,39 @@ _FIELD_DTYPES: dict[str, Any] = {"float": "float64", "int": "int64", "bool": "bo
 
 def _typed(plan: SweepPlan, df: pd.DataFrame) -> pd.DataFrame:
     """Each column with its true dtype (see ``docs/sweeps.md``, "Results"); also
-    upgrades chunks written before the flags and counts were typed (resume)."""
-    df = df.copy()
+    upgrades chunks written before the flags and counts were typed (resume). A column
+    that already has its dtype is left as it is (a chunk read back, most of a new one)."""
     columns = plan.columns()
     missing = [c for c in columns if c not in df]
     if missing:  # a chunk of an earlier layout (no fixed columns): fill them from the plan
         prefixes = [plan.row_prefix(int(i)) for i in df["scenario_index"]]
-        for column in missing:
-            df[column] = [p.get(column) for p in prefixes]
+        df = df.assign(**{column: [p.get(column) for p in prefixes] for column in missing})
     renamed = {k for k in plan.varied_fields if plan.column_of(k) != k}
     df = df[[*columns, *(c for c in df.columns if c not in columns and c not in renamed)]]
-    df["scenario_index"] = df["scenario_index"].astype("int64")
-    df["road_seed"] = df["road_seed"].astype("Int64")
-    df["failed"] = df["failed"].astype(bool)
-    for key, kind in plan.field_kinds().items():
+    typed: dict[str, Any] = {}
+
+    def cast(column: str, dtype: Any, coerce: bool = False) -> None:
+        values = df[column]
+        if values.dtype == dtype:
+            return
+        if coerce:
+            values = pd.to_numeric(values, errors="coerce")
+        typed[column] = values.astype(dtype)
+
+    cast("scenario_index", "int64")
+    cast("road_seed", "Int64")
+    cast("failed", bool)
+    kinds = plan.field_kinds()
+    for key, kind in kinds.items():
         if kind in _FIELD_DTYPES:
-            df[key] = df[key].astype(_FIELD_DTYPES[kind])
+            cast(key, _FIELD_DTYPES[kind])
     for key in ("plant.sprung_mass", "road.speed"):
-        if key not in plan.field_kinds():
-            df[key] = pd.to_numeric(df[key], errors="coerce").astype("float64")
+        if key not in kinds:
+            cast(key, "float64", coerce=True)
     for column in metric_columns():
         kind = metric(column.split(".", 1)[1]).kind
-        values = df[column]
-        if kind == "flag" and values.dtype != "boolean":
-            values = pd.to_numeric(values, errors="coerce").astype("boolean")
-        elif kind == "count" and values.dtype != "Int64":
-            values = pd.to_numeric(values, errors="coerce").astype("Int64")
-        df[column] = values.astype(_METRIC_DTYPES[kind])
-    return df
+        cast(column, _METRIC_DTYPES[kind], coerce=kind in ("flag", "count"))
+    return df.assign(**typed) if typed else df.copy()
 
 
 def tidy(df: pd.DataFrame) -> pd.DataFrame:
@@ -147,13 +207,14 @@ def _chunk_path(out_dir: Path, k: int) -> Path:
     return out_dir / "chunks" / f"chunk-{k:06d}.parquet"
 
 
-def _write_parquet(df: pd.DataFrame, path: Path, metadata: Mapping[str, str]) -> None:
-    """``df`` as Parquet with ``metadata`` (prefixed ``pneumatic_suspension.``) beside
-    pandas' own schema metadata (which keeps the nullable dtypes)."""
+def _write_parquet(df: Any, path: Path, metadata: Mapping[str, str]) -> None:
+    """``df`` (a DataFrame or its Arrow table) as Parquet with ``metadata`` (prefixed
+    ``pneumatic_suspension.``) beside pandas' own schema metadata (which keeps the
+    nullable dtypes)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = pa.Table.from_pandas(df, preserve_index=False) if isinstance(df, pd.DataFrame) else df
     extra = {f"{_META_PREFIX}{k}".encode(): v.encode() for k, v in metadata.items()}
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
     atomic_write(path, lambda f: pq.write_table(table, f), mode="wb")
@@ -292,8 +353,9 @@ def run_sweep(
 
     # a folder of this sweep keeps its chunks through _prepare_dir: check them once, here
     resumed = unfinished() if _holds_this_sweep(out, plan) else None
+    written: dict[int, Any] = {}  # the chunk tables written by this call (not read back)
     if resumed == []:  # finished: no pool, no cluster
-        return _combine(out, plan, metadata)
+        return _combine(out, plan, metadata, written)
     # connect (to a scheduler) before anything is written: an unreachable one leaves no files
     with Pool(workers, scheduler) as pool:
         _prepare_dir(out, plan, force)
@@ -307,9 +369,11 @@ def run_sweep(
                 payloads = {
                     k: [(ids[i], plan.scenario_dict(i)) for i in plan.chunk(k)] for k in todo
                 }
+                tables = _ChunkTables(plan)
                 for k, rows in pool.run(payloads):
                     chunk = plan.chunk(k)
-                    _write_parquet(_frame(plan, list(chunk), rows), _chunk_path(out, k), metadata)
+                    written[k] = tables.build(list(chunk), rows)
+                    _write_parquet(written[k], _chunk_path(out, k), metadata)
                     done_chunks += 1
                     done += len(chunk)
                     if bar is not None:
@@ -322,15 +386,47 @@ def run_sweep(
         finally:
             if bar is not None:
                 bar.close()
-    return _combine(out, plan, metadata)
+    return _combine(out, plan, metadata, written)
 
 
-def _combine(out: Path, plan: SweepPlan, metadata: Mapping[str, str]) -> pd.DataFrame:
-    frames = [_typed(plan, pd.read_parquet(_chunk_path(out, k))) for k in range(plan.n_chunks)]
-    df = pd.concat(frames, ignore_index=True) if frames else _frame(plan, [], [])
-    df = df.sort_values("scenario_index", kind="stable").reset_index(drop=True)
+def _combine(
+    out: Path, plan: SweepPlan, metadata: Mapping[str, str], written: Mapping[int, Any]
+) -> pd.DataFrame:
+    """``results.parquet`` from the chunks: the tables ``written`` by this run as they
+    are, the others read back. Chunks of one schema are concatenated as Arrow tables;
+    otherwise (chunks of an earlier layout, a column typed in some chunks only) each is
+    brought to this layout through pandas (:func:`_typed`)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    tables = [
+        written[k] if k in written else pq.read_table(_chunk_path(out, k))
+        for k in range(plan.n_chunks)
+    ]
     expected = [s.scenario_id for s in plan.scenarios]
+    if tables and _one_schema(tables):
+        table = pa.concat_tables(tables)
+        if table.column("scenario_id").to_pylist() != expected:
+            table = table.sort_by("scenario_index")
+        df = table.to_pandas()
+    else:
+        frames = [_typed(plan, t.to_pandas()) for t in tables]
+        df = pd.concat(frames, ignore_index=True) if frames else _frame(plan, [], [])
+        df = df.sort_values("scenario_index", kind="stable").reset_index(drop=True)
+        table = df
     if df["scenario_id"].tolist() != expected:  # pragma: no cover - internal error
         raise SweepError(f"{out}: the chunks do not hold every scenario exactly once")
-    _write_parquet(df, out / "results.parquet", metadata)
+    _write_parquet(table, out / "results.parquet", metadata)
     return df
+
+
+def _one_schema(tables: Sequence[Any]) -> bool:
+    """Whether the Arrow ``tables`` have one schema: the same columns, types and pandas
+    metadata (so that their concatenation reads back as each of them does)."""
+    first = tables[0].schema
+    pandas_meta = (first.metadata or {}).get(b"pandas")
+    return pandas_meta is not None and all(
+        t.schema.remove_metadata().equals(first.remove_metadata())
+        and (t.schema.metadata or {}).get(b"pandas") == pandas_meta
+        for t in tables
+    )
