@@ -17,11 +17,13 @@ Then the peak resident memory (``resource.getrusage``, a fresh process per point
 batch grows, for the batch runner (no recording) and for the serial loop keeping its
 results. The last line is one JSON object::
 
-    {"batch": X, "batch_short": X, "short_over_long": R, "serial": X, "dask_local": X,
-     "peak_rss_mb": M}
+    {"batch": X, "batch_short": X, "short_over_long": R, "short_over_long_cpu": R,
+     "serial": X, "dask_local": X, "peak_rss_mb": M}
 
 (scenario-s per s, medians over the rounds; ``short_over_long`` = the median of the
-rounds' batch_short / batch; ``peak_rss_mb`` of the batch runner at the largest batch).
+rounds' batch_short / batch, ``short_over_long_cpu`` the same per CPU second of this
+process, which other processes on the machine hardly change; ``peak_rss_mb`` of the
+batch runner at the largest batch).
 ``--quick`` stops after (a) and (d).
 
     .venv/bin/python benchmarks/bench_sweep.py [--scenarios 27] [--serial 6] [--repeat 3]
@@ -117,15 +119,23 @@ def run_batch(
     n: int, workers: int | None, scheduler: Any = None, duration: float = DURATION
 ) -> tuple[float, float]:
     """(scenario-seconds simulated, wall seconds) of ``run_sweep`` on ``n`` scenarios."""
+    sim, wall, _ = run_batch_cpu(n, workers, scheduler, duration)
+    return sim, wall
+
+
+def run_batch_cpu(
+    n: int, workers: int | None, scheduler: Any = None, duration: float = DURATION
+) -> tuple[float, float, float]:
+    """(scenario-seconds, wall seconds, CPU seconds of this process) of ``run_sweep``."""
     from pneumatic_suspension.sweeps import load_sweep, run_sweep
 
     spec = load_sweep(sweep_dict(n, duration))
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         df = run_sweep(spec, Path(tmp) / "out", workers=workers, scheduler=scheduler,
                        progress=False)  # fmt: skip
-        wall = time.perf_counter() - t0
-    return simulated_seconds(df), wall
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return simulated_seconds(df), wall, cpu
 
 
 def run_serial(n: int, keep: bool = False) -> tuple[float, float, list[Any]]:
@@ -199,29 +209,37 @@ def main() -> None:
     # measurements taken back to back (other processes' load drifts between rounds)
     n_short = n * int(DURATION / SHORT)  # the same scenario-seconds in 2 s runs
     run_batch(2, None, duration=SHORT)  # warm-up of the 2 s runs
-    rounds: list[tuple[float, float, float, float]] = []
+    rounds: list[tuple[float, float, float, float, float]] = []
     for r in range(args.repeat):
-        sim_b, wall_b = run_batch(n, None)
-        sim_sh, wall_sh = run_batch(n_short, None, duration=SHORT)
-        rounds.append((wall_b, sim_b / wall_b, wall_sh, sim_sh / wall_sh))
+        sim_b, wall_b, cpu_b = run_batch_cpu(n, None)
+        sim_sh, wall_sh, cpu_sh = run_batch_cpu(n_short, None, duration=SHORT)
+        # wall: the rates' ratio; CPU: the same from this process's CPU time (what the
+        # runs cost, whatever else the machine runs meanwhile)
+        ratio_wall = (sim_sh / wall_sh) / (sim_b / wall_b)
+        ratio_cpu = (sim_sh / cpu_sh) / (sim_b / cpu_b)
+        rounds.append((wall_b, sim_b / wall_b, wall_sh, sim_sh / wall_sh, ratio_cpu))
         print(f"    round {r + 1}: {DURATION:g} s runs {sim_b / wall_b:7.1f}, {SHORT:g} s runs "
-              f"{sim_sh / wall_sh:7.1f} scenario-s/s, ratio {rounds[-1][3] / rounds[-1][1]:.3f}")  # fmt: skip
+              f"{sim_sh / wall_sh:7.1f} scenario-s/s, ratio {ratio_wall:.3f} "
+              f"(CPU time: {ratio_cpu:.3f})")  # fmt: skip
     wall_b = statistics.median(r[0] for r in rounds)
     batch = statistics.median(r[1] for r in rounds)
     wall_sh = statistics.median(r[2] for r in rounds)
     short = statistics.median(r[3] for r in rounds)
     ratio = statistics.median(r[3] / r[1] for r in rounds)
+    ratio_cpu = statistics.median(r[4] for r in rounds)
     median = f"median of {len(rounds)}" if len(rounds) > 1 else "1 round"
     print(f"(a) batch runner, {cores} threads: {n:4d} scenarios {wall_b:7.2f} s "
           f"{batch:8.1f} scenario-s/s  (x{wall_1 / wall_b:.2f} vs 1 thread; {median})")  # fmt: skip
     print(f"(d) batch runner, {SHORT:g} s runs: {n_short:4d} scenarios {wall_sh:7.2f} s "
           f"{short:8.1f} scenario-s/s  ({median})")  # fmt: skip
-    print(f"    short / long: {ratio:.1%} of the {DURATION:g} s runs' rate "
-          f"(median of the rounds' ratios)")  # fmt: skip
+    print(f"    short / long: {ratio:.1%} of the {DURATION:g} s runs' rate (median of the "
+          f"rounds' ratios; per CPU second {ratio_cpu:.1%})")  # fmt: skip
 
     if args.quick:
         print(json.dumps({"batch": round(batch, 1), "batch_short": round(short, 1),
-                          "short_over_long": round(ratio, 3)}))  # fmt: skip
+                          "short_over_long": round(ratio, 3),
+        "short_over_long_cpu": round(ratio_cpu, 3),
+                          "short_over_long_cpu": round(ratio_cpu, 3)}))  # fmt: skip
         return
 
     run_serial(1)
@@ -265,6 +283,7 @@ def main() -> None:
         "batch": round(batch, 1),
         "batch_short": round(short, 1),
         "short_over_long": round(ratio, 3),
+        "short_over_long_cpu": round(ratio_cpu, 3),
         "serial": round(serial, 1),
         "dask_local": round(dask_rate, 1),
         "peak_rss_mb": round(peak_batch, 1),

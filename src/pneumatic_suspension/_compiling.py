@@ -48,6 +48,9 @@ TICK = 0.25  # s
 _hook: ProgressHook | None = None
 _lock = threading.Lock()  # one compile at a time (threads of a sweep wait for it)
 _ready: set[tuple[int, Any]] = set()  # (id(dispatcher), argument types) compiled here
+# the same by the signature object's id (hashing a signature's types costs more than a
+# short run's set-up; the signature is kept, so that its id is not reused)
+_ready_by_id: dict[tuple[int, int], Any] = {}
 
 
 def set_progress(hook: ProgressHook | None) -> ProgressHook | None:
@@ -80,8 +83,12 @@ def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool 
     compile that the cache does not spare is logged and shown (module docstring)."""
     if not hasattr(dispatcher, "overloads"):  # NUMBA_DISABLE_JIT=1: a plain function
         return
+    fast = (id(dispatcher), id(signature))
+    if fast in _ready_by_id:
+        return
     key = (id(dispatcher), signature.args)
     if key in _ready:
+        _ready_by_id[fast] = (dispatcher, signature)
         return
     with _lock:
         if key in _ready:  # another thread did it meanwhile
@@ -95,6 +102,7 @@ def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool 
         if freeze:
             dispatcher.disable_compile()
         _ready.add(key)
+        _ready_by_id[fast] = (dispatcher, signature)
 
 
 @contextmanager

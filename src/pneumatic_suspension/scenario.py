@@ -19,7 +19,7 @@ import copy
 import difflib
 import math
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Collection, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -224,9 +224,11 @@ class Scenario(_Frozen):
         return self
 
     # -- conversions ---------------------------------------------------------------
-    def to_dict(self) -> dict[str, Any]:
-        """Every field with its default filled in (JSON/TOML-safe: no None)."""
-        return _drop_none(self.model_dump(mode="json"))
+    def to_dict(self, fields: Collection[str] | None = None) -> dict[str, Any]:
+        """Every field with its default filled in (JSON/TOML-safe: no None); only the
+        top-level ``fields`` if given (cheaper than the whole)."""
+        include = None if fields is None else set(fields)
+        return _drop_none(self.model_dump(mode="json", include=include))
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.to_dict())

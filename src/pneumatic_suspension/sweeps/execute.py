@@ -10,7 +10,7 @@ import math
 import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from typing import Any
 
 import numpy as np
@@ -170,12 +170,12 @@ class Pool:
     def _completed(self, tasks: list[Payload]) -> Iterator[tuple[int, list[dict[str, Any]]]]:
         """Submit ``run_chunk(task)`` for every task; yield (task index, rows) as done."""
         if self._client is not None:
-            from distributed import as_completed
+            from distributed import as_completed as dask_completed
 
             futures = self._client.map(run_chunk, tasks, pure=False)
             index = {fut.key: i for i, fut in enumerate(futures)}
             self._pending = list(futures)
-            for fut in as_completed(futures, loop=self._client.loop):
+            for fut in dask_completed(futures, loop=self._client.loop):
                 yield index[fut.key], fut.result()
                 fut.release()
             return
@@ -185,8 +185,7 @@ class Pool:
         }
         self._pending = list(owner)
         self._started = list(owner)
-        remaining = set(owner)
-        while remaining:
-            done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
-            for fut in sorted(done, key=owner.__getitem__):
-                yield owner[fut], fut.result()
+        # as_completed waits on every future once (wait(FIRST_COMPLETED) in a loop would
+        # register with all the remaining ones per finished scenario)
+        for fut in as_completed(owner):
+            yield owner[fut], fut.result()

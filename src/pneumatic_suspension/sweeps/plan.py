@@ -95,6 +95,10 @@ def _dotted_get(data: Mapping[str, Any], dotted: str) -> Any:
     return node
 
 
+#: The top-level scenario fields the road seed (per road) and the descriptors read.
+_PARTIAL_FIELDS = frozenset({"road", *(k.split(".", 1)[0] for k in DESCRIPTOR_FIELDS)})
+
+
 def _kind(values: Sequence[Any]) -> str:
     if all(isinstance(v, bool) for v in values):
         return "bool"
@@ -304,7 +308,9 @@ def expand_sweep(
                     errors.append(format_validation_error(exc, where, data=data))
                 index += 1
                 continue
-            full = sc.to_dict()
+            # the parts of the scenario's dict (every default filled in) the road seed and
+            # the descriptors read: the whole of it only for a seed per scenario
+            full = sc.to_dict(None if per == "scenario" and derive else _PARTIAL_FIELDS)
             road_seed: int | None = None
             road = full.get("road", {})
             if "seed" in road:

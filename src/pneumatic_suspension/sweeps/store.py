@@ -217,7 +217,10 @@ def _write_parquet(df: Any, path: Path, metadata: Mapping[str, str]) -> None:
     table = pa.Table.from_pandas(df, preserve_index=False) if isinstance(df, pd.DataFrame) else df
     extra = {f"{_META_PREFIX}{k}".encode(): v.encode() for k, v in metadata.items()}
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
-    atomic_write(path, lambda f: pq.write_table(table, f), mode="wb")
+    sink = pa.BufferOutputStream()  # in memory, then one write (not one per page)
+    pq.write_table(table, sink)
+    data = memoryview(sink.getvalue())
+    atomic_write(path, lambda f: f.write(data), mode="wb")
 
 
 def _metadata(spec: SweepSpec, plan: SweepPlan, source: str | None) -> dict[str, str]:
