@@ -238,7 +238,6 @@ def main() -> None:
     if args.quick:
         print(json.dumps({"batch": round(batch, 1), "batch_short": round(short, 1),
                           "short_over_long": round(ratio, 3),
-        "short_over_long_cpu": round(ratio_cpu, 3),
                           "short_over_long_cpu": round(ratio_cpu, 3)}))  # fmt: skip
         return
 

@@ -67,3 +67,65 @@ def test_the_cache_is_bounded_by_bytes_least_recently_used_first(
     table = big.build(1.0, 1e-4).table
     assert table.nbytes > cache.max_bytes and big.profile_key() not in cache._entries
     assert np.array_equal(table, big._synthesise()[0])
+
+
+def test_threads_asking_for_a_road_being_synthesised_wait_for_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Two threads on one road: one synthesis, both get its table; a synthesis that
+    fails lets the waiting thread synthesise the road itself."""
+    import threading
+
+    cache = ProfileCache(max_bytes=2**26)
+    road = ISO8608Road(length=100.0, seed=5)
+    started, release = threading.Event(), threading.Event()
+    calls: list[int] = []
+
+    def slow() -> tuple[np.ndarray, float]:
+        calls.append(1)
+        started.set()
+        release.wait(10.0)
+        return road._synthesise()
+
+    got: list[tuple[np.ndarray, float]] = []
+    first = threading.Thread(target=lambda: got.append(cache.get(road.profile_key(), slow)))
+    first.start()
+    assert started.wait(10.0)
+    second = threading.Thread(target=lambda: got.append(cache.get(road.profile_key(), slow)))
+    second.start()
+    second.join(0.2)
+    assert second.is_alive()  # waiting for the first thread's synthesis
+    release.set()
+    first.join(10.0)
+    second.join(10.0)
+    assert len(calls) == 1 and len(got) == 2 and got[0][0] is got[1][0]
+    assert np.array_equal(got[0][0], road._synthesise()[0])
+
+    def failing() -> tuple[np.ndarray, float]:
+        started.set()
+        release.wait(10.0)
+        raise RuntimeError("synthesis failed")
+
+    other = ISO8608Road(length=100.0, seed=6)
+    started.clear()
+    release.clear()
+    errors: list[BaseException] = []
+
+    def owner() -> None:
+        try:
+            cache.get(other.profile_key(), failing)
+        except RuntimeError as exc:
+            errors.append(exc)
+
+    a = threading.Thread(target=owner)
+    a.start()
+    assert started.wait(10.0)
+    waited: list[tuple[np.ndarray, float]] = []
+    b = threading.Thread(target=lambda: waited.append(cache.get(other.profile_key(),
+                                                                other._synthesise)))  # fmt: skip
+    b.start()
+    release.set()
+    a.join(10.0)
+    b.join(10.0)
+    assert len(errors) == 1 and np.array_equal(waited[0][0], other._synthesise()[0])
+    assert other.profile_key() in cache._entries and not cache._making

@@ -322,6 +322,64 @@ def test_one_column_per_fact_with_its_dtype_and_every_field_that_made_the_row(
         load_results(tmp_path / "nothing")
 
 
+def test_a_sweep_synthesises_each_road_once_and_a_cold_cache_gives_the_same_table(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from pneumatic_suspension import roads
+
+    grid = {"controller": ["passive", "proposed"], "plant.sprung_mass": [500.0, 550.0],
+            "road.road_class": ["A", "C"]}  # fmt: skip
+    spec = load_sweep(small_spec(grid=grid))  # 16 scenarios on 2 roads
+    made: list[tuple[object, ...]] = []
+    synthesise = roads.ISO8608Road._synthesise
+
+    def counted(road: roads.ISO8608Road) -> tuple[np.ndarray, float]:
+        made.append(road.profile_key())
+        return synthesise(road)
+
+    monkeypatch.setattr(roads.ISO8608Road, "_synthesise", counted)
+    roads.PROFILE_CACHE.clear()
+    cold = run_sweep(spec, tmp_path / "cold", workers=2, progress=False)
+    assert len(made) == 2 and len(set(made)) == 2
+    warm = run_sweep(spec, tmp_path / "warm", workers=2, progress=False)
+    assert len(made) == 2  # every road from the cache
+    pd.testing.assert_frame_equal(without_runtime(cold), without_runtime(warm))
+    assert cold.groupby("road.road_class")["road_seed"].nunique().tolist() == [1, 1]
+
+
+def test_chunk_tables_built_from_the_rows_are_the_pandas_ones(tmp_path: Path) -> None:
+    """After the first chunk (through pandas: the definition of the column types) the
+    chunk tables are built straight from the rows: the same table, metadata included,
+    for runs that finished, stopped or were refused."""
+    import pyarrow as pa
+
+    from pneumatic_suspension.sweeps import store
+
+    spec = small_spec(chunk_size=3)
+    spec["grid"]["initial_state.z_s"] = [0.05, 0.06]  # 0.06 m: refused (outside the PPF)
+    plan = expand_sweep(load_sweep(spec))
+    tasks = [(s.scenario_id, plan.scenario_dict(i)) for i, s in enumerate(plan.scenarios)]
+    rows = sweep_mod.run_chunk(tasks)
+    assert {r["status"] for r in rows} == {"ok", "rejected"}
+    tables = store._ChunkTables(plan)
+    for k in range(plan.n_chunks):
+        idx = list(plan.chunk(k))
+        chunk_rows = [rows[i] for i in idx]
+        table = tables.build(idx, chunk_rows)
+        reference = pa.Table.from_pandas(store._frame(plan, idx, chunk_rows), preserve_index=False)
+        assert table.equals(reference, check_metadata=True), k
+        assert store._arrow_table(tables.schema, store._records(plan, idx, chunk_rows))
+    # a value of another type than the first chunk's: through pandas again
+    odd = [{**chunk_rows[0], "stop_time_s": "0.5"}, *chunk_rows[1:]]
+    assert store._arrow_table(tables.schema, store._records(plan, idx, odd)) is None
+    # results.parquet from the tables in memory is the one from the chunk files
+    out = tmp_path / "run"
+    df = run_sweep(load_sweep(spec), out, workers=2, progress=False)
+    meta = store._metadata(load_sweep(spec), plan, None)
+    pd.testing.assert_frame_equal(store._combine(out, plan, meta, {}), df)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), df)
+
+
 def test_resume_upgrades_chunks_of_the_earlier_layout(tmp_path: Path) -> None:
     """Chunks written with float flags and counts, no fixed columns and a ``controller``
     column beside ``controller.name`` are read back in the current layout."""

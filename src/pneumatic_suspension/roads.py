@@ -223,12 +223,15 @@ class ProfileCache:
     recently used entries are dropped while the tables exceed ``max_bytes`` (an entry
     larger than the budget is returned but not kept). A sweep over speeds, masses or
     controllers on a few roads synthesises each road once (the FFT of a 2 km road costs
-    more than a short run); the heights are those of a fresh synthesis, bit for bit.
+    more than a short run): threads asking for a road another thread is synthesising
+    wait for it instead of synthesising it again. The heights are those of a fresh
+    synthesis, bit for bit.
     """
 
     def __init__(self, max_bytes: int) -> None:
         self.max_bytes = int(max_bytes)
         self._entries: OrderedDict[tuple[object, ...], tuple[FloatArray, float]] = OrderedDict()
+        self._making: dict[tuple[object, ...], threading.Event] = {}  # being synthesised
         self._lock = threading.Lock()
         self.nbytes = 0
 
@@ -240,24 +243,46 @@ class ProfileCache:
             self._entries.clear()
             self.nbytes = 0
 
+    def _hit(self, key: tuple[object, ...]) -> tuple[FloatArray, float] | None:
+        hit = self._entries.get(key)  # under self._lock
+        if hit is not None:
+            self._entries.move_to_end(key)
+        return hit
+
     def get(
         self, key: tuple[object, ...], make: Callable[[], tuple[FloatArray, float]]
     ) -> tuple[FloatArray, float]:
         with self._lock:
-            hit = self._entries.get(key)
+            hit = self._hit(key)
             if hit is not None:
-                self._entries.move_to_end(key)
                 return hit
-        value = make()  # outside the lock: threads synthesise different roads at once
-        size = value[0].nbytes
-        with self._lock:
-            if key not in self._entries and size <= self.max_bytes:
-                self._entries[key] = value
-                self.nbytes += size
-                while self.nbytes > self.max_bytes:
-                    _, (old, _) = self._entries.popitem(last=False)
-                    self.nbytes -= old.nbytes
-            return self._entries.get(key, value)
+            making = self._making.get(key)
+            if making is None:
+                making = self._making[key] = threading.Event()
+                mine = True
+            else:
+                mine = False
+        if not mine:  # another thread synthesises this road: wait for it
+            making.wait()
+            with self._lock:
+                hit = self._hit(key)
+            # not kept (larger than the budget) or its synthesis failed: ask again
+            return hit if hit is not None else self.get(key, make)
+        try:
+            value = make()  # outside the lock: threads synthesise different roads at once
+            size = value[0].nbytes
+            with self._lock:
+                if key not in self._entries and size <= self.max_bytes:
+                    self._entries[key] = value
+                    self.nbytes += size
+                    while self.nbytes > self.max_bytes:
+                        _, (old, _) = self._entries.popitem(last=False)
+                        self.nbytes -= old.nbytes
+                return self._entries.get(key, value)
+        finally:
+            with self._lock:
+                del self._making[key]
+            making.set()
 
 
 PROFILE_CACHE = ProfileCache(max_bytes=64 * 2**20)

@@ -113,7 +113,8 @@ def _typed(plan: SweepPlan, df: pd.DataFrame) -> pd.DataFrame:
     missing = [c for c in columns if c not in df]
     if missing:  # a chunk of an earlier layout (no fixed columns): fill them from the plan
         prefixes = [plan.row_prefix(int(i)) for i in df["scenario_index"]]
-        df = df.assign(**{column: [p.get(column) for p in prefixes] for column in missing})
+        fill: dict[str, Any] = {column: [p.get(column) for p in prefixes] for column in missing}
+        df = df.assign(**fill)
     renamed = {k for k in plan.varied_fields if plan.column_of(k) != k}
     df = df[[*columns, *(c for c in df.columns if c not in columns and c not in renamed)]]
     typed: dict[str, Any] = {}
