@@ -422,7 +422,56 @@ _SWEEP_CAPTIONS = {
     "by road class x sprung mass, one colour scale per controller.",
     "boxplots.png": "Per controller: the distributions of the weighted RMS acceleration, "
     "max|RSD| and max|RTF| over the runs that finished.",
+    "heatmap_ratio_to_passive.png": "Heat maps: per controller, the mean ratio of its "
+    "weighted RMS body acceleration to passive on the same load, road and speed, by road "
+    "class x sprung mass (blue: better than passive; one colour scale).",
+    "ratio_to_passive.png": "Per controller: the distribution of the ratio of its weighted "
+    "RMS body acceleration to passive on the same load, road and speed.",
 }
+
+
+def _relative_tables(df: Any, window: str) -> list[Table]:
+    """The table of every controller relative to passive on the same load, road and speed
+    (:func:`~.sweeps.analysis.relative_to_reference`), when the sweep runs passive and
+    another controller."""
+    from .sweeps.analysis import DEFAULT_REFERENCE, has_reference, relative_to_reference
+
+    if not has_reference(df, DEFAULT_REFERENCE):
+        return []
+    table = relative_to_reference(df, DEFAULT_REFERENCE, window)
+    rows = [
+        [
+            Cell(str(r["controller"])),
+            _num(int(r["runs"])),
+            _num(int(r["failed"])),
+            Cell(r["failures"] or "-"),
+            _num(int(r["pairs"])),
+            _num(r["ratio_mean"]),
+            _num(r["ratio_max"]),
+            Cell(_percent(r["ratio_below_1"]), "num"),
+            _num(r["max_abs_rsd"]),
+            _num(r["max_abs_rtf"]),
+            _num(r["rms_u"]),
+        ]  # fmt: skip
+        for r in table.to_dict("records")
+    ]
+    columns = [
+        "controller", "runs", "failed", "failures (status: runs)", "pairs",
+        "RMS a_w / passive, mean (-)", "RMS a_w / passive, worst (-)", "better than passive",
+        "max|RSD| (-)", "max|RTF| (-)", "RMS u (V)",
+    ]  # fmt: skip
+    return [
+        Table(
+            "relative",
+            f"Relative to {DEFAULT_REFERENCE} on the same load, road and speed",
+            columns,
+            rows,
+            f"Metrics of the '{window}' window. Ratio: a run's weighted RMS body acceleration "
+            f"over the {DEFAULT_REFERENCE} run on the same load, road (same seed) and speed; "
+            "mean and worst over the pairs where both finished. max|RSD|, max|RTF| and the "
+            "RMS valve voltage over the runs that finished; failed: status != ok.",
+        )
+    ]
 
 
 def sweep_report(out: Path, spec: SweepSpec, window: str, figures: Sequence[Path]) -> Report:
@@ -472,6 +521,7 @@ def sweep_report(out: Path, spec: SweepSpec, window: str, figures: Sequence[Path
             "PPF violations: runs stopped because e1 left the funnel (n/a: the controller "
             "has no funnel); rejected: runs refused before the start.",
         ),
+        *_relative_tables(df, window),
         Table(
             "status",
             "Status",

@@ -120,7 +120,7 @@ def compile_controller(scenario: Scenario, model: PlantModel) -> CompiledControl
     """Validate the initial condition for the controller and pack it; the controller sees
     the first measurement with its undeclared channels NaN, as at every sample."""
     y0 = initial_measurement(scenario, model)
-    cfg = scenario.controller
+    cfg = scenario.controller.for_actuator(scenario.actuator)
     declared = type(cfg).measures or ()
     measures = cfg.measurements()
     if not set(measures) <= set(declared):

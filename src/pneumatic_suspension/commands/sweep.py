@@ -5,9 +5,12 @@
   run it again after an interruption and only the missing chunks run);
 * ``plot-sweep DIR [--window steady|full]`` writes ``DIR/summary.md``,
   ``DIR/boxplots.png`` and ``DIR/heatmap_rms_acc_weighted.png``;
-* ``robustness [--out DIR] [--workers N] [--scheduler ADDRESS] [--duration S]`` runs the
-  shipped ``examples/sweeps/robustness.toml`` (the paper's four controllers over constant
-  sprung masses 450-650 kg on ISO 8608 roads A-C at 10-30 m/s) and plots it;
+* ``robustness [--realistic] [--out DIR] [--workers N] [--scheduler ADDRESS] [--duration S]``
+  runs the shipped ``examples/sweeps/robustness.toml`` (the paper's four controllers over
+  constant sprung masses 450-650 kg on ISO 8608 roads A-C at 10-30 m/s) or, with
+  ``--realistic``, ``examples/sweeps/robustness_real.toml`` (passive, the baselines and
+  the paper's controller on the real valve with noisy sensors, 400-700 kg, classes A-D)
+  and plots it, with the table of every controller relative to passive;
 * ``tune TUNE.toml --out DIR [--workers N] [--scheduler ADDRESS]`` tunes gains with
   differential evolution and writes ``DIR/best_scenario.toml`` and ``DIR/tuning.json``.
 """
@@ -33,6 +36,7 @@ from ..sweeps import (
     run_tune,
     summarize_sweep,
 )
+from ..sweeps.analysis import DEFAULT_REFERENCE
 from . import (
     add_commands,
     add_force_option,
@@ -53,11 +57,13 @@ __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 ROBUSTNESS_SWEEP = Path("examples") / "sweeps" / "robustness.toml"
 
 
-def robustness_sweep_path() -> Path:
+def robustness_sweep_path(realistic: bool = False) -> Path:
     """The shipped robustness sweep: package data ``pneumatic_suspension/data/
-    robustness.toml`` (``examples/sweeps/robustness.toml`` of the source tree links to
-    it), so ``robustness`` works from any installation and folder."""
-    return Path(__file__).resolve().parents[1] / "data" / "robustness.toml"
+    robustness.toml`` (``realistic``: ``robustness_real.toml``; the files of the same
+    name in ``examples/sweeps/`` of the source tree link to them), so ``robustness``
+    works from any installation and folder."""
+    name = "robustness_real.toml" if realistic else "robustness.toml"
+    return Path(__file__).resolve().parents[1] / "data" / name
 
 
 def _positive_int(text: str) -> int:
@@ -104,7 +110,16 @@ def _plot_sweep_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _robustness_arguments(p: argparse.ArgumentParser) -> None:
-    add_out_option(p, default=Path("robustness"))
+    p.add_argument(
+        "--realistic", action="store_true",
+        help="the realistic study (examples/sweeps/robustness_real.toml): the real valve "
+        "with noisy sensors, passive and the baselines beside the paper's controller "
+        "(default --out robustness_real)",
+    )  # fmt: skip
+    p.add_argument(
+        "--out", metavar="DIR", type=Path, default=None,
+        help="output folder (default: robustness, or robustness_real with --realistic)",
+    )  # fmt: skip
     _add_execution(p)
     add_seconds_option(p, "--duration", "simulated time per run (s)", type=positive_float)
     add_force_option(p)
@@ -230,19 +245,53 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_relative(out: Path, window: str) -> None:
+    """The table of every controller relative to passive (written by plot_sweep)."""
+    import json
+
+    path = out / f"relative_to_{DEFAULT_REFERENCE}.json"
+    if not path.exists():
+        return
+    table = json.loads(path.read_text(encoding="utf-8"))["controllers"]
+
+    def num(v: Any, spec: str) -> str:
+        return "n/a" if v is None else format(v, spec)
+
+    print(f"\nrelative to {DEFAULT_REFERENCE} on the same load, road and speed ({window}):")
+    print(f"{'controller':<18}{'runs':>5}{'failed':>7}{'ratio mean':>11}{'worst':>8}"
+          f"{'max|RSD|':>9}{'max|RTF|':>9}{'RMS u V':>8}  failures")  # fmt: skip
+    for r in table:
+        print(
+            f"{r['controller']:<18}{r['runs']:>5}{r['failed']:>7}"
+            f"{num(r['ratio_mean'], '.3f'):>11}{num(r['ratio_max'], '.3f'):>8}"
+            f"{num(r['max_abs_rsd'], '.3f'):>9}{num(r['max_abs_rtf'], '.3f'):>9}"
+            f"{num(r['rms_u'], '.2f'):>8}  {r['failures'] or '-'}"
+        )
+
+
 @command("robustness", _robustness_arguments)
 def cmd_robustness(args: argparse.Namespace) -> int:
     """the paper's controllers under varying passenger loads (sweep + plots)
 
     Run examples/sweeps/robustness.toml (4 controllers x 5 constant sprung masses 450-650 kg x ISO
     8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller the distribution of the
-    weighted RMS acceleration, max|RSD|, max|RTF| and the rate of PPF violations; DIR/report.html
-    shows it all on one page.
+    weighted RMS acceleration, max|RSD|, max|RTF| and the rate of PPF violations, and each
+    controller relative to passive on the same load, road and speed; DIR/report.html shows it all
+    on one page.
 
-    Example:
+    --realistic runs examples/sweeps/robustness_real.toml instead: passive, skyhook, groundhook,
+    hybrid, lqr and proposed on the real valve (ISO 6358, +-10 V, spool dynamics, absolute chamber
+    pressure) with noisy, quantised sensors, over 400-700 kg x classes A-D x 10/20/30 m/s (360 runs
+    of 10 s), and prints per controller the failed runs, the mean and worst ratio of the steady
+    weighted RMS acceleration to passive, max|RSD|, max|RTF| and the RMS valve voltage.
+
+    Examples:
       pneumatic-suspension robustness --out out/robustness --duration 5
+      pneumatic-suspension robustness --realistic --out out/robustness_real
     """
-    spec = load_sweep(robustness_sweep_path())
+    if args.out is None:
+        args.out = Path("robustness_real" if args.realistic else "robustness")
+    spec = load_sweep(robustness_sweep_path(args.realistic))
     window = "steady"
     if args.duration is not None:
         spec = spec.with_fixed({"simulation.duration": args.duration})
@@ -259,6 +308,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     _report(df, args.out)
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
+    _print_relative(args.out, window)
     written["report.html"] = write_sweep_report(args.out, spec, window, list(written.values()))
     for path in written.values():
         print(f"wrote {path}")

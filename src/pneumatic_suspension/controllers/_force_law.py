@@ -21,7 +21,8 @@ Inner pressure loop: eq. (8) of the nominal plant,
 ``p_as' = kappa/h (R T k_v u / A_as - p_c (z_s_dot - z_u_dot))`` with the bellow height
 ``h = z_as0 + z_s - z_u`` (eq. 6) and the pressure the compression acts on
 ``p_c = p_as + static_pressure`` (the paper's model: ``static_pressure = 0``; an
-absolute-pressure air spring charged to p_0 above the working point: ``p_0``), solved for
+absolute-pressure air spring charged to p_0 above the working point: ``p_0``; unset, the
+scenario's: ``actuator.static_pressure`` for ``actuator.model = "valve"``, else 0), solved for
 the voltage that gives the rate
 
     p_as'  =  p_des' + k_p (p_des - p_as),     p_des = F_des / A_as,
@@ -40,6 +41,7 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
+from ..actuator import Actuator
 from ..parameters import QuarterCarParameters
 from .interface import ControllerConfig, Y
 
@@ -94,15 +96,29 @@ def damper_cancellation_field(default: float) -> Any:
 
 
 def static_pressure_field() -> Any:
-    """The ``static_pressure`` field (Pa, default 0: the paper's air spring) of the laws
-    that invert eq. (8) of the nominal plant (the force laws' pressure loop, LQR)."""
+    """The ``static_pressure`` field (Pa; unset: from the scenario's actuator, see
+    :func:`static_pressure_for`) of the laws that invert eq. (8) of the nominal plant (the
+    force laws' pressure loop, LQR)."""
     return Field(
-        0.0,
+        None,
         ge=0.0,
         le=1.0e7,
         description="pressure the compression term of eq. 8 adds to p_as (Pa): 0 for the "
-        "paper's air spring; the static charge for an absolute-pressure one",
+        "paper's air spring; the static charge for an absolute-pressure one; unset: "
+        "actuator.static_pressure with actuator.model = 'valve', else 0",
     )
+
+
+def static_pressure_for(static_pressure: float | None, actuator: Actuator | None) -> float:
+    """The compression pressure p_0 (Pa) a law uses: ``static_pressure`` when given, else
+    the scenario's static charge for the valve model (its chamber works on the absolute
+    pressure, eq. 8 with ``p_abs = p_0 + p_as``) and 0 for the paper's ideal actuator (or
+    no actuator known: a bare ``build``)."""
+    if static_pressure is not None:
+        return float(static_pressure)
+    if actuator is not None and actuator.model == "valve":
+        return float(actuator.static_pressure)
+    return 0.0
 
 
 class ForceLawConfig(ControllerConfig):
@@ -117,7 +133,7 @@ class ForceLawConfig(ControllerConfig):
         "off: the loop follows p_des through k_p alone",
     )
     damper_cancellation: float = damper_cancellation_field(0.0)
-    static_pressure: float = static_pressure_field()
+    static_pressure: float | None = static_pressure_field()
 
     measures: ClassVar[tuple[str, ...]] = (
         "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot",
@@ -129,6 +145,12 @@ class ForceLawConfig(ControllerConfig):
         """The states the law and the loop read; the accelerations for the feedforward."""
         base = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
         return (*base, "z_u_ddot", "z_s_ddot") if self.rate_feedforward else base
+
+    def for_actuator(self, actuator: Actuator) -> ForceLawConfig:
+        """With ``static_pressure`` unset: the one of ``actuator`` (:func:`static_pressure_for`)."""
+        if self.static_pressure is not None:
+            return self
+        return self.model_copy(update={"static_pressure": static_pressure_for(None, actuator)})
 
     def damping(self) -> tuple[float, float]:
         """``(c_body, c_wheel)`` of the force law (N s/m), without the damper
@@ -145,7 +167,7 @@ class ForceLawConfig(ControllerConfig):
             "c_wheel": c_wheel - c_cancel,
             "pressure_gain": self.pressure_gain,
             "rate_feedforward": 1.0 if self.rate_feedforward else 0.0,
-            "static_pressure": self.static_pressure,
+            "static_pressure": static_pressure_for(self.static_pressure, None),
             "polytropic_index": plant.polytropic_index,
             "gas_rt": plant.gas_constant * plant.gas_temperature,
             "valve_gain": plant.valve_gain,

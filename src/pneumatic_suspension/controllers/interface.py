@@ -57,6 +57,7 @@ import numpy.typing as npt
 from numba import types
 from pydantic import BaseModel, ConfigDict, Field
 
+from ..actuator import Actuator
 from ..parameters import QuarterCarParameters
 from ..plant import MEASUREMENTS
 
@@ -198,6 +199,12 @@ class ControllerConfig(BaseModel):
 
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:  # noqa: B027
         """Raise ValueError if the initial condition is outside this controller's domain."""
+
+    def for_actuator(self, actuator: Actuator) -> ControllerConfig:
+        """This configuration with what it takes from the scenario's ``[actuator]``
+        filled in (the simulator calls it before :meth:`build`); default: itself. The
+        force laws and LQR take their unset ``static_pressure`` from it."""
+        return self
 
     # -- the default packing -------------------------------------------------------------
     def pack_parameters(

@@ -35,8 +35,9 @@ from numba import njit
 from pydantic import Field
 
 from .. import plant as _plant
+from ..actuator import Actuator
 from ..parameters import QuarterCarParameters
-from ._force_law import static_pressure_field
+from ._force_law import static_pressure_field, static_pressure_for
 from .interface import ControllerConfig, Y, register_controller
 
 N_X = 5
@@ -99,7 +100,7 @@ class LqrConfig(ControllerConfig):
     q_susp: float = Field(100.0, ge=0.0, le=1.0e12, description="weight on (z_s - z_u)^2 (1/m^2)")
     q_tire: float = Field(1.0e3, ge=0.0, le=1.0e12, description="weight on (z_u - z_r)^2 (1/m^2)")
     r_u: float = Field(3.0e-4, gt=0.0, le=1.0e9, description="weight on u^2 (1/V^2)")
-    static_pressure: float = static_pressure_field()
+    static_pressure: float | None = static_pressure_field()
     road_intensity: float = Field(
         2.0e-3,
         gt=0.0,
@@ -130,6 +131,13 @@ class LqrConfig(ControllerConfig):
         "u_demand",
     )  # fmt: skip
 
+    def for_actuator(self, actuator: Actuator) -> LqrConfig:
+        """With ``static_pressure`` unset: the one of ``actuator`` (the static charge for
+        the valve model, else 0: ``_force_law.static_pressure_for``)."""
+        if self.static_pressure is not None:
+            return self
+        return self.model_copy(update={"static_pressure": static_pressure_for(None, actuator)})
+
     # -- the design ------------------------------------------------------------------
     def design_model(
         self, plant: QuarterCarParameters
@@ -137,7 +145,8 @@ class LqrConfig(ControllerConfig):
         """``(A, B, E)`` of the linear model (:func:`linear_model`) with the compression
         stiffness of ``static_pressure`` (eq. 8: ``-kappa p_0/z_as0 (z_s_dot - z_u_dot)``)."""
         a, b, e = linear_model(plant)
-        c = plant.polytropic_index * self.static_pressure / plant.air_spring_height
+        p0 = static_pressure_for(self.static_pressure, None)
+        c = plant.polytropic_index * p0 / plant.air_spring_height
         a[4, 1] -= c
         a[4, 3] += c
         return a, b, e

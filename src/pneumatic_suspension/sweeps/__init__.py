@@ -10,7 +10,7 @@ The sweep file format, the results table, resume, Dask and tuning are described 
 from __future__ import annotations
 
 from ..scenario import check_scenario_field
-from .analysis import plot_sweep, summarize_sweep
+from .analysis import plot_sweep, relative_to_reference, summarize_sweep, write_relative
 from .columns import DESCRIPTOR_FIELDS, METRIC_NAMES, STATUS_COLUMNS, metric_columns
 from .execute import run_chunk
 from .plan import PlannedScenario, SweepPlan, apply_updates, derive_road_seed, expand_sweep
@@ -42,6 +42,7 @@ __all__ = [
     "load_tune",
     "metric_columns",
     "plot_sweep",
+    "relative_to_reference",
     "results_metadata",
     "run_chunk",
     "run_sweep",
@@ -49,4 +50,5 @@ __all__ = [
     "summarize_sweep",
     "sweep_from_dict",
     "tidy",
+    "write_relative",
 ]
