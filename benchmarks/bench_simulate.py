@@ -1,6 +1,7 @@
 """Wall time per simulated second: this simulator vs scipy solve_ivp vs python-control.
 
     .venv/bin/python benchmarks/bench_simulate.py [--duration 10] [--dt 1e-4] [--repeat 3]
+    .venv/bin/python benchmarks/bench_simulate.py --step-costs    # the controller steps only
 
 Runs, side by side, on the paper's section 4.1 scenario (sine road, mass variation,
 disturbances):
@@ -13,6 +14,9 @@ disturbances):
   python-control on the continuous closed loop of ``adapters.scipy_ivp``;
 * a breakdown of our loop (plant RK4 alone, the controller step alone, metrics, the
   recording and its Python post-processing);
+* every registered controller's step alone (skyhook, groundhook, hybrid, lqr, the
+  backstepping laws and any added since) against the proposed one's, ns per call: a new
+  controller's budget is 2x the proposed's (``--step-costs`` prints only this);
 * the real valve (``actuator.model = "valve"``) against the ideal actuator on
   ``examples/scenarios/real_valve.toml`` (the ``"valve"`` entry of the JSON line: s/s of
   both and their ratio);
@@ -54,8 +58,9 @@ from pneumatic_suspension import _core
 from pneumatic_suspension._signals import zero_signal
 from pneumatic_suspension.adapters.scipy_ivp import passive_rhs, proposed_closed_loop
 from pneumatic_suspension.controllers import CompiledController, controller_from_dict
+from pneumatic_suspension.controllers.interface import controller_names
 from pneumatic_suspension.controllers.proposed import proposed_step
-from pneumatic_suspension.plant import PlantModel, advance, exogenous
+from pneumatic_suspension.plant import N_MEASUREMENTS, PlantModel, advance, exogenous
 from pneumatic_suspension.simulator import (
     build_model,
     compile_controller,
@@ -226,7 +231,7 @@ def breakdown(sc: ps.Scenario, repeat: int, n_steps: int) -> list[tuple[str, flo
     ctrl = compile_controller(sc, model)
     p = np.ascontiguousarray(ctrl.params, dtype=np.float64)
     diag = np.zeros(max(len(ctrl.diagnostic_names), 1))
-    y0 = np.zeros(7)  # the equilibrium: stays inside the funnel for the whole run
+    y0 = np.zeros(N_MEASUREMENTS)  # the equilibrium: stays inside the funnel for the whole run
     step = proposed_step if ctrl.name == "proposed" else ctrl.step
 
     # the controller's initial state for a start at the equilibrium y0
@@ -397,17 +402,16 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
-BASELINES = ("skyhook", "groundhook", "hybrid", "lqr")
-
-
 def step_costs(sc: ps.Scenario, repeat: int, n_steps: int) -> dict[str, float]:
-    """ns per call of each controller's step alone (the proposed one and the baselines),
-    in the same compiled loop as the breakdown, at the equilibrium measurement."""
+    """ns per call of each registered controller's step alone (the proposed one first,
+    then the others: the baselines, and any controller added since), in the same
+    compiled loop as the breakdown, at the equilibrium measurement."""
     model = build_model(sc)
     dt = sc.simulation.dt
-    y0 = np.zeros(7)
+    y0 = np.zeros(N_MEASUREMENTS)
     out: dict[str, float] = {}
-    for name in ("proposed", *BASELINES):
+    others = [n for n in controller_names() if n not in ("proposed", "passive")]
+    for name in ("proposed", *others):
         var_sc = sc.replace(controller=controller_from_dict(name))
         ctrl = compile_controller(var_sc, model)
         p = np.ascontiguousarray(ctrl.params, dtype=np.float64)
@@ -425,15 +429,30 @@ def step_costs(sc: ps.Scenario, repeat: int, n_steps: int) -> dict[str, float]:
     return out
 
 
+def print_step_costs(costs: dict[str, float]) -> None:
+    print("\ncontroller step alone (ns per call; budget for a new controller: 2x proposed):")
+    for name, value in costs.items():
+        ratio = value / costs["proposed"]
+        flag = "" if ratio <= 2.0 else "   OVER the 2x budget"
+        print(f"  {name:18s} {value:8.1f}   {ratio:.2f}x proposed{flag}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     ap.add_argument("--dt", type=float, default=1e-4, help="RK4 step = sample period (s)")
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs")
     ap.add_argument("--skip-jit", action="store_true", help="skip the cold/warm JIT runs")
+    ap.add_argument(
+        "--step-costs", action="store_true",
+        help="only the controller step alone, every controller against the proposed one",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     duration, dt, repeat = args.duration, args.dt, args.repeat
     n_steps = int(round(duration / dt))
+    if args.step_costs:
+        print_step_costs(step_costs(scenario("proposed", duration, dt), max(repeat, 5), n_steps))
+        return 0
     import control
     import numba
     import scipy
@@ -523,9 +542,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"  {name:68s} {value:8.2f}")  # fmt: skip
 
     costs = step_costs(scenario("proposed", duration, dt), max(repeat, 5), n_steps)
-    print("\ncontroller step alone (ns per call; budget for a baseline: 2x proposed):")
-    for name, value in costs.items():
-        print(f"  {name:12s} {value:8.1f}   {value / costs['proposed']:.2f}x proposed")
+    print_step_costs(costs)
 
     if not args.skip_jit:
         jt = jit_times(dt)

@@ -212,3 +212,86 @@ def test_cli_robustness_realistic(tmp_path: Path, capsys: pytest.CaptureFixture[
     html = (out / "report.html").read_text()
     assert "Relative to passive on the same load, road and speed" in html
     assert np.isfinite(df["full.rms_acc_weighted"]).all()
+
+
+# -- tuning against a reference controller ---------------------------------------------------
+
+TUNE_REF = """
+name = "tiny-ref"
+seed = 3
+[sweep]
+base = "paper:skyhook"
+[sweep.grid]
+"plant.sprung_mass" = [450.0, 650.0]
+[sweep.fixed]
+"disturbances.mass_variation" = {type = "zero"}
+"road" = {type = "iso8608", road_class = "C"}
+"simulation.duration" = 0.4
+"simulation.dt" = 1.0e-3
+[parameters]
+"controller.c_sky" = [500.0, 5000.0]
+[cost]
+metric = "full.rms_acc_weighted"
+aggregate = "mean"
+reference = "passive"
+[optimizer]
+maxiter = 1
+popsize = 2
+"""
+
+
+def test_tune_cost_relative_to_a_reference_controller(tmp_path: Path) -> None:
+    """Each candidate's objective is the mean over the runs of its metric over the
+    passive car's on the same scenario (checked against runs made here, one by one)."""
+    import pneumatic_suspension as ps
+    from pneumatic_suspension.sweeps import load_tune, run_tune
+
+    path = tmp_path / "tune.toml"
+    path.write_text(TUNE_REF, encoding="utf-8")
+    spec = load_tune(path)
+    report = run_tune(spec, tmp_path / "out", workers=2, progress=False)
+    assert report["cost"]["reference"] == "passive"
+    plan = expand_sweep(spec.sweep)
+    passive = {}
+    for i, s in enumerate(plan.scenarios):
+        sc = load_scenario(plan.scenario_dict(i)).with_updates({"controller": {"name": "passive"}})
+        passive[s.scenario_id] = ps.run_scenario(sc, record=False).online_metrics["full"][
+            "rms_acc_weighted"
+        ]
+    assert report["reference_values"] == pytest.approx(passive, rel=1e-12)
+    entry = report["history"][0]
+    ratios = []
+    for i, s in enumerate(plan.scenarios):
+        sc = load_scenario(plan.scenario_dict(i)).with_updates(
+            {"controller.c_sky": entry["params"]["controller.c_sky"]}
+        )
+        acc = ps.run_scenario(sc, record=False).online_metrics["full"]["rms_acc_weighted"]
+        ratios.append(acc / passive[s.scenario_id])
+    assert entry["objective"] == pytest.approx(float(np.mean(ratios)), rel=1e-12)
+    assert 0.0 < entry["objective"] < 1.5 and entry["cost"] == entry["objective"]
+
+
+def test_tune_reference_must_be_a_controller(tmp_path: Path) -> None:
+    from pneumatic_suspension.sweeps import load_tune, run_tune
+
+    path = tmp_path / "tune.toml"
+    path.write_text(TUNE_REF.replace('reference = "passive"', 'reference = "nope"'))
+    with pytest.raises(SweepError, match="cost.reference = 'nope'.*'nope' is not a known"):
+        run_tune(load_tune(path), tmp_path / "out", workers=1, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name", ["skyhook", "groundhook", "hybrid", "lqr"])
+def test_the_real_valve_tune_files(name: str) -> None:
+    from pneumatic_suspension.sweeps import load_tune
+
+    spec = load_tune(ROOT / "examples" / "sweeps" / f"tune_{name}_real.toml")
+    assert spec.cost.reference == "passive"
+    plan = expand_sweep(spec.sweep)
+    assert plan.n_scenarios == 8
+    real = load_scenario(expand_sweep(load_sweep(REAL)).scenario_dict(0))
+    for i in range(plan.n_scenarios):
+        sc = load_scenario(plan.scenario_dict(i))
+        assert sc.controller.name == name
+        assert sc.actuator == real.actuator and sc.sensors == real.sensors
+        assert all(k.startswith("controller.") for k in spec.ranges())

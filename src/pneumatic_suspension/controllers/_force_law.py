@@ -84,6 +84,11 @@ def pressure_loop_voltage(
     return area / (gas_rt * valve_gain) * inflow
 
 
+def pressure_gain_field(default: float) -> Any:
+    """The ``pressure_gain`` field (k_p, 1/s) with a law's own default."""
+    return Field(default, gt=0.0, le=1.0e5, description="inner pressure-loop gain k_p (1/s)")
+
+
 def damper_cancellation_field(default: float) -> Any:
     """The ``damper_cancellation`` field (beta, in [0, 1]) with a law's own default."""
     return Field(
@@ -124,9 +129,7 @@ def static_pressure_for(static_pressure: float | None, actuator: Actuator | None
 class ForceLawConfig(ControllerConfig):
     """A velocity-feedback force law with the inner pressure loop (module docstring)."""
 
-    pressure_gain: float = Field(
-        150.0, gt=0.0, le=1.0e5, description="inner pressure-loop gain k_p (1/s)"
-    )
+    pressure_gain: float = pressure_gain_field(150.0)
     rate_feedforward: bool = Field(
         True,
         description="feed the rate p_des' forward (from the measured accelerations); "

@@ -96,10 +96,11 @@ class LqrConfig(ControllerConfig):
     """LQR on the linearised plant (pressure included) with a steady-state Kalman filter."""
 
     name: Literal["lqr"] = "lqr"
+    # weights tuned on the real valve (examples/sweeps/tune_lqr_real.toml)
     q_acc: float = Field(1.0, ge=0.0, le=1.0e9, description="weight on z_s_ddot^2 (s^4/m^2)")
-    q_susp: float = Field(100.0, ge=0.0, le=1.0e12, description="weight on (z_s - z_u)^2 (1/m^2)")
-    q_tire: float = Field(1.0e3, ge=0.0, le=1.0e12, description="weight on (z_u - z_r)^2 (1/m^2)")
-    r_u: float = Field(3.0e-4, gt=0.0, le=1.0e9, description="weight on u^2 (1/V^2)")
+    q_susp: float = Field(8.0, ge=0.0, le=1.0e12, description="weight on (z_s - z_u)^2 (1/m^2)")
+    q_tire: float = Field(2.1e3, ge=0.0, le=1.0e12, description="weight on (z_u - z_r)^2 (1/m^2)")
+    r_u: float = Field(5.2e-5, gt=0.0, le=1.0e9, description="weight on u^2 (1/V^2)")
     static_pressure: float | None = static_pressure_field()
     road_intensity: float = Field(
         2.0e-3,

@@ -7,7 +7,12 @@ from typing import Literal
 
 from pydantic import Field
 
-from ._force_law import ForceLawConfig, damper_cancellation_field, force_law_step
+from ._force_law import (
+    ForceLawConfig,
+    damper_cancellation_field,
+    force_law_step,
+    pressure_gain_field,
+)
 from .interface import register_controller
 
 
@@ -15,8 +20,10 @@ class SkyhookConfig(ForceLawConfig):
     """Skyhook: F_des = -c_sky z_s_dot through the inner pressure loop."""
 
     name: Literal["skyhook"] = "skyhook"
-    c_sky: float = Field(3000.0, ge=0.0, le=1.0e6, description="skyhook damping c_sky (N s/m)")
-    damper_cancellation: float = damper_cancellation_field(0.7)
+    # defaults tuned on the real valve (examples/sweeps/tune_skyhook_real.toml)
+    c_sky: float = Field(2500.0, ge=0.0, le=1.0e6, description="skyhook damping c_sky (N s/m)")
+    damper_cancellation: float = damper_cancellation_field(0.9)
+    pressure_gain: float = pressure_gain_field(175.0)
 
     def damping(self) -> tuple[float, float]:
         return self.c_sky, 0.0

@@ -462,9 +462,10 @@ def _plot_relative(out: Path, df: pd.DataFrame, reference: str, window: str) -> 
         ax.set_ylabel("ISO 8608 class")
         ax.set_title(f"{c} / {reference}")
         ax.set_facecolor("0.85")
-        for (i, j), _ in np.ndenumerate(arr):
+        for (i, j), v in np.ndenumerate(arr):
+            dark = math.isfinite(v) and abs(float(norm(v)) - 0.5) > 0.3  # deep blue or red
             ax.text(j, i, cells.label(i, j).replace(" (", "\n("), ha="center",
-                    va="center", fontsize=7)  # fmt: skip
+                    va="center", fontsize=7, color="white" if dark else "black")  # fmt: skip
     for ax in axes[len(heat) :]:
         ax.set_visible(False)
     if image is not None:
@@ -480,7 +481,10 @@ def _plot_relative(out: Path, df: pd.DataFrame, reference: str, window: str) -> 
     for c in others:
         v = ratio[ctrl == c].to_numpy(float)
         data.append(v[np.isfinite(v)])
-    ax.boxplot(data, tick_labels=others)
+    labels = [
+        c if d.size else f"{c}\n(no pair finished)" for c, d in zip(others, data, strict=True)
+    ]
+    ax.boxplot(data, tick_labels=labels)
     ax.axhline(1.0, color="red", lw=0.8, ls="--")
     ax.set_ylabel(f"weighted RMS acc. / {reference} (-)")
     ax.set_title(f"ratio to {reference} on the same load, road and speed ({window})")

@@ -43,10 +43,18 @@ class ParameterRange(Strict):
 
 
 class CostSpec(Strict):
-    """The cost: ``aggregate`` (mean or max over the scenarios) of a metric column."""
+    """The cost: ``aggregate`` (mean or max over the scenarios) of a metric column, or
+    with ``reference`` (a controller name) of each run's metric over that controller's on
+    the same scenario (the same road and noise: it runs the sweep once first)."""
 
     metric: str = "steady.rms_acc_weighted"
     aggregate: Literal["mean", "max"] = "mean"
+    reference: str | None = Field(
+        None,
+        min_length=1,
+        description="controller whose metric on the same scenario each run's is divided by "
+        "(e.g. 'passive'); none: the metric itself",
+    )
 
     @field_validator("metric")
     @classmethod
@@ -87,12 +95,16 @@ class TuneSpec(Strict):
         [cost]
         metric = "steady.rms_acc_weighted"
         aggregate = "mean"                        # or "max"
+        reference = "passive"                     # optional: ratios to that controller
         [constraints]                             # metric -> limit on its max over runs
         "steady.max_abs_rsd" = 1.0
         [optimizer]
         maxiter = 5
         popsize = 5
 
+    ``cost = aggregate_runs(m)``, or with ``reference``
+    ``aggregate_runs(m / m_reference)`` (``m_reference``: the reference controller's
+    metric on the same scenario; the constraints stay absolute).
     Candidate cost ``J = cost + penalty * sum_k max(0, max_runs(m_k) / limit_k - 1)``; a
     candidate with a failed run (or an invalid scenario) is infeasible:
     ``J = failure_cost * (1 + failed fraction)``.
@@ -203,8 +215,44 @@ def _check_bounds(spec: TuneSpec, label: str) -> None:
                 ) from None
 
 
-def _evaluate(spec: TuneSpec, pool: Pool, params: Mapping[str, Any]) -> dict[str, Any]:
-    """Run the tuning sweep with ``params``; the candidate's cost and its parts."""
+def _run_plan(pool: Pool, plan: Any) -> pd.DataFrame:
+    payload = [(s.scenario_id, plan.scenario_dict(i)) for i, s in enumerate(plan.scenarios)]
+    return pd.DataFrame([row for _, rows in pool.run({0: payload}) for row in rows])
+
+
+def _reference_plan(spec: TuneSpec) -> Any:
+    """The sweep with the ``cost.reference`` controller (validated), or None."""
+    ref = spec.cost.reference
+    if ref is None:
+        return None
+    return expand_sweep(spec.sweep, extra_fixed={"controller": ref},
+                        label=f"{spec.name}: cost.reference = {ref!r}")  # fmt: skip
+
+
+def _reference_values(spec: TuneSpec, pool: Pool, plan: Any) -> pd.Series | None:
+    """``cost.metric`` of the ``cost.reference`` controller on each scenario of the
+    sweep (by scenario id: the ids do not depend on the controller), or None."""
+    ref = spec.cost.reference
+    if plan is None:
+        return None
+    table = _run_plan(pool, plan)
+    if table["failed"].any():
+        first = table.loc[table["failed"], "error"].iloc[0]
+        raise SweepError(f"{spec.name}: cost.reference = {ref!r}: a run failed: {first}")
+    values = table.set_index("scenario_id")[spec.cost.metric].astype(float)
+    if not (np.isfinite(values) & (values > 0.0)).all():
+        raise SweepError(
+            f"{spec.name}: cost.reference = {ref!r}: {spec.cost.metric} is not positive and "
+            "finite on every scenario (nothing to divide by)"
+        )
+    return values
+
+
+def _evaluate(
+    spec: TuneSpec, pool: Pool, params: Mapping[str, Any], reference: pd.Series | None = None
+) -> dict[str, Any]:
+    """Run the tuning sweep with ``params``; the candidate's cost and its parts
+    (``reference``: :func:`_reference_values`, the divisors of the cost metric)."""
     entry: dict[str, Any] = {"params": dict(params)}
     try:
         plan = expand_sweep(spec.sweep, extra_fixed=params)
@@ -213,10 +261,11 @@ def _evaluate(spec: TuneSpec, pool: Pool, params: Mapping[str, Any]) -> dict[str
                      feasible=False, error=str(exc).splitlines()[-1])  # fmt: skip
         return entry
     n = plan.n_scenarios
-    payload = [(s.scenario_id, plan.scenario_dict(i)) for i, s in enumerate(plan.scenarios)]
-    table = pd.DataFrame([row for _, rows in pool.run({0: payload}) for row in rows])
+    table = _run_plan(pool, plan)
     n_failed = int(table["failed"].sum())
     values = table[spec.cost.metric].to_numpy(float)
+    if reference is not None:
+        values = values / table["scenario_id"].map(reference).to_numpy(float)
     objective = float(values.mean() if spec.cost.aggregate == "mean" else values.max())
     constraints: dict[str, dict[str, Any]] = {}
     excess = 0.0
@@ -268,6 +317,7 @@ def run_tune(
     def to_params(x: Sequence[float] | npt.NDArray[np.float64]) -> dict[str, Any]:
         return {k: ranges[k].value(v) for k, v in zip(names, x, strict=True)}
 
+    reference_plan = _reference_plan(spec)  # before anything is written
     base = spec.sweep.base_dict()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -283,12 +333,13 @@ def run_tune(
         bar = tqdm(total=total, desc=spec.name, unit="candidate", file=sys.stderr)
     t0 = time.perf_counter()
     with Pool(workers, scheduler) as pool:
+        reference = _reference_values(spec, pool, reference_plan)
 
         def objective(x: npt.NDArray[np.float64]) -> float:
             params = to_params(x)
             key = canonical_json(params)
             if key not in cache:
-                entry = _evaluate(spec, pool, params)
+                entry = _evaluate(spec, pool, params, reference)
                 entry["evaluation"] = len(history)
                 history.append(entry)
                 cache[key] = entry
@@ -347,6 +398,7 @@ def run_tune(
             "nfev": int(result.nfev),
             "message": str(result.message),
         },  # fmt: skip
+        "reference_values": None if reference is None else reference.to_dict(),
         "runtime_s": time.perf_counter() - t0,
         "history": history,
     }
