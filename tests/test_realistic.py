@@ -276,7 +276,7 @@ def test_tune_reference_must_be_a_controller(tmp_path: Path) -> None:
 
     path = tmp_path / "tune.toml"
     path.write_text(TUNE_REF.replace('reference = "passive"', 'reference = "nope"'))
-    with pytest.raises(SweepError, match="cost.reference = 'nope'.*'nope' is not a known"):
+    with pytest.raises(SweepError, match="(?s)cost.reference = 'nope'.*'nope' is not a known"):
         run_tune(load_tune(path), tmp_path / "out", workers=1, progress=False)
     assert not (tmp_path / "out").exists()
 

@@ -278,10 +278,13 @@ def test_sweep_and_robustness_pages(pages: dict[str, Path]) -> None:
         out = pages[name]
         page = (out / REPORT_NAME).read_text(encoding="utf-8")
         parsed = _Page(page)
-        assert len(parsed.images()) == 2, name  # heat maps and box plots
+        # heat maps and box plots; both sweeps run passive: its ratio heat maps and box plots
+        assert len(parsed.images()) == 4, name
         summary = parsed.tables["summary"]
         df = pd.read_parquet(out / "results.parquet")
         assert len(summary) == n_controllers
+        relative = {r[0]: r for r in parsed.tables["relative"]}
+        assert len(relative) == n_controllers and relative["passive"][5] == fmt(1.0)
         assert sum(int(r[1]) for r in summary) == len(df)
         assert sum(int(r[1]) for r in parsed.tables["status"]) == len(df)
         assert not URL.search(page), name

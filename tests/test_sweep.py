@@ -427,13 +427,19 @@ def test_plot_sweep_writes_summary_and_plots(tmp_path: Path) -> None:
                       random=None, chunk_size=8)  # fmt: skip
     out = tmp_path / "run"
     run_sweep(load_sweep(spec), out, workers=2, progress=False)
-    written = plot_sweep(out)
-    assert set(written) == {"summary.md", "boxplots.png", "heatmap_rms_acc_weighted.png"}
+    plain = {"summary.md", "boxplots.png", "heatmap_rms_acc_weighted.png"}
+    assert set(plot_sweep(out, reference=None)) == plain
+    written = plot_sweep(out)  # with passive in the sweep: also the table relative to it
+    assert set(written) == plain | {
+        "relative_to_passive.md", "relative_to_passive.csv", "relative_to_passive.json",
+        "heatmap_ratio_to_passive.png", "ratio_to_passive.png",
+    }  # fmt: skip
     for path in written.values():
         assert path.stat().st_size > 0
     text = (out / "summary.md").read_text()
     assert "| passive | 4 |" in text and "| proposed | 4 |" in text
     assert "PPF violations" in text
+    assert "## Relative to `passive` on the same load, road and speed" in text
 
 
 def tiny_tune(tmp_path: Path) -> Path:
