@@ -11,6 +11,7 @@ from .lqr import LqrConfig
 from .passive import PassiveConfig
 from .ppf import PrescribedPerformance
 from .proposed import ProposedConfig
+from .saturation_aware import SaturationAwareConfig
 from .skyhook import SkyhookConfig
 
 __all__ = [
@@ -23,5 +24,6 @@ __all__ = [
     "PassiveConfig",
     "PrescribedPerformance",
     "ProposedConfig",
+    "SaturationAwareConfig",
     "SkyhookConfig",
 ]

@@ -52,6 +52,7 @@ LAW_PARAMETERS = (
     "valve_gain", "air_spring_height", "effective_area",
     "use_wheel_acceleration",  # 1/0
     "voltage_limit",  # V
+    "static_pressure",  # Pa: what the compression term of eq. 9 adds to p_as (0: the paper)
 )  # fmt: skip
 P = layout(LAW_PARAMETERS, "LawParams")
 """Offsets of the law's parameters; every law controller's layout starts with them."""
@@ -102,6 +103,7 @@ def law_values(
     effective_area: float,
     use_wheel_acceleration: bool,
     voltage_limit: float,
+    static_pressure: float = 0.0,
 ) -> dict[str, float]:
     """The values of :data:`LAW_PARAMETERS`, in order (no funnel: ``ppf = None``)."""
     k1, k2, k3 = gains
@@ -127,6 +129,7 @@ def law_values(
         "effective_area": effective_area,
         "use_wheel_acceleration": 1.0 if use_wheel_acceleration else 0.0,
         "voltage_limit": voltage_limit,
+        "static_pressure": static_pressure,
     }
 
 
@@ -156,8 +159,13 @@ def nominal_f1_rate(
 def nominal_f2(
     p: npt.NDArray[np.float64], x1: float, x2: float, x3: float, x4: float, x5: float
 ) -> float:
-    """f2 of eq. (23): the adiabatic compression term of eq. (9) (m/s^3)."""
-    return -p[P.polytropic_index] / (p[P.air_spring_height] + x1 - x3) * x5 * (x2 - x4)
+    """f2 of eq. (23): the adiabatic compression term of eq. (9) (m/s^3).
+
+    The compression acts on ``p_as + static_pressure``: ``x5 + A p_0 / m`` (the paper's
+    air spring: ``p_0 = 0``, f2 exactly as eq. 23; an absolute-pressure one charged to
+    ``p_0``: its gas stiffness ``kappa p_0 A^2 / V``)."""
+    x5c = x5 + p[P.effective_area] * p[P.static_pressure] / p[P.nominal_mass]
+    return -p[P.polytropic_index] / (p[P.air_spring_height] + x1 - x3) * x5c * (x2 - x4)
 
 
 @inlined
@@ -193,10 +201,23 @@ def virtual_control(
         diag[D.ppf_margin] = math.inf
         diag[D.z1] = x1
         return jscale(-k1, x), x, 0
-    kl = p[P.kappa_lower]
-    ku = p[P.kappa_upper]
     r = rho(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
     rd = rho_dot(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
+    return funnel_virtual_control(x, r, rd, p, diag)
+
+
+@inlined
+def funnel_virtual_control(
+    x: Jet, r: Jet, rd: Jet, p: npt.NDArray[np.float64], diag: npt.NDArray[np.float64]
+) -> tuple[Jet, Jet, int]:
+    """alpha1 of eq. (33) and z1*zeta for the tracking error ``x = (e1, e1', e1'')`` in a
+    funnel of half-width ``r = (rho, rho', rho'')`` with ``rd`` its time derivative
+    (eq. 16-17's shape for :func:`virtual_control`; a widened one for a controller that
+    adapts it); writes the funnel diagnostics. Status as :func:`virtual_control`."""
+    x1 = x[0]
+    k1 = p[P.k1]
+    kl = p[P.kappa_lower]
+    ku = p[P.kappa_upper]
     margin = min(ku * r[0] - x1, x1 + kl * r[0])
     diag[D.e1] = x1
     diag[D.rho] = r[0]
@@ -243,6 +264,31 @@ def backstepping_voltage(
         f2, g: eq. (23) at the controller's states; comp, comp_dot: the compensation of
         f1 in alpha2 and its time derivative; p: the packed parameters; diag: written.
     """
+    u = backstepping_demand(alpha1, z1zeta, v, a, x5, x6, f2, g, comp, comp_dot, 0.0, p, diag)
+    lim = p[P.voltage_limit]
+    return min(max(u, -lim), lim)
+
+
+@inlined
+def backstepping_demand(
+    alpha1: Jet,
+    z1zeta: Jet,
+    v: float,
+    a: float,
+    x5: float,
+    x6: float,
+    f2: float,
+    g: float,
+    comp: float,
+    comp_dot: float,
+    xi: float,
+    p: npt.NDArray[np.float64],
+    diag: npt.NDArray[np.float64],
+) -> float:
+    """The voltage of eq. (46) before the valve's limit (V), with the coupling term
+    ``-z2`` replaced by the compensated ``-(z2 - xi)`` (``xi``: an anti-windup state in
+    z2's units, m/s; 0: eq. 46 as it is). Arguments otherwise as
+    :func:`backstepping_voltage`."""
     z2 = v - alpha1[0]  # eq. (29)
     alpha2c = -z1zeta[0] + alpha1[1] - comp  # eq. (40) / (66)
     alpha2 = alpha2c - p[P.k2] * z2
@@ -251,9 +297,7 @@ def backstepping_voltage(
     if p[P.full_alpha2_dot] != 0.0:
         ff += -p[P.k2] * (a - alpha1[1])
     z3 = x5 - alpha2  # eq. (35)
-    u = (-f2 - z2 - x6 + ff - p[P.k3] * z3) / g  # eq. (46)
-    lim = p[P.voltage_limit]
-    u = min(max(u, -lim), lim)
+    u = (-f2 - (z2 - xi) - x6 + ff - p[P.k3] * z3) / g  # eq. (46)
     diag[D.z2] = z2
     diag[D.z3] = z3
     diag[D.alpha1] = alpha1[0]

@@ -1,0 +1,281 @@
+"""Saturation-aware ESO + RBF + PPF backstepping: the paper's design (eqs. 24-67) made
+to live with a real, limited valve (docs/controllers.md, "saturation_aware").
+
+The chain of eqs. 28-46 is kept (funnel transform z1 of e1, virtual controls alpha1,
+alpha2, the voltage of eq. 46, the RBF network of eqs. 64-67 on f1, the ESO of eq. 24)
+with four changes:
+
+* **comfort target**: e1 = x1 - z_ref, where z_ref is the body of a *reference car*
+  on the measured wheel: ``m z_ref'' = -k_ref (z_ref - z_u) - c_sky z_ref' -
+  (1 - beta) c_a (z_ref' - z_u')`` (``k_ref`` = ``stiffness_ratio`` x the car's
+  springs: the coil spring and, with ``static_pressure``, the air spring's gas stiffness
+  ``kappa p_0 A / z_as0``). Tracked exactly, the actuator force is the skyhook force
+  ``-c_sky z_s' + beta c_a (z_s' - z_u')`` (plus the spring change), a force the valve
+  can make; the paper's target ``x1 -> 0`` asks it to cancel the road at every frequency.
+  z_ref starts at the measured body, so e1(0) = 0;
+* **anti-windup** (command-filtered backstepping's compensating signals): with
+  ``delta = sat(u) - u``, ``xi3' = -k3 xi3 + g delta``, ``xi2' = -k2 xi2 + xi3``, and
+  eq. 46's coupling term ``-z2`` replaced by ``-(z2 - xi2)``. Then the compensated
+  errors ``zbar2 = z2 - xi2``, ``zbar3 = z3 - xi3`` obey the unsaturated closed loop
+  ``zbar2' = -z1 zeta - k2 zbar2 + zbar3``, ``zbar3' = -zbar2 - k3 zbar3`` whatever the
+  valve does; the price of the saturation is ``xi2``, which enters e1's dynamics only as
+  an extra velocity ``xi2``;
+* **a funnel that widens** while that price is paid: ``rho = rho_ppf(t) + rho_w`` with
+  ``rho_w' = -lambda_w rho_w + gamma_w |xi2|`` (gamma_w >= 1/kappa lets the bound move
+  at least as fast as xi2 can push e1), and, as a hard guarantee at the samples, an
+  outward reset ``rho_w <- |e1| / (guard kappa) - rho_ppf`` whenever ``|e1|`` reaches
+  ``guard`` of the bound. When the valve stops saturating, xi2 decays at k2 and rho_w at
+  lambda_w: the funnel returns to its prescribed shape. ``rho_w`` is recorded;
+* **the valve known to the design**: the compression term f2 on the absolute pressure
+  (``static_pressure``), the start-up rate ``phi`` capped so that the prescribed funnel's
+  third derivative stays within the jerk the valve can give (``feasible_phi``), and
+  the spool overlap (``dead_band``) inverted. The states x2 (``z_s_dot``) and x5
+  (``A p_as / m``, a pressure sensor) are measured: estimated by the ESO from x1 alone
+  they carry its derivative noise into eq. 46 (measured: 12-100 Hz content worth
+  ~400 V RMS of demand on a class A road; docs/paper-notes.md). The ESO still runs on x1
+  and its lumped disturbance x6 is used with weight ``x6_weight``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+from pydantic import Field
+
+from ..network import NetworkSettings, rbf_step
+from ..observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
+from ..parameters import QuarterCarParameters
+from ._force_law import damper_cancellation_field, static_pressure_field
+from ._law import (
+    DIAGNOSTICS,
+    backstepping_demand,
+    funnel_virtual_control,
+    nominal_f1,
+    nominal_f2,
+    nominal_g,
+)
+from .eso_backstepping import FunnelConfig
+from .interface import Y, register_controller
+from .ppf import PrescribedPerformance, rho, rho_dot
+
+N_HEAD = N_OBSERVER + N_HELD
+# own states after the observer's: z_ref, z_ref', xi2, xi3, rho_w; then the weights
+ZR, ZRD, XI2, XI3, RW = range(N_HEAD, N_HEAD + 5)
+N_OWN = 5
+
+
+def _default_ppf() -> PrescribedPerformance:
+    return PrescribedPerformance(rho_0=0.058, rho_inf=0.023, phi=1.5)
+
+
+def gas_stiffness(plant: QuarterCarParameters, static_pressure: float) -> float:
+    """The closed air spring's stiffness ``kappa p_0 A / z_as0`` (N/m) at the static
+    charge ``p_0`` (Pa; 0: the paper's gauge-pressure model, no gas stiffness)."""
+    return plant.polytropic_index * static_pressure * plant.effective_area / plant.air_spring_height
+
+
+def valve_jerk_authority(plant: QuarterCarParameters, voltage_limit: float) -> float:
+    """``g u_max`` at rest (m/s^3): the fastest change of x5 = A p / m the valve gives
+    (eq. 23's g at x1 = x3 = 0 times the voltage limit; inf without a limit)."""
+    g = (plant.polytropic_index * plant.gas_constant * plant.gas_temperature * plant.valve_gain) / (
+        plant.sprung_mass * plant.air_spring_height
+    )
+    return g * voltage_limit
+
+
+def feasible_phi(ppf: PrescribedPerformance, jerk_authority: float, share: float) -> float:
+    """The funnel's rate ``phi`` (1/s), capped so that the prescribed funnel's largest
+    third derivative ``phi^3 (rho_0 - rho_inf)`` is at most ``share`` of the valve's jerk
+    authority: an error riding the bound can then be followed (eq. 16)."""
+    if not math.isfinite(jerk_authority):
+        return ppf.phi
+    cap = (share * jerk_authority / (ppf.rho_0 - ppf.rho_inf)) ** (1.0 / 3.0)
+    return min(ppf.phi, cap)
+
+
+class SaturationAwareConfig(FunnelConfig):
+    """ESO + RBF + PPF backstepping with a comfort target, anti-windup and a widening
+    funnel (module docstring); defaults tuned on the real valve (docs/controllers.md)."""
+
+    name: Literal["saturation_aware"] = "saturation_aware"
+    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
+    margin_diagnostic: ClassVar[str | None] = "ppf_margin"
+
+    k1: float = Field(132.0, gt=0.0, le=1.0e6, description="z1 gain (1/s)")
+    k2: float = Field(1.3, gt=0.0, le=1.0e6, description="z2 gain (1/s)")
+    k3: float = Field(5.7, gt=0.0, le=1.0e6, description="z3 gain (1/s)")
+    ppf: PrescribedPerformance = Field(default_factory=_default_ppf)
+    observer: ObserverSettings = Field(
+        default_factory=lambda: ObserverSettings(observer_bandwidth=47.0)
+    )
+    network: NetworkSettings = Field(default_factory=NetworkSettings)
+    sky_damping: float = Field(
+        3640.0, ge=0.0, le=1.0e6, description="the reference car's skyhook damping c_sky (N s/m)"
+    )
+    damper_cancellation: float = damper_cancellation_field(0.74)
+    stiffness_ratio: float = Field(
+        0.885, gt=0.0, le=10.0, description="the reference car's springs / the car's (-)"
+    )
+    static_pressure: float = static_pressure_field()
+    x6_weight: float = Field(
+        0.0, ge=0.0, le=1.0, description="weight of the ESO's lumped disturbance x6 in eq. 46 (-)"
+    )
+    widening_gain: float = Field(
+        1.0, ge=0.0, le=1.0e3, description="gamma_w: funnel widening per unit |xi2| (-)"
+    )
+    widening_decay: float = Field(
+        2.0, gt=0.0, le=1.0e3, description="lambda_w: return rate of the widening (1/s)"
+    )
+    widening_guard: float = Field(
+        0.8, gt=0.0, lt=1.0, description="fraction of the bound at which the funnel resets outward"
+    )
+    jerk_share: float = Field(
+        0.5, gt=0.0, le=1.0, description="share of the valve's jerk authority the funnel may ask"
+    )
+    dead_band: float = Field(
+        0.0, ge=0.0, lt=1.0, description="the valve's spool overlap the command inverts (-)"
+    )
+    full_scale_voltage: float = Field(
+        10.0, gt=0.0, le=1.0e3, description="voltage of the full spool stroke (V)"
+    )
+
+    parameter_names: ClassVar[tuple[str, ...]] = (
+        *FunnelConfig.parameter_names,
+        "k_ref", "c_sky", "c_ref", "x6_weight", "gamma_w", "lambda_w", "guard", "dead_band",
+        "full_scale_voltage",
+        "network",
+    )  # fmt: skip
+    diagnostics: ClassVar[tuple[str, ...]] = (
+        *DIAGNOSTICS, "W_norm", "z_ref", "rho_w", "xi2", "xi3", "u_demand",
+    )  # fmt: skip
+
+    def measurements(self) -> tuple[str, ...]:
+        return type(self).measures or ()
+
+    def parameters(
+        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+    ) -> dict[str, Any]:
+        """The law's (with the static pressure and the feasible phi), the observer's,
+        the reference car's, the anti-windup and widening settings, the network."""
+        phi = feasible_phi(self.ppf, valve_jerk_authority(plant, voltage_limit), self.jerk_share)
+        cfg = self.model_copy(update={"ppf": self.ppf.model_copy(update={"phi": phi})})
+        base = FunnelConfig.parameters(cfg, plant, sample_period, voltage_limit)
+        base["static_pressure"] = self.static_pressure
+        springs = plant.spring_stiffness + gas_stiffness(plant, self.static_pressure)
+        return {
+            **base,
+            "k_ref": self.stiffness_ratio * springs,
+            "c_sky": self.sky_damping,
+            "c_ref": (1.0 - self.damper_cancellation) * plant.damper_coefficient,
+            "x6_weight": self.x6_weight,
+            "gamma_w": self.widening_gain,
+            "lambda_w": self.widening_decay,
+            "guard": self.widening_guard,
+            "dead_band": self.dead_band,
+            "full_scale_voltage": self.full_scale_voltage,
+            "network": self.network.pack(),
+        }
+
+    def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
+        """e1(0) = 0 (the reference starts at the body): every start is inside."""
+
+    def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The observer's (eq. 24), z_ref(0) = z_s(0) at rest, no windup, no widening,
+        the network's initial weights."""
+        own = np.zeros(N_OWN)
+        own[0] = y0[Y.z_s]
+        return np.concatenate([super().initial_state(y0), own, self.network.initial_weights()])
+
+
+P = SaturationAwareConfig.P
+D = SaturationAwareConfig.D
+
+
+@njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
+def saturation_aware_step(t, y, state, p, sample_period, diag):
+    h = sample_period
+    x1 = y[Y.z_s]
+    x2 = y[Y.z_s_dot]
+    x3 = y[Y.z_u]
+    x4 = y[Y.z_u_dot]
+    m = p[P.nominal_mass]
+    x5 = p[P.effective_area] * y[Y.p_as] / m  # eq. (9), the nominal mass
+    x6 = p[P.x6_weight] * state[3]  # the ESO's lumped disturbance (eq. 24)
+    a = x5 + nominal_f1(p, x1, x2, x3, x4)  # the nominal body acceleration
+    # the reference car on the measured wheel (x4' = 0 over a sample)
+    kr, cs, cr = p[P.k_ref], p[P.c_sky], p[P.c_ref]
+    zr, zrd = state[ZR], state[ZRD]
+    zrdd = -(kr * (zr - x3) + cs * zrd + cr * (zrd - x4)) / m
+    zrddd = -(kr * (zrd - x4) + (cs + cr) * zrdd) / m
+    e = (x1 - zr, x2 - zrd, a - zrdd)
+    # the funnel: prescribed (eq. 16) plus the widening, reset outward at the guard
+    r0 = rho(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
+    rd0 = rho_dot(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
+    rw = state[RW]
+    kap = p[P.kappa_upper] if e[0] > 0.0 else p[P.kappa_lower]
+    guard = p[P.guard]
+    if abs(e[0]) > guard * kap * (r0[0] + rw):
+        rw = abs(e[0]) / (guard * kap) - r0[0]
+    lam = p[P.lambda_w]
+    xi2, xi3 = state[XI2], state[XI3]
+    rw_dot = -lam * rw + p[P.gamma_w] * abs(xi2)
+    r = (r0[0] + rw, r0[1] + rw_dot, r0[2] - lam * rw_dot)
+    rd = (rd0[0] + rw_dot, rd0[1] - lam * rw_dot, rd0[2] + lam * lam * rw_dot)
+    alpha1, z1zeta, status = funnel_virtual_control(e, r, rd, p, diag)  # eq. (33)
+    if status != 0:
+        return math.nan, status
+    z2 = e[1] - alpha1[0]  # eq. (29)
+    # eq. (66)-(67): the network on X = [x1, x2, x3, x4] adds to the nominal f1
+    net, net_dot, w_norm = rbf_step(
+        p[P.network :], state[N_HEAD + N_OWN :], (x1, x2, x3, x4), (x2, a, x4, 0.0), z2, h
+    )
+    f1 = nominal_f1(p, x1, x2, x3, x4)
+    f1_dot = -(p[P.spring_stiffness] * (x2 - x4) + p[P.damper_coefficient] * a) / m
+    comp = f1 + net - zrdd
+    comp_dot = f1_dot + net_dot - zrddd
+    f2 = nominal_f2(p, x1, x2, x3, x4, x5)
+    g = nominal_g(p, x1, x3)
+    u = backstepping_demand(alpha1, z1zeta, e[1], e[2], x5, x6, f2, g, comp, comp_dot, xi2, p, diag)
+    lim = p[P.voltage_limit]
+    u_sat = min(max(u, -lim), lim)
+    # the compensating signals, exact over the sample (inputs held)
+    k2, k3 = p[P.k2], p[P.k3]
+    dec2, dec3 = math.exp(-k2 * h), math.exp(-k3 * h)
+    state[XI2] = dec2 * xi2 + (1.0 - dec2) / k2 * xi3
+    state[XI3] = dec3 * xi3 + (1.0 - dec3) / k3 * g * (u_sat - u)
+    state[RW] = max(rw + h * rw_dot, 0.0)
+    # the reference car: one RK4 step, the wheel extrapolated with its velocity
+    hh = 0.5 * h
+    k1a, k1b = zrd, zrdd
+    k2a = zrd + hh * k1b
+    k2b = -(kr * (zr + hh * k1a - x3 - hh * x4) + cs * k2a + cr * (k2a - x4)) / m
+    k3a = zrd + hh * k2b
+    k3b = -(kr * (zr + hh * k2a - x3 - hh * x4) + cs * k3a + cr * (k3a - x4)) / m
+    k4a = zrd + h * k3b
+    k4b = -(kr * (zr + h * k3a - x3 - h * x4) + cs * k4a + cr * (k4a - x4)) / m
+    state[ZR] = zr + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+    state[ZRD] = zrd + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+    observer_step(state, x1, x3, x4, u_sat, p[P.observer_bandwidth], p[P.first_order_hold], p, h)
+    # the spool overlap inverted: the opening is u_sat / full scale outside the overlap
+    db = p[P.dead_band]
+    u_out = u_sat
+    if db > 0.0 and u_sat != 0.0:
+        u_out = math.copysign(db * p[P.full_scale_voltage], u_sat) + (1.0 - db) * u_sat
+    diag[D.xhat1] = x1
+    diag[D.xhat2] = x2
+    diag[D.xhat5] = x5
+    diag[D.xhat6] = x6
+    diag[D.W_norm] = w_norm
+    diag[D.z_ref] = zr
+    diag[D.rho_w] = rw
+    diag[D.xi2] = xi2
+    diag[D.xi3] = xi3
+    diag[D.u_demand] = u
+    return u_out, 0
+
+
+register_controller(SaturationAwareConfig, step=saturation_aware_step)
