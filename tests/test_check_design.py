@@ -103,3 +103,20 @@ def test_a_bound_out_of_range_is_refused() -> None:
     sc = load_scenario(ROOT / "examples" / "scenarios" / "paper.toml")
     with pytest.raises(ValueError, match="--x5-bound"):
         design_check.check_design(sc, x5_bound=-1.0)
+
+
+def test_check_design_of_the_saturation_aware_controller() -> None:
+    """No eq. 56 condition (measured states): the start-up and the funnel's rate against
+    the valve's jerk authority g u_max, phi_max = (share g u_max / (rho_0 - rho_inf))^(1/3)."""
+    p = _cli("examples/scenarios/real_valve_saturation_aware.toml", "--json")
+    assert p.returncode == 0, p.stderr
+    data = json.loads(p.stdout)
+    f = data["funnel"]
+    g = 1.4 * 287.5 * 293.15 * 2.0e-3 / (550.0 * 0.18)
+    assert f["jerk_authority"] == pytest.approx(10.0 * g, rel=1e-9)
+    width = f["rho_0"] - f["rho_inf"]
+    assert f["phi_limit"] == pytest.approx((0.5 * 10.0 * g / width) ** (1 / 3), rel=1e-9)
+    assert f["phi_used"] == min(f["phi"], f["phi_limit"])
+    assert data["startup"]["within_limit"] and data["ok"]
+    text = _cli("examples/scenarios/real_valve_saturation_aware.toml").stdout
+    assert "compensated errors" in text and "design: ok" in text

@@ -36,7 +36,7 @@ def test_reference_car_matches_an_independent_ode_solution() -> None:
     recorded wheel (held with its velocity over each sample, as the step assumes)."""
     sc = _real(**{
         "simulation.duration": 1.5, "sensors.z_u": 0.0, "sensors.z_u_dot": 0.0,
-        "sensors.resolution.z_u": 0.0,
+        "sensors.resolution.z_u": 0.0, "controller.reference_coupling": 0.0,
     })  # fmt: skip
     r = ps.simulate(sc, record_every=1)
     cfg = sc.controller
@@ -61,6 +61,17 @@ def test_reference_car_matches_an_independent_ode_solution() -> None:
         x = solve_ivp(f, (0.0, ts), x, rtol=1e-12, atol=1e-15).y[:, -1]
         assert z_ref[k + 1] == pytest.approx(x[0], rel=1e-7, abs=1e-12)
     assert np.max(np.abs(z_ref)) > 1e-4  # the reference moved
+
+
+def test_reference_coupling_pulls_the_reference_onto_the_body() -> None:
+    """w_c adds w_c^2 (z_s - z_ref) + 2 w_c (z_s' - z_ref'): a strong pull keeps z_ref on
+    the body (a wrong sign would push it away), none leaves it on its own."""
+    e = {}
+    for wc in (0.0, 300.0):
+        sc = _real(**{"simulation.duration": 2.0, "controller.reference_coupling": wc})
+        r = ps.simulate(sc, record_every=10)
+        e[wc] = np.max(np.abs(r["z_s"] - r["z_ref"])) / np.max(np.abs(r["z_s"]))
+    assert e[300.0] < 0.02 < e[0.0]
 
 
 def test_no_saturation_no_windup_and_the_paper_funnel() -> None:

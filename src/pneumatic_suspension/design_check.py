@@ -33,6 +33,11 @@ import numpy.typing as npt
 from scipy.linalg import solve_continuous_lyapunov
 
 from .controllers.eso_backstepping import FunnelConfig
+from .controllers.saturation_aware import (
+    SaturationAwareConfig,
+    phi_limit,
+    valve_jerk_authority,
+)
 from .scenario import Scenario
 from .simulator import build_model, compile_controller, initial_measurement, nominal_plant
 
@@ -147,8 +152,10 @@ def check_design(
     if not isinstance(cfg, FunnelConfig):
         raise ValueError(
             f"controller.name = {cfg.name!r}: check-design applies to the funnel controllers "
-            "(eso_backstepping, proposed)"
+            "(eso_backstepping, proposed, saturation_aware)"
         )
+    if isinstance(cfg, SaturationAwareConfig):
+        return _check_saturation_aware(scenario, cfg)
     for label, v in (("--velocity-bound", velocity_bound), ("--x5-bound", x5_bound)):
         if not (math.isfinite(v) and v > 0.0):
             raise ValueError(f"{label} {v:g}: must be a positive number")
@@ -186,8 +193,71 @@ def check_design(
     }
 
 
+def _check_saturation_aware(scenario: Scenario, cfg: SaturationAwareConfig) -> dict[str, Any]:
+    """saturation_aware measures x2 and x5, so eq. 56's observer condition does not
+    apply: its compensated errors (z1, z2 - xi2, z3 - xi3) obey the unsaturated closed
+    loop, ``V' = -k1 z1^2 - k2 zbar2^2 - k3 zbar3^2`` on the nominal model, whatever the
+    valve does (docs/controllers.md); what remains to check is the start-up and the
+    funnel's rate against the valve's jerk authority."""
+    limit = scenario.actuator.voltage_limit
+    u0 = startup_demand(scenario)
+    lim = math.inf if limit is None else float(limit)
+    plant = nominal_plant(scenario)
+    jerk = valve_jerk_authority(plant, lim)
+    cap = phi_limit(cfg.ppf, jerk, cfg.jerk_share)
+    within = bool(limit is None or abs(u0) <= lim)
+    return {
+        "scenario": scenario.name,
+        "controller": cfg.name,
+        "stability": {
+            "kind": "compensated errors",
+            "gains": {"k1": cfg.k1, "k2": cfg.k2, "k3": cfg.k3},
+            "holds": bool(min(cfg.k1, cfg.k2, cfg.k3) > 0.0),
+        },
+        "startup": {"u0": u0, "voltage_limit": limit, "within_limit": within},
+        "funnel": {
+            "e1_0": 0.0,
+            "lower": -cfg.ppf.kappa_lower * cfg.ppf.rho_0,
+            "upper": cfg.ppf.kappa_upper * cfg.ppf.rho_0,
+            "inside": True,
+            "rho_0": cfg.ppf.rho_0,
+            "rho_inf": cfg.ppf.rho_inf,
+            "phi": cfg.ppf.phi,
+            "phi_limit": cap,
+            "phi_used": min(cfg.ppf.phi, cap),
+            "jerk_authority": jerk,
+            "feasible": within,
+        },
+        "ok": within,
+    }
+
+
+def _format_saturation_aware(report: dict[str, Any]) -> str:
+    s, st, f = report["stability"], report["startup"], report["funnel"]
+    g = s["gains"]
+    lim = st["voltage_limit"]
+    ok = {True: "ok", False: "FAILS"}
+    return "\n".join([
+        f"check-design {report['scenario']} (controller {report['controller']})",
+        "stability: compensated errors (z1, z2 - xi2, z3 - xi3), measured x2 and x5:",
+        f"  V' = -k1 z1^2 - k2 zbar2^2 - k3 zbar3^2 with k1 = {g['k1']:g}, k2 = {g['k2']:g}, "
+        f"k3 = {g['k3']:g} 1/s > 0: {ok[s['holds']]} (eq. 56's observer condition does not apply)",
+        "start-up demand (the law at t = 0, no limit)",
+        f"  u(0) = {st['u0']:.6g} V; limit " + ("none" if lim is None else f"{lim:g} V")
+        + f": {ok[st['within_limit']]}",
+        "funnel",
+        f"  e1(0) = 0 (the reference car starts at the body) in ({f['lower']:.6g}, "
+        f"{f['upper']:.6g}) m: ok",
+        f"  phi = {f['phi']:g} 1/s; the valve's jerk authority {f['jerk_authority']:.4g} m/s^3 "
+        f"allows phi <= {f['phi_limit']:.4g} 1/s: the run uses {f['phi_used']:.4g} 1/s",
+        f"design: {'ok' if report['ok'] else 'FAILS'}",
+    ])  # fmt: skip
+
+
 def format_check(report: dict[str, Any]) -> str:
     """The report of :func:`check_design` as text."""
+    if report["stability"].get("kind") == "compensated errors":
+        return _format_saturation_aware(report)
     s, st, f = report["stability"], report["startup"], report["funnel"]
     b, g = s["bounds"], s["gains"]
 

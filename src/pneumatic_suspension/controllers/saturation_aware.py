@@ -46,10 +46,12 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import Field
 
+from .._compiling import inlined
 from ..network import NetworkSettings, rbf_step
 from ..observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
 from ..parameters import QuarterCarParameters
 from ._force_law import damper_cancellation_field, static_pressure_field
+from ._jets import jscale
 from ._law import (
     DIAGNOSTICS,
     backstepping_demand,
@@ -69,7 +71,7 @@ N_OWN = 5
 
 
 def _default_ppf() -> PrescribedPerformance:
-    return PrescribedPerformance(rho_0=0.058, rho_inf=0.023, phi=1.5)
+    return PrescribedPerformance(rho_0=0.058, rho_inf=0.017, phi=1.5)
 
 
 def gas_stiffness(plant: QuarterCarParameters, static_pressure: float) -> float:
@@ -87,14 +89,19 @@ def valve_jerk_authority(plant: QuarterCarParameters, voltage_limit: float) -> f
     return g * voltage_limit
 
 
-def feasible_phi(ppf: PrescribedPerformance, jerk_authority: float, share: float) -> float:
-    """The funnel's rate ``phi`` (1/s), capped so that the prescribed funnel's largest
-    third derivative ``phi^3 (rho_0 - rho_inf)`` is at most ``share`` of the valve's jerk
-    authority: an error riding the bound can then be followed (eq. 16)."""
+def phi_limit(ppf: PrescribedPerformance, jerk_authority: float, share: float) -> float:
+    """The largest funnel rate ``phi`` (1/s) whose prescribed funnel's largest third
+    derivative ``phi^3 (rho_0 - rho_inf)`` (eq. 16, at t = 0) is ``share`` of the valve's
+    jerk authority (m/s^3): an error riding the bound can then be followed (inf without
+    a limit)."""
     if not math.isfinite(jerk_authority):
-        return ppf.phi
-    cap = (share * jerk_authority / (ppf.rho_0 - ppf.rho_inf)) ** (1.0 / 3.0)
-    return min(ppf.phi, cap)
+        return math.inf
+    return float((share * jerk_authority / (ppf.rho_0 - ppf.rho_inf)) ** (1.0 / 3.0))
+
+
+def feasible_phi(ppf: PrescribedPerformance, jerk_authority: float, share: float) -> float:
+    """The funnel's rate ``phi`` (1/s) capped at :func:`phi_limit`."""
+    return min(ppf.phi, phi_limit(ppf, jerk_authority, share))
 
 
 class SaturationAwareConfig(FunnelConfig):
@@ -102,39 +109,58 @@ class SaturationAwareConfig(FunnelConfig):
     funnel (module docstring); defaults tuned on the real valve (docs/controllers.md)."""
 
     name: Literal["saturation_aware"] = "saturation_aware"
-    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
+    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_s_ddot")
     margin_diagnostic: ClassVar[str | None] = "ppf_margin"
 
-    k1: float = Field(132.0, gt=0.0, le=1.0e6, description="z1 gain (1/s)")
-    k2: float = Field(1.3, gt=0.0, le=1.0e6, description="z2 gain (1/s)")
-    k3: float = Field(5.7, gt=0.0, le=1.0e6, description="z3 gain (1/s)")
+    k1: float = Field(990.0, gt=0.0, le=1.0e6, description="z1 gain (1/s)")
+    k2: float = Field(0.88, gt=0.0, le=1.0e6, description="z2 gain (1/s)")
+    k3: float = Field(0.32, gt=0.0, le=1.0e6, description="z3 gain (1/s)")
     ppf: PrescribedPerformance = Field(default_factory=_default_ppf)
     observer: ObserverSettings = Field(
         default_factory=lambda: ObserverSettings(observer_bandwidth=47.0)
     )
     network: NetworkSettings = Field(default_factory=NetworkSettings)
     sky_damping: float = Field(
-        3640.0, ge=0.0, le=1.0e6, description="the reference car's skyhook damping c_sky (N s/m)"
+        10400.0, ge=0.0, le=1.0e6, description="the reference car's skyhook damping c_sky (N s/m)"
     )
-    damper_cancellation: float = damper_cancellation_field(0.74)
+    damper_cancellation: float = damper_cancellation_field(1.0)
     stiffness_ratio: float = Field(
-        0.885, gt=0.0, le=10.0, description="the reference car's springs / the car's (-)"
+        0.84, gt=0.0, le=10.0, description="the reference car's springs / the car's (-)"
+    )
+    reference_coupling: float = Field(
+        3.9,
+        ge=0.0,
+        le=1.0e4,
+        description="w_c: the reference car is pulled towards the measured body with "
+        "w_c^2 (z_s - z_ref) + 2 w_c (z_s' - z_ref') (rad/s; 0: an open-loop reference)",
     )
     static_pressure: float = static_pressure_field()
     x6_weight: float = Field(
         0.0, ge=0.0, le=1.0, description="weight of the ESO's lumped disturbance x6 in eq. 46 (-)"
     )
+    z1_weight: float = Field(
+        0.32,
+        gt=0.0,
+        le=1.0,
+        description="lambda_1 of V = lambda_1 z1^2/2 + z2^2/2 + z3^2/2: the weight of the "
+        "cross term z1 zeta in alpha2 (1: the paper's eq. 40)",
+    )
     widening_gain: float = Field(
-        1.0, ge=0.0, le=1.0e3, description="gamma_w: funnel widening per unit |xi2| (-)"
+        0.16, ge=0.0, le=1.0e3, description="gamma_w: funnel widening per unit |xi2| (-)"
     )
     widening_decay: float = Field(
-        2.0, gt=0.0, le=1.0e3, description="lambda_w: return rate of the widening (1/s)"
+        6.6, gt=0.0, le=1.0e3, description="lambda_w: return rate of the widening (1/s)"
     )
     widening_guard: float = Field(
         0.8, gt=0.0, lt=1.0, description="fraction of the bound at which the funnel resets outward"
     )
     jerk_share: float = Field(
         0.5, gt=0.0, le=1.0, description="share of the valve's jerk authority the funnel may ask"
+    )
+    measured_acceleration: bool = Field(
+        False,
+        description="x2' from the body accelerometer (true: the true mass's response); "
+        "false: the nominal model's x5 + f1",
     )
     dead_band: float = Field(
         0.0, ge=0.0, lt=1.0, description="the valve's spool overlap the command inverts (-)"
@@ -145,7 +171,8 @@ class SaturationAwareConfig(FunnelConfig):
 
     parameter_names: ClassVar[tuple[str, ...]] = (
         *FunnelConfig.parameter_names,
-        "k_ref", "c_sky", "c_ref", "x6_weight", "gamma_w", "lambda_w", "guard", "dead_band",
+        "k_ref", "c_sky", "c_ref", "w_c", "x6_weight", "z1_weight", "gamma_w", "lambda_w", "guard",
+        "measured_acceleration", "dead_band",
         "full_scale_voltage",
         "network",
     )  # fmt: skip
@@ -154,7 +181,10 @@ class SaturationAwareConfig(FunnelConfig):
     )  # fmt: skip
 
     def measurements(self) -> tuple[str, ...]:
-        return type(self).measures or ()
+        """The body and wheel displacements and velocities, the pressure; the body
+        acceleration with ``measured_acceleration``."""
+        base = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
+        return (*base, "z_s_ddot") if self.measured_acceleration else base
 
     def parameters(
         self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
@@ -171,10 +201,13 @@ class SaturationAwareConfig(FunnelConfig):
             "k_ref": self.stiffness_ratio * springs,
             "c_sky": self.sky_damping,
             "c_ref": (1.0 - self.damper_cancellation) * plant.damper_coefficient,
+            "w_c": self.reference_coupling,
             "x6_weight": self.x6_weight,
+            "z1_weight": self.z1_weight,
             "gamma_w": self.widening_gain,
             "lambda_w": self.widening_decay,
             "guard": self.widening_guard,
+            "measured_acceleration": 1.0 if self.measured_acceleration else 0.0,
             "dead_band": self.dead_band,
             "full_scale_voltage": self.full_scale_voltage,
             "network": self.network.pack(),
@@ -195,6 +228,28 @@ P = SaturationAwareConfig.P
 D = SaturationAwareConfig.D
 
 
+@inlined
+def reference_acceleration(
+    zr: float,
+    zrd: float,
+    x1: float,
+    x2: float,
+    x3: float,
+    x4: float,
+    k_ref: float,
+    c_sky: float,
+    c_ref: float,
+    w_c: float,
+    m: float,
+) -> float:
+    """z_ref'' of the reference car (m/s^2): its springs ``k_ref`` (N/m) to the wheel
+    ``x3``, its skyhook ``c_sky`` and its share ``c_ref`` of the damper (N s/m) to the
+    wheel velocity ``x4``, mass ``m`` (kg), and the pull ``w_c`` (rad/s) towards the body
+    ``(x1, x2)``."""
+    own = -(k_ref * (zr - x3) + c_sky * zrd + c_ref * (zrd - x4)) / m
+    return own + w_c * w_c * (x1 - zr) + 2.0 * w_c * (x2 - zrd)
+
+
 @njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def saturation_aware_step(t, y, state, p, sample_period, diag):
     h = sample_period
@@ -205,12 +260,15 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     m = p[P.nominal_mass]
     x5 = p[P.effective_area] * y[Y.p_as] / m  # eq. (9), the nominal mass
     x6 = p[P.x6_weight] * state[3]  # the ESO's lumped disturbance (eq. 24)
-    a = x5 + nominal_f1(p, x1, x2, x3, x4)  # the nominal body acceleration
-    # the reference car on the measured wheel (x4' = 0 over a sample)
-    kr, cs, cr = p[P.k_ref], p[P.c_sky], p[P.c_ref]
+    # x2': the accelerometer's, or the nominal model's x5 + f1
+    measured = p[P.measured_acceleration] != 0.0
+    a = y[Y.z_s_ddot] if measured else x5 + nominal_f1(p, x1, x2, x3, x4)
+    # the reference car on the measured wheel (x4' = 0 over a sample), pulled towards
+    # the measured body at w_c
+    kr, cs, cr, wc = p[P.k_ref], p[P.c_sky], p[P.c_ref], p[P.w_c]
     zr, zrd = state[ZR], state[ZRD]
-    zrdd = -(kr * (zr - x3) + cs * zrd + cr * (zrd - x4)) / m
-    zrddd = -(kr * (zrd - x4) + (cs + cr) * zrdd) / m
+    zrdd = reference_acceleration(zr, zrd, x1, x2, x3, x4, kr, cs, cr, wc, m)
+    zrddd = -(kr * (zrd - x4) + (cs + cr) * zrdd) / m + wc * wc * (x2 - zrd) + 2.0 * wc * (a - zrdd)
     e = (x1 - zr, x2 - zrd, a - zrdd)
     # the funnel: prescribed (eq. 16) plus the widening, reset outward at the guard
     r0 = rho(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
@@ -239,7 +297,8 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     comp_dot = f1_dot + net_dot - zrddd
     f2 = nominal_f2(p, x1, x2, x3, x4, x5)
     g = nominal_g(p, x1, x3)
-    u = backstepping_demand(alpha1, z1zeta, e[1], e[2], x5, x6, f2, g, comp, comp_dot, xi2, p, diag)
+    cross = jscale(p[P.z1_weight], z1zeta)  # lambda_1 z1 zeta (eq. 40 with V weighted)
+    u = backstepping_demand(alpha1, cross, e[1], e[2], x5, x6, f2, g, comp, comp_dot, xi2, p, diag)
     lim = p[P.voltage_limit]
     u_sat = min(max(u, -lim), lim)
     # the compensating signals, exact over the sample (inputs held)
@@ -248,15 +307,17 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     state[XI2] = dec2 * xi2 + (1.0 - dec2) / k2 * xi3
     state[XI3] = dec3 * xi3 + (1.0 - dec3) / k3 * g * (u_sat - u)
     state[RW] = max(rw + h * rw_dot, 0.0)
-    # the reference car: one RK4 step, the wheel extrapolated with its velocity
+    # the reference car: one RK4 step, the wheel and the body extrapolated
     hh = 0.5 * h
+    x1m, x2m, x3m = x1 + hh * x2, x2 + hh * a, x3 + hh * x4
+    x1e, x2e, x3e = x1 + h * x2, x2 + h * a, x3 + h * x4
     k1a, k1b = zrd, zrdd
     k2a = zrd + hh * k1b
-    k2b = -(kr * (zr + hh * k1a - x3 - hh * x4) + cs * k2a + cr * (k2a - x4)) / m
+    k2b = reference_acceleration(zr + hh * k1a, k2a, x1m, x2m, x3m, x4, kr, cs, cr, wc, m)
     k3a = zrd + hh * k2b
-    k3b = -(kr * (zr + hh * k2a - x3 - hh * x4) + cs * k3a + cr * (k3a - x4)) / m
+    k3b = reference_acceleration(zr + hh * k2a, k3a, x1m, x2m, x3m, x4, kr, cs, cr, wc, m)
     k4a = zrd + h * k3b
-    k4b = -(kr * (zr + h * k3a - x3 - h * x4) + cs * k4a + cr * (k4a - x4)) / m
+    k4b = reference_acceleration(zr + h * k3a, k4a, x1e, x2e, x3e, x4, kr, cs, cr, wc, m)
     state[ZR] = zr + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
     state[ZRD] = zrd + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
     observer_step(state, x1, x3, x4, u_sat, p[P.observer_bandwidth], p[P.first_order_hold], p, h)
