@@ -30,7 +30,7 @@ from pneumatic_suspension.sweeps import (
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT / "examples" / "sweeps" / "robustness_real.toml"
-CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed"]
+CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed", "saturation_aware"]
 
 
 # -- the sweep file ------------------------------------------------------------------------
@@ -43,7 +43,7 @@ def test_the_examples_copy_is_the_packaged_sweep() -> None:
 
 def test_the_realistic_sweep_runs_every_controller_over_the_same_roads() -> None:
     plan = expand_sweep(load_sweep(REAL))
-    assert plan.n_scenarios == 360 >= 250
+    assert plan.n_scenarios == 420 >= 250
     rows = [plan.scenario_dict(i) for i in range(plan.n_scenarios)]
     assert sorted({r["controller"]["name"] for r in rows}) == sorted(CONTROLLERS)
     assert sorted({r["plant"]["sprung_mass"] for r in rows}) == [400.0, 475.0, 550.0, 625.0,
@@ -192,10 +192,10 @@ def test_cli_robustness_realistic(tmp_path: Path, capsys: pytest.CaptureFixture[
                      "--workers", "2"])  # fmt: skip
     printed, err = capsys.readouterr()
     assert code == 0, err
-    assert "summarising the 'full' window" in err and "360/360 scenarios" in err
+    assert "summarising the 'full' window" in err and "420/420 scenarios" in err
     assert "relative to passive on the same load, road and speed (full):" in printed
     df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 360
+    assert len(df) == 420
     table = json.loads((out / "relative_to_passive.json").read_text())["controllers"]
     assert [r["controller"] for r in table] == CONTROLLERS
     relative = printed.split("relative to passive on the same load, road and speed")[1]
@@ -281,7 +281,32 @@ def test_tune_reference_must_be_a_controller(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("name", ["skyhook", "groundhook", "hybrid", "lqr"])
+def test_tune_can_start_from_the_base_values(tmp_path: Path) -> None:
+    """optimizer.start = "base": the base scenario's value (here skyhook's default c_sky,
+    clipped to the bounds) is one of the first population, so the best is no worse."""
+    from pneumatic_suspension.controllers.skyhook import SkyhookConfig
+    from pneumatic_suspension.sweeps import load_tune, run_tune
+
+    path = tmp_path / "tune.toml"
+    path.write_text(TUNE_REF.replace("popsize = 2", 'popsize = 2\nstart = "base"'))
+    report = run_tune(load_tune(path), tmp_path / "out", workers=2, progress=False)
+    default = SkyhookConfig.model_fields["c_sky"].default
+    tried = [h["params"]["controller.c_sky"] for h in report["history"]]
+    assert default in tried
+    base_cost = next(
+        h["cost"] for h in report["history"] if h["params"]["controller.c_sky"] == default
+    )
+    assert report["best_cost"] <= base_cost
+    path.write_text(
+        TUNE_REF.replace("popsize = 2", 'popsize = 2\nstart = "base"').replace(
+            "[500.0, 5000.0]", "[100.0, 200.0]"
+        )
+    )
+    report = run_tune(load_tune(path), tmp_path / "out2", workers=2, progress=False)
+    assert 200.0 in [h["params"]["controller.c_sky"] for h in report["history"]]  # clipped
+
+
+@pytest.mark.parametrize("name", ["skyhook", "groundhook", "hybrid", "lqr", "saturation_aware"])
 def test_the_real_valve_tune_files(name: str) -> None:
     from pneumatic_suspension.sweeps import load_tune
 

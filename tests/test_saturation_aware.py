@@ -23,7 +23,7 @@ from pneumatic_suspension.simulator import build_model, compile_controller
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT / "examples" / "scenarios" / "real_valve.toml"
-VALVE_CONTROLLER = {"name": "saturation_aware", "static_pressure": 4.0e5, "dead_band": 0.03}
+VALVE_CONTROLLER = {"name": "saturation_aware"}  # static charge, overlap from [actuator]
 Y_TEST = np.array([0.012, 0.31, -0.004, -0.83, 2.1e4, 3.7, -1.9, 0.016])
 
 
@@ -189,3 +189,16 @@ def test_rides_better_than_passive_on_the_real_valve() -> None:
     passive = ps.simulate(sc, controller="passive", record_every=0)
     ref = passive.online_metrics["steady"]["rms_acc_weighted"]
     assert acc < 0.85 * ref
+
+
+def test_scenario_round_trip_with_the_valve_settings_unset() -> None:
+    """Unset static charge/overlap survive a dump and reload (sweeps and tune do that)."""
+    sc = _real()
+    again = load_scenario(sc.to_dict())
+    assert again.controller == sc.controller and again.controller.static_pressure is None
+    cfg = again.controller.for_actuator(again.actuator)
+    assert (cfg.static_pressure, cfg.dead_band, cfg.full_scale_voltage) == (4.0e5, 0.03, 10.0)
+    ideal = cfg.for_actuator(load_scenario({}).actuator)  # set values are kept
+    assert ideal.static_pressure == 4.0e5
+    fresh = load_scenario({"controller": {"name": "saturation_aware"}})
+    assert fresh.controller.for_actuator(fresh.actuator).dead_band == 0.0

@@ -47,10 +47,11 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
+from ..actuator import Actuator
 from ..network import NetworkSettings, rbf_step
 from ..observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
 from ..parameters import QuarterCarParameters
-from ._force_law import damper_cancellation_field, static_pressure_field
+from ._force_law import damper_cancellation_field, static_pressure_field, static_pressure_for
 from ._jets import jscale
 from ._law import (
     DIAGNOSTICS,
@@ -134,7 +135,7 @@ class SaturationAwareConfig(FunnelConfig):
         description="w_c: the reference car is pulled towards the measured body with "
         "w_c^2 (z_s - z_ref) + 2 w_c (z_s' - z_ref') (rad/s; 0: an open-loop reference)",
     )
-    static_pressure: float = static_pressure_field()
+    static_pressure: float | None = static_pressure_field()
     x6_weight: float = Field(
         0.0, ge=0.0, le=1.0, description="weight of the ESO's lumped disturbance x6 in eq. 46 (-)"
     )
@@ -162,11 +163,19 @@ class SaturationAwareConfig(FunnelConfig):
         description="x2' from the body accelerometer (true: the true mass's response); "
         "false: the nominal model's x5 + f1",
     )
-    dead_band: float = Field(
-        0.0, ge=0.0, lt=1.0, description="the valve's spool overlap the command inverts (-)"
+    dead_band: float | None = Field(
+        None,
+        ge=0.0,
+        lt=1.0,
+        description="the valve's spool overlap the command inverts (-); unset: "
+        "actuator.dead_band with actuator.model = 'valve', else 0",
     )
-    full_scale_voltage: float = Field(
-        10.0, gt=0.0, le=1.0e3, description="voltage of the full spool stroke (V)"
+    full_scale_voltage: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0e3,
+        description="voltage of the full spool stroke (V); unset: the actuator's (10 V for "
+        "the ideal one)",
     )
 
     parameter_names: ClassVar[tuple[str, ...]] = (
@@ -194,8 +203,9 @@ class SaturationAwareConfig(FunnelConfig):
         phi = feasible_phi(self.ppf, valve_jerk_authority(plant, voltage_limit), self.jerk_share)
         cfg = self.model_copy(update={"ppf": self.ppf.model_copy(update={"phi": phi})})
         base = FunnelConfig.parameters(cfg, plant, sample_period, voltage_limit)
-        base["static_pressure"] = self.static_pressure
-        springs = plant.spring_stiffness + gas_stiffness(plant, self.static_pressure)
+        p0 = static_pressure_for(self.static_pressure, None)
+        base["static_pressure"] = p0
+        springs = plant.spring_stiffness + gas_stiffness(plant, p0)
         return {
             **base,
             "k_ref": self.stiffness_ratio * springs,
@@ -208,10 +218,24 @@ class SaturationAwareConfig(FunnelConfig):
             "lambda_w": self.widening_decay,
             "guard": self.widening_guard,
             "measured_acceleration": 1.0 if self.measured_acceleration else 0.0,
-            "dead_band": self.dead_band,
-            "full_scale_voltage": self.full_scale_voltage,
+            "dead_band": self.dead_band or 0.0,
+            "full_scale_voltage": self.full_scale_voltage or 10.0,
             "network": self.network.pack(),
         }
+
+    def for_actuator(self, actuator: Actuator) -> SaturationAwareConfig:
+        """The valve known to the design: the unset static charge, overlap and full-scale
+        voltage from the scenario's ``[actuator]`` (for ``model = "valve"``; the ideal
+        actuator has none: 0, 0, 10 V)."""
+        valve = actuator.model == "valve"
+        update: dict[str, float] = {}
+        if self.static_pressure is None:
+            update["static_pressure"] = static_pressure_for(None, actuator)
+        if self.dead_band is None:
+            update["dead_band"] = float(actuator.dead_band) if valve else 0.0
+        if self.full_scale_voltage is None:
+            update["full_scale_voltage"] = float(actuator.full_scale_voltage)
+        return self.model_copy(update=update) if update else self
 
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
         """e1(0) = 0 (the reference starts at the body): every start is inside."""

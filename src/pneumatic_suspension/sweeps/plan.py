@@ -86,7 +86,8 @@ def derive_road_seed(
     return int.from_bytes(digest[:8], "big") >> 1
 
 
-def _dotted_get(data: Mapping[str, Any], dotted: str) -> Any:
+def dotted_get(data: Mapping[str, Any], dotted: str) -> Any:
+    """The value at a dotted path of nested mappings (None where a key is missing)."""
     node: Any = data
     for part in dotted.split("."):
         if not isinstance(node, Mapping) or part not in node:
@@ -315,7 +316,7 @@ def expand_sweep(
             road = full.get("road", {})
             if "seed" in road:
                 road_seed = derive_road_seed(spec.seed, full, per) if derive else int(road["seed"])
-            descriptors = {k: _dotted_get(full, k) for k in DESCRIPTOR_FIELDS}
+            descriptors = {k: dotted_get(full, k) for k in DESCRIPTOR_FIELDS}
             scenarios.append(PlannedScenario(index, sid, values, road_seed, descriptors))
             index += 1
     if n_invalid:

@@ -19,7 +19,7 @@ from .._io import atomic_write, jsonable, write_json
 from ..scenario import ScenarioError, format_validation_error, load_scenario, read_toml
 from .columns import check_metric_name
 from .execute import Pool
-from .plan import apply_updates, canonical_json, expand_sweep
+from .plan import apply_updates, canonical_json, dotted_get, expand_sweep
 from .spec import Strict, SweepError, SweepSpec, check_keys, no_nested_tables
 
 __all__ = ["CostSpec", "OptimizerSpec", "ParameterRange", "TuneSpec", "load_tune", "run_tune"]
@@ -77,6 +77,12 @@ class OptimizerSpec(Strict):
     ] = Field("best1bin", description="scipy differential_evolution strategy")  # fmt: skip
     init: Literal["latinhypercube", "sobol", "halton", "random"] = "latinhypercube"
     polish: bool = False
+    start: Literal["none", "base"] = Field(
+        "none",
+        description="base: one member of the first population is the base scenario's own "
+        "values of the parameters (clipped to the bounds; scipy's x0), so the result is "
+        "never worse than them on the tuning set",
+    )
 
 
 class TuneSpec(Strict):
@@ -290,6 +296,25 @@ def _evaluate(
     return entry
 
 
+def _base_point(
+    spec: TuneSpec, base: Mapping[str, Any], ranges: Mapping[str, Any]
+) -> npt.NDArray[np.float64]:
+    """The base scenario's values of the tuned fields (its defaults where it leaves them
+    out), clipped to the bounds."""
+    resolved = load_scenario(dict(base)).to_dict()
+    x = []
+    for name, r in ranges.items():
+        value = dotted_get(resolved, name)
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise ValueError(
+                f"{spec.name}: optimizer.start = 'base' needs a number at {name}, the base "
+                f"scenario has {value!r}"
+            )
+        lo, hi = r.bounds
+        x.append(min(max(float(value), lo), hi))
+    return np.asarray(x)
+
+
 def run_tune(
     spec: TuneSpec | str | Path | Mapping[str, Any],
     out_dir: str | Path,
@@ -349,6 +374,7 @@ def run_tune(
             return float(cache[key]["cost"])
 
         opt = spec.optimizer
+        x0 = _base_point(spec, base, ranges) if opt.start == "base" else None
         result = differential_evolution(
             objective,
             [r.bounds for r in ranges.values()],
@@ -363,6 +389,7 @@ def run_tune(
             init=opt.init,
             workers=1,
             integrality=[r.integer for r in ranges.values()],
+            x0=x0,
         )
         best_params = to_params(result.x)
         best = cache.get(canonical_json(best_params))
