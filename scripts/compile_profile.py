@@ -1,16 +1,19 @@
 """Where the cold numba compile of a run goes: the time per compiled function.
 
     PYTHONPATH=src .venv/bin/python scripts/compile_profile.py [--controller proposed]
-        [--reproduce] [--keep-cache]
+        [--reproduce] [--keep-cache DIR] [--cli COMMAND ARGS...]
 
 Runs, in this process, with ``NUMBA_CACHE_DIR`` pointed at a fresh temporary folder
 (an empty cache, unless ``--keep-cache DIR`` names one), the import of the package and
 the first ``simulate`` of the paper scenario (0.1 s) with the controller asked for
-(``--reproduce``: every controller of the paper study, as ``reproduce`` runs them).
-numba's event API (``numba.core.event``, kind ``numba:compile``) times every function
-it compiles or loads from the cache; the table lists them by *exclusive* time (the
-compiles nested in a function's own are subtracted), then the totals: import, first
-run, the compile time and the time spent loading cached machine code.
+(``--reproduce``: every controller of the paper study, as ``reproduce`` runs them), or
+(``--cli``) a whole command line, e.g. ``--cli simulate examples/scenarios/paper.toml
+--out /tmp/x``. numba's event API (``numba.core.event``, kind ``numba:compile``) times
+every function it compiles or loads from the cache, in CPU seconds of the compiling
+thread (so other load on the machine does not inflate them); the table lists them by
+*exclusive* time (the compiles nested in a function's own are subtracted), then the
+totals: import, first run, the compile time and the time spent loading cached machine
+code.
 """
 
 from __future__ import annotations
@@ -30,6 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reproduce", action="store_true", help="all four paper controllers")
     ap.add_argument("--keep-cache", metavar="DIR", help="use (and keep) this cache folder")
     ap.add_argument("--top", type=int, default=25, help="rows of the table (default 25)")
+    ap.add_argument(
+        "--cli", nargs=argparse.REMAINDER, metavar="ARGS", help="run this command line instead"
+    )
     args = ap.parse_args(argv)
 
     cache = args.keep_cache or tempfile.mkdtemp(prefix="numba-profile-")
@@ -47,11 +53,11 @@ def main(argv: list[str] | None = None) -> int:
             disp = ev.data["dispatcher"]
             py = getattr(disp, "py_func", None)
             name = f"{getattr(py, '__module__', '?')}.{getattr(py, '__qualname__', disp)}"
-            stack.append((name, time.perf_counter(), 0.0))
+            stack.append((name, time.thread_time(), 0.0))
 
         def on_end(self, ev: Any) -> None:
             name, start, nested = stack.pop()
-            took = time.perf_counter() - start
+            took = time.thread_time() - start
             inclusive[name] += took
             exclusive[name] += took - nested
             calls[name] += 1
@@ -72,8 +78,16 @@ def main(argv: list[str] | None = None) -> int:
         else (args.controller,)
     )
     t1 = time.perf_counter()
-    for name in controllers:
-        ps.simulate(ps.paper_scenario(name), duration=0.1)
+    if args.cli:
+        from pneumatic_suspension.cli import main as cli_main
+
+        code = cli_main(args.cli)
+        if code != 0:
+            print(f"the command exited with {code}", file=sys.stderr)
+        controllers = (" ".join(args.cli),)
+    else:
+        for name in controllers:
+            ps.simulate(ps.paper_scenario(name), duration=0.1)
     t_run = time.perf_counter() - t1
     cpu1 = os.times()
 

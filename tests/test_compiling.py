@@ -1,4 +1,4 @@
-"""Compiling on first use: one frozen specialisation of the loop, and a cold compile
+"""Compiling on first use: one frozen specialisation of the loop per sensor model, and a cold compile
 logged and shown while it lasts."""
 
 from __future__ import annotations
@@ -13,15 +13,25 @@ from numba import njit, types
 from pneumatic_suspension import _compiling, _core
 from pneumatic_suspension.controllers.interface import STEP_SIGNATURE
 from pneumatic_suspension.controllers.proposed import proposed_step
+from pneumatic_suspension.scenario import paper_scenario
 from pneumatic_suspension.simulator import simulate
 
 
 def test_the_loop_and_the_step_are_compiled_once_and_cached() -> None:
-    simulate("examples/scenarios/paper.toml", duration=0.01)
+    simulate("examples/scenarios/paper.toml", duration=0.01)  # ideal sensors
     simulate("examples/scenarios/paper.toml", controller="passive", duration=0.01)
+    loop = _core.run_closed_loop_ideal_sensors
+    assert loop.signatures == [_core.IDEAL_SENSORS_LOOP_SIGNATURE.args]  # one per controller
+    assert _compiling.is_cached(loop, _core.IDEAL_SENSORS_LOOP_SIGNATURE) is True
+    noisy = {"sensors.z_s": 1e-4}
+    simulate(paper_scenario("proposed").with_updates(noisy), duration=0.01)
+    simulate(paper_scenario("passive").with_updates(noisy), duration=0.01)
     loop = _core.run_closed_loop
-    assert loop.signatures == [_core.LOOP_SIGNATURE.args]  # no recompile per controller
+    assert loop.signatures == [_core.LOOP_SIGNATURE.args]
     assert _compiling.is_cached(loop, _core.LOOP_SIGNATURE) is True
+    assert _core.run_closed_loop_ideal_sensors.signatures == [
+        _core.IDEAL_SENSORS_LOOP_SIGNATURE.args
+    ]
     assert _compiling.is_cached(proposed_step, STEP_SIGNATURE) is True
     assert proposed_step.signatures == [STEP_SIGNATURE.args]
 

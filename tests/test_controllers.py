@@ -313,6 +313,7 @@ def test_initial_error_outside_the_funnel_is_refused_before_the_run(
         raise AssertionError("the closed loop ran")
 
     monkeypatch.setattr(core, "run_closed_loop", never)
+    monkeypatch.setattr(core, "run_closed_loop_ideal_sensors", never)
     monkeypatch.setattr(core, "_loop", never)
     sc = paper_scenario("proposed")
     with pytest.raises(ValueError, match="outside the prescribed") as info:

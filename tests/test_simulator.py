@@ -325,6 +325,28 @@ def test_sensor_noise_is_seeded_and_reaches_only_the_measurement() -> None:
     assert np.array_equal(p_noisy["z_s"], simulate(passive)["z_s"])
 
 
+def test_ideal_sensors_specialisation_equals_the_loop_with_zero_sensor_models(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Ideal sensors run a specialisation of the loop without the sensor models
+    (``sensor_table=None``); the loop with every model at zero gives the same run, bit
+    for bit."""
+    from pneumatic_suspension import _core
+    from pneumatic_suspension.sensors import Sensors
+
+    sc = paper_scenario("proposed").with_updates({"simulation.duration": 0.3})
+    assert sc.sensors.ideal and not sc.faults
+    fast = simulate(sc)
+    assert _core.run_closed_loop_ideal_sensors.signatures
+    monkeypatch.setattr(Sensors, "ideal", property(lambda self: False))
+    modelled = simulate(sc)
+    assert _core.run_closed_loop.signatures == [_core.LOOP_SIGNATURE.args]
+    assert fast.signals.keys() == modelled.signals.keys()
+    for name, values in fast.signals.items():
+        assert np.array_equal(values, modelled[name]), name
+    assert fast.online_metrics == modelled.online_metrics
+
+
 def test_valve_limit_clips_the_applied_voltage() -> None:
     sc = paper_scenario("backstepping").with_updates(
         {"simulation.duration": 0.5, "actuator.voltage_limit": 10.0}

@@ -172,7 +172,9 @@ def _loop(
     The controller's measurement passes the sensor models (:mod:`.sensors`: the table
     (3, n) of noise std, bias and resolution, the fault rows, ``sensor_delay`` samples);
     then ``measured[i] == 0`` sets channel ``i`` to NaN (after the noise is drawn, so
-    each channel's noise does not depend on the others).
+    each channel's noise does not depend on the others). ``sensor_table=None``: ideal
+    sensors (the controller gets the plant's measurement), a specialisation of its own
+    that compiles none of the sensor models.
     ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
     within 1024 steps (status ``INTERRUPTED``).
 
@@ -189,24 +191,26 @@ def _loop(
     kbuf = np.empty((4, n_x))
     xs = np.empty(n_x)
     y = np.empty(N_MEASUREMENTS)
-    vals = np.empty(N_RECORD)  # the recorded columns of one step
+    vals = np.empty(N_PLANT_COLUMNS)  # the recorded plant columns of one step
     zi_p = np.zeros((sos_paper.shape[0], 2))
     zi_k = np.zeros((sos_wk.shape[0], 2))
-    noisy = False
-    plain_sensors = sensor_delay == 0 and sensor_faults.shape[0] == 0
-    for i in range(N_MEASUREMENTS):
-        if sensor_table[0, i] > 0.0:
-            noisy = True
-        if sensor_table[1, i] != 0.0 or sensor_table[2, i] != 0.0:
-            plain_sensors = False
-    if noisy:
-        np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
-    held = np.full(N_MEASUREMENTS, math.nan)
-    delay_buffer = np.zeros((sensor_delay + 1, N_MEASUREMENTS))
-    n_samples = 0
+    # Counters start as int64, not as the literal 0: numba would otherwise compile the
+    # helpers they are passed to once more for the literal (a cold-compile cost only).
+    n_samples = np.int64(0)
+    n_rows = np.int64(0)
+    if sensor_table is not None:  # no sensor model: numba prunes every such branch
+        noisy = sensor_table[0, 0] > 0.0
+        plain_sensors = sensor_delay == 0 and sensor_faults.shape[0] == 0
+        for i in range(N_MEASUREMENTS):
+            noisy = noisy or sensor_table[0, i] > 0.0
+            if sensor_table[1, i] != 0.0 or sensor_table[2, i] != 0.0:
+                plain_sensors = False
+        if noisy:
+            np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
+        held = np.full(N_MEASUREMENTS, math.nan)
+        delay_buffer = np.zeros((sensor_delay + 1, N_MEASUREMENTS))
     u = 0.0
     u_cmd = 0.0
-    n_rows = 0
     n_diag = min(diag.shape[0], rows.shape[0] - N_PLANT_COLUMNS)  # diag may be padded to 1
     sample_period = n_sub * dt
     exo = exogenous(0.0, model)
@@ -218,15 +222,16 @@ def _loop(
         m_s = exo[0]
         f_t, a_s, a_u, _ = measure_at(x, p, exo, y)
         if k % n_sub == 0:
-            if plain_sensors:  # noise only (or nothing): the same draws as sense()
-                if noisy:
-                    for i in range(N_MEASUREMENTS):
-                        if sensor_table[0, i] > 0.0:
-                            y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
-            else:
-                sense(y, t, sensor_table, noisy, sensor_faults, held)
-                delayed(y, delay_buffer, n_samples)
-            n_samples += 1
+            if sensor_table is not None:
+                if plain_sensors:  # noise only (or nothing): the same draws as sense()
+                    if noisy:
+                        for i in range(N_MEASUREMENTS):
+                            if sensor_table[0, i] > 0.0:
+                                y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
+                else:
+                    sense(y, t, sensor_table, noisy, sensor_faults, held)
+                    delayed(y, delay_buffer, n_samples)
+                n_samples += 1
             for i in range(N_MEASUREMENTS):  # the controller gets only what it measures
                 if measured[i] == 0.0:
                     y[i] = math.nan
@@ -260,14 +265,15 @@ def _loop(
             vals[14] = rtf
             vals[15] = m_s
             vals[16] = p.effective_area * x[4] / m_s
-            for i in range(N_RECORD):
-                _put(rec, rows, i, j, vals[i])
+            n_vals = N_RECORD
             if valve.model != 0.0:
                 p_abs = valve.static_pressure + x[4]
-                _put(rec, rows, N_RECORD, j, x[SPOOL])
-                _put(rec, rows, N_RECORD + 1, j, p_abs)
-                m_dot = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
-                _put(rec, rows, N_RECORD + 2, j, m_dot)
+                vals[N_RECORD] = x[SPOOL]
+                vals[N_RECORD + 1] = p_abs
+                vals[N_RECORD + 2] = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
+                n_vals = N_PLANT_COLUMNS
+            for i in range(n_vals):
+                _put(rec, rows, i, j, vals[i])
             for i in range(n_diag):
                 _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])
             n_rows += 1
@@ -300,41 +306,57 @@ _A2 = types.float64[:, ::1]
 MODEL_TYPE = _model_type()
 MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
 """Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
-LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
-    STEP_TYPE,
-    _A1,
-    _A1,
-    _A1,
-    MODEL_TYPE,
-    _A1,
-    _F8,
-    _I8,
-    _I8,
-    _I8,
-    _A2,
-    types.int64[::1],
-    _F8,
-    _F8,
-    _A2,
-    _I8,
-    _A2,
-    _A1,
-    _I8,
-    _A2,
-    _F8,
-    _I8,
-    _A2,
-    _A2,
-    _A2,
-    _A1,
-)
+def _loop_signature(sensor_table: types.Type) -> Any:
+    return types.UniTuple(_I8, 3)(
+        STEP_TYPE,
+        _A1,
+        _A1,
+        _A1,
+        MODEL_TYPE,
+        _A1,
+        _F8,
+        _I8,
+        _I8,
+        _I8,
+        _A2,
+        types.int64[::1],
+        _F8,
+        _F8,
+        sensor_table,
+        _I8,
+        _A2,
+        _A1,
+        _I8,
+        _A2,
+        _F8,
+        _I8,
+        _A2,
+        _A2,
+        _A2,
+        _A1,
+    )
+
+
+LOOP_SIGNATURE = _loop_signature(_A2)
+"""The loop with the sensor models (noise, bias, resolution, delay, sensor faults)."""
+IDEAL_SENSORS_LOOP_SIGNATURE = _loop_signature(types.none)
+"""The loop with ideal sensors (``sensor_table=None``): the sensor models not compiled."""
 
 run_closed_loop = njit(cache=True, nogil=True)(_loop)
-"""The compiled :func:`_loop` (releases the GIL, so batches run on threads): compiled
-for :data:`LOOP_SIGNATURE` alone, on first use (:func:`compiled_loop`)."""
+"""The compiled :func:`_loop` (releases the GIL, so batches run on threads) with the
+sensor models: compiled for :data:`LOOP_SIGNATURE` alone, on first use
+(:func:`compiled_loop`)."""
+run_closed_loop_ideal_sensors = njit(cache=True, nogil=True)(_loop)
+"""The same for ideal sensors (:data:`IDEAL_SENSORS_LOOP_SIGNATURE`): a dispatcher of its
+own, so that each stays frozen to its one specialisation."""
 
 
-def compiled_loop() -> Any:
-    """:data:`run_closed_loop`, compiled (or loaded from numba's cache) the first time."""
-    ensure_compiled(run_closed_loop, LOOP_SIGNATURE, "the closed loop", freeze=True)
-    return run_closed_loop
+def compiled_loop(ideal_sensors: bool = False) -> Any:
+    """The compiled loop (loaded from numba's cache, or compiled, the first time): for
+    ideal sensors (call it with ``sensor_table=None``) or with the sensor models."""
+    if ideal_sensors:
+        loop, signature = run_closed_loop_ideal_sensors, IDEAL_SENSORS_LOOP_SIGNATURE
+    else:
+        loop, signature = run_closed_loop, LOOP_SIGNATURE
+    ensure_compiled(loop, signature, "the closed loop", freeze=True)
+    return loop

@@ -416,7 +416,10 @@ def run_scenario(
     """Run a validated scenario (``record=False``: online metrics only; ``abort``: a
     :func:`new_abort_flag` that stops the run from another thread)."""
     sim = sc.simulation
-    loop = _core.compiled_loop()  # first, so that a cold compile is announced at once
+    sensor_faults = sensor_fault_table(sc.faults)
+    # ideal sensors run the loop's specialisation without the sensor models
+    ideal_sensors = sc.sensors.ideal and sensor_faults.shape[0] == 0
+    loop = _core.compiled_loop(ideal_sensors)  # first: a cold compile is announced at once
     model = build_model(sc)
     ctrl = compile_controller(sc, model)
     step, compiled = _jit_step(ctrl)
@@ -459,9 +462,9 @@ def run_scenario(
         rows,
         -u_max,
         u_max,
-        sc.sensors.table(),
+        None if ideal_sensors else sc.sensors.table(),
         int(sc.sensors.delay),
-        sensor_fault_table(sc.faults),
+        sensor_faults,
         ctrl.measured_mask(),
         int(sc.sensors.seed),
         windows,
