@@ -1,5 +1,5 @@
-"""Compiling on first use: one frozen specialisation of the loop per sensor model, and a cold compile
-logged and shown while it lasts."""
+"""Compiling on first use: one frozen specialisation of the loop per sensor model, and a
+cold compile logged and shown while it lasts."""
 
 from __future__ import annotations
 

@@ -306,6 +306,8 @@ _A2 = types.float64[:, ::1]
 MODEL_TYPE = _model_type()
 MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
 """Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
+
+
 def _loop_signature(sensor_table: types.Type) -> Any:
     return types.UniTuple(_I8, 3)(
         STEP_TYPE,
