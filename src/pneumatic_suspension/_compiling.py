@@ -36,8 +36,12 @@ def inlined(func: _F) -> Dispatcher[_F]:
     own ``inline="always"``, which copies the helper's IR into every call site and
     re-types it there: most of the cold compile time); without NRT (``_nrt=False``),
     so the arrays it is handed cost no reference counting in the caller's hot loop (it
-    may read and write arrays, not allocate them). Cached like every function here."""
-    return njit(cache=True, forceinline=True, _nrt=False)(func)  # type: ignore[call-overload]
+    may read and write arrays, not allocate them); without the C-callable wrapper that
+    only a first-class function value needs (``no_cfunc_wrapper``: less to compile).
+    Cached like every function here."""
+    return njit(  # type: ignore[call-overload]
+        cache=True, forceinline=True, _nrt=False, no_cfunc_wrapper=True
+    )(func)
 
 
 ProgressHook = Callable[[str, float, bool], None]

@@ -230,7 +230,7 @@ def _loop(
                                 y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
                 else:
                     sense(y, t, sensor_table, noisy, sensor_faults, held)
-                    delayed(y, delay_buffer, n_samples)
+                    delayed(y, delay_buffer, n_samples)  # type: ignore[arg-type]
                 n_samples += 1
             for i in range(N_MEASUREMENTS):  # the controller gets only what it measures
                 if measured[i] == 0.0:
@@ -273,9 +273,9 @@ def _loop(
                 vals[N_RECORD + 2] = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
                 n_vals = N_PLANT_COLUMNS
             for i in range(n_vals):
-                _put(rec, rows, i, j, vals[i])
+                _put(rec, rows, i, j, vals[i])  # type: ignore[arg-type]
             for i in range(n_diag):
-                _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])
+                _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])  # type: ignore[arg-type]
             n_rows += 1
         if stop != OK:
             return stop, k, n_rows

@@ -19,16 +19,18 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from typing import TypeGuard
+from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
 import numpy.typing as npt
-import pandas as pd
 from scipy import signal as _sig
 
 from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
 from pneumatic_suspension.paper_preset import PAPER_RHO_INF
 from pneumatic_suspension.weighting import weighting_sos
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "METRIC_KEYS",
@@ -325,6 +327,8 @@ def comparison_table(
             else:
                 col.append(math.nan)
         data[f"{name} vs {baseline} [%]"] = col
+    import pandas as pd  # not at import: a run's metrics do not need it
+
     df = pd.DataFrame(data, index=pd.Index(row_keys, name="metric"), dtype=np.float64)
     return df
 

@@ -21,22 +21,11 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..report import write_sweep_report
-from ..sweeps import (
-    SweepProgress,
-    SweepSpec,
-    load_sweep,
-    load_tune,
-    plot_sweep,
-    run_sweep,
-    run_tune,
-    summarize_sweep,
-)
-from ..sweeps.analysis import DEFAULT_REFERENCE
 from . import (
     add_commands,
     add_force_option,
@@ -50,6 +39,11 @@ from . import (
     parse_window,
     positive_float,
 )
+
+if TYPE_CHECKING:
+    from ..sweeps import SweepProgress, SweepSpec
+
+# ..sweeps (pandas, pyarrow) is imported by the commands that run, not with the parser
 
 __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 
@@ -158,6 +152,8 @@ def _progress() -> Any:
 
 def _run(spec: SweepSpec, args: argparse.Namespace) -> Any:
     """``run_sweep`` of ``spec`` into ``args.out``, announced and with progress on stderr."""
+    from ..sweeps import run_sweep
+
     print(f"running sweep {spec.name} -> {args.out} ...", file=sys.stderr, flush=True)
     return run_sweep(
         spec,
@@ -186,6 +182,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
       pneumatic-suspension sweep examples/sweeps/robustness.toml --out out/robustness --workers 2 \
         --report
     """
+    from ..sweeps import load_sweep, plot_sweep
+
     plugins = load_cli_plugins(args)
     spec = _with_plugins(load_sweep(args.sweep_file), plugins)
     check_output_folder(args.out)
@@ -200,6 +198,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _print_summary(out: Path, window: str) -> None:
     import pandas as pd
+
+    from ..sweeps import summarize_sweep
 
     df = pd.read_parquet(out / "results.parquet")
     table = summarize_sweep(df, window)
@@ -232,6 +232,8 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
     Example:
       pneumatic-suspension plot-sweep out/robustness --window steady
     """
+    from ..sweeps import plot_sweep
+
     window = parse_window(args.window)
     if not isinstance(window, str):
         raise ValueError(
@@ -248,6 +250,8 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
 def _print_relative(out: Path, window: str) -> None:
     """The table of every controller relative to passive (written by plot_sweep)."""
     import json
+
+    from ..sweeps.analysis import DEFAULT_REFERENCE
 
     path = out / f"relative_to_{DEFAULT_REFERENCE}.json"
     if not path.exists():
@@ -289,6 +293,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
       pneumatic-suspension robustness --out out/robustness --duration 5
       pneumatic-suspension robustness --realistic --out out/robustness_real
     """
+    from ..sweeps import load_sweep, plot_sweep
+
     if args.out is None:
         args.out = Path("robustness_real" if args.realistic else "robustness")
     spec = load_sweep(robustness_sweep_path(args.realistic))
@@ -325,6 +331,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     Example:
       pneumatic-suspension tune examples/sweeps/tune.toml --out out/tune
     """
+    from ..sweeps import load_tune, run_tune
+
     plugins = load_cli_plugins(args)
     spec = load_tune(args.tune_file)
     if plugins:
