@@ -16,9 +16,11 @@ NaN and inf as ``null``), a run's files with ``SimulationResult.save``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import inspect
 import math
 import os
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -255,6 +257,28 @@ def parse_window(tokens: list[str], option: str = "--window") -> Window:
         why = f" ({str(exc).split(': ', 1)[-1]})" if str(exc) else ""
         raise ValueError(f"{option} {given}: not a window{why}; use {WINDOW_HELP}") from None
     return window
+
+
+#: What the commands that write figures and a report import only once their runs are done.
+PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "jinja2")
+
+
+def prefetch(modules: tuple[str, ...] = PLOT_MODULES) -> threading.Thread:
+    """Import ``modules`` on a background thread while the command runs (the compiled
+    loop and numba's compile of it leave the other core mostly idle), so the figures
+    later do not wait for them; a module that fails to import is left to the code that
+    needs it to report. Returns the (daemon) thread."""
+
+    def run() -> None:
+        for name in modules:
+            try:
+                importlib.import_module(name)
+            except Exception:  # noqa: BLE001  (reported by the code that imports it)
+                return
+
+    thread = threading.Thread(target=run, name="prefetch-imports", daemon=True)
+    thread.start()
+    return thread
 
 
 def check_output_folder(out: Path, option: str = "--out") -> None:

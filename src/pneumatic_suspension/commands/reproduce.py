@@ -14,6 +14,7 @@ from . import (
     check_output_folder,
     command,
     positive_float,
+    prefetch,
 )
 
 __all__ = ["positive_float", "register"]
@@ -55,6 +56,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 1
     out: Path = args.out
     check_output_folder(out)
+    prefetch()  # the figures' and the report's modules, while the runs compile and run
     reproduce(out, duration=args.duration, dt=args.dt, log=_progress)
     table = out / "metrics.md"
     if table.is_file():

@@ -26,6 +26,7 @@ from . import (
     command,
     load_cli_plugins,
     parse_window,
+    prefetch,
     with_plugins,
 )
 
@@ -111,6 +112,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     scenario = with_plugins(load_scenario(args.scenario), plugins)
     # Validates the overrides and the initial state before anything is written.
     wanted = scenario.simulation.record_signals
+    if not args.no_plots:
+        prefetch()  # the plots' and the report's modules, while the run compiles and runs
     print(f"running {scenario.name} ...", file=sys.stderr, flush=True)
     result = interruptible(
         lambda abort: simulate(
