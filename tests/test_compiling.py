@@ -18,20 +18,19 @@ from pneumatic_suspension.simulator import simulate
 
 
 def test_the_loop_and_the_step_are_compiled_once_and_cached() -> None:
-    simulate("examples/scenarios/paper.toml", duration=0.01)  # ideal sensors
+    simulate("examples/scenarios/paper.toml", duration=0.01)  # ideal sensors and actuator
     simulate("examples/scenarios/paper.toml", controller="passive", duration=0.01)
-    loop = _core.run_closed_loop_ideal_sensors
-    assert loop.signatures == [_core.IDEAL_SENSORS_LOOP_SIGNATURE.args]  # one per controller
-    assert _compiling.is_cached(loop, _core.IDEAL_SENSORS_LOOP_SIGNATURE) is True
-    noisy = {"sensors.z_s": 1e-4}
-    simulate(paper_scenario("proposed").with_updates(noisy), duration=0.01)
-    simulate(paper_scenario("passive").with_updates(noisy), duration=0.01)
+    paper = _core.LOOPS[True, True]
+    assert paper.signatures == [_core.PAPER_LOOP_SIGNATURE.args]  # one for every controller
+    assert _compiling.is_cached(paper, _core.PAPER_LOOP_SIGNATURE) is True
+    modelled = {"sensors.z_s": 1e-4, "actuator.model": "valve"}
+    simulate(paper_scenario("proposed").with_updates(modelled), duration=0.01)
+    simulate(paper_scenario("passive").with_updates(modelled), duration=0.01)
     loop = _core.run_closed_loop
+    assert loop is _core.LOOPS[False, False]
     assert loop.signatures == [_core.LOOP_SIGNATURE.args]
     assert _compiling.is_cached(loop, _core.LOOP_SIGNATURE) is True
-    assert _core.run_closed_loop_ideal_sensors.signatures == [
-        _core.IDEAL_SENSORS_LOOP_SIGNATURE.args
-    ]
+    assert paper.signatures == [_core.PAPER_LOOP_SIGNATURE.args]
     assert _compiling.is_cached(proposed_step, STEP_SIGNATURE) is True
     assert proposed_step.signatures == [STEP_SIGNATURE.args]
 

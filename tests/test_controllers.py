@@ -312,8 +312,7 @@ def test_initial_error_outside_the_funnel_is_refused_before_the_run(
     def never(*args: object) -> None:
         raise AssertionError("the closed loop ran")
 
-    monkeypatch.setattr(core, "run_closed_loop", never)
-    monkeypatch.setattr(core, "run_closed_loop_ideal_sensors", never)
+    monkeypatch.setattr(core, "LOOPS", dict.fromkeys(core.LOOPS, never))
     monkeypatch.setattr(core, "_loop", never)
     sc = paper_scenario("proposed")
     with pytest.raises(ValueError, match="outside the prescribed") as info:

@@ -325,26 +325,28 @@ def test_sensor_noise_is_seeded_and_reaches_only_the_measurement() -> None:
     assert np.array_equal(p_noisy["z_s"], simulate(passive)["z_s"])
 
 
-def test_ideal_sensors_specialisation_equals_the_loop_with_zero_sensor_models(
+def test_the_paper_specialisation_equals_the_general_loop_bit_for_bit(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Ideal sensors run a specialisation of the loop without the sensor models
-    (``sensor_table=None``); the loop with every model at zero gives the same run, bit
-    for bit."""
+    """Ideal sensors and the ideal actuator run a specialisation of the loop without the
+    sensor and valve models (``sensor_table=None``, ``valve=None``); the general loop,
+    with every sensor model at zero and the ideal valve tuple, gives the same run, bit for
+    bit (and so does each half-way specialisation)."""
     from pneumatic_suspension import _core
-    from pneumatic_suspension.sensors import Sensors
+    from pneumatic_suspension import simulator as sim
 
     sc = paper_scenario("proposed").with_updates({"simulation.duration": 0.3})
-    assert sc.sensors.ideal and not sc.faults
+    assert sim.loop_specialisation(sc) == (True, True)
     fast = simulate(sc)
-    assert _core.run_closed_loop_ideal_sensors.signatures
-    monkeypatch.setattr(Sensors, "ideal", property(lambda self: False))
-    modelled = simulate(sc)
-    assert _core.run_closed_loop.signatures == [_core.LOOP_SIGNATURE.args]
-    assert fast.signals.keys() == modelled.signals.keys()
-    for name, values in fast.signals.items():
-        assert np.array_equal(values, modelled[name]), name
-    assert fast.online_metrics == modelled.online_metrics
+    assert _core.LOOPS[True, True].signatures == [_core.PAPER_LOOP_SIGNATURE.args]
+    for key in ((False, False), (True, False), (False, True)):
+        monkeypatch.setattr(sim, "loop_specialisation", lambda s, key=key: key)
+        general = simulate(sc)
+        assert _core.LOOPS[key].signatures == [_core.loop_signature(*key).args]
+        assert fast.signals.keys() == general.signals.keys()
+        for name, values in fast.signals.items():
+            assert np.array_equal(values, general[name]), (key, name)
+        assert fast.online_metrics == general.online_metrics, key
 
 
 def test_valve_limit_clips_the_applied_voltage() -> None:

@@ -27,7 +27,7 @@ from .plant import (
     N_STATES,
     SPOOL,
     PlantModel,
-    exogenous,
+    exogenous_with,
     measure_at,
     relative_tire_force,
     rk4_checked,
@@ -138,6 +138,7 @@ def _loop(
     cstate,
     diag,
     model,
+    valve,
     x,
     dt,
     n_steps,
@@ -174,7 +175,9 @@ def _loop(
     then ``measured[i] == 0`` sets channel ``i`` to NaN (after the noise is drawn, so
     each channel's noise does not depend on the others). ``sensor_table=None``: ideal
     sensors (the controller gets the plant's measurement), a specialisation of its own
-    that compiles none of the sensor models.
+    that compiles none of the sensor models. ``valve`` is ``model.params.valve``, or None
+    for the ideal actuator: likewise a specialisation without the valve model
+    (:mod:`.plant`, ``v``).
     ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
     within 1024 steps (status ``INTERRUPTED``).
 
@@ -186,7 +189,6 @@ def _loop(
     state at ``k*dt`` on return (the offending state if the run stopped).
     """
     p = model.params
-    valve = p.valve
     n_x = x.shape[0]
     kbuf = np.empty((4, n_x))
     xs = np.empty(n_x)
@@ -213,7 +215,7 @@ def _loop(
     u_cmd = 0.0
     n_diag = min(diag.shape[0], rows.shape[0] - N_PLANT_COLUMNS)  # diag may be padded to 1
     sample_period = n_sub * dt
-    exo = exogenous(0.0, model)
+    exo = exogenous_with(0.0, model, valve)
     stop = OK
     for k in range(n_steps + 1):
         t = k * dt
@@ -266,7 +268,7 @@ def _loop(
             vals[15] = m_s
             vals[16] = p.effective_area * x[4] / m_s
             n_vals = N_RECORD
-            if valve.model != 0.0:
+            if valve is not None and valve.model != 0.0:  # pruned for the ideal actuator
                 p_abs = valve.static_pressure + x[4]
                 vals[N_RECORD] = x[SPOOL]
                 vals[N_RECORD + 1] = p_abs
@@ -282,9 +284,9 @@ def _loop(
         if k == n_steps:
             break
         # one step of plant.advance (written out: see plant.rk4_checked)
-        exo_mid = exogenous(t + 0.5 * dt, model)
-        exo_next = exogenous((k + 1) * dt, model)
-        plant_status = rk4_checked(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
+        exo_mid = exogenous_with(t + 0.5 * dt, model, valve)
+        exo_next = exogenous_with((k + 1) * dt, model, valve)
+        plant_status = rk4_checked(x, u, p, valve, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
             return plant_status, k + 1, n_rows
@@ -308,13 +310,16 @@ MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
 """Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
 
 
-def _loop_signature(sensor_table: types.Type) -> Any:
+def loop_signature(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
+    """The loop's signature: ``sensor_table`` None (``ideal_sensors``) or an array,
+    ``valve`` None (``ideal_actuator``) or the model's :class:`.actuator.ValveParams`."""
     return types.UniTuple(_I8, 3)(
         STEP_TYPE,
         _A1,
         _A1,
         _A1,
         MODEL_TYPE,
+        types.none if ideal_actuator else VALVE_TYPE,
         _A1,
         _F8,
         _I8,
@@ -324,7 +329,7 @@ def _loop_signature(sensor_table: types.Type) -> Any:
         types.int64[::1],
         _F8,
         _F8,
-        sensor_table,
+        types.none if ideal_sensors else _A2,
         _I8,
         _A2,
         _A1,
@@ -339,26 +344,31 @@ def _loop_signature(sensor_table: types.Type) -> Any:
     )
 
 
-LOOP_SIGNATURE = _loop_signature(_A2)
-"""The loop with the sensor models (noise, bias, resolution, delay, sensor faults)."""
-IDEAL_SENSORS_LOOP_SIGNATURE = _loop_signature(types.none)
-"""The loop with ideal sensors (``sensor_table=None``): the sensor models not compiled."""
+VALVE_TYPE = numba.typeof(ideal_valve())
+LOOP_SIGNATURE = loop_signature()
+"""The loop with the sensor models and the valve model (any scenario)."""
+PAPER_LOOP_SIGNATURE = loop_signature(ideal_sensors=True, ideal_actuator=True)
+"""The loop for ideal sensors and the ideal actuator (the paper's runs): neither model
+compiled."""
 
-run_closed_loop = njit(cache=True, nogil=True)(_loop)
-"""The compiled :func:`_loop` (releases the GIL, so batches run on threads) with the
-sensor models: compiled for :data:`LOOP_SIGNATURE` alone, on first use
-(:func:`compiled_loop`)."""
-run_closed_loop_ideal_sensors = njit(cache=True, nogil=True)(_loop)
-"""The same for ideal sensors (:data:`IDEAL_SENSORS_LOOP_SIGNATURE`): a dispatcher of its
-own, so that each stays frozen to its one specialisation."""
+LOOPS = {
+    (sensors, actuator): njit(cache=True, nogil=True)(_loop)
+    for sensors in (False, True)
+    for actuator in (False, True)
+}
+"""The compiled :func:`_loop` (releases the GIL, so batches run on threads), keyed by
+``(ideal_sensors, ideal_actuator)``: a dispatcher per specialisation, each compiled for
+its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen, so
+a controller step passed as a first-class function never triggers another."""
+run_closed_loop = LOOPS[False, False]
+"""The general loop, for :data:`LOOP_SIGNATURE`."""
 
 
-def compiled_loop(ideal_sensors: bool = False) -> Any:
-    """The compiled loop (loaded from numba's cache, or compiled, the first time): for
-    ideal sensors (call it with ``sensor_table=None``) or with the sensor models."""
-    if ideal_sensors:
-        loop, signature = run_closed_loop_ideal_sensors, IDEAL_SENSORS_LOOP_SIGNATURE
-    else:
-        loop, signature = run_closed_loop, LOOP_SIGNATURE
+def compiled_loop(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
+    """The compiled loop (loaded from numba's cache, or compiled, the first time) for
+    ideal sensors (call it with ``sensor_table=None``) or with the sensor models, and for
+    the ideal actuator (``valve=None``) or the model's valve."""
+    loop = LOOPS[ideal_sensors, ideal_actuator]
+    signature = loop_signature(ideal_sensors, ideal_actuator)
     ensure_compiled(loop, signature, "the closed loop", freeze=True)
     return loop

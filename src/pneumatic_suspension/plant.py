@@ -26,6 +26,12 @@ The dynamics are written once, in :func:`rhs` (given the exogenous inputs of
 form every adapter calls. Every user of the plant steps it with :func:`advance` (fixed-
 step RK4, :func:`rk4_step`, the exogenous inputs evaluated once per distinct stage time,
 then the finite/volume checks) and reads it with :func:`measure` / :func:`measure_at`.
+
+The actuator ``v`` that :func:`rhs_with`, :func:`exogenous_with`, :func:`rk4_step` and
+:func:`rk4_checked` take is ``p.valve``, or ``None`` for the ideal actuator known when
+compiling: numba prunes every valve branch from that specialisation (the closed loop of
+an ideal-actuator run compiles none of the valve model). :func:`rhs`, :func:`exogenous`
+and :func:`advance` pass ``p.valve``.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ from numba import njit
 
 from ._compiling import inlined
 from ._signals import Signal, signal_eval
-from .actuator import chamber_mass_flow, spool_rate, valve_exogenous
+from .actuator import ValveParams, chamber_mass_flow, spool_rate, valve_exogenous
 from .parameters import PlantParams
 from .status import NON_FINITE, OK, PRESSURE, VOLUME
 
@@ -84,8 +90,14 @@ Exogenous = tuple[float, float, float, float, float, float, float, float, float]
 
 @inlined
 def exogenous(t: float, model: PlantModel) -> Exogenous:
+    """:func:`exogenous_with` the model's actuator ``model.params.valve``."""
+    return exogenous_with(t, model, model.params.valve)
+
+
+@inlined
+def exogenous_with(t: float, model: PlantModel, v: ValveParams | None) -> Exogenous:
     """The time-dependent inputs at t: ``(m_s, dm, z_r, z_r_dot, d, p_dist, p_supply,
-    leak, spool_free)``.
+    leak, spool_free)``; ``v``: ``model.params.valve`` or None (module docstring).
 
     True sprung mass m_s = sprung_mass + dm (kg), road height (m) and velocity (m/s),
     body-acceleration disturbance d (m/s^2), pressure-rate disturbance (Pa/s); for the
@@ -96,11 +108,9 @@ def exogenous(t: float, model: PlantModel) -> Exogenous:
     z_r, z_r_dot = signal_eval(model.road, t)
     d, _ = signal_eval(model.body_disturbance, t)
     pd, _ = signal_eval(model.pressure_disturbance, t)
-    v = model.params.valve
-    if v.model != 0.0:
+    p_supply, leak, free = 0.0, 0.0, 1.0
+    if v is not None and v.model != 0.0:  # pruned when compiled for the ideal actuator
         p_supply, leak, free = valve_exogenous(t, v)
-    else:
-        p_supply, leak, free = 0.0, 0.0, 1.0
     return model.params.sprung_mass + dm, dm, z_r, z_r_dot, d, pd, p_supply, leak, free
 
 
@@ -166,24 +176,38 @@ def rhs(
     exo: Exogenous,
     dx: npt.NDArray[np.float64],
 ) -> None:
-    """dx/dt at state x under valve voltage u (V), given the exogenous inputs."""
+    """dx/dt at state x under valve voltage u (V), given the exogenous inputs:
+    :func:`rhs_with` the actuator ``p.valve``."""
+    rhs_with(x, u, p, p.valve, exo, dx)
+
+
+@inlined
+def rhs_with(
+    x: npt.NDArray[np.float64],
+    u: float,
+    p: PlantParams,
+    v: ValveParams | None,
+    exo: Exogenous,
+    dx: npt.NDArray[np.float64],
+) -> None:
+    """dx/dt at state x under valve voltage u (V), given the exogenous inputs; ``v``:
+    ``p.valve`` or None (module docstring)."""
     _, z_s_ddot, z_u_ddot, height = forces(x, p, exo)
     dx[0] = x[1]
     dx[1] = z_s_ddot
     dx[2] = x[3]
     dx[3] = z_u_ddot
-    v = p.valve
-    if v.model == 0.0:
-        # eq. (8) plus the lumped pressure disturbance of eq. (11)
-        inflow = p.gas_constant * p.gas_temperature * p.valve_gain * u / p.effective_area
-        dx[4] = p.polytropic_index / height * (inflow - x[4] * (x[1] - x[3])) + exo[5]
-    else:
+    if v is not None and v.model != 0.0:  # pruned when compiled for the ideal actuator
         # eq. (8) on the absolute pressure, the ISO 6358 valve's mass flow (actuator.py)
         p_abs = v.static_pressure + x[4]
         m_dot = chamber_mass_flow(p_abs, x[SPOOL], v, exo[6], exo[7])
         inflow = p.gas_constant * p.gas_temperature * m_dot / p.effective_area
         dx[4] = p.polytropic_index / height * (inflow - p_abs * (x[1] - x[3])) + exo[5]
         dx[SPOOL] = spool_rate(x[SPOOL], u, v, exo[8])
+        return
+    # eq. (8) plus the lumped pressure disturbance of eq. (11)
+    inflow = p.gas_constant * p.gas_temperature * p.valve_gain * u / p.effective_area
+    dx[4] = p.polytropic_index / height * (inflow - x[4] * (x[1] - x[3])) + exo[5]
 
 
 @njit(cache=True)
@@ -229,7 +253,8 @@ def measure(
     t: float, x: npt.NDArray[np.float64], model: PlantModel, y: npt.NDArray[np.float64]
 ) -> None:
     """Write the noise-free measurement vector at time t (s), state x into y (8,)."""
-    measure_at(x, model.params, exogenous(t, model), y)
+    # the measurement reads only the forces' inputs, none of the valve's (exo[6:])
+    measure_at(x, model.params, exogenous_with(t, model, None), y)
 
 
 @inlined
@@ -237,6 +262,7 @@ def rk4_step(
     x: npt.NDArray[np.float64],
     u: float,
     p: PlantParams,
+    v: ValveParams | None,
     exo0: Exogenous,
     exo_mid: Exogenous,
     exo1: Exogenous,
@@ -244,23 +270,24 @@ def rk4_step(
     k: npt.NDArray[np.float64],
     xs: npt.NDArray[np.float64],
 ) -> None:
-    """Classical RK4 step of size h (s) in place on x, u held.
+    """Classical RK4 step of size h (s) in place on x, u held; ``v``: ``p.valve`` or
+    None (module docstring).
 
     ``exo0``, ``exo_mid``, ``exo1``: the exogenous inputs at t, t + h/2 and t + h
     (evaluated once each); ``k`` (4, n) and ``xs`` (n,) are scratch, n = ``x.shape[0]``
     (5, or 6 for the valve model).
     """
     n = x.shape[0]
-    rhs(x, u, p, exo0, k[0])
+    rhs_with(x, u, p, v, exo0, k[0])
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k[0, i]
-    rhs(xs, u, p, exo_mid, k[1])
+    rhs_with(xs, u, p, v, exo_mid, k[1])
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k[1, i]
-    rhs(xs, u, p, exo_mid, k[2])
+    rhs_with(xs, u, p, v, exo_mid, k[2])
     for i in range(n):
         xs[i] = x[i] + h * k[2, i]
-    rhs(xs, u, p, exo1, k[3])
+    rhs_with(xs, u, p, v, exo1, k[3])
     for i in range(n):
         x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
@@ -270,6 +297,7 @@ def rk4_checked(
     x: npt.NDArray[np.float64],
     u: float,
     p: PlantParams,
+    v: ValveParams | None,
     exo0: Exogenous,
     exo_mid: Exogenous,
     exo1: Exogenous,
@@ -286,13 +314,14 @@ def rk4_checked(
     inputs it evaluates anyway (it takes ``p``, not the model, so no signal array
     enters the step).
     """
-    rk4_step(x, u, p, exo0, exo_mid, exo1, h, k, xs)
+    rk4_step(x, u, p, v, exo0, exo_mid, exo1, h, k, xs)
     for j in range(x.shape[0]):
         if not math.isfinite(x[j]):
             return NON_FINITE
     if p.air_spring_height + x[0] - x[2] <= 0.0:
         return VOLUME
-    if p.valve.model != 0.0 and p.valve.static_pressure + x[4] <= 0.0:
+    # pruned when compiled for the ideal actuator
+    if v is not None and v.model != 0.0 and v.static_pressure + x[4] <= 0.0:
         return PRESSURE
     return OK
 
@@ -323,7 +352,7 @@ def advance(
         t = (k0 + i) * h
         exo_mid = exogenous(t + 0.5 * h, model)
         exo_next = exogenous((k0 + i + 1) * h, model)
-        status = rk4_checked(x, u, p, exo, exo_mid, exo_next, h, k, xs)
+        status = rk4_checked(x, u, p, p.valve, exo, exo_mid, exo_next, h, k, xs)
         exo = exo_next
         if status != OK:
             return status, i + 1, exo

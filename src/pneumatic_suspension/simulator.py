@@ -406,6 +406,14 @@ def _check_recording_fits(n_signals: int, n_rows: int, n_steps: int) -> None:
         )
 
 
+def loop_specialisation(sc: Scenario) -> tuple[bool, bool]:
+    """``(ideal_sensors, ideal_actuator)``: whether ``sc`` runs without the sensor models
+    (no noise, bias, resolution, delay or sensor fault) and on the ideal actuator; each
+    selects the loop's specialisation without that model (:func:`._core.compiled_loop`)."""
+    ideal_sensors = sc.sensors.ideal and sensor_fault_table(sc.faults).shape[0] == 0
+    return ideal_sensors, sc.actuator.model == "ideal"
+
+
 def run_scenario(
     sc: Scenario,
     *,
@@ -417,9 +425,9 @@ def run_scenario(
     :func:`new_abort_flag` that stops the run from another thread)."""
     sim = sc.simulation
     sensor_faults = sensor_fault_table(sc.faults)
-    # ideal sensors run the loop's specialisation without the sensor models
-    ideal_sensors = sc.sensors.ideal and sensor_faults.shape[0] == 0
-    loop = _core.compiled_loop(ideal_sensors)  # first: a cold compile is announced at once
+    ideal_sensors, ideal_actuator = loop_specialisation(sc)
+    # first, so that a cold compile is announced at once
+    loop = _core.compiled_loop(ideal_sensors, ideal_actuator)
     model = build_model(sc)
     ctrl = compile_controller(sc, model)
     step, compiled = _jit_step(ctrl)
@@ -453,6 +461,7 @@ def run_scenario(
         np.ascontiguousarray(ctrl.initial_state, dtype=np.float64).copy(),
         diag,
         model,
+        None if ideal_actuator else model.params.valve,
         x,
         float(sim.dt),
         int(n_steps),
