@@ -1,5 +1,5 @@
-"""Compiling on first use: one frozen specialisation of the loop, and a cold compile
-logged and shown while it lasts."""
+"""Compiling on first use: one frozen specialisation of the loop per sensor model, and a
+cold compile logged and shown while it lasts."""
 
 from __future__ import annotations
 
@@ -13,15 +13,24 @@ from numba import njit, types
 from pneumatic_suspension import _compiling, _core
 from pneumatic_suspension.controllers.interface import STEP_SIGNATURE
 from pneumatic_suspension.controllers.proposed import proposed_step
+from pneumatic_suspension.scenario import paper_scenario
 from pneumatic_suspension.simulator import simulate
 
 
 def test_the_loop_and_the_step_are_compiled_once_and_cached() -> None:
-    simulate("examples/scenarios/paper.toml", duration=0.01)
+    simulate("examples/scenarios/paper.toml", duration=0.01)  # ideal sensors and actuator
     simulate("examples/scenarios/paper.toml", controller="passive", duration=0.01)
+    paper = _core.LOOPS[True, True]
+    assert paper.signatures == [_core.PAPER_LOOP_SIGNATURE.args]  # one for every controller
+    assert _compiling.is_cached(paper, _core.PAPER_LOOP_SIGNATURE) is True
+    modelled = {"sensors.z_s": 1e-4, "actuator.model": "valve"}
+    simulate(paper_scenario("proposed").with_updates(modelled), duration=0.01)
+    simulate(paper_scenario("passive").with_updates(modelled), duration=0.01)
     loop = _core.run_closed_loop
-    assert loop.signatures == [_core.LOOP_SIGNATURE.args]  # no recompile per controller
+    assert loop is _core.LOOPS[False, False]
+    assert loop.signatures == [_core.LOOP_SIGNATURE.args]
     assert _compiling.is_cached(loop, _core.LOOP_SIGNATURE) is True
+    assert paper.signatures == [_core.PAPER_LOOP_SIGNATURE.args]
     assert _compiling.is_cached(proposed_step, STEP_SIGNATURE) is True
     assert proposed_step.signatures == [STEP_SIGNATURE.args]
 

@@ -27,7 +27,7 @@ from .plant import (
     N_STATES,
     SPOOL,
     PlantModel,
-    exogenous,
+    exogenous_with,
     measure_at,
     relative_tire_force,
     rk4_checked,
@@ -138,6 +138,7 @@ def _loop(
     cstate,
     diag,
     model,
+    valve,
     x,
     dt,
     n_steps,
@@ -172,7 +173,11 @@ def _loop(
     The controller's measurement passes the sensor models (:mod:`.sensors`: the table
     (3, n) of noise std, bias and resolution, the fault rows, ``sensor_delay`` samples);
     then ``measured[i] == 0`` sets channel ``i`` to NaN (after the noise is drawn, so
-    each channel's noise does not depend on the others).
+    each channel's noise does not depend on the others). ``sensor_table=None``: ideal
+    sensors (the controller gets the plant's measurement), a specialisation of its own
+    that compiles none of the sensor models. ``valve`` is ``model.params.valve``, or None
+    for the ideal actuator: likewise a specialisation without the valve model
+    (:mod:`.plant`, ``v``).
     ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
     within 1024 steps (status ``INTERRUPTED``).
 
@@ -184,32 +189,33 @@ def _loop(
     state at ``k*dt`` on return (the offending state if the run stopped).
     """
     p = model.params
-    valve = p.valve
     n_x = x.shape[0]
     kbuf = np.empty((4, n_x))
     xs = np.empty(n_x)
     y = np.empty(N_MEASUREMENTS)
-    vals = np.empty(N_RECORD)  # the recorded columns of one step
+    vals = np.empty(N_PLANT_COLUMNS)  # the recorded plant columns of one step
     zi_p = np.zeros((sos_paper.shape[0], 2))
     zi_k = np.zeros((sos_wk.shape[0], 2))
-    noisy = False
-    plain_sensors = sensor_delay == 0 and sensor_faults.shape[0] == 0
-    for i in range(N_MEASUREMENTS):
-        if sensor_table[0, i] > 0.0:
-            noisy = True
-        if sensor_table[1, i] != 0.0 or sensor_table[2, i] != 0.0:
-            plain_sensors = False
-    if noisy:
-        np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
-    held = np.full(N_MEASUREMENTS, math.nan)
-    delay_buffer = np.zeros((sensor_delay + 1, N_MEASUREMENTS))
-    n_samples = 0
+    # Counters start as int64, not as the literal 0: numba would otherwise compile the
+    # helpers they are passed to once more for the literal (a cold-compile cost only).
+    n_samples = np.int64(0)
+    n_rows = np.int64(0)
+    if sensor_table is not None:  # no sensor model: numba prunes every such branch
+        noisy = sensor_table[0, 0] > 0.0
+        plain_sensors = sensor_delay == 0 and sensor_faults.shape[0] == 0
+        for i in range(N_MEASUREMENTS):
+            noisy = noisy or sensor_table[0, i] > 0.0
+            if sensor_table[1, i] != 0.0 or sensor_table[2, i] != 0.0:
+                plain_sensors = False
+        if noisy:
+            np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
+        held = np.full(N_MEASUREMENTS, math.nan)
+        delay_buffer = np.zeros((sensor_delay + 1, N_MEASUREMENTS))
     u = 0.0
     u_cmd = 0.0
-    n_rows = 0
     n_diag = min(diag.shape[0], rows.shape[0] - N_PLANT_COLUMNS)  # diag may be padded to 1
     sample_period = n_sub * dt
-    exo = exogenous(0.0, model)
+    exo = exogenous_with(0.0, model, valve)
     stop = OK
     for k in range(n_steps + 1):
         t = k * dt
@@ -218,15 +224,16 @@ def _loop(
         m_s = exo[0]
         f_t, a_s, a_u, _ = measure_at(x, p, exo, y)
         if k % n_sub == 0:
-            if plain_sensors:  # noise only (or nothing): the same draws as sense()
-                if noisy:
-                    for i in range(N_MEASUREMENTS):
-                        if sensor_table[0, i] > 0.0:
-                            y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
-            else:
-                sense(y, t, sensor_table, noisy, sensor_faults, held)
-                delayed(y, delay_buffer, n_samples)
-            n_samples += 1
+            if sensor_table is not None:
+                if plain_sensors:  # noise only (or nothing): the same draws as sense()
+                    if noisy:
+                        for i in range(N_MEASUREMENTS):
+                            if sensor_table[0, i] > 0.0:
+                                y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
+                else:
+                    sense(y, t, sensor_table, noisy, sensor_faults, held)
+                    delayed(y, delay_buffer, n_samples)  # type: ignore[arg-type]
+                n_samples += 1
             for i in range(N_MEASUREMENTS):  # the controller gets only what it measures
                 if measured[i] == 0.0:
                     y[i] = math.nan
@@ -260,25 +267,26 @@ def _loop(
             vals[14] = rtf
             vals[15] = m_s
             vals[16] = p.effective_area * x[4] / m_s
-            for i in range(N_RECORD):
-                _put(rec, rows, i, j, vals[i])
-            if valve.model != 0.0:
+            n_vals = N_RECORD
+            if valve is not None and valve.model != 0.0:  # pruned for the ideal actuator
                 p_abs = valve.static_pressure + x[4]
-                _put(rec, rows, N_RECORD, j, x[SPOOL])
-                _put(rec, rows, N_RECORD + 1, j, p_abs)
-                m_dot = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
-                _put(rec, rows, N_RECORD + 2, j, m_dot)
+                vals[N_RECORD] = x[SPOOL]
+                vals[N_RECORD + 1] = p_abs
+                vals[N_RECORD + 2] = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
+                n_vals = N_PLANT_COLUMNS
+            for i in range(n_vals):
+                _put(rec, rows, i, j, vals[i])  # type: ignore[arg-type]
             for i in range(n_diag):
-                _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])
+                _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])  # type: ignore[arg-type]
             n_rows += 1
         if stop != OK:
             return stop, k, n_rows
         if k == n_steps:
             break
         # one step of plant.advance (written out: see plant.rk4_checked)
-        exo_mid = exogenous(t + 0.5 * dt, model)
-        exo_next = exogenous((k + 1) * dt, model)
-        plant_status = rk4_checked(x, u, p, exo, exo_mid, exo_next, dt, kbuf, xs)
+        exo_mid = exogenous_with(t + 0.5 * dt, model, valve)
+        exo_next = exogenous_with((k + 1) * dt, model, valve)
+        plant_status = rk4_checked(x, u, p, valve, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
             return plant_status, k + 1, n_rows
@@ -300,41 +308,67 @@ _A2 = types.float64[:, ::1]
 MODEL_TYPE = _model_type()
 MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
 """Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
-LOOP_SIGNATURE = types.UniTuple(_I8, 3)(
-    STEP_TYPE,
-    _A1,
-    _A1,
-    _A1,
-    MODEL_TYPE,
-    _A1,
-    _F8,
-    _I8,
-    _I8,
-    _I8,
-    _A2,
-    types.int64[::1],
-    _F8,
-    _F8,
-    _A2,
-    _I8,
-    _A2,
-    _A1,
-    _I8,
-    _A2,
-    _F8,
-    _I8,
-    _A2,
-    _A2,
-    _A2,
-    _A1,
-)
-
-run_closed_loop = njit(cache=True, nogil=True)(_loop)
-"""The compiled :func:`_loop` (releases the GIL, so batches run on threads): compiled
-for :data:`LOOP_SIGNATURE` alone, on first use (:func:`compiled_loop`)."""
 
 
-def compiled_loop() -> Any:
-    """:data:`run_closed_loop`, compiled (or loaded from numba's cache) the first time."""
-    ensure_compiled(run_closed_loop, LOOP_SIGNATURE, "the closed loop", freeze=True)
-    return run_closed_loop
+def loop_signature(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
+    """The loop's signature: ``sensor_table`` None (``ideal_sensors``) or an array,
+    ``valve`` None (``ideal_actuator``) or the model's :class:`.actuator.ValveParams`."""
+    return types.UniTuple(_I8, 3)(
+        STEP_TYPE,
+        _A1,
+        _A1,
+        _A1,
+        MODEL_TYPE,
+        types.none if ideal_actuator else VALVE_TYPE,
+        _A1,
+        _F8,
+        _I8,
+        _I8,
+        _I8,
+        _A2,
+        types.int64[::1],
+        _F8,
+        _F8,
+        types.none if ideal_sensors else _A2,
+        _I8,
+        _A2,
+        _A1,
+        _I8,
+        _A2,
+        _F8,
+        _I8,
+        _A2,
+        _A2,
+        _A2,
+        _A1,
+    )
+
+
+VALVE_TYPE = numba.typeof(ideal_valve())
+LOOP_SIGNATURE = loop_signature()
+"""The loop with the sensor models and the valve model (any scenario)."""
+PAPER_LOOP_SIGNATURE = loop_signature(ideal_sensors=True, ideal_actuator=True)
+"""The loop for ideal sensors and the ideal actuator (the paper's runs): neither model
+compiled."""
+
+LOOPS = {
+    (sensors, actuator): njit(cache=True, nogil=True)(_loop)
+    for sensors in (False, True)
+    for actuator in (False, True)
+}
+"""The compiled :func:`_loop` (releases the GIL, so batches run on threads), keyed by
+``(ideal_sensors, ideal_actuator)``: a dispatcher per specialisation, each compiled for
+its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen, so
+a controller step passed as a first-class function never triggers another."""
+run_closed_loop = LOOPS[False, False]
+"""The general loop, for :data:`LOOP_SIGNATURE`."""
+
+
+def compiled_loop(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
+    """The compiled loop (loaded from numba's cache, or compiled, the first time) for
+    ideal sensors (call it with ``sensor_table=None``) or with the sensor models, and for
+    the ideal actuator (``valve=None``) or the model's valve."""
+    loop = LOOPS[ideal_sensors, ideal_actuator]
+    signature = loop_signature(ideal_sensors, ideal_actuator)
+    ensure_compiled(loop, signature, "the closed loop", freeze=True)
+    return loop
