@@ -50,15 +50,16 @@ def test_the_realistic_sweep_runs_every_controller_over_the_same_roads() -> None
                                                                  700.0]  # fmt: skip
     assert sorted({r["road"]["road_class"] for r in rows}) == ["A", "B", "C", "D"]
     assert sorted({r["road"]["speed"] for r in rows}) == [10.0, 20.0, 30.0]
-    seeds: dict[tuple[float, str, float], set[int]] = {}
+    # one road per class (road_seed = "derive": from the road's own fields), driven by
+    # every controller, load and speed: paired comparisons
+    seeds: dict[str, set[int]] = {}
     for r in rows:
         assert r["actuator"]["model"] == "valve" and r["actuator"]["voltage_limit"] == 10.0
         assert r["simulation"]["duration"] == 10.0 and r["simulation"]["dt"] == 1.0e-4
         assert r["metrics"]["steady_start"] == 2.0
-        key = (r["plant"]["sprung_mass"], r["road"]["road_class"], r["road"]["speed"])
-        seeds.setdefault(key, set()).add(r["road"]["seed"])
-    assert len(seeds) == 60 and all(len(s) == 1 for s in seeds.values())
-    assert len({next(iter(s)) for s in seeds.values()}) == 60  # independent roads
+        seeds.setdefault(r["road"]["road_class"], set()).add(r["road"]["seed"])
+    assert len(seeds) == 4 and all(len(s) == 1 for s in seeds.values())
+    assert len({next(iter(s)) for s in seeds.values()}) == 4  # independent roads
 
 
 def test_every_channel_a_controller_reads_is_noisy() -> None:
