@@ -196,9 +196,9 @@ def check_design(
 def _check_saturation_aware(scenario: Scenario, cfg: SaturationAwareConfig) -> dict[str, Any]:
     """saturation_aware measures x2 and x5, so eq. 56's observer condition does not
     apply: its compensated errors (z1, z2 - xi2, z3 - xi3) obey the unsaturated closed
-    loop, ``V' = -k1 z1^2 - k2 zbar2^2 - k3 zbar3^2`` on the nominal model, whatever the
-    valve does (docs/controllers.md); what remains to check is the start-up and the
-    funnel's rate against the valve's jerk authority."""
+    loop, ``V' = -l1 k1 z1^2 - k2 zbar2^2 - k3 zbar3^2 + l1 z1 zeta xi2`` on the nominal
+    model, whatever the valve does (docs/controllers.md); what remains to check is the
+    start-up and the funnel's rate against the valve's jerk authority."""
     limit = scenario.actuator.voltage_limit
     u0 = startup_demand(scenario)
     lim = math.inf if limit is None else float(limit)
@@ -240,8 +240,10 @@ def _format_saturation_aware(report: dict[str, Any]) -> str:
     return "\n".join([
         f"check-design {report['scenario']} (controller {report['controller']})",
         "stability: compensated errors (z1, z2 - xi2, z3 - xi3), measured x2 and x5:",
-        f"  V' = -k1 z1^2 - k2 zbar2^2 - k3 zbar3^2 with k1 = {g['k1']:g}, k2 = {g['k2']:g}, "
-        f"k3 = {g['k3']:g} 1/s > 0: {ok[s['holds']]} (eq. 56's observer condition does not apply)",
+        "  V = l1 z1^2/2 + zbar2^2/2 + zbar3^2/2: V' = -l1 k1 z1^2 - k2 zbar2^2 - k3 zbar3^2"
+        " + l1 z1 zeta xi2 (xi2 = 0 unless the valve saturates)",
+        f"  k1 = {g['k1']:g}, k2 = {g['k2']:g}, k3 = {g['k3']:g} 1/s > 0: {ok[s['holds']]} "
+        "(eq. 56's observer condition does not apply)",
         "start-up demand (the law at t = 0, no limit)",
         f"  u(0) = {st['u0']:.6g} V; limit " + ("none" if lim is None else f"{lim:g} V")
         + f": {ok[st['within_limit']]}",
