@@ -31,7 +31,8 @@ from pneumatic_suspension import Y, paper_scenario, simulate
 from pneumatic_suspension.controllers import CompiledController, PrescribedPerformance
 from pneumatic_suspension.controllers._law import (
     DIAGNOSTICS,
-    backstepping_voltage,
+    backstepping_demand,
+    limit_voltage,
     pack_law,
     virtual_control,
 )
@@ -384,7 +385,7 @@ def random_voltage_inputs(rng: np.random.Generator) -> dict[str, float]:
 
 
 @pytest.mark.parametrize("full", [True, False])
-def test_backstepping_voltage_is_eq_46(full: bool) -> None:
+def test_backstepping_demand_is_eq_46(full: bool) -> None:
     """u = g^-1 [-f2 - (xhat2 - alpha1) - xhat6 + alpha2c_dot - k3 (xhat5 - alpha2)]
     (eq. 46) with alpha2 = alpha2c + alpha2u (eq. 40) and, by default, the whole
     d(alpha2)/dt fed forward (the departure full_alpha2_dot)."""
@@ -395,10 +396,17 @@ def test_backstepping_voltage_is_eq_46(full: bool) -> None:
         z1zeta = random_jet(rng, (50.0, 500.0, 5000.0))
         inp = random_voltage_inputs(rng)
         diag = diag_vector()
-        u = backstepping_voltage(
+        u = backstepping_demand(
             alpha1, z1zeta, inp["v"], inp["a"], inp["x5"], inp["x6"], inp["f2"], inp["g"],
-            inp["comp"], inp["comp_dot"], p, diag,
+            inp["comp"], inp["comp_dot"], 0.0, p, diag,
         )  # fmt: skip
+        # the anti-windup state replaces -z2 by -(z2 - xi): the demand moves by xi / g
+        xi = float(rng.normal(0.0, 0.1))
+        u_xi = backstepping_demand(
+            alpha1, z1zeta, inp["v"], inp["a"], inp["x5"], inp["x6"], inp["f2"], inp["g"],
+            inp["comp"], inp["comp_dot"], xi, p, diag_vector(),
+        )  # fmt: skip
+        assert_close(u_xi - u, xi / inp["g"], scale=abs(u) + abs(u_xi))
         want, values, scale = voltage_eq46(
             f2=inp["f2"], xhat2=inp["v"], xhat5=inp["x5"], xhat6=inp["x6"], g=inp["g"],
             alpha1=alpha1, z1_zeta=z1zeta, comp=inp["comp"], comp_dot=inp["comp_dot"],
@@ -418,7 +426,7 @@ def test_backstepping_voltage_is_eq_46(full: bool) -> None:
         assert diag[LAW_D.compensation] == inp["comp"]
 
 
-def test_backstepping_voltage_is_clipped_to_the_valve_limit() -> None:
+def test_the_law_voltage_is_clipped_to_the_valve_limit() -> None:
     p = law_vector()
     p_lim = p.copy()
     p_lim[LAW_P.voltage_limit] = 3.0
@@ -430,9 +438,11 @@ def test_backstepping_voltage_is_clipped_to_the_valve_limit() -> None:
         inp = random_voltage_inputs(rng)
         args = (inp["v"], inp["a"], inp["x5"], inp["x6"], inp["f2"], inp["g"])
         rest = (inp["comp"], inp["comp_dot"])
-        free = backstepping_voltage(alpha1, z1zeta, *args, *rest, p, diag_vector())
-        clipped = backstepping_voltage(alpha1, z1zeta, *args, *rest, p_lim, diag_vector())
-        assert clipped == min(max(free, -3.0), 3.0)
+        free = backstepping_demand(alpha1, z1zeta, *args, *rest, 0.0, p, diag_vector())
+        clipped = backstepping_demand(alpha1, z1zeta, *args, *rest, 0.0, p_lim, diag_vector())
+        assert clipped == free  # the demand is before the limit
+        assert limit_voltage(free, p_lim) == min(max(free, -3.0), 3.0)
+        assert limit_voltage(free, p) == free  # no limit
         seen += abs(free) > 3.0
     assert 3 < seen < 17  # both clipped and unclipped samples
 

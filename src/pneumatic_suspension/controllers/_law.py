@@ -242,29 +242,8 @@ def funnel_virtual_control(
 
 
 @inlined
-def backstepping_voltage(
-    alpha1: Jet,
-    z1zeta: Jet,
-    v: float,
-    a: float,
-    x5: float,
-    x6: float,
-    f2: float,
-    g: float,
-    comp: float,
-    comp_dot: float,
-    p: npt.NDArray[np.float64],
-    diag: npt.NDArray[np.float64],
-) -> float:
-    """Valve voltage of eq. (46), clipped to the valve's limit.
-
-    Args:
-        alpha1, z1zeta: from :func:`virtual_control`; v, a: as there; x5: the
-        acceleration state A P/m (m/s^2); x6: the lumped pressure disturbance (m/s^3);
-        f2, g: eq. (23) at the controller's states; comp, comp_dot: the compensation of
-        f1 in alpha2 and its time derivative; p: the packed parameters; diag: written.
-    """
-    u = backstepping_demand(alpha1, z1zeta, v, a, x5, x6, f2, g, comp, comp_dot, 0.0, p, diag)
+def limit_voltage(u: float, p: npt.NDArray[np.float64]) -> float:
+    """``u`` (V) clipped to the valve's limit ``p[P.voltage_limit]`` (inf: none)."""
     lim = p[P.voltage_limit]
     return min(max(u, -lim), lim)
 
@@ -285,10 +264,16 @@ def backstepping_demand(
     p: npt.NDArray[np.float64],
     diag: npt.NDArray[np.float64],
 ) -> float:
-    """The voltage of eq. (46) before the valve's limit (V), with the coupling term
-    ``-z2`` replaced by the compensated ``-(z2 - xi)`` (``xi``: an anti-windup state in
-    z2's units, m/s; 0: eq. 46 as it is). Arguments otherwise as
-    :func:`backstepping_voltage`."""
+    """The valve voltage of eq. (46) before the valve's limit (V), with the coupling term
+    ``-z2`` replaced by the compensated ``-(z2 - xi)``.
+
+    Args:
+        alpha1, z1zeta: from :func:`virtual_control`; v, a: as there; x5: the
+        acceleration state A P/m (m/s^2); x6: the lumped pressure disturbance (m/s^3);
+        f2, g: eq. (23) at the controller's states; comp, comp_dot: the compensation of
+        f1 in alpha2 and its time derivative; xi: an anti-windup state in z2's units
+        (m/s; 0: eq. 46 as it is); p: the packed parameters; diag: written.
+    """
     z2 = v - alpha1[0]  # eq. (29)
     alpha2c = -z1zeta[0] + alpha1[1] - comp  # eq. (40) / (66)
     alpha2 = alpha2c - p[P.k2] * z2
@@ -326,13 +311,14 @@ def law_voltage(
     diag: npt.NDArray[np.float64],
 ) -> float:
     """Eq. (46) at the states ``x`` the controller has: f2 and g of eq. (23) there, the
-    voltage of :func:`backstepping_voltage` (``a``: the time derivative of x2 the law
+    voltage of :func:`backstepping_demand`, clipped (``a``: the time derivative of x2 the law
     assumes, m/s^2; ``comp``, ``comp_dot``: as there), and the diagnostics xhat1, xhat2,
     xhat5, xhat6 (the states used)."""
     x1, x2, x3, x4, x5, x6 = x
     f2 = nominal_f2(p, x1, x2, x3, x4, x5)
     g = nominal_g(p, x1, x3)
-    u = backstepping_voltage(alpha1, z1zeta, x2, a, x5, x6, f2, g, comp, comp_dot, p, diag)
+    u = backstepping_demand(alpha1, z1zeta, x2, a, x5, x6, f2, g, comp, comp_dot, 0.0, p, diag)
+    u = limit_voltage(u, p)
     diag[D.xhat1] = x1
     diag[D.xhat2] = x2
     diag[D.xhat5] = x5

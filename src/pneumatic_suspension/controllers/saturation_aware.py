@@ -57,6 +57,7 @@ from ._law import (
     DIAGNOSTICS,
     backstepping_demand,
     funnel_virtual_control,
+    limit_voltage,
     nominal_f1,
     nominal_f2,
     nominal_g,
@@ -323,8 +324,7 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     g = nominal_g(p, x1, x3)
     cross = jscale(p[P.z1_weight], z1zeta)  # lambda_1 z1 zeta (eq. 40 with V weighted)
     u = backstepping_demand(alpha1, cross, e[1], e[2], x5, x6, f2, g, comp, comp_dot, xi2, p, diag)
-    lim = p[P.voltage_limit]
-    u_sat = min(max(u, -lim), lim)
+    u_sat = limit_voltage(u, p)
     # the compensating signals, exact over the sample (inputs held)
     k2, k3 = p[P.k2], p[P.k3]
     dec2, dec3 = math.exp(-k2 * h), math.exp(-k3 * h)
