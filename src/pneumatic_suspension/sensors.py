@@ -23,10 +23,11 @@ the car has, and a controller that measures another one is refused.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
 from ._compiling import inlined
 from .plant import MEASUREMENTS
@@ -40,50 +41,62 @@ class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-class SensorBias(_Frozen):
-    """A constant offset added to each channel (SI units of the channel)."""
-
-    z_s: float = Field(0.0, ge=-1.0, le=1.0, description="bias of z_s (m)")
-    z_s_dot: float = Field(0.0, ge=-10.0, le=10.0, description="bias of z_s_dot (m/s)")
-    z_u: float = Field(0.0, ge=-1.0, le=1.0, description="bias of z_u (m)")
-    z_u_dot: float = Field(0.0, ge=-10.0, le=10.0, description="bias of z_u_dot (m/s)")
-    p_as: float = Field(0.0, ge=-1.0e6, le=1.0e6, description="bias of p_as (Pa)")
-    z_u_ddot: float = Field(0.0, ge=-1000.0, le=1000.0, description="bias of z_u_ddot (m/s^2)")
-    z_s_ddot: float = Field(0.0, ge=-1000.0, le=1000.0, description="bias of z_s_ddot (m/s^2)")
-    deflection: float = Field(0.0, ge=-1.0, le=1.0, description="bias of deflection (m)")
-
-
-class SensorResolution(_Frozen):
-    """Quantisation step of each channel (SI units; 0: not quantised)."""
-
-    z_s: float = Field(0.0, ge=0.0, le=1.0, description="resolution of z_s (m)")
-    z_s_dot: float = Field(0.0, ge=0.0, le=10.0, description="resolution of z_s_dot (m/s)")
-    z_u: float = Field(0.0, ge=0.0, le=1.0, description="resolution of z_u (m)")
-    z_u_dot: float = Field(0.0, ge=0.0, le=10.0, description="resolution of z_u_dot (m/s)")
-    p_as: float = Field(0.0, ge=0.0, le=1.0e6, description="resolution of p_as (Pa)")
-    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="resolution of z_u_ddot (m/s^2)")
-    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="resolution of z_s_ddot (m/s^2)")
-    deflection: float = Field(0.0, ge=0.0, le=1.0, description="resolution of deflection (m)")
+#: Each channel of :data:`MEASUREMENTS`: its unit and the largest magnitude a noise std,
+#: bias or resolution of it may have (the three per-channel tables below).
+CHANNEL_UNITS: dict[str, tuple[str, float]] = {
+    "z_s": ("m", 1.0),
+    "z_s_dot": ("m/s", 10.0),
+    "z_u": ("m", 1.0),
+    "z_u_dot": ("m/s", 10.0),
+    "p_as": ("Pa", 1.0e6),
+    "z_u_ddot": ("m/s^2", 1000.0),
+    "z_s_ddot": ("m/s^2", 1000.0),
+    "deflection": ("m", 1.0),
+}
+assert tuple(CHANNEL_UNITS) == MEASUREMENTS, "CHANNEL_UNITS must list MEASUREMENTS in order"
 
 
-class Sensors(_Frozen):
-    """The sensor models: Gaussian noise (std per channel, SI) and its seed, bias,
-    resolution, a delay in whole controller samples, and the channels the car has."""
+def _channel_model(name: str, doc: str, what: str, signed: bool) -> Any:
+    """A frozen model with one float field per channel, in :data:`MEASUREMENTS` order:
+    ``what`` of the channel, 0 by default, within ``[-bound, bound]`` (``signed``) or
+    ``[0, bound]``."""
+    fields: dict[str, Any] = {
+        n: (float, Field(0.0, ge=-b if signed else 0.0, le=b, description=f"{what} of {n} ({u})"))
+        for n, (u, b) in CHANNEL_UNITS.items()
+    }
+    model = create_model(name, __base__=_Frozen, __module__=__name__, **fields)
+    model.__doc__ = doc
+    return model
 
-    z_s: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_s (m)")
-    z_s_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_s_dot (m/s)")
-    z_u: float = Field(0.0, ge=0.0, le=1.0, description="noise std of z_u (m)")
-    z_u_dot: float = Field(0.0, ge=0.0, le=10.0, description="noise std of z_u_dot (m/s)")
-    p_as: float = Field(0.0, ge=0.0, le=1.0e6, description="noise std of p_as (Pa)")
-    z_u_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_u_ddot (m/s^2)")
-    z_s_ddot: float = Field(0.0, ge=0.0, le=1000.0, description="noise std of z_s_ddot (m/s^2)")
-    deflection: float = Field(0.0, ge=0.0, le=1.0, description="noise std of deflection (m)")
+
+SensorBias = _channel_model(
+    "SensorBias", "A constant offset added to each channel (SI units of the channel).",
+    "bias", signed=True,
+)  # fmt: skip
+SensorResolution = _channel_model(
+    "SensorResolution", "Quantisation step of each channel (SI units; 0: not quantised).",
+    "resolution", signed=False,
+)  # fmt: skip
+_SensorNoise = _channel_model(
+    "_SensorNoise", "Gaussian noise standard deviation of each channel (SI).",
+    "noise std", signed=False,
+)  # fmt: skip
+
+
+class Sensors(_SensorNoise):  # type: ignore[misc,valid-type]
+    """The sensor models: Gaussian noise (std per channel, SI, the fields named as the
+    channels) and its seed, bias, resolution, a delay in whole controller samples, and
+    the channels the car has."""
+
     seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of the sensor noise")
     delay: int = Field(
         0, ge=0, le=10000, description="measurement delay (whole controller samples)"
     )
-    bias: SensorBias = Field(default_factory=SensorBias)
-    resolution: SensorResolution = Field(default_factory=SensorResolution)
+    # generated models (_channel_model): mypy cannot see a class in the variable
+    bias: SensorBias = Field(default_factory=SensorBias)  # type: ignore[valid-type]
+    resolution: SensorResolution = Field(  # type: ignore[valid-type]
+        default_factory=SensorResolution
+    )
     channels: tuple[str, ...] | None = Field(
         None,
         description="the channels the car has sensors for (none: every channel); a "
