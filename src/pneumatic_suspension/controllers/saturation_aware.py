@@ -59,6 +59,7 @@ from ._law import (
     funnel_virtual_control,
     limit_voltage,
     nominal_f1,
+    nominal_f1_rate,
     nominal_f2,
     nominal_g,
 )
@@ -111,7 +112,7 @@ class SaturationAwareConfig(FunnelConfig):
     funnel (module docstring); defaults tuned on the real valve (docs/controllers.md)."""
 
     name: Literal["saturation_aware"] = "saturation_aware"
-    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_s_ddot")
+    measures: ClassVar[tuple[str, ...]] = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
     margin_diagnostic: ClassVar[str | None] = "ppf_margin"
 
     k1: float = Field(990.0, gt=0.0, le=1.0e6, description="z1 gain (1/s)")
@@ -159,11 +160,6 @@ class SaturationAwareConfig(FunnelConfig):
     jerk_share: float = Field(
         0.5, gt=0.0, le=1.0, description="share of the valve's jerk authority the funnel may ask"
     )
-    measured_acceleration: bool = Field(
-        False,
-        description="x2' from the body accelerometer (true: the true mass's response); "
-        "false: the nominal model's x5 + f1",
-    )
     dead_band: float | None = Field(
         None,
         ge=0.0,
@@ -182,7 +178,7 @@ class SaturationAwareConfig(FunnelConfig):
     parameter_names: ClassVar[tuple[str, ...]] = (
         *FunnelConfig.parameter_names,
         "k_ref", "c_sky", "c_ref", "w_c", "x6_weight", "z1_weight", "gamma_w", "lambda_w", "guard",
-        "measured_acceleration", "dead_band",
+        "dead_band",
         "full_scale_voltage",
         "network",
     )  # fmt: skip
@@ -191,10 +187,8 @@ class SaturationAwareConfig(FunnelConfig):
     )  # fmt: skip
 
     def measurements(self) -> tuple[str, ...]:
-        """The body and wheel displacements and velocities, the pressure; the body
-        acceleration with ``measured_acceleration``."""
-        base = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
-        return (*base, "z_s_ddot") if self.measured_acceleration else base
+        """The body and wheel displacements and velocities, and the chamber pressure."""
+        return type(self).measures or ()
 
     def parameters(
         self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
@@ -218,7 +212,6 @@ class SaturationAwareConfig(FunnelConfig):
             "gamma_w": self.widening_gain,
             "lambda_w": self.widening_decay,
             "guard": self.widening_guard,
-            "measured_acceleration": 1.0 if self.measured_acceleration else 0.0,
             "dead_band": self.dead_band or 0.0,
             "full_scale_voltage": self.full_scale_voltage or 10.0,
             "network": self.network.pack(),
@@ -285,9 +278,8 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     m = p[P.nominal_mass]
     x5 = p[P.effective_area] * y[Y.p_as] / m  # eq. (9), the nominal mass
     x6 = p[P.x6_weight] * state[3]  # the ESO's lumped disturbance (eq. 24)
-    # x2': the accelerometer's, or the nominal model's x5 + f1
-    measured = p[P.measured_acceleration] != 0.0
-    a = y[Y.z_s_ddot] if measured else x5 + nominal_f1(p, x1, x2, x3, x4)
+    f1 = nominal_f1(p, x1, x2, x3, x4)  # eq. (23)
+    a = x5 + f1  # x2' of the nominal model
     # the reference car on the measured wheel (x4' = 0 over a sample), pulled towards
     # the measured body at w_c
     kr, cs, cr, wc = p[P.k_ref], p[P.c_sky], p[P.c_ref], p[P.w_c]
@@ -316,8 +308,7 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     net, net_dot, w_norm = rbf_step(
         p[P.network :], state[N_HEAD + N_OWN :], (x1, x2, x3, x4), (x2, a, x4, 0.0), z2, h
     )
-    f1 = nominal_f1(p, x1, x2, x3, x4)
-    f1_dot = -(p[P.spring_stiffness] * (x2 - x4) + p[P.damper_coefficient] * a) / m
+    f1_dot = nominal_f1_rate(p, x2, a, x4, 0.0)
     comp = f1 + net - zrdd
     comp_dot = f1_dot + net_dot - zrddd
     f2 = nominal_f2(p, x1, x2, x3, x4, x5)
