@@ -120,3 +120,5 @@ def test_check_design_of_the_saturation_aware_controller() -> None:
     assert data["startup"]["within_limit"] and data["ok"]
     text = _cli("examples/scenarios/real_valve_saturation_aware.toml").stdout
     assert "compensated errors" in text and "design: ok" in text
+    p = _cli("examples/scenarios/real_valve_saturation_aware.toml", "--velocity-bound", "-1")
+    assert p.returncode == 2 and "--velocity-bound" in p.stderr and not p.stdout

@@ -154,17 +154,17 @@ def check_design(
             f"controller.name = {cfg.name!r}: check-design applies to the funnel controllers "
             "(eso_backstepping, proposed, saturation_aware)"
         )
-    if isinstance(cfg, SaturationAwareConfig):
-        return _check_saturation_aware(scenario, cfg)
     for label, v in (("--velocity-bound", velocity_bound), ("--x5-bound", x5_bound)):
         if not (math.isfinite(v) and v > 0.0):
             raise ValueError(f"{label} {v:g}: must be a positive number")
-    limit = scenario.actuator.voltage_limit
-    u0 = startup_demand(scenario)
-    u_max = float(limit) if limit is not None else abs(u0)
     bound = scenario.plant.rattle_space if deflection_bound is None else deflection_bound
     if not (math.isfinite(bound) and bound > 0.0):
         raise ValueError(f"--deflection-bound {bound:g}: must be a positive number (m)")
+    if isinstance(cfg, SaturationAwareConfig):  # the bounds serve eq. 56 only
+        return _check_saturation_aware(scenario, cfg)
+    limit = scenario.actuator.voltage_limit
+    u0 = startup_demand(scenario)
+    u_max = float(limit) if limit is not None else abs(u0)
     stability = stability_condition(
         cfg, scenario, DesignBounds(bound, velocity_bound, x5_bound, u_max)
     )
