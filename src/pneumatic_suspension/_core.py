@@ -9,6 +9,7 @@ machine code is cached on disk and reused for every controller. With
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -310,9 +311,13 @@ MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
 """Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
 
 
+@functools.cache
 def loop_signature(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
     """The loop's signature: ``sensor_table`` None (``ideal_sensors``) or an array,
-    ``valve`` None (``ideal_actuator``) or the model's :class:`.actuator.ValveParams`."""
+    ``valve`` None (``ideal_actuator``) or the model's :class:`.actuator.ValveParams`.
+    One object per specialisation (cached), so that :func:`compiled_loop` finds it
+    compiled by its id (hashing its 27 argument types costs more than a short run's
+    set-up)."""
     return types.UniTuple(_I8, 3)(
         STEP_TYPE,
         _A1,

@@ -217,14 +217,23 @@ class ControllerConfig(BaseModel):
                 f"controller {self.name!r}: parameters() gives {', '.join(values) or '-'}; "
                 f"parameter_names are {', '.join(names) or '-'} (same names, same order)"
             )
-        parts = [np.atleast_1d(np.asarray(values[n], dtype=np.float64)) for n in names]
-        for n, part in zip(names[:-1], parts[:-1], strict=False):
+        if not names:
+            return np.zeros(0)
+        head: list[float] = []
+        for n in names[:-1]:
+            value = values[n]
+            if isinstance(value, float | int):  # the common case, without numpy's calls
+                head.append(float(value))
+                continue
+            part = np.atleast_1d(np.asarray(value, dtype=np.float64))
             if part.shape != (1,):
                 raise ControllerContractError(
                     f"controller {self.name!r}: parameter {n!r} has shape {part.shape}; "
                     "only the last parameter may be an array"
                 )
-        return np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(0))
+            head.append(float(part[0]))
+        last = np.atleast_1d(np.asarray(values[names[-1]], dtype=np.float64))
+        return np.concatenate([np.asarray(head, dtype=np.float64), last])
 
     def build(
         self,

@@ -19,9 +19,10 @@ import numpy.typing as npt
 from ..scenario import Scenario
 from ..simulator import new_abort_flag, run_scenario, wind_down
 from .columns import metric_columns
+from .plan import SweepPlan
 from .spec import SweepError
 
-__all__ = ["Payload", "Pool", "run_chunk"]
+__all__ = ["Pool", "run_chunk"]
 
 
 def _nan_metrics() -> dict[str, float]:
@@ -79,9 +80,6 @@ def _default_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
-
-
-Payload = list[tuple[str, dict[str, Any]]]
 
 
 class Pool:
@@ -146,20 +144,25 @@ class Pool:
                 fut.cancel()
         self._pending = []
 
-    def run(self, payloads: Mapping[int, Payload]) -> Iterator[tuple[int, list[dict[str, Any]]]]:
-        """Run the chunks; yields ``(chunk key, rows)`` as chunks finish (any order).
+    def run(
+        self, plan: SweepPlan, chunks: Mapping[int, Sequence[int]]
+    ) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+        """Run the scenarios ``chunks[k]`` (indices into ``plan``) of each chunk ``k``;
+        yields ``(k, rows)`` as chunks finish (any order), ``rows`` in the chunk's order.
 
-        With threads or Dask every scenario is its own task (``run_chunk`` of one
-        scenario), so the workers stay busy whatever the chunk size and however long
-        each run is; a chunk is yielded when all of its scenarios are done.
+        Every scenario is its own task (``run_chunk`` of one scenario), so the workers
+        stay busy whatever the chunk size and however long each run is; a chunk is
+        yielded when all of its scenarios are done. On threads each worker builds its
+        scenario's dict itself (:meth:`SweepPlan.scenario_dict`: no serial start for a
+        sweep of many short runs); for Dask they are built here, to be pickled.
         """
-        keys = [(k, j) for k, p in payloads.items() for j in range(len(p))]
-        tasks = [[payloads[k][j]] for k, j in keys]
+        keys = [(k, j) for k, indices in chunks.items() for j in range(len(indices))]
         rows: dict[int, list[dict[str, Any] | None]] = {
-            k: [None] * len(p) for k, p in payloads.items()
+            k: [None] * len(indices) for k, indices in chunks.items()
         }
-        left = {k: len(p) for k, p in payloads.items()}
-        for index, result in self._completed(tasks):
+        left = {k: len(indices) for k, indices in chunks.items()}
+        scenarios = [chunks[k][j] for k, j in keys]
+        for index, result in self._completed(plan, scenarios):
             k, j = keys[index]
             rows[k][j] = result[0]
             left[k] -= 1
@@ -167,11 +170,14 @@ class Pool:
                 yield k, [r for r in rows.pop(k) if r is not None]
         self._pending = []
 
-    def _completed(self, tasks: list[Payload]) -> Iterator[tuple[int, list[dict[str, Any]]]]:
-        """Submit ``run_chunk(task)`` for every task; yield (task index, rows) as done."""
+    def _completed(
+        self, plan: SweepPlan, scenarios: Sequence[int]
+    ) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+        """Run each of ``plan``'s ``scenarios`` as a task; yield (task index, rows) as done."""
         if self._client is not None:
             from distributed import as_completed as dask_completed
 
+            tasks = [[_task(plan, i)] for i in scenarios]
             futures = self._client.map(run_chunk, tasks, pure=False)
             index = {fut.key: i for i, fut in enumerate(futures)}
             self._pending = list(futures)
@@ -181,7 +187,8 @@ class Pool:
             return
         assert self._threads is not None
         owner = {
-            self._threads.submit(run_chunk, task, self._abort): i for i, task in enumerate(tasks)
+            self._threads.submit(_run_planned, plan, i, self._abort): n
+            for n, i in enumerate(scenarios)
         }
         self._pending = list(owner)
         self._started = list(owner)
@@ -189,3 +196,13 @@ class Pool:
         # register with all the remaining ones per finished scenario)
         for fut in as_completed(owner):
             yield owner[fut], fut.result()
+
+
+def _task(plan: SweepPlan, i: int) -> tuple[str, dict[str, Any]]:
+    """The ``(scenario_id, scenario dict)`` of ``plan``'s scenario ``i``."""
+    return plan.scenarios[i].scenario_id, plan.scenario_dict(i)
+
+
+def _run_planned(plan: SweepPlan, i: int, abort: npt.NDArray[np.float64]) -> list[dict[str, Any]]:
+    """:func:`run_chunk` of ``plan``'s scenario ``i``, its dict built on this thread."""
+    return run_chunk([_task(plan, i)], abort)

@@ -370,11 +370,8 @@ def run_sweep(
         t0 = time.perf_counter()
         try:
             if todo:
-                payloads = {
-                    k: [(ids[i], plan.scenario_dict(i)) for i in plan.chunk(k)] for k in todo
-                }
                 tables = _ChunkTables(plan)
-                for k, rows in pool.run(payloads):
+                for k, rows in pool.run(plan, {k: plan.chunk(k) for k in todo}):
                     chunk = plan.chunk(k)
                     written[k] = tables.build(list(chunk), rows)
                     _write_parquet(written[k], _chunk_path(out, k), metadata)

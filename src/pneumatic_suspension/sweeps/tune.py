@@ -222,8 +222,8 @@ def _check_bounds(spec: TuneSpec, label: str) -> None:
 
 
 def _run_plan(pool: Pool, plan: Any) -> pd.DataFrame:
-    payload = [(s.scenario_id, plan.scenario_dict(i)) for i, s in enumerate(plan.scenarios)]
-    return pd.DataFrame([row for _, rows in pool.run({0: payload}) for row in rows])
+    chunks = pool.run(plan, {0: range(plan.n_scenarios)})
+    return pd.DataFrame([row for _, rows in chunks for row in rows])
 
 
 def _reference_plan(spec: TuneSpec) -> Any:
