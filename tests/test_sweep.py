@@ -235,7 +235,7 @@ def test_results_table_columns_and_files(tmp_path: Path) -> None:
     df = run_sweep(load_sweep(small_spec()), out, workers=2, progress=False)
     assert len(df) == 8 and (out / "results.parquet").exists()
     assert sorted(p.name for p in (out / "chunks").iterdir()) == [
-        f"chunk-{k:06d}.parquet" for k in range(3)
+        f"chunk-{k:06d}.arrow" for k in range(3)
     ]
     manifest = json.loads((out / "sweep.json").read_text())
     assert manifest["scenario_ids"] == df["scenario_id"].tolist()
@@ -380,21 +380,49 @@ def test_chunk_tables_built_from_the_rows_are_the_pandas_ones(tmp_path: Path) ->
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), df)
 
 
-def test_resume_upgrades_chunks_of_the_earlier_layout(tmp_path: Path) -> None:
-    """Chunks written with float flags and counts, no fixed columns and a ``controller``
-    column beside ``controller.name`` are read back in the current layout."""
+def test_resume_upgrades_chunks_of_the_earlier_layout_and_format(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Chunks of an earlier version, Parquet files instead of Arrow IPC, are resumed:
+    one in the current layout, one written with float flags and counts, no fixed
+    columns and a ``controller`` column beside ``controller.name``, both read back in
+    the current layout without running again; a chunk recomputed over a Parquet file
+    replaces it."""
     spec = load_sweep(small_spec())
     out = tmp_path / "run"
     df = run_sweep(spec, out, workers=2, progress=False)
-    chunk = out / "chunks" / "chunk-000000.parquet"
-    old = pd.read_parquet(chunk).drop(columns=[*SHORT, "road", "disturbances.mass_variation"])
+    chunks = out / "chunks"
+    old = pd.read_feather(chunks / "chunk-000000.arrow")
+    old = old.drop(columns=[*SHORT, "road", "disturbances.mass_variation"])
     old.insert(2, "controller", old["controller.name"])
     for column in sweeps.metric_columns():
         old[column] = old[column].astype("float64")
-    old.to_parquet(chunk, index=False)
+    old.to_parquet(chunks / "chunk-000000.parquet", index=False)
+    pd.read_feather(chunks / "chunk-000001.arrow").to_parquet(
+        chunks / "chunk-000001.parquet", index=False
+    )
+    for k in (0, 1):
+        (chunks / f"chunk-{k:06d}.arrow").unlink()
     (out / "results.parquet").unlink()
+    calls: list[Any] = []
+    real = sweep_mod.run_chunk
+    monkeypatch.setattr(sweep_mod, "run_chunk", lambda *a: calls.append(a) or real(*a))
     again = run_sweep(spec, out, workers=1, progress=False)
+    assert calls == []  # every chunk was on disk
     pd.testing.assert_frame_equal(again, df)
+    # a Parquet chunk that does not hold its ids is recomputed, as an Arrow file
+    broken = pd.read_parquet(chunks / "chunk-000001.parquet").iloc[:1]
+    broken.to_parquet(chunks / "chunk-000001.parquet", index=False)
+    (out / "results.parquet").unlink()
+    third = run_sweep(spec, out, workers=1, progress=False)
+    ids = [s.scenario_id for s in expand_sweep(spec).scenarios]
+    assert sorted(sid for tasks, *_ in calls for sid, _ in tasks) == sorted(ids[3:6])  # chunk 1
+    assert sorted(p.name for p in chunks.iterdir()) == [
+        "chunk-000000.parquet",
+        "chunk-000001.arrow",
+        "chunk-000002.arrow",
+    ]
+    pd.testing.assert_frame_equal(without_runtime(third), without_runtime(df))
 
 
 def test_same_table_on_1_and_2_workers_and_on_dask(tmp_path: Path) -> None:
@@ -440,7 +468,7 @@ def test_resume_after_an_interruption(tmp_path: Path, monkeypatch: pytest.Monkey
         run_sweep(spec, out, workers=1, progress=stop_after_two)
     ran = [sid for c in calls for sid in c]  # one task per scenario; more may have started
     assert ran[:4] == ids[:4] and not (out / "results.parquet").exists()
-    written = sorted((out / "chunks").glob("chunk-*.parquet"))
+    written = sorted((out / "chunks").glob("chunk-*.arrow"))
     assert len(written) == 2
     mtimes = {p.name: p.stat().st_mtime_ns for p in written}
 
@@ -451,7 +479,7 @@ def test_resume_after_an_interruption(tmp_path: Path, monkeypatch: pytest.Monkey
     assert df["scenario_id"].tolist() == ids  # every scenario once, in order
 
     # a lost chunk is recomputed, alone
-    (out / "chunks" / "chunk-000001.parquet").unlink()
+    (out / "chunks" / "chunk-000001.arrow").unlink()
     calls.clear()
     again = run_sweep(spec, out, workers=1, progress=False)
     assert [sid for c in calls for sid in c] == ids[2:4]
@@ -677,7 +705,7 @@ def test_ctrl_c_and_kill_9_midway_then_resume_gives_every_scenario_once(tmp_path
            "--out", str(out), "--workers", "2"]  # fmt: skip
 
     def chunks() -> dict[str, int]:
-        return {p.name: p.stat().st_mtime_ns for p in (out / "chunks").glob("*.parquet")}
+        return {p.name: p.stat().st_mtime_ns for p in (out / "chunks").glob("*.arrow")}
 
     def start_and_signal(sig: int, more_than: int) -> tuple[subprocess.Popen[str], float]:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -109,6 +109,48 @@ def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool 
         _ready_by_id[fast] = (dispatcher, signature)
 
 
+_fast: dict[tuple[str, int, int], tuple[Any, Any]] = {}  # by (kind, id(dispatcher), id(sig))
+
+
+def _overload(dispatcher: Any, signature: Any) -> Any:
+    """``dispatcher``'s compile result for ``signature`` (numba's ``CompileResult``), or
+    None (not compiled for it, or not a dispatcher: NUMBA_DISABLE_JIT=1)."""
+    overloads = getattr(dispatcher, "overloads", None)
+    return None if overloads is None else overloads.get(signature.args)
+
+
+def _cached(kind: str, dispatcher: Any, signature: Any, make: Callable[[Any], Any]) -> Any:
+    key = (kind, id(dispatcher), id(signature))
+    hit = _fast.get(key)
+    if hit is None:
+        cres = _overload(dispatcher, signature)
+        # the dispatcher is kept beside the value, so that its id is not reused
+        hit = _fast[key] = (dispatcher, dispatcher if cres is None else make(cres))
+    return hit[1]
+
+
+def entry_point(dispatcher: Any, signature: Any) -> Any:
+    """The compiled entry of ``dispatcher``'s overload for ``signature`` (compile it
+    first: :func:`ensure_compiled`), to be called with exactly that signature's argument
+    types. It skips the dispatcher's type resolution of every argument at every call
+    (about 60 us for the closed loop's 27, more than a tenth of a 2 s run's set-up);
+    the dispatcher itself where it has no such overload. Found once per signature
+    object (keep the signature: its id is the key)."""
+    return _cached("entry", dispatcher, signature, lambda cres: cres.entry_point)
+
+
+def first_class(dispatcher: Any, signature: Any) -> Any:
+    """``dispatcher`` as a first-class function value of ``signature`` (an argument of a
+    compiled function typed ``types.FunctionType(signature)``): numba's
+    ``CompileResultWAP`` of its overload, which holds the machine-code address, so
+    passing it costs no lookup; passing the dispatcher makes numba find the overload
+    and ask LLVM for its address at every call (about 50 us). The dispatcher itself
+    where it has no such overload."""
+    from numba.core import types
+
+    return _cached("first_class", dispatcher, signature, types.CompileResultWAP)
+
+
 @contextmanager
 def _announced(what: str) -> Iterator[None]:
     LOG.info("compiling %s (first run only; cached for later runs)", what)

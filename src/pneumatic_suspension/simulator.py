@@ -22,7 +22,7 @@ from numba import njit
 from numba.core.errors import NumbaError
 
 from . import _core
-from ._compiling import ensure_compiled
+from ._compiling import ensure_compiled, entry_point, first_class
 from .controllers.interface import (
     MEASUREMENTS,
     STEP_SIGNATURE,
@@ -450,7 +450,10 @@ def run_scenario(
     sos_paper, sos_wk = weighting_filters(sim.dt)
     limit = sc.actuator.voltage_limit
     u_max = math.inf if limit is None else float(limit)
-    if not compiled:
+    if compiled:  # called with exactly the loop's argument types: no type resolution
+        loop = entry_point(loop, _core.loop_signature(ideal_sensors, ideal_actuator))
+        step = first_class(step, STEP_SIGNATURE)
+    else:
         loop = _core._loop
     n_diag = len(ctrl.diagnostic_names)
     diag = np.zeros(n_diag + DIAG_GUARD)  # a guard: writes past the declared ones show

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -96,8 +97,16 @@ def dotted_get(data: Mapping[str, Any], dotted: str) -> Any:
     return node
 
 
-#: The top-level scenario fields the road seed (per road) and the descriptors read.
-_PARTIAL_FIELDS = frozenset({"road", *(k.split(".", 1)[0] for k in DESCRIPTOR_FIELDS)})
+def _attribute(model: Any, dotted: str) -> Any:
+    """The value at a dotted path of a validated model's attributes (None where a
+    field is missing, e.g. ``road.road_class`` of a sine road): what :func:`dotted_get`
+    reads from its dict, without dumping it."""
+    node = model
+    for part in dotted.split("."):
+        node = getattr(node, part, None)
+        if node is None:
+            return None
+    return node
 
 
 def _kind(values: Sequence[Any]) -> str:
@@ -191,10 +200,11 @@ class SweepPlan:
             kind = _kind([dict(self.fixed)[key]])
         return "controller.name" if key == "controller" and kind == "str" else key
 
-    @property
+    @functools.cached_property
     def fixed_columns(self) -> dict[str, tuple[Any, str]]:
         """Column -> (value, kind) of each ``[fixed]`` field that no varied column or
-        descriptor already holds (in file order): every row says what produced it."""
+        descriptor already holds (in file order): every row says what produced it.
+        Computed once (every row repeats it)."""
         taken = {self.column_of(k) for k in self.varied_fields} | set(DESCRIPTOR_FIELDS)
         out: dict[str, tuple[Any, str]] = {}
         for key, value in self.fixed:
@@ -208,8 +218,8 @@ class SweepPlan:
         """The identifying columns of scenario ``i``'s result row."""
         planned = self.scenarios[i]
         row: dict[str, Any] = {"scenario_index": planned.index, "scenario_id": planned.scenario_id}
-        for key in self.varied_fields:
-            row[self.column_of(key)] = _cell(planned.values[key], self.column_kinds[key])
+        for key, column, kind in self._varied_columns:
+            row[column] = _cell(planned.values[key], kind)
         for column, (value, _) in self.fixed_columns.items():
             row[column] = value
         for key in DESCRIPTOR_FIELDS:
@@ -217,6 +227,11 @@ class SweepPlan:
                 row[key] = planned.descriptors.get(key)
         row["road_seed"] = planned.road_seed
         return row
+
+    @functools.cached_property
+    def _varied_columns(self) -> tuple[tuple[str, str, str], ...]:
+        """(field, column, kind) of each varied field, in order (computed once)."""
+        return tuple((k, self.column_of(k), self.column_kinds[k]) for k in self.varied_fields)
 
     def field_kinds(self) -> dict[str, str]:
         """Column -> kind (``float``, ``int``, ``bool``, ``str``, ``json``) of the
@@ -309,14 +324,14 @@ def expand_sweep(
                     errors.append(format_validation_error(exc, where, data=data))
                 index += 1
                 continue
-            # the parts of the scenario's dict (every default filled in) the road seed and
-            # the descriptors read: the whole of it only for a seed per scenario
-            full = sc.to_dict(None if per == "scenario" and derive else _PARTIAL_FIELDS)
+            # the part of the scenario's dict (every default filled in) the road seed
+            # reads: the whole of it only for a seed per scenario
+            full = sc.to_dict(None if per == "scenario" and derive else ("road",))
             road_seed: int | None = None
             road = full.get("road", {})
             if "seed" in road:
                 road_seed = derive_road_seed(spec.seed, full, per) if derive else int(road["seed"])
-            descriptors = {k: dotted_get(full, k) for k in DESCRIPTOR_FIELDS}
+            descriptors = {k: _attribute(sc, k) for k in DESCRIPTOR_FIELDS}
             scenarios.append(PlannedScenario(index, sid, values, road_seed, descriptors))
             index += 1
     if n_invalid:

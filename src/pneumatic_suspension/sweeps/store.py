@@ -1,4 +1,4 @@
-"""A sweep on disk: ``sweep.json``, atomic Parquet chunks, resume, ``results.parquet``,
+"""A sweep on disk: ``sweep.json``, atomic Arrow chunks, resume, ``results.parquet``,
 and :func:`run_sweep`, which fills them (see ``docs/sweeps.md``, "Results")."""
 
 from __future__ import annotations
@@ -205,23 +205,63 @@ class SweepProgress:
 
 
 def _chunk_path(out_dir: Path, k: int) -> Path:
+    return out_dir / "chunks" / f"chunk-{k:06d}.arrow"
+
+
+def _parquet_chunk_path(out_dir: Path, k: int) -> Path:
+    """Where an earlier version wrote chunk ``k`` (Parquet): still read on resume."""
     return out_dir / "chunks" / f"chunk-{k:06d}.parquet"
 
 
+def _with_metadata(table: Any, metadata: Mapping[str, str]) -> Any:
+    """``table`` with ``metadata`` (prefixed ``pneumatic_suspension.``) beside pandas'
+    own schema metadata (which keeps the nullable dtypes)."""
+    extra = {f"{_META_PREFIX}{k}".encode(): v.encode() for k, v in metadata.items()}
+    return table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
+
+
 def _write_parquet(df: Any, path: Path, metadata: Mapping[str, str]) -> None:
-    """``df`` (a DataFrame or its Arrow table) as Parquet with ``metadata`` (prefixed
-    ``pneumatic_suspension.``) beside pandas' own schema metadata (which keeps the
-    nullable dtypes)."""
+    """``df`` (a DataFrame or its Arrow table) as Parquet with ``metadata``
+    (:func:`_with_metadata`)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     table = pa.Table.from_pandas(df, preserve_index=False) if isinstance(df, pd.DataFrame) else df
-    extra = {f"{_META_PREFIX}{k}".encode(): v.encode() for k, v in metadata.items()}
-    table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
     sink = pa.BufferOutputStream()  # in memory, then one write (not one per page)
-    pq.write_table(table, sink)
+    pq.write_table(_with_metadata(table, metadata), sink)
     data = memoryview(sink.getvalue())
     atomic_write(path, lambda f: f.write(data), mode="wb")
+
+
+def _write_chunk(table: Any, out_dir: Path, k: int, metadata: Mapping[str, str]) -> None:
+    """Chunk ``k``'s Arrow table as an Arrow IPC file (Feather v2) with ``metadata``:
+    a twentieth of a Parquet write's cost, which a sweep of short runs pays per chunk
+    in the thread that also feeds the workers. An earlier version's Parquet file of the
+    same chunk (recomputed: its ids did not match) is removed."""
+    import pyarrow as pa
+
+    table = _with_metadata(table, metadata)
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_file(sink, table.schema) as writer:
+        writer.write_table(table)
+    data = memoryview(sink.getvalue())
+    atomic_write(_chunk_path(out_dir, k), lambda f: f.write(data), mode="wb")
+    with contextlib.suppress(FileNotFoundError):
+        _parquet_chunk_path(out_dir, k).unlink()
+
+
+def _read_chunk(out_dir: Path, k: int, columns: Sequence[str] | None = None) -> Any:
+    """Chunk ``k``'s Arrow table (``columns`` only, if given): its IPC file, else the
+    Parquet file of an earlier version; FileNotFoundError if neither is there."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = _chunk_path(out_dir, k)
+    if path.exists():
+        with pa.OSFile(str(path)) as source:  # read into memory (no map left open)
+            table = pa.ipc.open_file(source).read_all()
+        return table.select(list(columns)) if columns is not None else table
+    return pq.read_table(_parquet_chunk_path(out_dir, k), columns=columns)
 
 
 def _metadata(spec: SweepSpec, plan: SweepPlan, source: str | None) -> dict[str, str]:
@@ -244,14 +284,12 @@ def _metadata(spec: SweepSpec, plan: SweepPlan, source: str | None) -> dict[str,
     }
 
 
-def _chunk_done(path: Path, ids: Sequence[str]) -> bool:
-    if not path.exists():
-        return False
+def _chunk_done(out_dir: Path, k: int, ids: Sequence[str]) -> bool:
     try:
-        got = pd.read_parquet(path, columns=["scenario_id"])["scenario_id"].tolist()
-    except Exception:  # an unreadable file is recomputed
+        got = _read_chunk(out_dir, k, ["scenario_id"]).column("scenario_id").to_pylist()
+    except Exception:  # a missing or unreadable file is recomputed
         return False
-    return got == list(ids)
+    return bool(got == list(ids))
 
 
 def _holds_this_sweep(out_dir: Path, plan: SweepPlan) -> bool:
@@ -280,7 +318,7 @@ def _prepare_dir(out_dir: Path, plan: SweepPlan, force: bool) -> None:
                     "discard its results"
                 )
             _clear(out_dir)
-    elif chunks.exists() and any(chunks.glob("chunk-*.parquet")):
+    elif chunks.exists() and any(chunks.glob("chunk-*.*")):
         if not force:
             raise SweepError(
                 f"{out_dir}/chunks holds chunk files but {out_dir} has no sweep.json; "
@@ -352,7 +390,7 @@ def run_sweep(
         return [
             k
             for k in range(plan.n_chunks)
-            if not _chunk_done(_chunk_path(out, k), [ids[i] for i in plan.chunk(k)])
+            if not _chunk_done(out, k, [ids[i] for i in plan.chunk(k)])
         ]
 
     # a folder of this sweep keeps its chunks through _prepare_dir: check them once, here
@@ -374,7 +412,7 @@ def run_sweep(
                 for k, rows in pool.run(plan, {k: plan.chunk(k) for k in todo}):
                     chunk = plan.chunk(k)
                     written[k] = tables.build(list(chunk), rows)
-                    _write_parquet(written[k], _chunk_path(out, k), metadata)
+                    _write_chunk(written[k], out, k, metadata)
                     done_chunks += 1
                     done += len(chunk)
                     if bar is not None:
@@ -398,12 +436,8 @@ def _combine(
     otherwise (chunks of an earlier layout, a column typed in some chunks only) each is
     brought to this layout through pandas (:func:`_typed`)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    tables = [
-        written[k] if k in written else pq.read_table(_chunk_path(out, k))
-        for k in range(plan.n_chunks)
-    ]
+    tables = [written[k] if k in written else _read_chunk(out, k) for k in range(plan.n_chunks)]
     expected = [s.scenario_id for s in plan.scenarios]
     if tables and _one_schema(tables):
         table = pa.concat_tables(tables)
