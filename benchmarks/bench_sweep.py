@@ -8,8 +8,9 @@ ISO 8608 classes A-C, Latin-hypercube speeds 10-30 m/s, 10 s at dt = 1e-4 s), ru
 (b) by a plain serial loop over ``simulate()`` with recording on, as a user would,
 (d) by the batch runner on 2 s runs (as many scenario-seconds as (a): the per-run
     overhead, road synthesis included, against the simulation); (a) on all cores and
-    (d) alternate for ``--repeat`` rounds, each round's ratio from two back-to-back
-    measurements, and the medians are reported,
+    (d) alternate for ``--repeat`` rounds, each round measured in the order a, d, d, a
+    (a drift of the machine's speed during the round cancels in its ratio, the sum of
+    the rates of its two (d) over those of its two (a)), and the medians are reported,
 (c) by the batch runner on a Dask ``LocalCluster`` (2 worker processes, 1 thread each;
     the cluster start-up is reported separately and not timed).
 
@@ -26,7 +27,7 @@ process, which other processes on the machine hardly change; ``peak_rss_mb`` of 
 batch runner at the largest batch).
 ``--quick`` stops after (a) and (d).
 
-    .venv/bin/python benchmarks/bench_sweep.py [--scenarios 27] [--serial 6] [--repeat 3]
+    .venv/bin/python benchmarks/bench_sweep.py [--scenarios 108] [--serial 6] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -184,7 +185,7 @@ def memory_point(mode: str, n: int) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", type=int, default=27, help="batch / Dask scenarios")
+    parser.add_argument("--scenarios", type=int, default=108, help="batch / Dask scenarios")
     parser.add_argument("--serial", type=int, default=6, help="serial simulate() scenarios")
     parser.add_argument("--quick", action="store_true", help="only (a) and (d)")
     parser.add_argument("--repeat", type=int, default=3,
@@ -211,15 +212,20 @@ def main() -> None:
     run_batch(2, None, duration=SHORT)  # warm-up of the 2 s runs
     rounds: list[tuple[float, float, float, float, float]] = []
     for r in range(args.repeat):
-        sim_b, wall_b, cpu_b = run_batch_cpu(n, None)
-        sim_sh, wall_sh, cpu_sh = run_batch_cpu(n_short, None, duration=SHORT)
+        # a, d, d, a: a linear drift of the machine's speed over the round cancels
+        first = run_batch_cpu(n, None)
+        shorts = [run_batch_cpu(n_short, None, duration=SHORT) for _ in range(2)]
+        longs = [first, run_batch_cpu(n, None)]
+        sim_b, wall_b, cpu_b = (sum(m[i] for m in longs) for i in range(3))
+        sim_sh, wall_sh, cpu_sh = (sum(m[i] for m in shorts) for i in range(3))
         # wall: the rates' ratio; CPU: the same from this process's CPU time (what the
         # runs cost, whatever else the machine runs meanwhile)
         ratio_wall = (sim_sh / wall_sh) / (sim_b / wall_b)
         ratio_cpu = (sim_sh / cpu_sh) / (sim_b / cpu_b)
-        rounds.append((wall_b, sim_b / wall_b, wall_sh, sim_sh / wall_sh, ratio_cpu))
-        print(f"    round {r + 1}: {DURATION:g} s runs {sim_b / wall_b:7.1f}, {SHORT:g} s runs "
-              f"{sim_sh / wall_sh:7.1f} scenario-s/s, ratio {ratio_wall:.3f} "
+        wall_b, wall_sh = wall_b / 2, wall_sh / 2  # per batch
+        rounds.append((wall_b, sim_b / 2 / wall_b, wall_sh, sim_sh / 2 / wall_sh, ratio_cpu))
+        print(f"    round {r + 1}: {DURATION:g} s runs {rounds[-1][1]:7.1f}, {SHORT:g} s runs "
+              f"{rounds[-1][3]:7.1f} scenario-s/s, ratio {ratio_wall:.3f} "
               f"(CPU time: {ratio_cpu:.3f})")  # fmt: skip
     wall_b = statistics.median(r[0] for r in rounds)
     batch = statistics.median(r[1] for r in rounds)
