@@ -79,3 +79,53 @@ def test_stderr_progress_writes_a_start_and_an_end_line_off_a_terminal() -> None
         "compiling the closed loop (first run only) ...",
         "compiled the closed loop in 2.5 s",
     ]
+
+
+def test_the_loop_entered_without_type_resolution_gives_the_dispatchers_result(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The loop's overload entry point with the step as a first-class function value (its
+    machine-code address, found once) is the same compiled code as the dispatcher called
+    with the step dispatcher: the same outputs to the bit; without an overload for the
+    signature (or without numba's compile) each helper hands back the dispatcher."""
+    import numpy as np
+
+    from pneumatic_suspension import simulator
+
+    sc = paper_scenario("proposed").with_updates({"simulation.duration": 0.2})
+    seen: dict[str, object] = {}
+
+    def spy(dispatcher: object, signature: object) -> object:
+        seen["loop"], seen["signature"] = dispatcher, signature
+        return _compiling.entry_point(dispatcher, signature)
+
+    monkeypatch.setattr(simulator, "entry_point", spy)
+    fast = simulator.run_scenario(sc)
+    loop, signature = seen["loop"], seen["signature"]
+    assert loop is _core.LOOPS[True, True] and signature is _core.PAPER_LOOP_SIGNATURE
+    assert _core.loop_signature(ideal_sensors=True, ideal_actuator=True) is signature
+    entry = _compiling.entry_point(loop, signature)
+    assert entry is loop.overloads[signature.args].entry_point  # type: ignore[attr-defined]
+    assert _compiling.entry_point(loop, signature) is entry  # found once
+    wap = _compiling.first_class(proposed_step, STEP_SIGNATURE)
+    assert isinstance(wap, types.CompileResultWAP) and wap.signature() == STEP_SIGNATURE
+    cres = proposed_step.overloads[STEP_SIGNATURE.args]
+    address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
+    assert wap.__wrapper_address__() == address
+    # the slow path: the dispatchers themselves, numba resolving every argument
+    monkeypatch.setattr(simulator, "entry_point", lambda dispatcher, signature: dispatcher)
+    monkeypatch.setattr(simulator, "first_class", lambda dispatcher, signature: dispatcher)
+    slow = simulator.run_scenario(sc)
+    assert fast.signals.keys() == slow.signals.keys()
+    for name in fast.signals:
+        np.testing.assert_array_equal(fast[name], slow[name], err_msg=name)
+    assert fast.online_metrics == slow.online_metrics
+
+    lazy = njit(lambda x: x)  # compiled for nothing yet: no overload to enter
+    assert _compiling.entry_point(lazy, types.float64(types.float64)) is lazy
+    assert _compiling.first_class(lazy, types.float64(types.float64)) is lazy
+
+    def plain(x: float) -> float:  # NUMBA_DISABLE_JIT=1 leaves plain functions
+        return x
+
+    assert _compiling.entry_point(plain, STEP_SIGNATURE) is plain

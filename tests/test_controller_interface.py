@@ -75,6 +75,24 @@ def test_pd_layout_is_generated_from_its_fields(pd: type[ControllerConfig]) -> N
     assert ctrl.measures == ("z_s", "z_s_dot") and ctrl.initial_state.shape == (0,)
 
 
+def test_packing_takes_any_scalar_and_an_array_only_last(pd: type[ControllerConfig]) -> None:
+    """``pack_parameters``: Python and numpy scalars, flags and 1-element arrays become one
+    entry each, in ``parameter_names`` order, the last parameter may be a block; an array
+    before it, or names out of order, are refused."""
+    cfg = pd(kp=1.0)
+    names = ("nominal_sprung_mass", "kp", "kd", "u_max")
+    values = dict(zip(names, (550, np.float64(2.5), True, np.array([3.0, 4.0])), strict=True))
+    packed = cfg.pack_parameters(values)
+    np.testing.assert_array_equal(packed, [550.0, 2.5, 1.0, 3.0, 4.0])
+    assert packed.dtype == np.float64 and packed.flags.c_contiguous
+    one = cfg.pack_parameters({**values, "nominal_sprung_mass": np.array([5.0]), "u_max": 7})
+    np.testing.assert_array_equal(one, [5.0, 2.5, 1.0, 7.0])
+    with pytest.raises(ControllerContractError, match=r"'kd' has shape \(2,\)"):
+        cfg.pack_parameters({**values, "kd": np.array([1.0, 2.0])})
+    with pytest.raises(ControllerContractError, match="same names, same order"):
+        cfg.pack_parameters(dict(reversed(values.items())))
+
+
 def test_pd_through_simulate_is_the_pd_law(pd: type[ControllerConfig]) -> None:
     sc = ps.paper_scenario("passive")
     r = ps.simulate(sc, controller={"name": "pd", "kp": 300.0, "kd": 30.0, "u_max": 4.0}, **SHORT)

@@ -142,3 +142,34 @@ def test_the_examples_resolve_to_what_they_say() -> None:
     ctrl = iso.controller.model_dump()
     assert ctrl["name"] == "proposed" and ctrl["ppf"]["rho_inf"] == 0.05
     assert ctrl["nominal_sprung_mass"] == 550.0 and ctrl["k1"] == 100.0
+
+
+def test_apply_dotted_deep_copies_plain_data_of_any_type() -> None:
+    """The base of a sweep is copied per scenario: nothing of the result is shared with
+    the input (dicts, lists, tuples, dict subclasses (copied as dicts), other objects),
+    values and the types of lists and tuples are kept, and the updates are set in order."""
+    from collections import OrderedDict
+
+    from pneumatic_suspension.scenario import apply_dotted
+
+    class Box:
+        def __init__(self, v: list[int]) -> None:
+            self.v = v
+
+    box = Box([1])
+    base = {"a": {"b": [1, 2.5, {"c": None}], "t": (1, [2])}, "o": OrderedDict(x=[3]),
+            "box": box, "flag": True, "s": "text"}  # fmt: skip
+    out = apply_dotted(base, [("a.new", 4), ("a.b", [9]), ("z.y", {"k": 1})])
+    assert out["a"]["new"] == 4 and out["a"]["b"] == [9] and out["z"] == {"y": {"k": 1}}
+    same = apply_dotted(base, [])
+    assert {k: v for k, v in same.items() if k != "box"} == {
+        k: v for k, v in base.items() if k != "box"
+    }
+    assert type(same["o"]) is dict and type(same["a"]["t"]) is tuple
+    assert type(same["box"]) is Box and same["box"].v == [1]
+    same["a"]["b"][2]["c"] = 1
+    same["a"]["t"][1].append(3)
+    same["o"]["x"].append(4)
+    same["box"].v.append(2)
+    assert base["a"]["b"][2] == {"c": None} and base["a"]["t"] == (1, [2])
+    assert base["o"]["x"] == [3] and box.v == [1] and same["box"] is not box

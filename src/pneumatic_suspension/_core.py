@@ -311,13 +311,17 @@ MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
 """Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
 
 
-@functools.cache
 def loop_signature(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
     """The loop's signature: ``sensor_table`` None (``ideal_sensors``) or an array,
     ``valve`` None (``ideal_actuator``) or the model's :class:`.actuator.ValveParams`.
-    One object per specialisation (cached), so that :func:`compiled_loop` finds it
-    compiled by its id (hashing its 27 argument types costs more than a short run's
-    set-up)."""
+    One object per specialisation, however it is asked for, so that
+    :func:`compiled_loop` finds it compiled by its id (hashing its 27 argument types
+    costs more than a short run's set-up)."""
+    return _loop_signature(bool(ideal_sensors), bool(ideal_actuator))
+
+
+@functools.cache
+def _loop_signature(ideal_sensors: bool, ideal_actuator: bool) -> Any:
     return types.UniTuple(_I8, 3)(
         STEP_TYPE,
         _A1,

@@ -401,7 +401,8 @@ def run_sweep(
     # connect (to a scheduler) before anything is written: an unreachable one leaves no files
     with Pool(workers, scheduler) as pool:
         _prepare_dir(out, plan, force)
-        todo = unfinished() if resumed is None else resumed
+        # not this sweep's folder: _prepare_dir refused it, or left it without chunks
+        todo = list(range(plan.n_chunks)) if resumed is None else resumed
         done_chunks = plan.n_chunks - len(todo)
         done = plan.n_scenarios - sum(len(plan.chunk(k)) for k in todo)
         bar = _progress_bar(progress, plan.n_scenarios, done, spec.name)
