@@ -4,8 +4,14 @@ cold compile logged and shown while it lasts."""
 from __future__ import annotations
 
 import io
+import json
 import logging
+import os
+import subprocess
+import sys
+import textwrap
 import time
+from pathlib import Path
 
 import pytest
 from numba import njit, types
@@ -129,3 +135,78 @@ def test_the_loop_entered_without_type_resolution_gives_the_dispatchers_result(
         return x
 
     assert _compiling.entry_point(plain, STEP_SIGNATURE) is plain
+
+
+def test_a_cold_start_compiles_the_step_in_a_helper_process_beside_the_loop(
+    tmp_path: Path,
+) -> None:
+    """On an empty cache the controller's step compiles in a helper process while this
+    one compiles the loop: the step is then loaded from numba's cache (no compile of it
+    here), and the run is the warm run's to the bit."""
+    script = textwrap.dedent(
+        """
+        import json, logging, sys
+        from pneumatic_suspension import _compiling, _core, paper_scenario, simulate
+        from pneumatic_suspension.controllers.interface import STEP_SIGNATURE
+        from pneumatic_suspension.controllers.proposed import proposed_step
+        records = []
+        handler = logging.Handler()
+        handler.emit = lambda r: records.append(r.getMessage())
+        log = logging.getLogger("pneumatic_suspension")
+        log.addHandler(handler)
+        log.setLevel(logging.DEBUG)
+        cold = [_compiling.needs_compile(proposed_step, STEP_SIGNATURE),
+                _compiling.needs_compile(_core.LOOPS[True, True], _core.PAPER_LOOP_SIGNATURE)]
+        r = simulate(paper_scenario("proposed"), duration=0.05)
+        print(json.dumps({"cold": cold, "log": records, "z_s": r["z_s"].tolist()}))
+        """
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         env=env, timeout=600, check=True)  # fmt: skip
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["cold"] == [True, True]
+    log = got["log"]
+    assert any("proposed_step in a helper process" in m for m in log), log
+    assert "compiling the closed loop (first run only; cached for later runs)" in log
+    assert not any(m.startswith("compiling controller") for m in log), log  # loaded
+    warm = simulate(paper_scenario("proposed"), duration=0.05)
+    assert got["z_s"] == warm["z_s"].tolist()
+
+
+def test_a_failed_or_slow_helper_leaves_the_compile_to_this_process(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """ensure_compiled waits for a helper of the dispatcher it compiles; if the helper
+    left nothing in the cache (failed, or killed after HELPER_TIMEOUT) it compiles
+    here. Dispatchers that are not module-level with cache=True get no helper."""
+
+    @njit
+    def local(x: float) -> float:
+        return x + 1.0
+
+    sig = types.float64(types.float64)
+    assert not _compiling.compile_in_helper(local, "numba.core.types", "float64")  # not importable
+    assert not _compiling.compile_in_helper(
+        proposed_step, "pneumatic_suspension.controllers.interface", "NO_SUCH_SIGNATURE"
+    )
+    assert not _compiling.compile_in_helper(  # compiled here already: nothing to do
+        proposed_step, "pneumatic_suspension.controllers.interface", "STEP_SIGNATURE"
+    )
+    monkeypatch.setattr(_compiling, "is_cached", lambda d, s: False)
+    failed = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])
+    _compiling._helpers[id(local)] = (local, failed)
+    _compiling.ensure_compiled(local, sig, "local")
+    assert failed.returncode == 3 and local(1.0) == 2.0 and id(local) not in _compiling._helpers
+
+    @njit
+    def other(x: float) -> float:
+        return x + 2.0
+
+    monkeypatch.setattr(_compiling, "HELPER_TIMEOUT", 0.2)
+    slow = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    _compiling._helpers[id(other)] = (other, slow)
+    start = time.perf_counter()
+    _compiling.ensure_compiled(other, sig, "other")
+    assert time.perf_counter() - start < 30.0 and slow.returncode is not None  # killed
+    assert other(1.0) == 3.0

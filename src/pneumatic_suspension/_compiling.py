@@ -7,12 +7,16 @@ second. On an empty cache (a fresh install, or after any edit of the package) th
 compile takes seconds: it is logged on the ``pneumatic_suspension`` logger (INFO, when
 it starts and when it is done, with the time), and a progress hook, if one is installed
 (:func:`set_progress`; the command line installs :func:`stderr_progress`), is told the
-elapsed time until it is done.
+elapsed time until it is done. A cold start compiles the controller step in a helper
+process beside this one's compile of the loop (:func:`compile_in_helper`).
 """
 
 from __future__ import annotations
 
+import atexit
 import logging
+import os
+import subprocess
 import sys
 import threading
 import time
@@ -98,7 +102,11 @@ def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool 
         if key in _ready:  # another thread did it meanwhile
             return
         if signature.args not in dispatcher.overloads:
-            if is_cached(dispatcher, signature) is not False:
+            helper = _take_helper(dispatcher)
+            if helper is not None and helper.poll() is None:
+                with _announced(what):  # compiling in the helper process: wait for it
+                    _wait(helper)
+            if is_cached(dispatcher, signature) is not False:  # then loaded from there
                 dispatcher.compile(signature)
             else:
                 with _announced(what):
@@ -107,6 +115,103 @@ def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool 
             dispatcher.disable_compile()
         _ready.add(key)
         _ready_by_id[fast] = (dispatcher, signature)
+
+
+def needs_compile(dispatcher: Any, signature: Any) -> bool:
+    """Whether ``dispatcher`` is neither compiled here for ``signature`` nor known to be
+    in numba's on-disk cache (a cold compile ahead)."""
+    return (
+        hasattr(dispatcher, "overloads")
+        and signature.args not in dispatcher.overloads
+        and is_cached(dispatcher, signature) is False
+    )
+
+
+HELPER_TIMEOUT = 600.0  # s, then the helper is killed and the compile done here
+_helpers: dict[int, tuple[Any, subprocess.Popen[bytes]]] = {}  # id(dispatcher) -> helper
+_helpers_lock = threading.Lock()
+_HELPER_CODE = (
+    "import importlib, sys\n"
+    "from pneumatic_suspension._compiling import ensure_compiled\n"
+    "fn_mod, fn_name, sig_mod, sig_name = sys.argv[1:5]\n"
+    "fn = getattr(importlib.import_module(fn_mod), fn_name)\n"
+    "sig = getattr(importlib.import_module(sig_mod), sig_name)\n"
+    "ensure_compiled(fn, sig, fn_name)\n"
+)
+
+
+def compile_in_helper(dispatcher: Any, signature_module: str, signature_name: str) -> bool:
+    """Start compiling ``dispatcher`` for the signature ``signature_module.signature_name``
+    in a helper process, so that a cold start compiles it on the other core while this
+    process compiles something else (numba's compiler lock lets one thread of a process
+    compile at a time); numba's on-disk cache carries the machine code back: the
+    :func:`ensure_compiled` that needs it waits for the helper (shown as compiling), then
+    loads it, or compiles it itself if the helper failed. Only for a module-level
+    dispatcher with ``cache=True`` that :func:`needs_compile`; returns whether a helper
+    was started. Helpers still running when this process exits are stopped."""
+    func = getattr(dispatcher, "py_func", None)
+    module = getattr(func, "__module__", None)
+    name = getattr(func, "__name__", None)
+    if (
+        module is None
+        or name is None
+        or getattr(sys.modules.get(module), name, None) is not dispatcher
+        or type(getattr(dispatcher, "_cache", None)).__name__ == "NullCache"
+    ):
+        return False
+    signature = getattr(sys.modules.get(signature_module), signature_name, None)
+    if signature is None or not needs_compile(dispatcher, signature):
+        return False
+    # the helper imports this very package (its sources key numba's cache)
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH")) if p)
+    with _helpers_lock:
+        if id(dispatcher) in _helpers:
+            return False
+        try:
+            proc = subprocess.Popen(
+                [sys.executable, "-c", _HELPER_CODE, module, name, signature_module,
+                 signature_name],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL, env=env,
+            )  # fmt: skip
+        except OSError:  # no process to spare: compile here, as without the helper
+            return False
+        if not _helpers:
+            atexit.register(_stop_helpers)
+        _helpers[id(dispatcher)] = (dispatcher, proc)
+    LOG.debug("compiling %s.%s in a helper process (pid %d)", module, name, proc.pid)
+    return True
+
+
+def _take_helper(dispatcher: Any) -> subprocess.Popen[bytes] | None:
+    with _helpers_lock:
+        entry = _helpers.pop(id(dispatcher), None)
+    return None if entry is None else entry[1]
+
+
+def _wait(proc: subprocess.Popen[bytes]) -> None:
+    """Wait for a helper; killed on a timeout or an interruption (Ctrl-C) of the wait."""
+    try:
+        proc.wait(timeout=HELPER_TIMEOUT)
+    except subprocess.TimeoutExpired:  # then compiled here
+        proc.kill()
+        proc.wait()
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+
+
+def _stop_helpers() -> None:
+    with _helpers_lock:
+        procs = [proc for _, proc in _helpers.values()]
+        _helpers.clear()
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 _fast: dict[tuple[str, int, int], tuple[Any, Any]] = {}  # by (kind, id(dispatcher), id(sig))

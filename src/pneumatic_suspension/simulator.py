@@ -22,7 +22,7 @@ from numba import njit
 from numba.core.errors import NumbaError
 
 from . import _core
-from ._compiling import ensure_compiled, entry_point, first_class
+from ._compiling import compile_in_helper, ensure_compiled, entry_point, first_class, needs_compile
 from .controllers.interface import (
     MEASUREMENTS,
     STEP_SIGNATURE,
@@ -426,6 +426,14 @@ def run_scenario(
     sim = sc.simulation
     sensor_faults = sensor_fault_table(sc.faults)
     ideal_sensors, ideal_actuator = loop_specialisation(sc)
+    loop_signature = _core.loop_signature(ideal_sensors, ideal_actuator)
+    if needs_compile(_core.LOOPS[ideal_sensors, ideal_actuator], loop_signature):
+        # a cold start: the controller's step compiles in a helper process, on the other
+        # core, while this one compiles the loop (they are independent)
+        compile_in_helper(
+            type(sc.controller).step, "pneumatic_suspension.controllers.interface",
+            "STEP_SIGNATURE",
+        )  # fmt: skip
     # first, so that a cold compile is announced at once
     loop = _core.compiled_loop(ideal_sensors, ideal_actuator)
     model = build_model(sc)
@@ -451,7 +459,7 @@ def run_scenario(
     limit = sc.actuator.voltage_limit
     u_max = math.inf if limit is None else float(limit)
     if compiled:  # called with exactly the loop's argument types: no type resolution
-        loop = entry_point(loop, _core.loop_signature(ideal_sensors, ideal_actuator))
+        loop = entry_point(loop, loop_signature)
         step = first_class(step, STEP_SIGNATURE)
     else:
         loop = _core._loop
