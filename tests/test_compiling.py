@@ -110,6 +110,8 @@ def test_the_loop_entered_without_type_resolution_gives_the_dispatchers_result(
     loop, signature = seen["loop"], seen["signature"]
     assert loop is _core.LOOPS[True, True] and signature is _core.PAPER_LOOP_SIGNATURE
     assert _core.loop_signature(ideal_sensors=True, ideal_actuator=True) is signature
+    assert not _compiling.needs_compile(loop, signature)  # compiled here: known by id
+    assert (id(loop), id(signature)) in _compiling._ready_by_id
     entry = _compiling.entry_point(loop, signature)
     assert entry is loop.overloads[signature.args].entry_point  # type: ignore[attr-defined]
     assert _compiling.entry_point(loop, signature) is entry  # found once

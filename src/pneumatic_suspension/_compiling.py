@@ -119,7 +119,11 @@ def ensure_compiled(dispatcher: Any, signature: Any, what: str, *, freeze: bool 
 
 def needs_compile(dispatcher: Any, signature: Any) -> bool:
     """Whether ``dispatcher`` is neither compiled here for ``signature`` nor known to be
-    in numba's on-disk cache (a cold compile ahead)."""
+    in numba's on-disk cache (a cold compile ahead). Known at once (by id) for what
+    :func:`ensure_compiled` did: hashing a signature's types costs more than a short
+    run's set-up."""
+    if (id(dispatcher), id(signature)) in _ready_by_id:
+        return False
     return (
         hasattr(dispatcher, "overloads")
         and signature.args not in dispatcher.overloads
@@ -160,8 +164,8 @@ def compile_in_helper(dispatcher: Any, signature_module: str, signature_name: st
     ):
         return False
     signature = getattr(sys.modules.get(signature_module), signature_name, None)
-    if signature is None or not needs_compile(dispatcher, signature):
-        return False
+    if signature is None or not needs_compile(dispatcher, signature) or _cores() < 2:
+        return False  # (on one core the helper would only add its import)
     # the helper imports this very package (its sources key numba's cache)
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ)
@@ -183,6 +187,13 @@ def compile_in_helper(dispatcher: Any, signature_module: str, signature_name: st
         _helpers[id(dispatcher)] = (dispatcher, proc)
     LOG.debug("compiling %s.%s in a helper process (pid %d)", module, name, proc.pid)
     return True
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
 
 
 def _take_helper(dispatcher: Any) -> subprocess.Popen[bytes] | None:
