@@ -143,8 +143,8 @@ def test_a_cold_start_compiles_the_step_in_a_helper_process_beside_the_loop(
     tmp_path: Path,
 ) -> None:
     """On an empty cache the controller's step compiles in a helper process while this
-    one compiles the loop: the step is then loaded from numba's cache (no compile of it
-    here), and the run is the warm run's to the bit."""
+    one compiles the loop: the step is then loaded from numba's cache (a cache hit, no
+    compile of it here), and the run is the warm run's to the bit."""
     script = textwrap.dedent(
         """
         import json, logging, sys
@@ -160,7 +160,10 @@ def test_a_cold_start_compiles_the_step_in_a_helper_process_beside_the_loop(
         cold = [_compiling.needs_compile(proposed_step, STEP_SIGNATURE),
                 _compiling.needs_compile(_core.LOOPS[True, True], _core.PAPER_LOOP_SIGNATURE)]
         r = simulate(paper_scenario("proposed"), duration=0.05)
-        print(json.dumps({"cold": cold, "log": records, "z_s": r["z_s"].tolist()}))
+        stats = proposed_step.stats  # loaded from numba's cache, or compiled here
+        print(json.dumps({"cold": cold, "log": records, "z_s": r["z_s"].tolist(),
+                          "hits": sum(stats.cache_hits.values()),
+                          "misses": sum(stats.cache_misses.values())}))
         """
     )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
@@ -171,7 +174,10 @@ def test_a_cold_start_compiles_the_step_in_a_helper_process_beside_the_loop(
     log = got["log"]
     assert any("proposed_step in a helper process" in m for m in log), log
     assert "compiling the closed loop (first run only; cached for later runs)" in log
-    assert not any(m.startswith("compiling controller") for m in log), log  # loaded
+    # the step was loaded from the cache the helper filled (this process may have waited
+    # for the helper: then one "compiling controller" line, never a compile of its own)
+    assert (got["hits"], got["misses"]) == (1, 0), got
+    assert sum(m.startswith("compiling controller") for m in log) <= 1, log
     warm = simulate(paper_scenario("proposed"), duration=0.05)
     assert got["z_s"] == warm["z_s"].tolist()
 
