@@ -26,6 +26,7 @@ from typing import Any, TextIO, TypeVar
 
 from numba import njit
 from numba.core.dispatcher import Dispatcher
+from numba.extending import overload
 
 LOG = logging.getLogger("pneumatic_suspension")
 
@@ -46,6 +47,44 @@ def inlined(func: _F) -> Dispatcher[_F]:
     return njit(  # type: ignore[call-overload]
         cache=True, forceinline=True, _nrt=False, no_cfunc_wrapper=True
     )(func)
+
+
+def dispatched(func: _F) -> _F:
+    """``@dispatched`` on a documented, empty ``def name(model, ...)``: a function of an
+    interface that each model type implements (a vehicle's dynamics, an actuator's
+    laws: :mod:`.vehicles.compiled`, :mod:`.actuators.compiled`).
+
+    Calling it, in compiled code or in Python, runs the implementation registered for
+    the type of its first argument (a ``NamedTuple`` class: a vehicle's compiled model,
+    an actuator's compiled parameters) with ``name.implement(cls, compiled_function)``.
+    In compiled code the choice is made when the caller is compiled (numba's
+    ``@overload`` on that argument's type), so the implementation is called as directly
+    (and inlined as well) as if the caller had named it; with ``NUMBA_DISABLE_JIT=1`` it
+    is a dictionary lookup."""
+    table: dict[type, Callable[..., Any]] = {}
+
+    def stub(*args: Any) -> Any:
+        return table[type(args[0])](*args)
+
+    @overload(stub)
+    def _typed(*args: Any) -> Any:
+        impl = table.get(getattr(args[0], "instance_class", None))
+        if impl is None:
+            return None
+
+        def call(*args: Any) -> Any:
+            return impl(*args)
+
+        return call
+
+    def implement(cls: type, impl: Callable[..., Any]) -> None:
+        table[cls] = impl
+
+    for attr in ("__name__", "__qualname__", "__doc__", "__module__"):
+        setattr(stub, attr, getattr(func, attr))
+    stub.implement = implement  # type: ignore[attr-defined]
+    stub.implementations = table  # type: ignore[attr-defined]
+    return stub  # type: ignore[return-value]
 
 
 ProgressHook = Callable[[str, float, bool], None]

@@ -1,17 +1,26 @@
-"""The compiled closed loop: fixed-step RK4 on the plant, a sampled controller with
+"""The compiled closed loop: fixed-step RK4 on a vehicle, a sampled controller with
 zero-order hold, recording and online (memory-free) metric accumulation.
 
-One function, :func:`run_closed_loop`, serves single runs, batches and every adapter.
-It is compiled once, with the controller step passed as a first-class function, so its
-machine code is cached on disk and reused for every controller. With
-``NUMBA_DISABLE_JIT=1`` the same source runs as plain Python.
+One function, :func:`_loop`, serves single runs, batches and every adapter, for every
+vehicle model (its compiled functions, :mod:`.vehicles.compiled`, are chosen by the type
+of its compiled model) and actuator. It is compiled once per combination of vehicle
+model, actuator model and sensor model (ideal or not: :func:`loop_signature`), with the
+controller's step passed as a first-class function, so its machine code is cached on
+disk and reused for every controller. With ``NUMBA_DISABLE_JIT=1`` the same source runs
+as plain Python.
+
+The loop's inputs travel in a few tuples, each built by the part of the run it belongs
+to: the vehicle's compiled model (``VehicleModel.compiled``), the controller's
+``controllers.runtime.Control``, the ``sensors.Sensing``, the ``recording.Recording``,
+the ``online_metrics.OnlineMetrics`` and this module's :class:`Workspace`;
+``simulator.py`` assembles them.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -19,60 +28,51 @@ import numpy.typing as npt
 from numba import njit, types
 
 from ._compiling import ensure_compiled, inlined
-from ._signals import zero_signal
-from .actuator import chamber_mass_flow, ideal_valve
-from .controllers.interface import STEP_TYPE
-from .parameters import PlantParams
-from .plant import (
-    N_MEASUREMENTS,
-    N_STATES,
-    SPOOL,
-    PlantModel,
-    exogenous_with,
-    measure_at,
-    relative_tire_force,
-    rk4_checked,
+from .controllers.interface import STEP_TYPE, VEHICLE_STEP_TYPE
+from .controllers.runtime import Control
+from .online_metrics import (
+    ACC_COUNT,
+    ACC_FIRST_T,
+    ACC_LAST_T,
+    ACC_LAST_VIOLATED,
+    ACC_LAST_VIOLATION,
+    ACC_MAX_A,
+    ACC_MAX_U,
+    ACC_MIN_MARGIN,
+    ACC_SUM_A2,
+    ACC_SUM_AW2,
+    ACC_SUM_AWK2,
+    ACC_SUM_AWK4,
+    ACC_SUM_U2,
+    N_HEAD,
+    OnlineMetrics,
 )
-from .sensors import delayed, sense
+from .recording import Recording
+from .sensors import Sensing, delayed, sense
 from .status import CONTROLLER, INTERRUPTED, NON_FINITE, OK
+from .vehicles.compiled import exogenous_at, measure, metric_inputs, record, rk4_checked
 
-# Recorded columns (the controller's diagnostics follow them).
-RECORD_COLUMNS = (
-    "t",
-    "z_s",
-    "z_s_dot",
-    "z_u",
-    "z_u_dot",
-    "p_as",
-    "z_r",
-    "z_r_dot",
-    "z_s_ddot",
-    "z_u_ddot",
-    "u",
-    "u_cmd",
-    "F_t",
-    "RSD",
-    "RTF",
-    "m_s",
-    "x5",
-)
-N_RECORD = len(RECORD_COLUMNS)
-# Recorded for the valve actuator only (rows -1 for the ideal one): spool position (-1..1),
-# absolute chamber pressure (Pa), mass flow into the chamber (kg/s). The diagnostics
-# follow them.
-VALVE_COLUMNS = ("spool", "p_abs", "mass_flow")
-PLANT_COLUMNS = RECORD_COLUMNS + VALVE_COLUMNS
-N_PLANT_COLUMNS = len(PLANT_COLUMNS)
+FloatArray = npt.NDArray[np.float64]
 
-# Online accumulators, one row per metric window.
-ACC_COUNT, ACC_SUM_A2, ACC_MAX_A, ACC_SUM_AW2, ACC_SUM_AWK2, ACC_SUM_AWK4 = range(6)
-ACC_MAX_RSD, ACC_MAX_RTF, ACC_SUM_U2, ACC_MAX_U, ACC_LAST_VIOLATION = range(6, 11)
-ACC_LAST_VIOLATED, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(11, 15)
-N_ACC = 15
+
+class Workspace(NamedTuple):
+    """Scratch the loop writes: ``y`` (n_channels,) the measurement, ``y_c`` (n_kinds,)
+    one corner's, ``w`` (n_wheels, 2) the road, ``m`` the metric inputs, ``vals`` the
+    recorded columns after ``t``, ``u`` / ``u_cmd`` (n_actuators,) the applied and the
+    asked commands, ``pending`` (max(delay, 1), n_actuators) the commands waiting."""
+
+    y: FloatArray
+    y_c: FloatArray
+    w: FloatArray
+    m: FloatArray
+    vals: FloatArray
+    u: FloatArray
+    u_cmd: FloatArray
+    pending: FloatArray
 
 
 @inlined
-def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float) -> float:
+def sos_step(sos: FloatArray, zi: FloatArray, x: float) -> float:
     """One sample through second-order sections (transposed direct form II, as
     ``scipy.signal.sosfilt``). ``sos`` (n, 6) with a0 = 1, ``zi`` (n, 2) updated."""
     for s in range(sos.shape[0]):
@@ -85,19 +85,24 @@ def sos_step(sos: npt.NDArray[np.float64], zi: npt.NDArray[np.float64], x: float
 
 @inlined
 def _accumulate(
-    acc: npt.NDArray[np.float64],
-    windows: npt.NDArray[np.float64],
+    metrics: OnlineMetrics,
     t: float,
-    a: float,
-    aw: float,
-    awk: float,
-    rsd: float,
-    rtf: float,
-    u: float,
-    z_s: float,
-    band: float,
+    m: FloatArray,
+    weighted: FloatArray,
+    u: FloatArray,
     margin: float,
 ) -> None:
+    """Add the step at t to every window that holds it: the metric inputs ``m``, their
+    weighted accelerations ``weighted`` (n_acc, 2) and the commands ``u``."""
+    acc = metrics.acc
+    windows = metrics.windows
+    n_a = weighted.shape[0]
+    n_r = metrics.n_ratios
+    n_c = u.shape[0]
+    base_r = N_HEAD + 5 * n_a
+    base_c = base_r + n_r
+    base_s = base_c + 2 * n_c
+    band = metrics.settle_band
     for w in range(windows.shape[0]):
         if t < windows[w, 0] or t > windows[w, 1]:
             continue
@@ -105,279 +110,301 @@ def _accumulate(
         if r[ACC_COUNT] == 0.0:
             r[ACC_FIRST_T] = t
         r[ACC_COUNT] += 1.0
-        r[ACC_SUM_A2] += a * a
-        r[ACC_MAX_A] = max(r[ACC_MAX_A], abs(a))
-        r[ACC_SUM_AW2] += aw * aw
-        r[ACC_SUM_AWK2] += awk * awk
-        r[ACC_SUM_AWK4] += awk * awk * awk * awk
-        r[ACC_MAX_RSD] = max(r[ACC_MAX_RSD], abs(rsd))
-        r[ACC_MAX_RTF] = max(r[ACC_MAX_RTF], abs(rtf))
-        r[ACC_SUM_U2] += u * u
-        r[ACC_MAX_U] = max(r[ACC_MAX_U], abs(u))
-        if abs(z_s) > band:
-            r[ACC_LAST_VIOLATION] = t
-            r[ACC_LAST_VIOLATED] = 1.0
-        else:
-            r[ACC_LAST_VIOLATED] = 0.0
+        for i in range(n_a):
+            b = N_HEAD + 5 * i
+            a = m[i]
+            aw = weighted[i, 0]
+            awk = weighted[i, 1]
+            r[b + ACC_SUM_A2] += a * a
+            r[b + ACC_MAX_A] = max(r[b + ACC_MAX_A], abs(a))
+            r[b + ACC_SUM_AW2] += aw * aw
+            r[b + ACC_SUM_AWK2] += awk * awk
+            r[b + ACC_SUM_AWK4] += awk * awk * awk * awk
+        for i in range(n_r):
+            r[base_r + i] = max(r[base_r + i], abs(m[n_a + i]))
+        for i in range(n_c):
+            b = base_c + 2 * i
+            r[b + ACC_SUM_U2] += u[i] * u[i]
+            r[b + ACC_MAX_U] = max(r[b + ACC_MAX_U], abs(u[i]))
+        for i in range(metrics.n_settle):
+            b = base_s + 2 * i
+            if abs(m[n_a + n_r + i]) > band:
+                r[b + ACC_LAST_VIOLATION] = t
+                r[b + ACC_LAST_VIOLATED] = 1.0
+            else:
+                r[b + ACC_LAST_VIOLATED] = 0.0
         r[ACC_LAST_T] = t
         r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)
 
 
 @inlined
-def _put(
-    rec: npt.NDArray[np.float64], rows: npt.NDArray[np.int64], signal: int, j: int, value: float
-) -> None:
+def _put(rec: FloatArray, rows: npt.NDArray[np.int64], signal: int, j: int, value: float) -> None:
     """``rec[rows[signal], j] = value`` unless the signal is not recorded (row -1)."""
     r = rows[signal]
     if r >= 0:
         rec[r, j] = value
 
 
+@inlined
+def _control(
+    corner_step: Any,
+    vehicle_step: Any,
+    control: Control,
+    work: Workspace,
+    t: float,
+    sample_period: float,
+) -> int:
+    """Run the controller at the sample at t: the commands asked into ``work.u_cmd``;
+    returns its status (0: fine)."""
+    y = work.y
+    if control.per_corner != 0:
+        y_c = work.y_c
+        idx = control.channel_index
+        for c in range(idx.shape[0]):
+            for i in range(y_c.shape[0]):  # the step gets only what it measures
+                y_c[i] = y[idx[c, i]] if control.measured[i] != 0.0 else math.nan
+            u_c, status = corner_step(
+                t, y_c, control.state[c], control.params[c], sample_period, control.diag[c]
+            )
+            work.u_cmd[c] = u_c
+            if status != 0:
+                return status
+        return 0
+    for i in range(y.shape[0]):
+        if control.measured[i] == 0.0:
+            y[i] = math.nan
+    return vehicle_step(
+        t, y, control.state[0], control.params[0], sample_period, control.diag[0], work.u_cmd
+    )
+
+
 def _loop(
-    step,
-    cparams,
-    cstate,
-    diag,
+    corner_step,
+    vehicle_step,
+    control,
     model,
-    valve,
+    sensing,
     x,
     dt,
     n_steps,
-    n_sub,
-    record_every,
-    rec,
-    rows,
-    u_min,
-    u_max,
-    sensor_table,
-    sensor_delay,
-    sensor_faults,
-    measured,
-    noise_seed,
-    windows,
-    settle_band,
-    margin_index,
-    sos_paper,
-    sos_wk,
-    acc,
+    work,
+    recording,
+    metrics,
     abort,
 ):
     """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0.
 
-    The controller runs every ``n_sub`` steps (sample period ``n_sub*dt``), its voltage
-    clipped to [u_min, u_max] and held. ``x`` has 5 entries (ideal actuator) or 6 (the
-    valve's spool last). Column ``j`` of ``rec`` (one row per recorded
-    signal, so each signal is contiguous) gets the signals at step ``j*record_every``
-    (no recording if ``record_every <= 0``): signal ``i`` (``PLANT_COLUMNS`` then the
-    diagnostics) into row ``rows[i]`` of ``rec``, or nowhere if ``rows[i] < 0``; each row
-    of ``windows`` (t_start, t_end) accumulates metrics into the same row of ``acc``.
-    The controller's measurement passes the sensor models (:mod:`.sensors`: the table
-    (3, n) of noise std, bias and resolution, the fault rows, ``sensor_delay`` samples);
-    then ``measured[i] == 0`` sets channel ``i`` to NaN (after the noise is drawn, so
-    each channel's noise does not depend on the others). ``sensor_table=None``: ideal
-    sensors (the controller gets the plant's measurement), a specialisation of its own
-    that compiles none of the sensor models. ``valve`` is ``model.params.valve``, or None
-    for the ideal actuator: likewise a specialisation without the valve model
-    (:mod:`.plant`, ``v``).
+    The controller (:class:`Control`; ``corner_step`` or ``vehicle_step``, the other a
+    placeholder) runs every ``n_sub`` steps (sample period ``n_sub*dt``) on the
+    vehicle's measurement after the sensor models (``sensing``, :mod:`.sensors`; None:
+    ideal sensors, a specialisation that compiles none of them); its commands are
+    clipped, held (ZOH) and, with a computation delay, applied that many samples late.
+    Recording and online metrics as :class:`Recording` and :class:`OnlineMetrics`.
     ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
     within 1024 steps (status ``INTERRUPTED``).
 
     Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
     recorded rows. A sample at which the controller stops the run (status, or a
-    non-finite voltage) still enters the metrics and the record (the voltage held from
+    non-finite command) still enters the metrics and the record (the commands held from
     before), so e.g. the funnel crossing shows in ``ppf_min_margin``. ``x`` holds the
     state at ``k*dt`` on return (the offending state if the run stopped).
     """
-    p = model.params
     n_x = x.shape[0]
     kbuf = np.empty((4, n_x))
     xs = np.empty(n_x)
-    y = np.empty(N_MEASUREMENTS)
-    vals = np.empty(N_PLANT_COLUMNS)  # the recorded plant columns of one step
-    zi_p = np.zeros((sos_paper.shape[0], 2))
-    zi_k = np.zeros((sos_wk.shape[0], 2))
+    y = work.y
+    n_y = y.shape[0]
+    u = work.u
+    u_cmd = work.u_cmd
+    n_u = u.shape[0]
+    n_acc = metrics.sos_paper.shape[0]
+    zi_p = np.zeros((n_acc, metrics.sos_paper.shape[1], 2))
+    zi_k = np.zeros((n_acc, metrics.sos_weighted.shape[1], 2))
+    weighted = np.empty((n_acc, 2))
+    rec = recording.rec
+    rows = recording.rows
+    every = recording.every
+    n_vals = work.vals.shape[0]
+    diag = control.diag
+    n_diag = rows.shape[0] - 1 - n_vals  # every corner's diagnostics
+    n_diag_c = n_diag // diag.shape[0] if diag.shape[0] > 0 else 0
     # Counters start as int64, not as the literal 0: numba would otherwise compile the
     # helpers they are passed to once more for the literal (a cold-compile cost only).
     n_samples = np.int64(0)
     n_rows = np.int64(0)
-    if sensor_table is not None:  # no sensor model: numba prunes every such branch
-        noisy = sensor_table[0, 0] > 0.0
-        plain_sensors = sensor_delay == 0 and sensor_faults.shape[0] == 0
-        for i in range(N_MEASUREMENTS):
-            noisy = noisy or sensor_table[0, i] > 0.0
-            if sensor_table[1, i] != 0.0 or sensor_table[2, i] != 0.0:
+    if sensing is not None:  # no sensor model: numba prunes every such branch
+        table = sensing.table
+        noisy = table[0, 0] > 0.0
+        plain_sensors = sensing.delay == 0 and sensing.faults.shape[0] == 0
+        for i in range(n_y):
+            noisy = noisy or table[0, i] > 0.0
+            if table[1, i] != 0.0 or table[2, i] != 0.0:
                 plain_sensors = False
         if noisy:
-            np.random.seed(noise_seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
-        held = np.full(N_MEASUREMENTS, math.nan)
-        delay_buffer = np.zeros((sensor_delay + 1, N_MEASUREMENTS))
-    u = 0.0
-    u_cmd = 0.0
-    n_diag = min(diag.shape[0], rows.shape[0] - N_PLANT_COLUMNS)  # diag may be padded to 1
+            np.random.seed(sensing.seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
+        held = np.full(n_y, math.nan)
+        delay_buffer = np.zeros((sensing.delay + 1, n_y))
+    for i in range(n_u):
+        u[i] = 0.0
+        u_cmd[i] = 0.0
+    pending = work.pending
+    for i in range(pending.shape[0]):
+        for j in range(n_u):
+            pending[i, j] = 0.0
+    delay = control.delay
+    n_sub = control.n_sub
     sample_period = n_sub * dt
-    exo = exogenous_with(0.0, model, valve)
+    exo = exogenous_at(model, 0.0, work.w)
     stop = OK
     for k in range(n_steps + 1):
         t = k * dt
         if (k & 1023) == 0 and abort[0] != 0.0:
             return INTERRUPTED, k, n_rows
-        m_s = exo[0]
-        f_t, a_s, a_u, _ = measure_at(x, p, exo, y)
+        aux = measure(model, x, exo, y)
         if k % n_sub == 0:
-            if sensor_table is not None:
+            if sensing is not None:
                 if plain_sensors:  # noise only (or nothing): the same draws as sense()
                     if noisy:
-                        for i in range(N_MEASUREMENTS):
-                            if sensor_table[0, i] > 0.0:
-                                y[i] += sensor_table[0, i] * np.random.standard_normal()  # noqa: NPY002
+                        for i in range(n_y):
+                            if table[0, i] > 0.0:
+                                y[i] += table[0, i] * np.random.standard_normal()  # noqa: NPY002
                 else:
-                    sense(y, t, sensor_table, noisy, sensor_faults, held)
+                    sense(y, t, table, noisy, sensing.faults, held)
                     delayed(y, delay_buffer, n_samples)  # type: ignore[arg-type]
                 n_samples += 1
-            for i in range(N_MEASUREMENTS):  # the controller gets only what it measures
-                if measured[i] == 0.0:
-                    y[i] = math.nan
-            u_cmd, status = step(t, y, cstate, cparams, sample_period, diag)
+            status = _control(corner_step, vehicle_step, control, work, t, sample_period)
             if status != 0:
                 stop = CONTROLLER + status
-            elif not math.isfinite(u_cmd):
-                stop = NON_FINITE
             else:
-                u = min(max(u_cmd, u_min), u_max)
-        rsd = (x[0] - x[2]) / p.rattle_space
-        rtf = relative_tire_force(f_t, exo[1], p)
-        aw = sos_step(sos_paper, zi_p, a_s)
-        awk = sos_step(sos_wk, zi_k, a_s)
-        margin = diag[margin_index] if margin_index >= 0 else math.inf
-        _accumulate(acc, windows, t, a_s, aw, awk, rsd, rtf, u, x[0], settle_band, margin)
+                for i in range(n_u):
+                    if not math.isfinite(u_cmd[i]):
+                        stop = NON_FINITE
+                if stop == OK:
+                    slot = (k // n_sub) % delay if delay > 0 else 0
+                    for i in range(n_u):
+                        clipped = min(max(u_cmd[i], control.u_min), control.u_max)
+                        if delay > 0:  # apply the command asked `delay` samples ago
+                            u[i] = pending[slot, i]
+                            pending[slot, i] = clipped
+                        else:
+                            u[i] = clipped
+        m = work.m
+        metric_inputs(model, x, exo, aux, m)
+        for i in range(n_acc):
+            weighted[i, 0] = sos_step(metrics.sos_paper[i], zi_p[i], m[i])
+            weighted[i, 1] = sos_step(metrics.sos_weighted[i], zi_k[i], m[i])
+        margin = math.inf
+        if control.margin_index >= 0:
+            for c in range(diag.shape[0]):
+                margin = min(margin, diag[c, control.margin_index])
+        _accumulate(metrics, t, m, weighted, u, margin)
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
-        if record_every > 0 and (k % record_every == 0 or stop != OK) and n_rows < rec.shape[1]:
+        if every > 0 and (k % every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
-            vals[0] = t
-            for i in range(N_STATES):
-                vals[1 + i] = x[i]
-            vals[6] = exo[2]
-            vals[7] = exo[3]
-            vals[8] = a_s
-            vals[9] = a_u
-            vals[10] = u
-            vals[11] = u_cmd
-            vals[12] = f_t
-            vals[13] = rsd
-            vals[14] = rtf
-            vals[15] = m_s
-            vals[16] = p.effective_area * x[4] / m_s
-            n_vals = N_RECORD
-            if valve is not None and valve.model != 0.0:  # pruned for the ideal actuator
-                p_abs = valve.static_pressure + x[4]
-                vals[N_RECORD] = x[SPOOL]
-                vals[N_RECORD + 1] = p_abs
-                vals[N_RECORD + 2] = chamber_mass_flow(p_abs, x[SPOOL], valve, exo[6], exo[7])
-                n_vals = N_PLANT_COLUMNS
+            vals = work.vals
+            record(model, x, exo, aux, m, u, u_cmd, vals)
+            _put(rec, rows, 0, j, t)  # type: ignore[arg-type]
             for i in range(n_vals):
-                _put(rec, rows, i, j, vals[i])  # type: ignore[arg-type]
-            for i in range(n_diag):
-                _put(rec, rows, N_PLANT_COLUMNS + i, j, diag[i])  # type: ignore[arg-type]
+                _put(rec, rows, 1 + i, j, vals[i])  # type: ignore[arg-type]
+            for c in range(diag.shape[0]):
+                for i in range(n_diag_c):
+                    _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])  # type: ignore[arg-type]
             n_rows += 1
         if stop != OK:
             return stop, k, n_rows
         if k == n_steps:
             break
-        # one step of plant.advance (written out: see plant.rk4_checked)
-        exo_mid = exogenous_with(t + 0.5 * dt, model, valve)
-        exo_next = exogenous_with((k + 1) * dt, model, valve)
-        plant_status = rk4_checked(x, u, p, valve, exo, exo_mid, exo_next, dt, kbuf, xs)
+        exo_mid = exogenous_at(model, t + 0.5 * dt, work.w)
+        exo_next = exogenous_at(model, (k + 1) * dt, work.w)
+        plant_status = rk4_checked(model, x, u, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
             return plant_status, k + 1, n_rows
     return OK, n_steps, n_rows
 
 
-def _model_type() -> types.Type:
-    z = zero_signal()
-    fields: dict[str, object] = dict.fromkeys(PlantParams._fields, 1.0)
-    fields["valve"] = ideal_valve()
-    sample = PlantModel(PlantParams(**fields), z, z, z, z)  # type: ignore[arg-type]
-    return numba.typeof(sample)
-
-
 _F8 = types.float64
 _I8 = types.int64
 _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
-MODEL_TYPE = _model_type()
-MEASURE_SIGNATURE = types.none(_F8, _A1, MODEL_TYPE, _A1)
-"""Of :func:`plant.measure` (the controllers' first measurement), compiled on first use."""
+_A3 = types.float64[:, :, ::1]
+CONTROL_TYPE = types.NamedTuple(
+    (_I8, _A2, _A2, _A2, types.int64[:, ::1], _A1, _I8, _I8, _F8, _F8, _I8), Control
+)
+WORKSPACE_TYPE = types.NamedTuple((_A1, _A1, _A2, _A1, _A1, _A1, _A1, _A2), Workspace)
+SENSING_TYPE = types.NamedTuple((_A2, _I8, _A2, _I8), Sensing)
+RECORDING_TYPE = types.NamedTuple((_I8, _A2, types.int64[::1]), Recording)
+METRICS_TYPE = types.NamedTuple((_A2, _A2, _A3, _A3, _I8, _I8, _F8), OnlineMetrics)
 
 
-def loop_signature(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
-    """The loop's signature: ``sensor_table`` None (``ideal_sensors``) or an array,
-    ``valve`` None (``ideal_actuator``) or the model's :class:`.actuator.ValveParams`.
-    One object per specialisation, however it is asked for, so that
-    :func:`compiled_loop` finds it compiled by its id (hashing its 27 argument types
-    costs more than a short run's set-up)."""
-    return _loop_signature(bool(ideal_sensors), bool(ideal_actuator))
+def loop_signature(model_type: Any, ideal_sensors: bool) -> Any:
+    """The loop's signature for a compiled vehicle model of numba type ``model_type``
+    (its actuators are part of it) with the sensor models (``sensing`` a
+    :class:`Sensing`) or ideal sensors (``None``). One object per specialisation,
+    however it is asked for, so that :func:`compiled_loop` finds it compiled by its id
+    (hashing its argument types costs more than a short run's set-up)."""
+    return _loop_signature(model_type, bool(ideal_sensors))
 
 
-@functools.cache
-def _loop_signature(ideal_sensors: bool, ideal_actuator: bool) -> Any:
+@functools.cache  # bounded: one entry per (vehicle, actuator) model type and sensor kind
+def _loop_signature(model_type: Any, ideal_sensors: bool) -> Any:
     return types.UniTuple(_I8, 3)(
         STEP_TYPE,
-        _A1,
-        _A1,
-        _A1,
-        MODEL_TYPE,
-        types.none if ideal_actuator else VALVE_TYPE,
+        VEHICLE_STEP_TYPE,
+        CONTROL_TYPE,
+        model_type,
+        types.none if ideal_sensors else SENSING_TYPE,
         _A1,
         _F8,
         _I8,
-        _I8,
-        _I8,
-        _A2,
-        types.int64[::1],
-        _F8,
-        _F8,
-        types.none if ideal_sensors else _A2,
-        _I8,
-        _A2,
-        _A1,
-        _I8,
-        _A2,
-        _F8,
-        _I8,
-        _A2,
-        _A2,
-        _A2,
+        WORKSPACE_TYPE,
+        RECORDING_TYPE,
+        METRICS_TYPE,
         _A1,
     )
 
 
-VALVE_TYPE = numba.typeof(ideal_valve())
-LOOP_SIGNATURE = loop_signature()
-"""The loop with the sensor models and the valve model (any scenario)."""
-PAPER_LOOP_SIGNATURE = loop_signature(ideal_sensors=True, ideal_actuator=True)
-"""The loop for ideal sensors and the ideal actuator (the paper's runs): neither model
-compiled."""
-
-LOOPS = {
-    (sensors, actuator): njit(cache=True, nogil=True)(_loop)
-    for sensors in (False, True)
-    for actuator in (False, True)
-}
-"""The compiled :func:`_loop` (releases the GIL, so batches run on threads), keyed by
-``(ideal_sensors, ideal_actuator)``: a dispatcher per specialisation, each compiled for
-its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen, so
-a controller step passed as a first-class function never triggers another."""
-run_closed_loop = LOOPS[False, False]
-"""The general loop, for :data:`LOOP_SIGNATURE`."""
+def model_type(model: Any) -> Any:
+    """The numba type of a compiled vehicle model (``numba.typeof``, once per class and
+    shape: the type of its signals and actuators)."""
+    return numba.typeof(model)
 
 
-def compiled_loop(ideal_sensors: bool = False, ideal_actuator: bool = False) -> Any:
-    """The compiled loop (loaded from numba's cache, or compiled, the first time) for
-    ideal sensors (call it with ``sensor_table=None``) or with the sensor models, and for
-    the ideal actuator (``valve=None``) or the model's valve."""
-    loop = LOOPS[ideal_sensors, ideal_actuator]
-    signature = loop_signature(ideal_sensors, ideal_actuator)
-    ensure_compiled(loop, signature, "the closed loop", freeze=True)
+@functools.cache  # bounded like _loop_signature
+def measurement_signature(model_type: Any) -> Any:
+    """The signature of ``vehicles.compiled._measurement`` (the first measurement) for a
+    vehicle model type: ``(model, t, x, y, w)``."""
+    return types.none(model_type, _F8, _A1, _A1, _A2)
+
+
+_LOOPS: dict[tuple[Any, bool], Any] = {}  # bounded like _loop_signature
+
+
+def _in_package(model_cls: type) -> bool:
+    return model_cls.__module__.split(".")[0] == __name__.split(".")[0]
+
+
+def loop_dispatcher(model_type: Any, ideal_sensors: bool) -> Any:
+    """The compiled :func:`_loop` (releases the GIL, so batches run on threads) for a
+    vehicle model type and sensor kind: a dispatcher per specialisation, compiled for
+    its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen,
+    so a controller step passed as a first-class function never triggers another.
+    Cached on disk for the package's own vehicles; a vehicle defined elsewhere (a
+    user's file, whose changes the package's cache key does not see) compiles once per
+    process."""
+    key = (model_type, bool(ideal_sensors))
+    loop = _LOOPS.get(key)
+    if loop is None:
+        cached = _in_package(model_type.instance_class)
+        loop = _LOOPS[key] = njit(cache=cached, nogil=True)(_loop)
+    return loop
+
+
+def compiled_loop(model_type: Any, ideal_sensors: bool) -> Any:
+    """The compiled loop (loaded from numba's cache, or compiled, the first time) for a
+    vehicle model type, with ideal sensors (call it with ``sensing=None``) or the sensor
+    models."""
+    loop = loop_dispatcher(model_type, ideal_sensors)
+    ensure_compiled(loop, loop_signature(model_type, ideal_sensors), "the closed loop", freeze=True)
     return loop

@@ -17,7 +17,7 @@ import annotated_types
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from .controllers.interface import ControllerConfig
+from ._registry import family_of
 
 
 def fields_of(cls: Any) -> dict[str, FieldInfo] | None:
@@ -67,8 +67,9 @@ def is_member_label(part: str) -> bool:
 def locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, FieldInfo | None]:
     """The dotted path of ``loc`` without union tags, and the field it ends on.
 
-    ``data`` (the validated input, if known) names the controller, whose config class
-    is chosen by ``controller.name`` rather than by a tag in the location.
+    ``data`` (the validated input, if known) names the member of a config family (the
+    controller by ``controller.name``, the vehicle and the actuator by their ``model``),
+    whose class is chosen by that tag rather than by one in the location.
     """
     shown: list[str] = []
     cls: Any = root
@@ -89,9 +90,10 @@ def locate(root: Any, loc: tuple[int | str, ...], data: Any) -> tuple[str, Field
         node = node.get(part) if isinstance(node, Mapping) else None
         models = models_in(info.annotation)
         cls = None
-        if len(models) == 1 and models[0] is ControllerConfig:
-            name = node.get("name") if isinstance(node, Mapping) else node
-            cls = ControllerConfig.registry.get(name) if isinstance(name, str) else None
+        family = family_of(models[0]) if len(models) == 1 else None
+        if family is not None:
+            name = node.get(family.tag, family.default_tag) if isinstance(node, Mapping) else node
+            cls = family.registry.get(name) if isinstance(name, str) else None
         elif len(models) == 1:
             cls = models[0]
         elif models and i + 1 < len(loc):

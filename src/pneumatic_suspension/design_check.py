@@ -39,7 +39,8 @@ from .controllers.saturation_aware import (
     valve_jerk_authority,
 )
 from .scenario import Scenario
-from .simulator import build_model, compile_controller, initial_measurement, nominal_plant
+from .controllers.runtime import compile_controller
+from .simulator import build_model, initial_measurement, nominal_corner
 
 # eq. (26)
 ESO_A = np.array([[-4.0, 1, 0, 0], [-6.0, 0, 1, 0], [-4.0, 0, 0, 1], [-1.0, 0, 0, 0]])
@@ -78,7 +79,7 @@ def stability_condition(
     cfg: FunnelConfig, scenario: Scenario, bounds: DesignBounds
 ) -> dict[str, Any]:
     """Gamma of eq. (56) for the scenario's gains, bandwidth and nominal plant."""
-    plant = nominal_plant(scenario)
+    plant = nominal_corner(scenario)
     k1, k2, k3 = cfg.k1, cfg.k2, cfg.k3
     w0 = cfg.observer.observer_bandwidth
     m = cfg.nominal_sprung_mass
@@ -128,8 +129,10 @@ def startup_demand(scenario: Scenario) -> float:
     measurement, the controller built without a voltage limit."""
     free = scenario.with_updates({"actuator.voltage_limit": None})
     model = build_model(free)
-    ctrl = compile_controller(free, model)
-    y0 = ctrl.mask(initial_measurement(free, model))
+    y_all = initial_measurement(free, model)
+    run = compile_controller(free, y_all)
+    ctrl = run.compiled[0]  # the first corner's (the quarter car's one)
+    y0 = ctrl.mask(y_all[run.control.channel_index[0]])
     state = ctrl.initial_state.copy()
     diag = np.zeros(len(ctrl.diagnostic_names))
     dt = free.simulation.dt * free.simulation.steps_per_sample
@@ -202,7 +205,7 @@ def _check_saturation_aware(scenario: Scenario, cfg: SaturationAwareConfig) -> d
     limit = scenario.actuator.voltage_limit
     u0 = startup_demand(scenario)
     lim = math.inf if limit is None else float(limit)
-    plant = nominal_plant(scenario)
+    plant = nominal_corner(scenario)
     jerk = valve_jerk_authority(plant, lim)
     cap = phi_limit(cfg.ppf, jerk, cfg.jerk_share)
     within = bool(limit is None or abs(u0) <= lim)

@@ -1,7 +1,8 @@
 """Timed faults: the scenario's ``[[faults]]`` list.
 
-Plant faults (need ``[actuator] model = "valve"``; each type at most once; permanent from
-``time``):
+Plant faults (need an actuator that models them, ``[actuator] model = "valve"``:
+``ActuatorConfig.plant_faults``; each type at most once; permanent from ``time``; the
+actuator reads them when it is built):
 
 * ``valve_stuck``: the spool freezes at its position at ``time`` (ds/dt = 0);
 * ``supply_lost``: the supply pressure decays to the atmosphere,
@@ -9,7 +10,9 @@ Plant faults (need ``[actuator] model = "valve"``; each type at most once; perma
 * ``leak``: an orifice of sonic conductance ``conductance`` opens from the chamber to the
   atmosphere (the same ISO 6358 law as the valve's ports).
 
-Sensor faults (any actuator, any number), on ``channel`` from ``time`` for ``duration``:
+Sensor faults (any actuator, any number), on ``channel`` (a name of the vehicle's channel
+table: for the quarter car ``z_s``, ``z_s_dot``, ..., ``deflection``) from ``time`` for
+``duration``:
 
 * ``sensor_frozen``: the channel repeats its last reading;
 * ``sensor_dropout``: the channel reads 0 (a lost analogue signal reads zero volts).
@@ -21,7 +24,6 @@ valid region stops it with the usual status (``volume``, ``pressure``, ``non_fin
 
 from __future__ import annotations
 
-import typing
 from collections.abc import Sequence
 from typing import Annotated, Any, Literal
 
@@ -29,11 +31,9 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
-from .plant import MEASUREMENTS
 from .sensors import SENSOR_DROPOUT, SENSOR_FROZEN
 
-Channel = Literal["z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot", "deflection"]
-assert typing.get_args(Channel) == MEASUREMENTS  # one list of channels
+_CHANNEL = "the channel, by its name in the vehicle's channel table (quarter car: z_s, ...)"
 
 
 class _Fault(BaseModel):
@@ -70,7 +70,7 @@ class SensorFrozen(_Fault):
     """``channel`` repeats its last reading from ``time`` for ``duration``."""
 
     type: Literal["sensor_frozen"] = "sensor_frozen"
-    channel: Channel
+    channel: str = Field(description=_CHANNEL)
     duration: float = Field(gt=0.0, le=36000.0, description="how long (s)")
 
 
@@ -78,7 +78,7 @@ class SensorDropout(_Fault):
     """``channel`` reads 0 from ``time`` for ``duration``."""
 
     type: Literal["sensor_dropout"] = "sensor_dropout"
-    channel: Channel
+    channel: str = Field(description=_CHANNEL)
     duration: float = Field(gt=0.0, le=36000.0, description="how long (s)")
 
 
@@ -88,9 +88,17 @@ Fault = Annotated[
 PLANT_FAULTS = ("valve_stuck", "supply_lost", "leak")
 
 
-def check_faults(faults: Sequence[Any], duration: float, actuator_model: str) -> None:
-    """ValueError for a fault outside the run, a plant fault without the valve model or a
-    plant fault given twice (each named by its index in ``faults``)."""
+def check_faults(
+    faults: Sequence[Any],
+    duration: float,
+    actuator_model: str,
+    modelled: Sequence[str],
+    channels: Sequence[str],
+) -> None:
+    """ValueError for a fault outside the run, a plant fault the actuator
+    ``actuator_model`` does not model (``modelled``: its ``plant_faults``), a plant fault
+    given twice, or a sensor fault on a channel not in ``channels`` (each named by its
+    index in ``faults``)."""
     seen: dict[str, int] = {}
     for i, f in enumerate(faults):
         if f.time > duration:
@@ -99,11 +107,11 @@ def check_faults(faults: Sequence[Any], duration: float, actuator_model: str) ->
                 f"simulation.duration = {duration:.6g} s)"
             )
         if f.type in PLANT_FAULTS:
-            if actuator_model != "valve":
+            if f.type not in modelled:
                 raise ValueError(
                     f"faults[{i}].type = {f.type!r} needs the real valve: set "
-                    "actuator.model = 'valve' (the ideal actuator has no spool, supply or "
-                    "chamber charge)"
+                    f"actuator.model = 'valve' (actuator.model = {actuator_model!r} has no "
+                    "spool, supply or chamber charge)"
                 )
             if f.type in seen:
                 raise ValueError(
@@ -111,28 +119,19 @@ def check_faults(faults: Sequence[Any], duration: float, actuator_model: str) ->
                     f"[{seen[f.type]}]); a plant fault happens at most once"
                 )
             seen[f.type] = i
+        elif f.channel not in channels:
+            raise ValueError(
+                f"faults[{i}].channel = {f.channel!r} is not a channel of this vehicle; "
+                f"valid: {', '.join(channels)}"
+            )
 
 
-def plant_fault_times(faults: Sequence[Any]) -> dict[str, float]:
-    """The keyword arguments of :meth:`.actuator.Actuator.compiled` the faults set."""
-    out: dict[str, float] = {}
-    for f in faults:
-        if f.type == "valve_stuck":
-            out["stuck_time"] = float(f.time)
-        elif f.type == "supply_lost":
-            out["supply_loss_time"] = float(f.time)
-            out["supply_decay_time"] = float(f.decay_time)
-        elif f.type == "leak":
-            out["leak_time"] = float(f.time)
-            out["leak_conductance"] = float(f.conductance)
-    return out
-
-
-def sensor_fault_table(faults: Sequence[Any]) -> npt.NDArray[np.float64]:
-    """Rows ``(channel index, kind, t_start, t_end)`` of the sensor faults (n, 4)."""
+def sensor_fault_table(faults: Sequence[Any], channels: Sequence[str]) -> npt.NDArray[np.float64]:
+    """Rows ``(channel index in channels, kind, t_start, t_end)`` of the sensor faults
+    (n, 4); ``channels``: the vehicle's channel names, in the order of ``y``."""
     rows = [
         (
-            float(MEASUREMENTS.index(f.channel)),
+            float(list(channels).index(f.channel)),
             SENSOR_FROZEN if f.type == "sensor_frozen" else SENSOR_DROPOUT,
             float(f.time),
             float(f.time + f.duration),
@@ -152,6 +151,5 @@ __all__ = [
     "SupplyLost",
     "ValveStuck",
     "check_faults",
-    "plant_fault_times",
     "sensor_fault_table",
 ]

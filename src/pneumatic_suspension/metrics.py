@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, TypeGuard
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +27,8 @@ from scipy import signal as _sig
 
 from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
 from pneumatic_suspension.paper_preset import PAPER_RHO_INF
+from pneumatic_suspension.vehicles.interface import MetricLayout
+from pneumatic_suspension.vehicles.quarter_car import LAYOUT
 from pneumatic_suspension.weighting import weighting_sos
 
 if TYPE_CHECKING:
@@ -40,6 +42,7 @@ __all__ = [
     "vdv",
     "settling_time",
     "compute_metrics",
+    "layout_metrics",
     "comparison_table",
     "comparison_markdown",
 ]
@@ -196,13 +199,50 @@ def compute_metrics(
         Invalid arrays (naming the argument), a window without samples (``window``), or
         a sample rate too low for the weightings (``fs``).
     """
+    signals = {
+        "z_s_ddot": body_acceleration,
+        "RSD": rsd,
+        "RTF": rtf,
+        "u": valve_voltage,
+        "z_s": sprung_displacement,
+    }
+    labels = {
+        "z_s_ddot": "body_acceleration",
+        "RSD": "rsd",
+        "RTF": "rtf",
+        "u": "valve_voltage",
+        "z_s": "sprung_displacement",
+    }
+    return layout_metrics(
+        t, signals, LAYOUT, window=window, settling_band=settling_band, labels=labels
+    )  # type: ignore[return-value]
+
+
+def layout_metrics(
+    t: npt.ArrayLike,
+    signals: Mapping[str, npt.ArrayLike],
+    layout: MetricLayout,
+    *,
+    window: tuple[float, float] = (0.0, math.inf),
+    settling_band: float = DEFAULT_SETTLING_BAND,
+    labels: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
+    """The metrics of a vehicle's ``layout`` (:class:`~.vehicles.MetricLayout`) from its
+    recorded ``signals`` (by column name) over ``window``: what :func:`compute_metrics`
+    documents, for each acceleration, ratio, command and settling displacement the
+    layout names (the funnel's margin is the caller's: ``SimulationResult.metrics``).
+    ``labels`` name the signals in error messages (default: their column names)."""
     tt = _as_1d("t", t, None)
     n = tt.size
-    a = _as_1d("body_acceleration", body_acceleration, n)
-    rsd_a = _as_1d("rsd", rsd, n)
-    rtf_a = _as_1d("rtf", rtf, n)
-    u = _as_1d("valve_voltage", valve_voltage, n)
-    z = _as_1d("sprung_displacement", sprung_displacement, n)
+    label = labels or {}
+
+    def column(name: str) -> npt.NDArray[np.float64]:
+        return _as_1d(label.get(name, name), signals[name], n)
+
+    accs = [(column(c), rot) for c, rot in layout.accelerations]
+    ratios = [column(c) for c in layout.ratios]
+    commands = [column(c) for c in layout.commands]
+    settle = [column(c) for c in layout.settle]
     dt = _check_time(tt)
 
     try:
@@ -217,11 +257,13 @@ def compute_metrics(
     if not (band >= 0.0):
         raise ValueError(f"settling_band must be >= 0, got {settling_band!r}")
 
-    # Weightings over the whole record from zero state (eq. 98 and ISO 2631-1 Wk), THEN
+    # Weightings over the whole record from zero state (eq. 98 and ISO 2631-1), THEN
     # the window.
     fs = 1.0 / dt
-    aw_paper = _sig.sosfilt(weighting_sos("paper", fs), a)
-    aw_wk = _sig.sosfilt(weighting_sos("wk", fs), a)
+    weighted = [
+        (_sig.sosfilt(weighting_sos("paper", fs), a), _sig.sosfilt(weighting_sos(rot, fs), a))  # type: ignore[arg-type]
+        for a, rot in accs
+    ]
 
     mask = (tt >= w0) & (tt <= w1)
     idx = np.flatnonzero(mask)
@@ -230,27 +272,37 @@ def compute_metrics(
             f"window = {window!r} contains no samples (t spans [{tt[0]!r}, {tt[-1]!r}])"
         )
     tw = tt[idx]
-    aw = a[idx]
 
-    max_abs_rsd = float(np.max(np.abs(rsd_a[idx])))
-    max_abs_rtf = float(np.max(np.abs(rtf_a[idx])))
-    return {
-        "rms_acc": rms(aw),
-        "peak_acc": float(np.max(np.abs(aw))),
-        "rms_acc_weighted": rms(aw_paper[idx]),
-        "rms_acc_wk": rms(aw_wk[idx]),
-        "vdv": vdv(aw_wk[idx], dt),
-        "max_abs_rsd": max_abs_rsd,
-        "rsd_within_limit": bool(max_abs_rsd < 1.0),
-        "max_abs_rtf": max_abs_rtf,
-        "rtf_within_limit": bool(max_abs_rtf < 1.0),
-        "rms_u": rms(u[idx]),
-        "max_abs_u": float(np.max(np.abs(u[idx]))),
-        "settling_time": settling_time(tw, z[idx], band),
-        "window_start": float(tw[0]),
-        "window_end": float(tw[-1]),
-        "n_samples": int(idx.size),
-    }
+    def value(stat: str, i: int) -> Any:
+        if stat == "rms":
+            return rms(accs[i][0][idx])
+        if stat == "peak":
+            return float(np.max(np.abs(accs[i][0][idx])))
+        if stat == "rms_paper":
+            return rms(weighted[i][0][idx])
+        if stat == "rms_weighted":
+            return rms(weighted[i][1][idx])
+        if stat == "vdv":
+            return vdv(weighted[i][1][idx], dt)
+        if stat == "max_abs":
+            return float(np.max(np.abs(ratios[i][idx])))
+        if stat == "within_limit":
+            return bool(float(np.max(np.abs(ratios[i][idx]))) < 1.0)
+        if stat == "rms_command":
+            return rms(commands[i][idx])
+        if stat == "max_abs_command":
+            return float(np.max(np.abs(commands[i][idx])))
+        if stat == "settling_time":
+            return settling_time(tw, settle[i][idx], band)
+        if stat == "window_start":
+            return float(tw[0])
+        if stat == "window_end":
+            return float(tw[-1])
+        if stat == "n_samples":
+            return int(idx.size)
+        raise ValueError(f"metric layout: unknown statistic {stat!r}")
+
+    return {name: value(stat, i) for name, stat, i in layout.names if stat != "min_margin"}
 
 
 def _is_number(v: object) -> TypeGuard[float]:

@@ -19,7 +19,6 @@ from typing import NamedTuple
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
-from .actuator import ValveParams, ideal_valve
 
 # The valve gain sigma_pc * q_as (eqs. 7-8) and the bellow stiffness k_ap (eq. 10) are
 # not in the paper: the values filled in live with the paper's preset.
@@ -35,9 +34,8 @@ __all__ = [
 
 
 class PlantParams(NamedTuple):
-    """The compiled form of :class:`QuarterCarParameters` (plain floats, SI units) and
-    of the actuator (``valve``: :class:`~.actuator.ValveParams`, the ideal one unless the
-    scenario's ``[actuator] model = "valve"``)."""
+    """The compiled form of :class:`QuarterCarParameters` (plain floats, SI units; the
+    valve gain is the ideal actuator's: :mod:`.actuators.ideal`)."""
 
     sprung_mass: float
     unsprung_mass: float
@@ -51,12 +49,10 @@ class PlantParams(NamedTuple):
     effective_area: float
     polytropic_index: float
     gas_temperature: float
-    valve_gain: float
     bellow_stiffness: float
     gravity: float
     tire_liftoff: float
     load_weight_change: float
-    valve: ValveParams
 
 
 @dataclass(frozen=True, config=ConfigDict(extra="forbid"))
@@ -135,9 +131,8 @@ class QuarterCarParameters:
     tire_liftoff: bool = True
     load_weight_change: bool = False
 
-    def compiled(self, valve: ValveParams | None = None) -> PlantParams:
-        """The plain-float tuple the compiled plant reads (``valve``: the compiled
-        actuator, default the paper's ideal one)."""
+    def compiled(self) -> PlantParams:
+        """The plain-float tuple the compiled quarter car reads."""
         return PlantParams(
             float(self.sprung_mass),
             float(self.unsprung_mass),
@@ -151,12 +146,10 @@ class QuarterCarParameters:
             float(self.effective_area),
             float(self.polytropic_index),
             float(self.gas_temperature),
-            float(self.valve_gain),
             float(self.bellow_stiffness),
             float(self.gravity),
             1.0 if self.tire_liftoff else 0.0,
             1.0 if self.load_weight_change else 0.0,
-            ideal_valve() if valve is None else valve,
         )
 
 

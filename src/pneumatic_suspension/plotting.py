@@ -8,50 +8,53 @@ which makes a pyplot figure for interactive use. The paper's own figures (3-13) 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
-from ._core import PLANT_COLUMNS
+import numpy as np
+import numpy.typing as npt
+
 from ._io import atomic_write
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .result import SimulationResult
+
+class Run(Protocol):
+    """What a figure reads of a run (a ``SimulationResult``): its signals, their units,
+    its controller's diagnostics, its scenario and how it ended."""
+
+    scenario: Any
+    signals: dict[str, npt.NDArray[np.float64]]
+    status: str
+
+    @property
+    def completed(self) -> bool: ...
+
+    @property
+    def t(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def units(self) -> Mapping[str, str]: ...
+
+    @property
+    def diagnostic_names(self) -> tuple[str, ...]: ...
+
+    def __getitem__(self, name: str) -> npt.NDArray[np.float64]: ...
+
 
 __all__ = [
     "CONTROLLER_PANELS",
     "PLOT_SIGNALS",
-    "SIGNAL_UNITS",
+    "Run",
     "controller_figure",
     "plot_comparison",
     "plot_signals",
     "save_figure",
     "write_plots",
 ]
-
-#: Units of the plant's recorded signals (the controller's diagnostics have none here).
-SIGNAL_UNITS = {
-    "t": "s",
-    "z_s": "m",
-    "z_s_dot": "m/s",
-    "z_u": "m",
-    "z_u_dot": "m/s",
-    "p_as": "Pa",
-    "z_r": "m",
-    "z_r_dot": "m/s",
-    "z_s_ddot": "m/s^2",
-    "z_u_ddot": "m/s^2",
-    "u": "V",
-    "u_cmd": "V",
-    "F_t": "N",
-    "RSD": "-",
-    "RTF": "-",
-    "m_s": "kg",
-    "x5": "m/s^2",
-}
 
 #: The signals :func:`plot_signals` (and ``response.png``) shows by default.
 PLOT_SIGNALS = ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r")
@@ -70,7 +73,7 @@ CONTROLLER_PANELS: tuple[tuple[str, tuple[tuple[str, str, str], ...]], ...] = (
 )  # fmt: skip
 
 
-def _title(result: SimulationResult, what: str = "") -> str:
+def _title(result: Run, what: str = "") -> str:
     status = "" if result.completed else f" (stopped: {result.status})"
     return f"{result.scenario.name} - {result.scenario.controller.name}{what}{status}"
 
@@ -106,7 +109,7 @@ def _panels(
 
 
 def plot_signals(
-    result: SimulationResult,
+    result: Run,
     signals: Sequence[str] = PLOT_SIGNALS,
     *,
     fig: Figure | None = None,
@@ -123,7 +126,7 @@ def plot_signals(
     fig, panels = _panels(signals, fig, axes)
     for ax, name in zip(panels, signals, strict=True):
         ax.plot(result.t, result[name], lw=0.9, label=label)
-        unit = SIGNAL_UNITS.get(name, "")
+        unit = result.units.get(name, "")
         ax.set_ylabel(f"{name} [{unit}]" if unit else name)
         ax.grid(True, alpha=0.3)
         if label is not None:
@@ -135,7 +138,7 @@ def plot_signals(
 
 
 def plot_comparison(
-    results: Sequence[SimulationResult],
+    results: Sequence[Run],
     signals: Sequence[str] = PLOT_SIGNALS,
     *,
     labels: Sequence[str] | None = None,
@@ -160,17 +163,17 @@ def plot_comparison(
     return fig
 
 
-def controller_figure(result: SimulationResult) -> Figure | None:
+def controller_figure(result: Run) -> Figure | None:
     """The controller's internals over time, or ``None`` if it recorded none.
 
-    The internals are the recorded signals beyond the loop's ``PLANT_COLUMNS`` (the
-    controller's diagnostics); a controller without known panels gets its first six
+    The internals are the controller's recorded diagnostics (the signals beyond the
+    vehicle's columns); a controller without known panels gets its first six
     diagnostics, one panel each.
     """
     from matplotlib.figure import Figure
 
     sig = result.signals
-    diagnostics = [n for n in sig if n not in PLANT_COLUMNS]
+    diagnostics = list(result.diagnostic_names)
     if not diagnostics:
         return None
     panels: list[tuple[str, list[tuple[str, str, str]]]] = []
@@ -188,7 +191,7 @@ def controller_figure(result: SimulationResult) -> Figure | None:
         ax.grid(True, alpha=0.3)
         if len(lines) > 1:
             ax.legend(loc="upper right", fontsize="small")
-    axes[-1].set_xlabel(f"t [{SIGNAL_UNITS['t']}]")
+    axes[-1].set_xlabel("t [s]")
     axes[0].set_title(_title(result, " internals"))
     return fig
 
@@ -199,7 +202,7 @@ def save_figure(fig: Any, path: Path, dpi: int = 110) -> Path:
     return path
 
 
-def write_plots(result: SimulationResult, folder: Path) -> list[Path]:
+def write_plots(result: Run, folder: Path) -> list[Path]:
     """``response.png`` and, if the controller recorded internals, ``controller.png``."""
     from matplotlib.figure import Figure
 

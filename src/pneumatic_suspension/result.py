@@ -81,6 +81,26 @@ class SimulationResult:
     def names(self) -> tuple[str, ...]:
         return tuple(self.signals)
 
+    @property
+    def columns(self) -> tuple[Any, ...]:
+        """The vehicle's recorded columns (name, unit, meaning; ``t`` first): what the
+        signals other than the controller's diagnostics are."""
+        from .actuators.interface import Column
+
+        sc = self.scenario
+        return (Column("t", "s", "time"), *sc.vehicle.record_columns(sc.actuator))
+
+    @property
+    def units(self) -> dict[str, str]:
+        """The unit of each recorded column (the diagnostics have none here)."""
+        return {c.name: c.unit for c in self.columns}
+
+    @property
+    def diagnostic_names(self) -> tuple[str, ...]:
+        """The recorded signals that are the controller's diagnostics."""
+        units = self.units
+        return tuple(n for n in self.signals if n not in units)
+
     def __getitem__(self, name: str) -> npt.NDArray[np.float64]:
         try:
             return self.signals[name]
@@ -146,20 +166,24 @@ class SimulationResult:
         return label, (t0, t1), notes
 
     def _window_metrics(self, window: Window) -> tuple[dict[str, Any], list[str]]:
-        missing = [n for n in ("z_s_ddot", "RSD", "RTF", "u", "z_s") if n not in self.signals]
+        layout = self.scenario.vehicle.metric_layout()
+        needed = [
+            *(c for c, _ in layout.accelerations),
+            *layout.ratios,
+            *layout.commands,
+            *layout.settle,
+        ]
+        missing = [n for n in needed if n not in self.signals]
         if missing:
             raise ValueError(
                 f"metrics need the recorded signals {', '.join(missing)}, which this run did "
                 "not record (simulation.record_signals); its online_metrics have them"
             )
         _, win, notes = self.check_window(window)
-        out: dict[str, Any] = _metrics.compute_metrics(
+        out: dict[str, Any] = _metrics.layout_metrics(
             self.t,
-            body_acceleration=self["z_s_ddot"],
-            rsd=self["RSD"],
-            rtf=self["RTF"],
-            valve_voltage=self["u"],
-            sprung_displacement=self["z_s"],
+            self.signals,
+            layout,
             window=win,
             settling_band=self.scenario.metrics.settling_band,
         )

@@ -1,8 +1,9 @@
 """Validated scenarios: everything one run needs, from TOML or a dict.
 
-A :class:`Scenario` holds the plant, the road, the disturbances, the controller, the
-initial state, the integration settings, actuator and sensor limits and the metric
-settings. Every field is checked on construction; a bad one is reported by its dotted
+A :class:`Scenario` holds the vehicle (``[vehicle] model``, the quarter car by default,
+whose parameters are ``[plant]``), the road, the disturbances, the controller, the
+initial state, the integration settings, the actuator, the sensors, the faults and the
+metric settings. Every field is checked on construction; a bad one is reported by its dotted
 name, its value and its valid range (:func:`format_validation_error`).
 
 One rule for omitted fields: they take their defaults, the paper's Table 1 plant and
@@ -44,7 +45,8 @@ from ._schema import (
     models_in,
     valid_range,
 )
-from .actuator import Actuator
+from ._registry import family_of
+from .actuators import ActuatorConfig, IdealActuator, actuator_from_dict
 from .controllers.interface import (
     ControllerConfig,
     controller_from_dict,
@@ -57,6 +59,7 @@ from .paper_preset import PAPER_RHO_INF, PAPER_STEADY_START, paper_preset
 from .parameters import QuarterCarParameters
 from .roads import Road, SineRoad
 from .sensors import Sensors
+from .vehicles import QuarterCar, VehicleModel, vehicle_from_dict
 
 
 class _Frozen(BaseModel):
@@ -162,6 +165,9 @@ class Scenario(_Frozen):
         description="files (relative to the scenario file) or modules to import first: "
         "they register the controllers of your own",
     )
+    vehicle: SerializeAsAny[VehicleModel] = Field(
+        default_factory=QuarterCar, description="the vehicle model ([vehicle] model = ...)"
+    )
     plant: QuarterCarParameters = Field(default_factory=QuarterCarParameters)
     road: Road = Field(default_factory=SineRoad)
     disturbances: Disturbances = Field(default_factory=Disturbances)
@@ -170,7 +176,9 @@ class Scenario(_Frozen):
     )
     initial_state: InitialState = Field(default_factory=InitialState)
     simulation: SimulationSettings = Field(default_factory=SimulationSettings)
-    actuator: Actuator = Field(default_factory=Actuator)
+    actuator: SerializeAsAny[ActuatorConfig] = Field(
+        default_factory=IdealActuator, description="the actuator at every corner"
+    )
     sensors: Sensors = Field(default_factory=Sensors)
     faults: tuple[Fault, ...] = Field((), description="timed faults ([[faults]], faults.py)")
     metrics: MetricSettings = Field(default_factory=MetricSettings)
@@ -194,33 +202,22 @@ class Scenario(_Frozen):
     def _controller(cls, value: Any) -> ControllerConfig:
         return controller_from_dict(value)
 
+    @field_validator("vehicle", mode="before")
+    @classmethod
+    def _vehicle(cls, value: Any) -> VehicleModel:
+        return vehicle_from_dict(value)
+
+    @field_validator("actuator", mode="before")
+    @classmethod
+    def _actuator(cls, value: Any) -> ActuatorConfig:
+        return actuator_from_dict(value)
+
     @model_validator(mode="after")
     def _check(self) -> Scenario:
-        height = self.plant.air_spring_height + self.initial_state.z_s - self.initial_state.z_u
-        if height <= 0.0:
-            raise ValueError(
-                "initial_state: air-spring height z_as0 + z_s - z_u = "
-                f"{height:.4g} m must be > 0 (the volume of eq. 6 must be positive)"
-            )
+        self.vehicle.check(self)
         act = self.actuator
-        if act.model == "valve" and act.static_pressure + self.initial_state.p_as <= 0.0:
-            raise ValueError(
-                f"initial_state.p_as = {self.initial_state.p_as:.6g} Pa: the absolute chamber "
-                f"pressure actuator.static_pressure + p_as = "
-                f"{act.static_pressure + self.initial_state.p_as:.6g} Pa must be > 0 (valid: "
-                f"p_as > {-act.static_pressure:.6g} Pa)"
-            )
-        check_faults(self.faults, self.simulation.duration, act.model)
-        variation = self.disturbances.mass_variation
-        if variation.type != "zero":
-            lowest = variation.lowest(self.simulation.duration, self.simulation.dt)
-            if self.plant.sprung_mass + lowest <= 0.0:
-                raise ValueError(
-                    f"disturbances.mass_variation: the true sprung mass plant.sprung_mass + "
-                    f"variation reaches {self.plant.sprung_mass + lowest:.4g} kg during the run "
-                    f"(lowest variation {lowest:.4g} kg, plant.sprung_mass = "
-                    f"{self.plant.sprung_mass:.4g} kg); it must stay > 0 kg"
-                )
+        names = [ch.name for ch in self.vehicle.channels()]
+        check_faults(self.faults, self.simulation.duration, act.model, act.plant_faults, names)
         return self
 
     # -- conversions ---------------------------------------------------------------
@@ -324,9 +321,10 @@ def check_scenario_field(dotted: str) -> str:
             if part in fields:
                 found = True
                 annotation = fields[part].annotation
-                for sub in models_in(annotation):  # a controller: any registered one
-                    registered = list(ControllerConfig.registry.values())
-                    subs = (registered or [sub]) if sub is ControllerConfig else [sub]
+                for sub in models_in(annotation):  # a family: any registered member
+                    family = family_of(sub)
+                    registered = list(family.registry.values()) if family is not None else []
+                    subs = registered or [sub]
                     next_classes.extend(c for c in subs if c not in next_classes)
                 open_ = open_ or is_open(annotation)
         where = ".".join(parts[:i]) or "the scenario"

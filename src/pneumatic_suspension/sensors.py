@@ -1,7 +1,9 @@
 """The sensors between the plant and the controller: the scenario's ``[sensors]``.
 
-Each controller sample, every channel of the noise-free measurement (``plant.measure_at``,
-ordered as :data:`~.plant.MEASUREMENTS`) passes, in this order, through
+Each controller sample, every channel of the vehicle's noise-free measurement (its
+channel table, ``VehicleModel.channels``; the settings below are per channel *kind*,
+:data:`~.vehicles.CORNER_CHANNELS`, so on a car with several corners each applies to
+that kind at every corner) passes, in this order, through
 
 1. its **bias** (added, SI units of the channel),
 2. its Gaussian **noise** (standard deviation per channel, drawn from one seeded stream
@@ -23,41 +25,45 @@ the car has, and a controller that measures another one is refused.
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
 from ._compiling import inlined
-from .plant import MEASUREMENTS
+from .vehicles.interface import CORNER_CHANNELS, CORNER_KINDS, ChannelSpec
 
 SENSOR_FROZEN, SENSOR_DROPOUT = 0.0, 1.0  # kinds in the compiled fault table
-# rows of the compiled sensor table (3, len(MEASUREMENTS))
+# rows of the compiled sensor table (3, number of channels)
 ROW_NOISE, ROW_BIAS, ROW_RESOLUTION = range(3)
+
+
+class Sensing(NamedTuple):
+    """The sensor models as the closed loop applies them: ``table`` (3, n_channels)
+    noise std, bias, resolution; ``delay`` in samples; the sensor-fault rows
+    ``(channel, kind, t_start, t_end)``; the noise seed."""
+
+    table: npt.NDArray[np.float64]
+    delay: int
+    faults: npt.NDArray[np.float64]
+    seed: int
 
 
 class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-#: Each channel of :data:`MEASUREMENTS`: its unit and the largest magnitude a noise std,
-#: bias or resolution of it may have (the three per-channel tables below).
+#: Each channel kind: its unit and the largest magnitude a noise std, bias or resolution
+#: of it may have (the three per-kind tables below).
 CHANNEL_UNITS: dict[str, tuple[str, float]] = {
-    "z_s": ("m", 1.0),
-    "z_s_dot": ("m/s", 10.0),
-    "z_u": ("m", 1.0),
-    "z_u_dot": ("m/s", 10.0),
-    "p_as": ("Pa", 1.0e6),
-    "z_u_ddot": ("m/s^2", 1000.0),
-    "z_s_ddot": ("m/s^2", 1000.0),
-    "deflection": ("m", 1.0),
+    kind: (spec.unit, spec.bound) for kind, spec in CORNER_CHANNELS.items()
 }
-assert tuple(CHANNEL_UNITS) == MEASUREMENTS, "CHANNEL_UNITS must list MEASUREMENTS in order"
 
 
 def _channel_model(name: str, doc: str, what: str, signed: bool) -> Any:
-    """A frozen model with one float field per channel, in :data:`MEASUREMENTS` order:
+    """A frozen model with one float field per channel kind, in :data:`CHANNEL_UNITS` order:
     ``what`` of the channel, 0 by default, within ``[-bound, bound]`` (``signed``) or
     ``[0, bound]``."""
     fields: dict[str, Any] = {
@@ -107,25 +113,31 @@ class Sensors(_SensorNoise):  # type: ignore[misc,valid-type]
     @classmethod
     def _known(cls, value: tuple[str, ...] | None) -> tuple[str, ...] | None:
         if value is not None:
-            unknown = [c for c in value if c not in MEASUREMENTS]
+            unknown = [c for c in value if c not in CORNER_KINDS]
             if unknown:
                 raise ValueError(
                     f"unknown sensor channel {', '.join(map(repr, unknown))}; valid: "
-                    f"{', '.join(MEASUREMENTS)}"
+                    f"{', '.join(CORNER_KINDS)}"
                 )
         return value
 
-    def noise_std(self) -> npt.NDArray[np.float64]:
-        """Noise standard deviation per channel, as :data:`MEASUREMENTS`."""
-        return np.array([float(getattr(self, n)) for n in MEASUREMENTS])
+    def _per_kind(self, model: Any, kinds: Sequence[str]) -> list[float]:
+        return [float(getattr(model, k)) if k in CHANNEL_UNITS else 0.0 for k in kinds]
 
-    def table(self) -> npt.NDArray[np.float64]:
-        """The compiled sensor table (3, n): noise std, bias, resolution per channel."""
+    def noise_std(self, kinds: Sequence[str] = CORNER_KINDS) -> npt.NDArray[np.float64]:
+        """Noise standard deviation per channel of the given kinds (default: one
+        corner's, :data:`~.vehicles.CORNER_KINDS`)."""
+        return np.array(self._per_kind(self, kinds))
+
+    def table(self, channels: Sequence[ChannelSpec] | None = None) -> npt.NDArray[np.float64]:
+        """The compiled sensor table (3, n): noise std, bias, resolution of each of the
+        vehicle's ``channels`` (by its kind; default: one corner's kinds)."""
+        kinds = CORNER_KINDS if channels is None else tuple(c.kind for c in channels)
         return np.ascontiguousarray(
             [
-                self.noise_std(),
-                [float(getattr(self.bias, n)) for n in MEASUREMENTS],
-                [float(getattr(self.resolution, n)) for n in MEASUREMENTS],
+                self._per_kind(self, kinds),
+                self._per_kind(self.bias, kinds),
+                self._per_kind(self.resolution, kinds),
             ],
             dtype=np.float64,
         )
@@ -134,6 +146,14 @@ class Sensors(_SensorNoise):  # type: ignore[misc,valid-type]
     def ideal(self) -> bool:
         """No noise, bias, quantisation or delay: the controller sees the plant."""
         return not np.any(self.table() != 0.0) and self.delay == 0
+
+    def build(self, channels: Sequence[ChannelSpec], faults: npt.NDArray[np.float64]) -> Any:
+        """The loop's sensor models for the vehicle's ``channels`` with the sensor-fault
+        rows ``faults`` (:func:`..faults.sensor_fault_table`): a :class:`Sensing`, or
+        None when the controller sees the plant (ideal sensors, no sensor fault)."""
+        if self.ideal and faults.shape[0] == 0:
+            return None
+        return Sensing(self.table(channels), int(self.delay), faults, int(self.seed))
 
 
 @inlined

@@ -18,8 +18,8 @@ imported by this module only. Importing it registers the environment, so::
   valve gets ``u = a * limit`` (V), ``limit`` the scenario's ``actuator.voltage_limit``
   or 10 V if it has none. Out-of-range actions are clipped to [-1, 1]. The voltage is
   held over one control period.
-* **observation** - the measurement vector ``z_s, z_s_dot, z_u, z_u_dot, p_as,
-  z_u_ddot, z_s_ddot`` at the end of the control period, with the scenario's sensor
+* **observation** - the eight channels of the measurement vector ``z_s, z_s_dot, z_u,
+  z_u_dot, p_as, z_u_ddot, z_s_ddot, deflection`` at the end of the control period, with the scenario's sensor
   noise (drawn from the environment's ``np_random``), each divided by its scale in
   :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2, 0.1 m,
   so that typical values are O(1)) and clipped to ``[-OBSERVATION_BOUND,
@@ -33,7 +33,7 @@ imported by this module only. Importing it registers the environment, so::
 
   (``z_s_ddot`` in m/s^2, so the comfort term is in (m/s^2)^2.) ``RSD = (z_s -
   z_u)/z_R`` (rattle-space use, eq. 13), RTF the relative dynamic tire load (eq. 12,
-  ``plant.relative_tire_force``: 1 at lift-off); defaults 10, 10 and 1000. A non-finite
+  ``vehicles.quarter_car.relative_tire_force``: 1 at lift-off); defaults 10, 10 and 1000. A non-finite
   reward is ``-failure_penalty``. ``info`` holds ``z_s_ddot``, ``rsd``, ``rtf`` and
   ``u`` (V) to split it.
 * **terminated** - the air-spring volume left its valid region (``z_as0 + z_s - z_u <=
@@ -44,8 +44,9 @@ imported by this module only. Importing it registers the environment, so::
   ``road.seed + offset`` with ``offset = seed`` (or, without a seed, drawn from
   ``np_random``), so the same seed gives the same road, noise and episode.
 
-The plant is stepped and measured as the simulator does it (:func:`..plant.advance`,
-:func:`..plant.measure_at`) at the scenario's ``simulation.dt``; ``control_period``
+The plant is stepped and measured as the simulator does it
+(:func:`..vehicles.compiled.advance`, :func:`..vehicles.compiled.measure`) at the
+scenario's ``simulation.dt``; ``control_period``
 must be a whole multiple of it. Both actuators (``[actuator] model``): with the ISO 6358
 valve the state (``info["state"]``) has the spool position as a sixth entry, starting
 closed (0), and the voltage drives the spool; the observation is the same measurement
@@ -65,21 +66,17 @@ import numpy.typing as npt
 from gymnasium import spaces
 from numba import njit
 
-from ..plant import (
-    N_MEASUREMENTS,
-    N_STATES,
-    STATE_NAMES,
-    Y_ZS_DDOT,
-    PlantModel,
-    advance,
-    exogenous,
-    measure_at,
-    relative_tire_force,
-)
+from ..controllers.interface import MEASUREMENTS, Y
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
-from ..simulator import build_model, initial_plant_state, require_ideal_sensors_and_no_faults
+from ..simulator import (
+    build_model,
+    initial_plant_state,
+    plant_state_names,
+    require_ideal_sensors_and_no_faults,
+)
 from ..status import NON_FINITE, OK, Status
+from ..vehicles import compiled as vehicle
 
 __all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION_BOUND", "OBSERVATION_SCALES",
            "PneumaticSuspensionEnv", "register_env"]  # fmt: skip
@@ -107,39 +104,43 @@ _SCALES = np.array([scale for _, scale, _ in OBSERVATION_SCALES])
 FloatArray = npt.NDArray[np.float64]
 
 
+N_MEASUREMENTS = len(MEASUREMENTS)
+
+
 @njit(cache=True)
 def _advance(
-    model: PlantModel,
+    model: Any,
     x: FloatArray,
-    u: float,
+    u: FloatArray,
     k0: int,
     dt: float,
     n: int,
     y: FloatArray,
-) -> tuple[int, int, float, float]:
+    m: FloatArray,
+    w: FloatArray,
+) -> tuple[int, int]:
     """``n`` RK4 steps of ``dt`` from step index ``k0`` (time ``k0*dt``) with ``u`` held.
 
     ``x`` is advanced in place; on a non-finite state it is restored to the last finite
     one (the finite steps are taken again from the start, which gives the same state).
-    ``y`` (8,) gets the noise-free measurement at the returned state. Returns
-    ``(status, steps_done, RSD, RTF)``. ``x`` has 5 entries, or 6 (the spool) for the
-    valve actuator.
+    ``y`` gets the noise-free measurement and ``m`` the metric inputs (the quarter car's
+    body acceleration, RSD, RTF, z_s) at the returned state (``w`` scratch). Returns
+    ``(status, steps_done)``. ``x`` has 5 entries, or 6 (the spool) for the valve
+    actuator.
     """
-    p = model.params
     n_x = x.shape[0]
     kbuf = np.empty((4, n_x))
     xs = np.empty(n_x)
     x_start = x.copy()
-    exo0 = exogenous(k0 * dt, model)
-    status, done, exo = advance(x, u, model, k0, dt, n, exo0, kbuf, xs)
+    exo0 = vehicle.exogenous_at(model, k0 * dt, w)
+    status, done, exo = vehicle.advance(model, x, u, k0, dt, n, exo0, kbuf, xs, w)
     if status == NON_FINITE:
         done -= 1
         x[:] = x_start
-        _, _, exo = advance(x, u, model, k0, dt, done, exo0, kbuf, xs)
-    f_t, _, _, _ = measure_at(x, p, exo, y)
-    rsd = (x[0] - x[2]) / p.rattle_space
-    rtf = relative_tire_force(f_t, exo[1], p)
-    return status, done, rsd, rtf
+        _, _, exo = vehicle.advance(model, x, u, k0, dt, done, exo0, kbuf, xs, w)
+    aux = vehicle.measure(model, x, exo, y)
+    vehicle.metric_inputs(model, x, exo, aux, m)
+    return status, done
 
 
 class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
@@ -209,7 +210,12 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._noise_std = sc.sensors.noise_std()
         self._iso_road = isinstance(self.scenario.road, ISO8608Road)
         require_ideal_sensors_and_no_faults(self.scenario, "PneumaticSuspensionEnv")
-        self._model: PlantModel = build_model(self.scenario)
+        if len(self.scenario.vehicle.corners) != 1:
+            raise ValueError("PneumaticSuspensionEnv: a quarter car (one valve) only")
+        self._model = build_model(self.scenario)
+        self._m = np.zeros(self.scenario.vehicle.metric_layout().n_inputs)
+        self._w = np.zeros((len(self._model.roads), 2))
+        self._ua = np.zeros(1)
         self._model_seed: int | None = None
         self._x = initial_plant_state(self.scenario)
         self._y = np.zeros(N_MEASUREMENTS)
@@ -249,12 +255,19 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
             "u": self._u,
             "rsd": self._rsd,
             "rtf": self._rtf,
-            "z_s_ddot": float(self._y[Y_ZS_DDOT]),
+            "z_s_ddot": float(self._y[Y.z_s_ddot]),
             "state": self._x.copy(),
             "measurement": self._measurement.copy(),
             "clipped": self._clipped,
             "status": Status(self._status).label,
         }
+
+    def _advance(self, n: int) -> tuple[int, int]:
+        status, done = _advance(
+            self._model, self._x, self._ua, self._k, self.dt, n, self._y, self._m, self._w
+        )
+        self._rsd, self._rtf = float(self._m[1]), float(self._m[2])  # RSD, RTF
+        return status, done
 
     # -- the Gymnasium API ------------------------------------------------------------
     def reset(
@@ -270,11 +283,12 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         x0 = initial_plant_state(self.scenario)
         if options and "initial_state" in options:
             given = np.asarray(options["initial_state"], dtype=np.float64).ravel()
-            if given.size not in (N_STATES, x0.size):
-                names = ", ".join((*STATE_NAMES, "spool")[: x0.size])
+            names = plant_state_names(self.scenario)
+            n_own = len(self.scenario.vehicle.vehicle_states())
+            if given.size not in (n_own, x0.size):
                 raise ValueError(
-                    f"options['initial_state']: {given.size} values; expected {N_STATES} "
-                    f"or {x0.size} ({names})"
+                    f"options['initial_state']: {given.size} values; expected {n_own} "
+                    f"or {x0.size} ({', '.join(names)})"
                 )
             x0[: given.size] = given
         self._x = np.ascontiguousarray(x0, dtype=np.float64).copy()
@@ -282,7 +296,8 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         self._steps = 0
         self._u = 0.0
         self._status = OK
-        _, _, self._rsd, self._rtf = _advance(self._model, self._x, 0.0, 0, self.dt, 0, self._y)
+        self._ua[0] = 0.0
+        self._advance(0)
         obs = self._observation()
         return obs, self._info()
 
@@ -296,16 +311,14 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         u = self.voltage_limit * min(max(a, -1.0), 1.0) if math.isfinite(a) else a
         self._u = u
-        status, done, rsd, rtf = _advance(
-            self._model, self._x, u, self._k, self.dt, self.n_sub, self._y
-        )
+        self._ua[0] = u
+        status, done = self._advance(self.n_sub)
         self._k += done
         self._steps += 1
         self._status = int(status)
-        self._rsd, self._rtf = float(rsd), float(rtf)
         terminated = self._status != OK
         truncated = not terminated and self._steps >= self.max_steps
-        a_s = float(self._y[Y_ZS_DDOT])
+        a_s = float(self._y[Y.z_s_ddot])
         reward = -a_s * a_s
         if abs(self._rsd) > 1.0:
             reward -= self.rsd_penalty
@@ -324,7 +337,7 @@ class PneumaticSuspensionEnv(gym.Env[FloatArray, FloatArray]):
         x = self._x
         return (
             f"t={self._k * self.dt:8.4f} s  z_s={x[0]: .5f} m  z_u={x[2]: .5f} m  "
-            f"p_as={x[4]: .4g} Pa  u={self._u: .3f} V  a_s={self._y[Y_ZS_DDOT]: .3f} m/s^2  "
+            f"p_as={x[4]: .4g} Pa  u={self._u: .3f} V  a_s={self._y[Y.z_s_ddot]: .3f} m/s^2  "
             f"RSD={self._rsd: .3f}  RTF={self._rtf: .3f}"
         )
 

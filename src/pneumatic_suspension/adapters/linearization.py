@@ -46,7 +46,6 @@ import control
 import numpy as np
 import numpy.typing as npt
 
-from ..plant import N_STATES, N_VALVE_STATES, VALVE_STATE_NAMES
 
 __all__ = [
     "ROAD_INPUTS",
@@ -71,7 +70,8 @@ class Equilibrium:
     at (the system may be time varying); ``valve_voltage`` (V): ``u`` there;
     ``residual``: ``max |dx/dt|`` there (SI units of each state's rate); ``dead_band``:
     the valve's spool overlap (fraction of the stroke; 0 for the ideal actuator), which
-    :func:`linearize` needs for ``valve="open"``.
+    :func:`linearize` needs for ``valve="open"``; ``n_plant``: how many of the states are
+    the plant's (the vehicle's and its actuators'; the controller's follow).
     """
 
     states: FloatArray
@@ -80,14 +80,14 @@ class Equilibrium:
     state_names: tuple[str, ...]
     valve_voltage: float
     residual: float
-    dead_band: float = 0.0
+    dead_band: float
+    n_plant: int
 
     @property
     def plant_state(self) -> FloatArray:
-        """``z_s, z_s_dot, z_u, z_u_dot, p_as`` (m, m/s, m, m/s, Pa), and ``spool`` (-)
-        for the valve actuator."""
-        valve = self.state_names[:N_VALVE_STATES] == VALVE_STATE_NAMES
-        return self.states[: N_VALVE_STATES if valve else N_STATES]
+        """The plant's part of the state (the quarter car's ``z_s, z_s_dot, z_u, z_u_dot,
+        p_as`` in m, m/s, m, m/s, Pa, and ``spool`` (-) for the valve actuator)."""
+        return self.states[: self.n_plant]
 
 
 VALVE_LINEARIZATIONS = ("local", "open")

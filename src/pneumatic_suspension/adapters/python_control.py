@@ -68,28 +68,18 @@ from ..controllers.eso_backstepping import FunnelConfig
 from ..controllers.interface import MEASUREMENTS
 from ..controllers.passive import PassiveConfig
 from ..controllers.proposed import N_HEAD, ProposedConfig
-from ..observer import N_OBSERVER as N_OBS
-from ..plant import (
-    N_MEASUREMENTS,
-    N_STATES,
-    STATE_NAMES,
-    PlantModel,
-    dynamics,
-    exogenous,
-    measure,
-    measure_at,
-    relative_tire_force,
-    rhs,
-)
+from ..controllers.observer import N_OBSERVER as N_OBS
 from ..roads import ZeroRoad
 from ..scenario import Disturbances, Scenario
+from ..controllers.runtime import compile_controller
 from ..simulator import (
     build_model,
-    compile_controller,
+    initial_measurement,
     initial_plant_state,
     plant_state_names,
     require_ideal_sensors_and_no_faults,
 )
+from ..vehicles import compiled as vehicle
 from .linearization import (
     ROAD_INPUTS,
     VALVE_LINEARIZATIONS,
@@ -127,31 +117,30 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.NonlinearIOSystem:
-    """The quarter car as a time-varying ``NonlinearIOSystem`` with input ``u`` (V).
+    """The vehicle as a time-varying ``NonlinearIOSystem`` with the commands as inputs.
 
-    States :data:`..plant.STATE_NAMES` (and ``spool`` for the valve actuator); outputs
-    the measurement vector (:data:`..plant.MEASUREMENTS`, filled by
-    :func:`..plant.measure`). With ``u = 0`` it is the passive suspension. The
-    scenario's controller is not used; its initial state is
-    :func:`..simulator.initial_plant_state` (``scenario.initial_state``, the spool at 0).
+    Inputs ``u`` (V; on a car with several corners ``CORNER.u``, one per actuator);
+    states :func:`..simulator.plant_state_names` (the quarter car's ``z_s, z_s_dot,
+    z_u, z_u_dot, p_as``, and ``spool`` for the valve actuator); outputs the measurement
+    vector (the vehicle's channels). With ``u = 0`` it is the passive suspension. The
+    scenario's road, disturbances and mass variation are inside; its controller is not
+    used; its initial state is :func:`..simulator.initial_plant_state`.
     """
     require_ideal_sensors_and_no_faults(scenario, "passive_system")
-    model = build_model(scenario)
+    plant = _Plant(scenario, build_model(scenario))
 
     def updfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
-        return dynamics(t, x, u[0], model)
+        return plant.evaluate(t, x, u, None)[0]
 
     def outfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
-        y = np.empty(N_MEASUREMENTS)
-        measure(float(t), np.ascontiguousarray(x, dtype=np.float64), model, y)
-        return y
+        return plant.evaluate(t, x, u, None)[1][: plant.n_channels]
 
     return control.nlsys(
         updfcn,
         outfcn,
-        inputs=["u"],
+        inputs=list(plant.command_names),
         states=list(plant_state_names(scenario)),
-        outputs=list(MEASUREMENTS),
+        outputs=list(plant.channels),
         name=name,
     )
 
@@ -170,16 +159,18 @@ def proposed_closed_loop_system(
     def updfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
         return rhs(t, x)
 
+    n_plant = len(rhs.plant_state_names)
+
     def outfcn(t: float, x: FloatArray, u: FloatArray, params: Any) -> FloatArray:
         volts, _ = rhs.voltage(t, x)
-        return np.append(x[:N_STATES], volts)
+        return np.append(x[:n_plant], volts)
 
     system = control.nlsys(
         updfcn,
         outfcn,
         inputs=[],
         states=list(rhs.state_names),
-        outputs=[*STATE_NAMES, "u"],
+        outputs=[*rhs.plant_state_names, "u"],
         name=name,
     )
     return system, z0
@@ -190,15 +181,16 @@ def proposed_closed_loop_system(
 # ---------------------------------------------------------------------------------------
 
 PLANT_INPUTS = (*ROAD_INPUTS, "u")
+"""The quarter car's plant inputs: the road height (m) and its rate (m/s) under the
+wheel, the valve voltage (V) (a car with several wheels and corners:
+:func:`plant_inputs`)."""
 PLANT_OUTPUTS = (*MEASUREMENTS, "F_t", "RTF", "RSD")
-"""The plant's outputs: the measurement vector (m, m/s, m, m/s, Pa, m/s^2, m/s^2, and
-the suspension deflection ``z_s - z_u`` in m), the dynamic tire force F_t (N, eq. 2, positive
-when the tire unloads), RTF (-, eq. 12) and RSD (-, eq. 13)."""
+"""The quarter car's plant outputs: the measurement vector (m, m/s, m, m/s, Pa, m/s^2,
+m/s^2, and the suspension deflection ``z_s - z_u`` in m), the dynamic tire force F_t (N,
+eq. 2, positive when the tire unloads), RTF (-, eq. 12) and RSD (-, eq. 13); any vehicle:
+:func:`plant_outputs`."""
 CONTINUOUS_CONTROLLERS = ("passive", "backstepping", "proposed")
 """Controllers with a continuous-time form (:func:`controller_system`)."""
-
-_N_OUT = len(PLANT_OUTPUTS)
-_Y_EXTRA = len(MEASUREMENTS)  # F_t, RTF, RSD follow the measurement vector
 
 
 class NoContinuousForm(ValueError):
@@ -206,30 +198,73 @@ class NoContinuousForm(ValueError):
 
 
 @njit(cache=True)
-def _road_plant(
-    t: float,
-    x: FloatArray,
-    z_r: float,
-    z_r_dot: float,
-    u: float,
-    model: PlantModel,
-    dx: FloatArray,
-    y: FloatArray,
-) -> None:
-    """The plant with the road given: dx/dt into ``dx``, :data:`PLANT_OUTPUTS` into ``y``.
+def _evaluate(model, t, x, u, w, own_road, dx, y, m, vals):  # type: ignore[no-untyped-def]
+    """The vehicle at ``(t, x)`` under the commands ``u``: dx/dt into ``dx``, the
+    measurement into ``y``, the recorded columns into ``vals``. The road under each
+    wheel is ``w`` (n_wheels, 2), or the model's own when ``own_road``; the mass
+    variation and the disturbances are the model's."""
+    if own_road:
+        vehicle.road_inputs(model, t, w)
+    exo = vehicle.exogenous(model, t, w)
+    vehicle.rhs(model, x, u, exo, dx)
+    aux = vehicle.measure(model, x, exo, y)
+    vehicle.metric_inputs(model, x, exo, aux, m)
+    vehicle.record(model, x, exo, aux, m, u, u, vals)
 
-    The exogenous inputs are the model's (mass variation, disturbances) with the road
-    replaced by ``(z_r, z_r_dot)``; the dynamics are :func:`..plant.rhs` and
-    :func:`..plant.measure_at`.
-    """
-    e = exogenous(t, model)
-    exo = (e[0], e[1], z_r, z_r_dot, e[4], e[5], e[6], e[7], e[8])
-    p = model.params
-    rhs(x, u, p, exo, dx)
-    f_t = measure_at(x, p, exo, y)[0]  # the measurement vector first, then:
-    y[_Y_EXTRA] = f_t
-    y[_Y_EXTRA + 1] = relative_tire_force(f_t, e[1], p)
-    y[_Y_EXTRA + 2] = (x[0] - x[2]) / p.rattle_space  # eq. (13)
+
+class _Plant:
+    """A scenario's compiled vehicle evaluated for python-control (one source with the
+    simulator's: :mod:`..vehicles.compiled`)."""
+
+    def __init__(self, scenario: Scenario, model: Any) -> None:
+        vehicle_ = scenario.vehicle
+        self.model = model
+        self.channels = tuple(ch.name for ch in vehicle_.channels())
+        self.n_channels = len(self.channels)
+        columns = [c.name for c in vehicle_.record_columns(scenario.actuator)]
+        picked = [vehicle_.corner_name(c, n) for c in range(len(vehicle_.corners))
+                  for n in vehicle_.output_columns]  # fmt: skip
+        self.picks = np.array([columns.index(n) for n in picked], dtype=np.int64)
+        self.extra = tuple(picked)
+        self.n_x = len(plant_state_names(scenario))
+        self.n_wheels = len(vehicle_.wheels(scenario))
+        self.command_names = tuple(
+            vehicle_.corner_name(c, "u") for c in range(len(vehicle_.corners))
+        )
+        self.road_names = tuple(
+            f"{w.name}.{r}" if self.n_wheels > 1 else r
+            for w in vehicle_.wheels(scenario)
+            for r in ROAD_INPUTS
+        )
+        self._m = np.empty(vehicle_.metric_layout().n_inputs)
+        self._vals = np.empty(len(columns))
+
+    def evaluate(
+        self, t: float, x: FloatArray, u: FloatArray, road: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """``(dx/dt, outputs)``: the outputs are the channels, then the picked columns;
+        ``road`` (2 n_wheels,) the road inputs, None: the model's own road."""
+        xa = np.ascontiguousarray(x, dtype=np.float64)
+        ua = np.ascontiguousarray(np.atleast_1d(u), dtype=np.float64)
+        w = np.zeros((self.n_wheels, 2)) if road is None else np.reshape(road, (-1, 2)).copy()
+        dx = np.empty(self.n_x)
+        y = np.empty(self.n_channels)
+        _evaluate(self.model, float(t), xa, ua, w, road is None, dx, y, self._m, self._vals)
+        return dx, np.concatenate([y, self._vals[self.picks]])
+
+
+def plant_inputs(scenario: Scenario) -> tuple[str, ...]:
+    """The inputs of :func:`plant_system`: the road height and rate under each wheel
+    (``z_r``, ``z_r_dot``; ``WHEEL.z_r`` ... with several wheels), then each command."""
+    plant = _Plant(_flat(scenario, False), build_model(_flat(scenario, False)))
+    return (*plant.road_names, *plant.command_names)
+
+
+def plant_outputs(scenario: Scenario) -> tuple[str, ...]:
+    """The outputs of :func:`plant_system`: the vehicle's channels, then its
+    ``output_columns`` at each corner (the quarter car's: :data:`PLANT_OUTPUTS`)."""
+    plant = _Plant(_flat(scenario, False), build_model(_flat(scenario, False)))
+    return (*plant.channels, *plant.extra)
 
 
 def _flat(scenario: Scenario, disturbances: bool) -> Scenario:
@@ -246,31 +281,31 @@ def plant_system(
 ) -> control.NonlinearIOSystem:
     """The plant as a ``NonlinearIOSystem`` with the road as an input.
 
-    Inputs :data:`PLANT_INPUTS` (``z_r`` m, ``z_r_dot`` m/s, ``u`` V); states
-    :data:`..plant.STATE_NAMES`, and ``spool`` (-1..1) after them for the valve actuator
-    (``p_as`` is then the absolute chamber pressure minus ``actuator.static_pressure``);
-    outputs :data:`PLANT_OUTPUTS`. The scenario's road is not used. With
-    ``disturbances`` the scenario's mass variation and lumped disturbances (eq. 11) stay
-    inside as functions of ``t``; without, the system is time invariant (what a transfer
-    function needs). Its initial state is :func:`..simulator.initial_plant_state`.
+    Inputs :func:`plant_inputs` (the quarter car: :data:`PLANT_INPUTS`, ``z_r`` m,
+    ``z_r_dot`` m/s, ``u`` V); states :func:`..simulator.plant_state_names` (the
+    vehicle's, then the actuators': ``spool`` (-1..1) for the valve, when ``p_as`` is the
+    absolute chamber pressure minus ``actuator.static_pressure``); outputs
+    :func:`plant_outputs` (the quarter car: :data:`PLANT_OUTPUTS`). The scenario's road
+    is not used. With ``disturbances`` the scenario's mass variation and lumped
+    disturbances (eq. 11) stay inside as functions of ``t``; without, the system is time
+    invariant (what a transfer function needs). Its initial state is
+    :func:`..simulator.initial_plant_state`.
     """
     require_ideal_sensors_and_no_faults(scenario, "plant_system")
-    model = build_model(_flat(scenario, disturbances))
-    states = plant_state_names(scenario)
+    flat = _flat(scenario, disturbances)
+    plant = _Plant(flat, build_model(flat))
+    n_road = len(plant.road_names)
 
     def evaluate(t: float, x: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
-        xa = np.ascontiguousarray(x, dtype=np.float64)
-        dx = np.empty(len(states))
-        y = np.empty(_N_OUT)
-        _road_plant(float(t), xa, float(u[0]), float(u[1]), float(u[2]), model, dx, y)
-        return dx, y
+        ua = np.asarray(u, dtype=np.float64)
+        return plant.evaluate(t, x, ua[n_road:], ua[:n_road])
 
     return control.nlsys(
         lambda t, x, u, params: evaluate(t, x, u)[0],
         lambda t, x, u, params: evaluate(t, x, u)[1],
-        inputs=list(PLANT_INPUTS),
-        states=list(states),
-        outputs=list(PLANT_OUTPUTS),
+        inputs=[*plant.road_names, *plant.command_names],
+        states=list(plant_state_names(scenario)),
+        outputs=[*plant.channels, *plant.extra],
         name=name,
     )
 
@@ -323,10 +358,15 @@ def controller_system(
         )
         return gain, np.zeros(0)
     require_ideal_sensors_and_no_faults(scenario, "controller_system")
-    model = build_model(_flat(scenario, True))
-    ctrl = compile_controller(scenario, model)
-    limit = scenario.actuator.voltage_limit
-    u_max = math.inf if limit is None else float(limit)
+    if len(scenario.vehicle.corners) != 1:
+        raise NoContinuousForm(
+            f"controller_system: the continuous forms are of a quarter car's controller; "
+            f"vehicle.model = {scenario.vehicle.model!r} has {len(scenario.vehicle.corners)} "
+            "corners (run it with simulate, or take plant_system)"
+        )
+    flat = _flat(scenario, True)
+    ctrl = compile_controller(flat, initial_measurement(flat, build_model(flat))).compiled[0]
+    u_max = scenario.actuator.limit
     params = np.ascontiguousarray(ctrl.params, dtype=np.float64)
 
     def _raise(t: float, status: int) -> None:
@@ -442,18 +482,12 @@ def equilibrium(
             f"controller {cfg.name!r} regulates the body height to 0 itself"
         )
     t_eq = settled_time(scenario) if t is None else float(t)
-    rest = scenario.model_copy(
-        update={
-            "initial_state": scenario.initial_state.model_copy(
-                update={"z_s": 0.0, "z_s_dot": 0.0, "z_u": 0.0, "z_u_dot": 0.0, "p_as": 0.0}
-            )
-        }
-    )
+    rest = scenario.model_copy(update={"initial_state": type(scenario.initial_state)()})
     system, x0 = closed_loop_system(rest, disturbances=disturbances)
     u0 = np.zeros(len(ROAD_INPUTS))
     n = system.nstates
     labels = system.state_labels
-    band = float(scenario.actuator.dead_band) if "spool" in labels else 0.0
+    band = scenario.actuator.spool_overlap()[0] if "spool" in labels else 0.0
 
     def solve(x_start: FloatArray) -> tuple[Any, Any, Any]:
         if passive:  # the height is chosen; dP_as/dt = 0 holds at any pressure at rest
@@ -511,4 +545,5 @@ def equilibrium(
         valve_voltage=float(y[system.output_labels.index("u")]),
         residual=residual,
         dead_band=band,
+        n_plant=len(plant_state_names(scenario)),
     )

@@ -1,10 +1,9 @@
 """Right-hand sides for :func:`scipy.integrate.solve_ivp`.
 
-Nothing here re-types the model: the plant is :func:`..plant.plant_rhs` (through
-:func:`..plant.dynamics`) and the proposed controller is assembled from the same compiled
-pieces its discrete step uses (:func:`..observer.eso_rhs`,
-:func:`..controllers._law.virtual_control`, :func:`..controllers._law.law_voltage`,
-:func:`..network.rbf_step`, :func:`..network.rbf_weight_rate`).
+Nothing here re-types the model: the plant is the vehicle's compiled dynamics
+(:func:`..vehicles.compiled.dynamics`) and the proposed controller is its continuous form
+:func:`..controllers.proposed.proposed_controller_rhs`, assembled from the same compiled
+pieces its discrete step uses.
 
 * :func:`passive_rhs` - the passive plant (valve shut, ``u = 0``), ``f(t, x)``; either
   actuator (the ISO 6358 valve adds the spool state);
@@ -31,36 +30,26 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from ..controllers._law import STATUS_MESSAGES, law_voltage, virtual_control
-from ..controllers.proposed import N_HEAD, ProposedConfig
-from ..network import rbf_step, rbf_weight_rate
-from ..observer import N_OBSERVER as N_OBS
-from ..observer import eso_rhs
-from ..plant import (
-    N_MEASUREMENTS,
-    N_STATES,
-    STATE_NAMES,
-    Y_ZU_DDOT,
-    PlantModel,
-    dynamics,
-    measure,
-    plant_rhs,
-)
+from ..controllers.interface import MEASUREMENTS
+from ..controllers.observer import N_OBSERVER as N_OBS
+from ..controllers.proposed import N_HEAD, ProposedConfig, proposed_controller_rhs
+from ..controllers.runtime import compile_controller
 from ..scenario import Scenario
 from ..simulator import (
     build_model,
-    compile_controller,
+    initial_measurement,
+    initial_plant_state,
+    plant_state_names,
     require_ideal_plant,
     require_ideal_sensors_and_no_faults,
 )
-
-P = ProposedConfig.P  # the proposed controller's parameter layout
-D = ProposedConfig.D
+from ..vehicles import compiled as vehicle
 
 __all__ = [
     "OBSERVER_STATE_NAMES",
@@ -68,7 +57,6 @@ __all__ = [
     "ProposedClosedLoop",
     "passive_rhs",
     "proposed_closed_loop",
-    "proposed_controller_rhs",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -81,133 +69,95 @@ class ClosedLoopError(RuntimeError):
 
 
 def passive_rhs(scenario: Scenario) -> Callable[[float, FloatArray], FloatArray]:
-    """``f(t, x)`` of the passive quarter car (valve shut, ``u = 0``) for ``solve_ivp``.
+    """``f(t, x)`` of the passive vehicle (valves shut, ``u = 0``) for ``solve_ivp``.
 
-    The model (plant parameters, actuator, road, mass variation, disturbances) is
+    The model (vehicle parameters, actuators, roads, mass variation, disturbances) is
     ``simulator.build_model(scenario)``; the scenario's controller is not used. State
-    ``x`` as :data:`..plant.STATE_NAMES` (m, m/s, m, m/s, Pa), and the spool after them
-    for the valve actuator (``simulator.plant_state_names``); the initial state is
-    ``simulator.initial_plant_state(scenario)``. Faults and sensor settings are refused.
+    ``x`` as ``simulator.plant_state_names`` (the quarter car: z_s, z_s_dot, z_u,
+    z_u_dot, p_as in m, m/s, m, m/s, Pa, and the spool after them for the valve
+    actuator); the initial state is ``simulator.initial_plant_state(scenario)``. Faults
+    and sensor settings are refused.
     """
     require_ideal_sensors_and_no_faults(scenario, "passive_rhs")
     model = build_model(scenario)
+    u = np.zeros(len(scenario.vehicle.corners))
 
     def rhs(t: float, x: FloatArray) -> FloatArray:
-        return dynamics(t, x, 0.0, model)
+        return vehicle.dynamics(t, x, u, model)
 
     return rhs
-
-
-@njit(cache=True)
-def proposed_controller_rhs(
-    t: float,
-    y: FloatArray,
-    zc: FloatArray,
-    p: FloatArray,
-    u_max: float,
-    dzc: FloatArray,
-    diag: FloatArray,
-    w: FloatArray,
-) -> tuple[int, float]:
-    """The proposed controller in continuous time: ``(status, u)``, d/dt of its state.
-
-    ``y`` (8,): the measurement vector (as ``MEASUREMENTS``); ``zc = [observer (4),
-    weights (n)]``, its derivative written into ``dzc``; ``w`` (n,) scratch for the
-    weights. The same steps as ``controllers.proposed.proposed_step`` with the observer
-    and the weights differentiated instead of advanced over a sample. Returns status 0,
-    or the law's status (the tracking error left the funnel in "stop" mode; ``dzc`` and
-    ``u`` are then NaN).
-    """
-    y1 = y[0]
-    if p[P.wheels_measured] != 0.0:
-        x3 = y[2]
-        x4 = y[3]
-        x4d = y[Y_ZU_DDOT] if p[P.use_wheel_acceleration] != 0.0 else 0.0
-    else:  # wheel states unmeasured, as controllers.eso_backstepping.observer_front
-        x3 = 0.0
-        x4 = 0.0
-        x4d = 0.0
-    w0 = p[P.observer_bandwidth]
-    xh = (zc[0], zc[1], zc[2], zc[3])
-    d = eso_rhs(xh, y1, x3, x4, 0.0, w0, p)  # xhat1', xhat2' do not depend on u
-    alpha1, z1zeta, status = virtual_control(t, y1, xh[1], d[1], p, diag)
-    if status != 0:
-        for i in range(dzc.shape[0]):
-            dzc[i] = math.nan
-        return status, math.nan
-    z2 = xh[1] - alpha1[0]
-    net = p[P.network :]
-    n_w = zc.shape[0] - N_OBS
-    for i in range(n_w):
-        w[i] = zc[N_OBS + i]
-    xin = (y1, xh[1], x3, x4)
-    # h = 0: output, exact derivative and norm; the weights are left as they are
-    comp, comp_dot, w_norm = rbf_step(net, w, xin, (xh[1], d[1], x4, x4d), z2, 0.0)
-    u = law_voltage(
-        alpha1, z1zeta, (xh[0], xh[1], x3, x4, xh[2], xh[3]), d[1], comp, comp_dot, p, diag
-    )
-    u = min(max(u, -u_max), u_max)
-    diag[D.W_norm] = w_norm
-    dxh = eso_rhs(xh, y1, x3, x4, u, w0, p)
-    for i in range(N_OBS):
-        dzc[i] = dxh[i]
-    rbf_weight_rate(net, w, xin, z2, dzc[N_OBS:])
-    return 0, u
 
 
 @njit(cache=True)
 def _proposed_rhs(
     t: float,
     z: FloatArray,
-    model: PlantModel,
+    model: Any,
     p: FloatArray,
     u_max: float,
     dz: FloatArray,
     diag: FloatArray,
     w: FloatArray,
     y: FloatArray,
+    road: FloatArray,
+    u: FloatArray,
+    n_x: int,
 ) -> tuple[int, float]:
-    """d/dt of ``z = [plant (5), observer (4), weights (n)]`` written into ``dz``.
+    """d/dt of ``z = [plant (n_x), observer (4), weights (n)]`` written into ``dz``.
 
-    :func:`proposed_controller_rhs` on the noise-free measurement ``y`` (scratch, (8,))
-    of the plant state at ``t``, then the plant under its voltage. Returns ``(status,
-    u)`` as it does (``dz`` is NaN when the status is not 0).
+    :func:`..controllers.proposed.proposed_controller_rhs` on the noise-free measurement
+    ``y`` (scratch, (8,)) of the plant state at ``t``, then the plant under its voltage
+    (``road`` (1, 2) and ``u`` (1,) scratch). Returns ``(status, u)`` as it does (``dz``
+    is NaN when the status is not 0).
     """
-    x = z[:N_STATES]
-    measure(t, x, model, y)
-    status, u = proposed_controller_rhs(t, y, z[N_STATES:], p, u_max, dz[N_STATES:], diag, w)
+    x = z[:n_x]
+    exo = vehicle.exogenous_at(model, t, road)
+    vehicle.measure(model, x, exo, y)
+    status, volts = proposed_controller_rhs(t, y, z[n_x:], p, u_max, dz[n_x:], diag, w)
     if status != 0:
-        for i in range(N_STATES):
+        for i in range(n_x):
             dz[i] = math.nan
-        return status, u
-    plant_rhs(t, x, u, model, dz[:N_STATES])
-    return 0, u
+        return status, volts
+    u[0] = volts
+    vehicle.rhs(model, x, u, exo, dz[:n_x])
+    return 0, volts
 
 
 class ProposedClosedLoop:
     """``f(t, z)`` of the proposed controller's continuous closed loop (callable).
 
     ``z = [z_s, z_s_dot, z_u, z_u_dot, p_as, xhat1, xhat2, xhat5, xhat6, W_0 .. W_n-1]``
-    (:attr:`state_names`). Each call is one compiled function; the Python part is the
+    (:attr:`state_names`; the plant's part :attr:`plant_state_names`). Each call is one compiled function; the Python part is the
     call and the output array. Raises :class:`ClosedLoopError` when the tracking error
     leaves the prescribed-performance funnel with ``ppf.on_violation = "stop"``.
     """
 
-    def __init__(self, model: PlantModel, params: FloatArray, u_max: float, n_weights: int):
+    def __init__(
+        self,
+        model: Any,
+        params: FloatArray,
+        u_max: float,
+        n_weights: int,
+        plant_state_names: tuple[str, ...],
+    ):
         self.model = model
         self.params = np.ascontiguousarray(params, dtype=np.float64)
         self.u_max = float(u_max)
         self.n_weights = int(n_weights)
-        self.n_states = N_STATES + N_OBS + self.n_weights
+        self.plant_state_names = tuple(plant_state_names)
+        self.n_plant = len(self.plant_state_names)
+        self.n_states = self.n_plant + N_OBS + self.n_weights
         self.state_names: tuple[str, ...] = (
-            *STATE_NAMES,
+            *self.plant_state_names,
             *OBSERVER_STATE_NAMES,
             *(f"W_{i}" for i in range(self.n_weights)),
         )
         self.diagnostic_names: tuple[str, ...] = ProposedConfig.diagnostics
         self._diag = np.zeros(_N_DIAG)
         self._w = np.zeros(max(self.n_weights, 1))
-        self._y = np.zeros(N_MEASUREMENTS)
+        self._y = np.zeros(len(MEASUREMENTS))
+        self._road = np.zeros((1, 2))
+        self._u = np.zeros(1)
 
     def _evaluate(
         self, t: float, z: FloatArray, diag: FloatArray, w: FloatArray
@@ -216,8 +166,9 @@ class ProposedClosedLoop:
         dz = np.empty(self.n_states)
         z = np.ascontiguousarray(z, dtype=np.float64)
         status, u = _proposed_rhs(
-            float(t), z, self.model, self.params, self.u_max, dz, diag, w, self._y
-        )
+            float(t), z, self.model, self.params, self.u_max, dz, diag, w, self._y,
+            self._road, self._u, self.n_plant,
+        )  # fmt: skip
         return dz, status, u
 
     def __call__(self, t: float, z: FloatArray) -> FloatArray:
@@ -227,7 +178,7 @@ class ProposedClosedLoop:
         return dz
 
     def _message(self, t: float, status: int) -> str:
-        text = STATUS_MESSAGES.get(status, f"controller status {status}")
+        text = ProposedConfig.status_messages.get(status, f"controller status {status}")
         return f"closed loop stopped at t = {t:.6g} s: {text}"
 
     def voltage(self, t: float, z: FloatArray) -> tuple[float, dict[str, float]]:
@@ -241,9 +192,11 @@ class ProposedClosedLoop:
         return self.voltage(t, z)[1]["ppf_margin"]
 
     def measurement(self, t: float, z: FloatArray) -> FloatArray:
-        """The noise-free measurement vector (as ``plant.MEASUREMENTS``) at ``(t, z)``."""
-        y = np.empty(N_MEASUREMENTS)
-        measure(float(t), np.ascontiguousarray(z[:N_STATES], dtype=np.float64), self.model, y)
+        """The noise-free measurement vector (as ``controllers.MEASUREMENTS``) at
+        ``(t, z)``."""
+        y = np.empty(len(MEASUREMENTS))
+        x = np.ascontiguousarray(z[: self.n_plant], dtype=np.float64)
+        vehicle.measurement(self.model, float(t), x, y)
         return y
 
 
@@ -264,15 +217,18 @@ def proposed_closed_loop(scenario: Scenario) -> tuple[ProposedClosedLoop, FloatA
     if np.any(scenario.sensors.noise_std() > 0.0):
         raise ValueError("proposed_closed_loop: sensor noise is not supported (set it to 0)")
     require_ideal_plant(scenario, "proposed_closed_loop")
+    if len(scenario.vehicle.corners) != 1:
+        raise ValueError("proposed_closed_loop: a quarter car's closed loop (one corner)")
     model = build_model(scenario)
-    ctrl = compile_controller(scenario, model)  # calls scenario.controller.build(...)
-    limit = scenario.actuator.voltage_limit
-    u_max = math.inf if limit is None else float(limit)
+    # packed by scenario.controller.build(...) as for the simulator
+    ctrl = compile_controller(scenario, initial_measurement(scenario, model)).compiled[0]
     n_weights = ctrl.initial_state.shape[0] - N_HEAD
-    rhs = ProposedClosedLoop(model, ctrl.params, u_max, n_weights)
+    rhs = ProposedClosedLoop(
+        model, ctrl.params, scenario.actuator.limit, n_weights, plant_state_names(scenario)
+    )
     z0 = np.concatenate(
         [
-            scenario.initial_state.as_array(),
+            initial_plant_state(scenario),
             ctrl.initial_state[:N_OBS],  # the estimates (not the held samples)
             ctrl.initial_state[N_HEAD:],  # the weights
         ]

@@ -22,7 +22,7 @@ Inner pressure loop: eq. (8) of the nominal plant,
 ``h = z_as0 + z_s - z_u`` (eq. 6) and the pressure the compression acts on
 ``p_c = p_as + static_pressure`` (the paper's model: ``static_pressure = 0``; an
 absolute-pressure air spring charged to p_0 above the working point: ``p_0``; unset, the
-scenario's: ``actuator.static_pressure`` for ``actuator.model = "valve"``, else 0), solved for
+corner's actuator's: the valve's static charge, 0 for the ideal one), solved for
 the voltage that gives the rate
 
     p_as'  =  p_des' + k_p (p_des - p_as),     p_des = F_des / A_as,
@@ -41,8 +41,7 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
-from ..actuator import Actuator
-from ..parameters import QuarterCarParameters
+from ..vehicles.interface import CornerParameters
 from .interface import ControllerConfig, Y
 
 PRESSURE_LOOP_PARAMETERS = (
@@ -114,16 +113,14 @@ def static_pressure_field() -> Any:
     )
 
 
-def static_pressure_for(static_pressure: float | None, actuator: Actuator | None) -> float:
+def static_pressure_for(static_pressure: float | None, corner: CornerParameters) -> float:
     """The compression pressure p_0 (Pa) a law uses: ``static_pressure`` when given, else
-    the scenario's static charge for the valve model (its chamber works on the absolute
-    pressure, eq. 8 with ``p_abs = p_0 + p_as``) and 0 for the paper's ideal actuator (or
-    no actuator known: a bare ``build``)."""
+    the corner's (``CornerParameters.static_pressure``: the static charge of a valve whose
+    chamber works on the absolute pressure, eq. 8 with ``p_abs = p_0 + p_as``; 0 for the
+    paper's ideal actuator)."""
     if static_pressure is not None:
         return float(static_pressure)
-    if actuator is not None and actuator.model == "valve":
-        return float(actuator.static_pressure)
-    return 0.0
+    return float(corner.static_pressure)
 
 
 class ForceLawConfig(ControllerConfig):
@@ -149,19 +146,13 @@ class ForceLawConfig(ControllerConfig):
         base = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
         return (*base, "z_u_ddot", "z_s_ddot") if self.rate_feedforward else base
 
-    def for_actuator(self, actuator: Actuator) -> ForceLawConfig:
-        """With ``static_pressure`` unset: the one of ``actuator`` (:func:`static_pressure_for`)."""
-        if self.static_pressure is not None:
-            return self
-        return self.model_copy(update={"static_pressure": static_pressure_for(None, actuator)})
-
     def damping(self) -> tuple[float, float]:
         """``(c_body, c_wheel)`` of the force law (N s/m), without the damper
         cancellation (``parameters`` packs ``c_body - beta c_a``, ``c_wheel - beta c_a``)."""
         raise NotImplementedError
 
     def parameters(
-        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+        self, plant: CornerParameters, sample_period: float, voltage_limit: float
     ) -> dict[str, Any]:
         c_body, c_wheel = self.damping()
         c_cancel = self.damper_cancellation * plant.damper_coefficient
@@ -170,7 +161,7 @@ class ForceLawConfig(ControllerConfig):
             "c_wheel": c_wheel - c_cancel,
             "pressure_gain": self.pressure_gain,
             "rate_feedforward": 1.0 if self.rate_feedforward else 0.0,
-            "static_pressure": static_pressure_for(self.static_pressure, None),
+            "static_pressure": static_pressure_for(self.static_pressure, plant),
             "polytropic_index": plant.polytropic_index,
             "gas_rt": plant.gas_constant * plant.gas_temperature,
             "valve_gain": plant.valve_gain,

@@ -1,10 +1,12 @@
-"""The backstepping law the three model-based controllers share (paper section 3.3).
+"""The backstepping law the model-based controllers share (paper section 3.3).
 
 Written once, used by :mod:`.backstepping` (no funnel, measured states, nominal model),
-:mod:`.eso_backstepping` (ESO estimates, eq. 40's model compensation) and
-:mod:`.proposed` (ESO estimates, RBF-network compensation of eq. 66). They differ only in
-what they feed it: which velocity, acceleration state and lumped disturbance they
-know, and which term ``comp`` compensates ``f1`` in the virtual control alpha_2.
+:mod:`.eso_backstepping` (ESO estimates, eq. 40's model compensation),
+:mod:`.proposed` (ESO estimates, RBF-network compensation of eq. 66) and
+:mod:`.saturation_aware` (the same chain with a reference car, anti-windup and a
+widening funnel). They differ only in what they feed it: which velocity, acceleration
+state and lumped disturbance they know, and which term ``comp`` compensates ``f1`` in
+the virtual control alpha_2.
 
 Steps (with e1 = x1, the reference being the static equilibrium):
 
@@ -36,7 +38,7 @@ import numpy.typing as npt
 from pydantic import Field
 
 from .._compiling import inlined
-from ..parameters import QuarterCarParameters
+from ..vehicles.interface import CornerParameters
 from ._jets import Jet, jdiv, jmul, jscale, jsub
 from .interface import ControllerConfig, layout
 from .ppf import PrescribedPerformance, rho, rho_dot, transform
@@ -47,7 +49,7 @@ LAW_PARAMETERS = (
     # the funnel (use_ppf 1/0, then eq. 16-17's parameters, on_violation continue 1/0)
     "use_ppf", "rho_0", "rho_inf", "phi", "kappa_lower", "kappa_upper", "ppf_continue",
     "full_alpha2_dot",  # 1/0
-    # the nominal model the controller knows (kg, N/m, N s/m, -, J/kg, m^3/(s V) per.., m, m^2)
+    # the nominal model the controller knows (kg, N/m, N s/m, -, J/kg, kg/(s V), m, m^2)
     "nominal_mass", "spring_stiffness", "damper_coefficient", "polytropic_index", "gas_rt",
     "valve_gain", "air_spring_height", "effective_area",
     "use_wheel_acceleration",  # 1/0
@@ -346,13 +348,14 @@ class LawConfig(ControllerConfig):
     parameter_names: ClassVar[tuple[str, ...]] = LAW_PARAMETERS
     diagnostics: ClassVar[tuple[str, ...]] = DIAGNOSTICS
     status_messages: ClassVar[dict[int, str]] = STATUS_MESSAGES
+    status_diagnostics: ClassVar[tuple[str, ...]] = ("e1", "ppf_lower", "ppf_upper", "ppf_margin")
 
     def funnel(self) -> PrescribedPerformance | None:
         """The prescribed-performance funnel the law keeps e1 in (None: no funnel)."""
         return None
 
     def parameters(
-        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+        self, plant: CornerParameters, sample_period: float, voltage_limit: float
     ) -> dict[str, Any]:
         """The gains and the nominal model (no k_ap, nominal sprung mass)."""
         return law_values(

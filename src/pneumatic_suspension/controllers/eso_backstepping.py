@@ -18,8 +18,8 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
-from ..observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
-from ..parameters import QuarterCarParameters
+from .observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
+from ..vehicles.interface import CornerParameters
 from ._law import (
     LAW_PARAMETERS,
     LawConfig,
@@ -62,7 +62,7 @@ class FunnelConfig(LawConfig):
         return self.ppf
 
     def parameters(
-        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+        self, plant: CornerParameters, sample_period: float, voltage_limit: float
     ) -> dict[str, Any]:
         """The law's, then the observer's bandwidth, hold and wheel-measurement flags."""
         w0, first_order = self.observer.pack()

@@ -1,15 +1,29 @@
 """The controller interface every controller (built-in or a user's) implements.
 
-A controller is a compiled *step* function with the signature :data:`STEP_SIGNATURE`::
+A controller commands every actuator of the vehicle. It is one of two kinds
+(``scope``):
+
+* a **per-corner** controller (``scope = "corner"``, the default; every built-in
+  controller): the loop runs its step at each corner, on that corner's channels, with
+  the parameters it packed for that corner (:meth:`ControllerConfig.parameters` gets
+  the corner's nominal quarter car, :class:`~..vehicles.CornerParameters`: its share of
+  the static load, its springs, its air spring and actuator), and applies the one
+  command it returns to that corner's actuator. On the quarter car it runs once;
+* a **whole-vehicle** controller (``scope = "vehicle"``): its step sees every channel of
+  the vehicle (``measures`` names them as the vehicle's channel table does) and writes
+  one command per actuator (:data:`VEHICLE_STEP_SIGNATURE`).
+
+A per-corner controller is a compiled *step* function with the signature
+:data:`STEP_SIGNATURE`::
 
     u, status = step(t, y, state, params, sample_period, diagnostics)
 
 called once per controller sample, at ``t = k * sample_period`` (s), with
 
-* ``y`` (shape (8,)): the measurement vector, ordered as :data:`MEASUREMENTS` (index it
-  by name: ``y[Y.z_s]``). Only the channels the controller declares (``measures``) hold
-  values; the others are NaN, so a read of an undeclared channel poisons the output and
-  :func:`~pneumatic_suspension.check_controller` names it;
+* ``y`` (shape (8,)): the corner's measurement vector, ordered as :data:`MEASUREMENTS`
+  (index it by name: ``y[Y.z_s]``). Only the channels the controller declares
+  (``measures``) hold values; the others are NaN, so a read of an undeclared channel
+  poisons the output and :func:`~pneumatic_suspension.check_controller` names it;
 * ``state`` (shape (n,)): the controller's own state at ``t``; the step overwrites it with
   the state at ``t + sample_period`` (the input being held, ZOH);
 * ``params`` (shape (m,)): the parameters, packed in the order of the config's generated
@@ -18,7 +32,9 @@ called once per controller sample, at ``t = k * sample_period`` (s), with
   in ``diagnostics`` (index by name through ``Config.D``: ``diagnostics[D.error]``);
 
 and returns the valve voltage ``u`` (V) to hold until the next sample and a status (0 =
-fine; a declared code of ``status_messages`` stops the run with its message).
+fine; a declared code of ``status_messages`` stops the run with its message). A
+whole-vehicle step is ``status = step(t, y, state, params, sample_period, diagnostics,
+u)``: ``y`` every channel, ``u`` (n_actuators,) the commands it writes.
 
 A controller is a :class:`ControllerConfig` subclass: its pydantic fields are its
 settings, the class declares ``measures``, ``diagnostics`` (and optionally
@@ -50,16 +66,21 @@ import types as pytypes
 from collections.abc import Callable, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import Any, ClassVar, overload
+from typing import Any, ClassVar, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
 from numba import types
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
-from ..actuator import Actuator
-from ..parameters import QuarterCarParameters
-from ..plant import MEASUREMENTS
+from .._registry import RegisteredConfig
+
+from ..actuators.interface import ActuatorConfig
+from ..vehicles.interface import CORNER_KINDS, CornerParameters
+
+#: The channels of a per-corner controller's ``y``, in order (a corner's channels:
+#: ``vehicles.CORNER_CHANNELS``).
+MEASUREMENTS = CORNER_KINDS
 
 STEP_SIGNATURE = types.Tuple((types.float64, types.int64))(
     types.float64,
@@ -72,6 +93,19 @@ STEP_SIGNATURE = types.Tuple((types.float64, types.int64))(
 """``(t, y, state, params, sample_period, diagnostics) -> (u, status)``: numba signature
 of a controller step (``@njit(STEP_SIGNATURE, cache=True)``)."""
 STEP_TYPE = types.FunctionType(STEP_SIGNATURE)
+VEHICLE_STEP_SIGNATURE = types.int64(
+    types.float64,
+    types.float64[::1],
+    types.float64[::1],
+    types.float64[::1],
+    types.float64,
+    types.float64[::1],
+    types.float64[::1],
+)
+"""``(t, y, state, params, sample_period, diagnostics, u) -> status``: numba signature
+of a whole-vehicle controller's step (``u`` (n_actuators,) the commands it writes)."""
+VEHICLE_STEP_TYPE = types.FunctionType(VEHICLE_STEP_SIGNATURE)
+Scope = Literal["corner", "vehicle"]
 
 
 ENTRY_POINT_GROUP = "pneumatic_suspension.controllers"
@@ -106,30 +140,52 @@ class ControllerContractError(ValueError):
 class CompiledController:
     """What the simulator needs of a controller: the step and its packed data.
 
-    ``measures`` names the channels of ``y`` the step is given (the others are NaN);
-    ``margin_index`` the diagnostic that holds the prescribed-performance margin (``-1``
-    if none); the simulator tracks its minimum.
+    One corner's (``scope = "corner"``: the simulator builds one per corner) or the
+    whole vehicle's. ``measures`` names the channels of ``y`` the step is given (the
+    others are NaN); ``margin_index`` the diagnostic that holds the
+    prescribed-performance margin (``-1`` if none), whose minimum the simulator tracks;
+    ``status_diagnostics`` the diagnostics a stop message shows.
     """
 
     name: str
-    step: Callable[..., tuple[float, int]]
+    step: Callable[..., Any]
     params: npt.NDArray[np.float64]
     initial_state: npt.NDArray[np.float64]
     diagnostic_names: tuple[str, ...] = ()
     status_messages: Mapping[int, str] = dataclasses.field(default_factory=dict)
     margin_index: int = -1
     measures: tuple[str, ...] = MEASUREMENTS
+    scope: Scope = "corner"
+    status_diagnostics: tuple[str, ...] = ()
 
-    def measured_mask(self) -> npt.NDArray[np.float64]:
-        """1.0 for each channel of :data:`MEASUREMENTS` the step is given, else 0.0."""
-        return np.array([1.0 if n in self.measures else 0.0 for n in MEASUREMENTS])
+    def measured_mask(self, channels: Sequence[str] = MEASUREMENTS) -> npt.NDArray[np.float64]:
+        """1.0 for each of ``channels`` (default: a corner's, :data:`MEASUREMENTS`) the
+        step is given, else 0.0."""
+        return np.array([1.0 if n in self.measures else 0.0 for n in channels])
 
-    def mask(self, y: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    def mask(
+        self, y: npt.NDArray[np.float64], channels: Sequence[str] = MEASUREMENTS
+    ) -> npt.NDArray[np.float64]:
         """``y`` with the channels the step is not given set to NaN (a copy)."""
-        return np.where(self.measured_mask() != 0.0, y, math.nan)
+        return np.where(self.measured_mask(channels) != 0.0, y, math.nan)
 
 
-class ControllerConfig(BaseModel):
+@dataclasses.dataclass(frozen=True)
+class VehicleDesign:
+    """What a whole-vehicle controller may know of the vehicle it is built for: its
+    ``[vehicle]`` table, each corner's nominal quarter car (as a per-corner controller
+    gets it), the channel table (``y``'s order) and the command count."""
+
+    vehicle: Any
+    corners: tuple[CornerParameters, ...]
+    channels: tuple[Any, ...]
+
+    @property
+    def n_actuators(self) -> int:
+        return len(self.corners)
+
+
+class ControllerConfig(RegisteredConfig):
     """Base of every controller's validated configuration.
 
     A subclass sets ``name`` (a ``Literal`` with a default), declares what its step
@@ -145,10 +201,16 @@ class ControllerConfig(BaseModel):
       (m), tracked as ``ppf_min_margin``;
     * ``parameter_names``: the packed parameters (``P`` is their generated layout);
       by default every float/int/bool field in declaration order, packed by
-      :meth:`parameters` from the fields' values.
+      :meth:`parameters` from the fields' values;
+    * ``scope``: ``"corner"`` (the default: one step per corner, on its channels) or
+      ``"vehicle"`` (one step on every channel, writing every command; module docstring);
+    * ``status_diagnostics``: the diagnostics a run's stop message shows (e.g. the
+      tracking error and the funnel's bounds).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
+    tag: ClassVar[str] = "name"
+    family: ClassVar[str] = "controller"
 
     name: str
     nominal_sprung_mass: float = Field(
@@ -162,6 +224,8 @@ class ControllerConfig(BaseModel):
     status_messages: ClassVar[Mapping[int, str]] = {}
     margin_diagnostic: ClassVar[str | None] = None
     parameter_names: ClassVar[tuple[str, ...]] = ()
+    scope: ClassVar[Scope] = "corner"
+    status_diagnostics: ClassVar[tuple[str, ...]] = ()
     P: ClassVar[Any]
     D: ClassVar[Any]
 
@@ -186,10 +250,14 @@ class ControllerConfig(BaseModel):
         return tuple(type(self).measures or ())
 
     def parameters(
-        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+        self, plant: CornerParameters | Any, sample_period: float, voltage_limit: float
     ) -> Mapping[str, float | npt.NDArray[np.float64]]:
         """The values of ``parameter_names`` (default: the fields' values). The last may
-        be an array (a variable-length block, e.g. a network's centres)."""
+        be an array (a variable-length block, e.g. a network's centres).
+
+        ``plant``: for a per-corner controller the corner's nominal quarter car
+        (:class:`~..vehicles.CornerParameters`); for a whole-vehicle one the
+        :class:`VehicleDesign` (the vehicle and each corner's)."""
         return {n: float(getattr(self, n)) for n in self.parameter_names}
 
     def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -200,10 +268,11 @@ class ControllerConfig(BaseModel):
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:  # noqa: B027
         """Raise ValueError if the initial condition is outside this controller's domain."""
 
-    def for_actuator(self, actuator: Actuator) -> ControllerConfig:
+    def for_actuator(self, actuator: ActuatorConfig) -> ControllerConfig:
         """This configuration with what it takes from the scenario's ``[actuator]``
-        filled in (the simulator calls it before :meth:`build`); default: itself. The
-        force laws and LQR take their unset ``static_pressure`` from it."""
+        filled in (the simulator calls it before :meth:`build`); default: itself. (The
+        built-in controllers read the actuator from their corner,
+        ``CornerParameters.actuator``, instead.)"""
         return self
 
     # -- the default packing -------------------------------------------------------------
@@ -237,7 +306,7 @@ class ControllerConfig(BaseModel):
 
     def build(
         self,
-        plant: QuarterCarParameters,
+        plant: CornerParameters | Any,
         sample_period: float,
         y0: npt.NDArray[np.float64],
         *,
@@ -245,13 +314,14 @@ class ControllerConfig(BaseModel):
     ) -> CompiledController:
         """Pack this configuration for the compiled loop.
 
-        ``plant`` is the *nominal* model the controller may know
-        (:func:`~pneumatic_suspension.simulator.nominal_plant`: ``sprung_mass`` is this
-        config's ``nominal_sprung_mass``, ``bellow_stiffness`` is 0; the true mass, its
-        variation and the disturbances are never passed); ``sample_period`` (s); ``y0``
-        the first measurement (undeclared channels NaN), for initialising observers;
-        ``voltage_limit`` (V) the valve's saturation, which a controller may apply itself
-        (the loop clips the voltage in any case).
+        ``plant`` is the *nominal* model the controller may know: its corner's
+        (:class:`~..vehicles.CornerParameters`: ``sprung_mass`` the corner's share of this
+        config's ``nominal_sprung_mass``, ``bellow_stiffness`` 0; the true mass, its
+        variation and the disturbances are never passed), or for a whole-vehicle
+        controller the :class:`VehicleDesign`; ``sample_period`` (s); ``y0`` the first
+        measurement (undeclared channels NaN), for initialising observers;
+        ``voltage_limit`` (V) the actuator's saturation, which a controller may apply
+        itself (the loop clips the command in any case).
         """
         cls = type(self)
         if cls.step is None:
@@ -270,6 +340,8 @@ class ControllerConfig(BaseModel):
             status_messages=dict(cls.status_messages),
             margin_index=margin,
             measures=self.measurements(),
+            scope=cls.scope,
+            status_diagnostics=tuple(cls.status_diagnostics),
         )
 
 
@@ -282,7 +354,13 @@ def _check_declarations(cls: type[ControllerConfig]) -> None:
             f"{where}.measures: declare the channels the step reads, a tuple of names "
             f"from {', '.join(MEASUREMENTS)} (() for none)"
         )
-    unknown = [m for m in measures if m not in MEASUREMENTS]
+    if cls.scope not in ("corner", "vehicle"):
+        raise ControllerContractError(
+            f"{where}.scope = {cls.scope!r}: 'corner' (a step per corner) or 'vehicle'"
+        )
+    # a whole-vehicle controller names the vehicle's channels: checked when it is built
+    known = MEASUREMENTS if cls.scope == "corner" else measures
+    unknown = [m for m in measures if m not in known]
     if unknown or len(set(measures)) != len(measures):
         raise ControllerContractError(
             f"{where}.measures = {tuple(measures)!r}: unknown or repeated channel "
@@ -299,6 +377,12 @@ def _check_declarations(cls: type[ControllerConfig]) -> None:
                 f"{where}.status_messages: {code!r}: {text!r}: codes are integers > 0 "
                 "(0 is fine) with a non-empty message"
             )
+    missing = [d for d in cls.status_diagnostics if d not in diag]
+    if missing:
+        raise ControllerContractError(
+            f"{where}.status_diagnostics: {', '.join(missing)} not among its diagnostics "
+            f"({', '.join(diag) or 'none'})"
+        )
     if cls.margin_diagnostic is not None and cls.margin_diagnostic not in diag:
         raise ControllerContractError(
             f"{where}.margin_diagnostic = {cls.margin_diagnostic!r} is not one of its "
@@ -460,10 +544,12 @@ __all__ = [
     "ENTRY_POINT_GROUP",
     "MEASUREMENTS",
     "STEP_SIGNATURE",
+    "VEHICLE_STEP_SIGNATURE",
     "Y",
     "CompiledController",
     "ControllerConfig",
     "ControllerContractError",
+    "VehicleDesign",
     "controller_from_dict",
     "controller_names",
     "layout",

@@ -1,8 +1,9 @@
 """LQR on the plant linearised at the static equilibrium, with a steady-state Kalman
 filter (docs/controllers.md, "Baselines").
 
-Design model: the nominal plant's :func:`~pneumatic_suspension.plant.rhs` (eqs. 1-8)
-linearised at ``x = 0, u = 0`` by central differences (exact here: the only nonlinear
+Design model: the corner's nominal quarter car (its compiled dynamics,
+:mod:`~pneumatic_suspension.vehicles.quarter_car`, eqs. 1-8) linearised at ``x = 0,
+u = 0`` by central differences (exact here: the only nonlinear
 terms of eq. 8 are products that vanish at the equilibrium), state
 ``x = [z_s, z_s_dot, z_u, z_u_dot, p_as]``, road at zero. The cost
 
@@ -34,9 +35,9 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import Field
 
-from .. import plant as _plant
-from ..actuator import Actuator
-from ..parameters import QuarterCarParameters
+from ..vehicles import compiled as vehicle
+from ..vehicles.quarter_car import corner_model
+from ..vehicles.interface import CornerParameters
 from ._force_law import static_pressure_field, static_pressure_for
 from .interface import ControllerConfig, Y, register_controller
 
@@ -56,16 +57,19 @@ RELATIVE[0, 2] = -1.0
 
 
 def linear_model(
-    plant: QuarterCarParameters,
+    plant: CornerParameters,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """``(A, B, E)`` of ``x' = A x + B u + E [z_r, z_r_dot]``: plant.rhs linearised at the
+    """``(A, B, E)`` of ``x' = A x + B u + E [z_r, z_r_dot]``: the corner's quarter car
+    (:func:`~..vehicles.quarter_car.corner_model`, the paper's actuator) linearised at the
     equilibrium (x = 0, u = 0, road 0) by central differences (SI units)."""
-    p = plant.compiled()
+    model = corner_model(plant)
+    w = np.zeros((1, 2))
 
     def f(x: npt.NDArray[np.float64], u: float, z_r: float, z_r_dot: float) -> Any:
         dx = np.empty(N_X)
-        exo = (p.sprung_mass, 0.0, z_r, z_r_dot, 0.0, 0.0, 0.0, 0.0, 1.0)  # plant.exogenous
-        _plant.rhs(np.ascontiguousarray(x), u, p, exo, dx)
+        w[0, 0], w[0, 1] = z_r, z_r_dot
+        exo = vehicle.exogenous(model, 0.0, w)
+        vehicle.rhs(model, np.ascontiguousarray(x), np.array([u]), exo, dx)
         return dx
 
     zero = np.zeros(N_X)
@@ -132,21 +136,14 @@ class LqrConfig(ControllerConfig):
         "u_demand",
     )  # fmt: skip
 
-    def for_actuator(self, actuator: Actuator) -> LqrConfig:
-        """With ``static_pressure`` unset: the one of ``actuator`` (the static charge for
-        the valve model, else 0: ``_force_law.static_pressure_for``)."""
-        if self.static_pressure is not None:
-            return self
-        return self.model_copy(update={"static_pressure": static_pressure_for(None, actuator)})
-
     # -- the design ------------------------------------------------------------------
     def design_model(
-        self, plant: QuarterCarParameters
+        self, plant: CornerParameters
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """``(A, B, E)`` of the linear model (:func:`linear_model`) with the compression
         stiffness of ``static_pressure`` (eq. 8: ``-kappa p_0/z_as0 (z_s_dot - z_u_dot)``)."""
         a, b, e = linear_model(plant)
-        p0 = static_pressure_for(self.static_pressure, None)
+        p0 = static_pressure_for(self.static_pressure, plant)
         c = plant.polytropic_index * p0 / plant.air_spring_height
         a[4, 1] -= c
         a[4, 3] += c
@@ -156,7 +153,7 @@ class LqrConfig(ControllerConfig):
         """``C_z``: rows z_s_ddot, z_s - z_u, z_u (the tire deflection, road at zero)."""
         return np.vstack([a[1], RELATIVE[0], np.eye(N_X)[2]])
 
-    def gain(self, plant: QuarterCarParameters) -> npt.NDArray[np.float64]:
+    def gain(self, plant: CornerParameters) -> npt.NDArray[np.float64]:
         """The LQR gain ``K`` (1, 5) on ``x`` (``control.lqr``, ``Q = C_z' W C_z``)."""
         control = _control()
         a, b, _ = self.design_model(plant)
@@ -166,7 +163,7 @@ class LqrConfig(ControllerConfig):
         return np.asarray(k, dtype=np.float64)
 
     def estimator(
-        self, plant: QuarterCarParameters, sample_period: float
+        self, plant: CornerParameters, sample_period: float
     ) -> tuple[npt.NDArray[np.float64], ...]:
         """``(Ad, Bd, C, M)`` of the discrete Kalman filter on ``xi`` (module docstring)."""
         from scipy.signal import cont2discrete
@@ -190,7 +187,7 @@ class LqrConfig(ControllerConfig):
         return ad, bd, c, m
 
     def parameters(
-        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+        self, plant: CornerParameters, sample_period: float, voltage_limit: float
     ) -> dict[str, Any]:
         k_xi = self.gain(plant) @ np.linalg.inv(RELATIVE)
         ad, bd, c, m = self.estimator(plant, sample_period)

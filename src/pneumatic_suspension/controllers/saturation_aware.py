@@ -47,10 +47,9 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
-from ..actuator import Actuator
-from ..network import NetworkSettings, rbf_step
-from ..observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
-from ..parameters import QuarterCarParameters
+from .network import NetworkSettings, rbf_step
+from .observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
+from ..vehicles.interface import CornerParameters
 from ._force_law import damper_cancellation_field, static_pressure_field, static_pressure_for
 from ._jets import jscale
 from ._law import (
@@ -77,13 +76,13 @@ def _default_ppf() -> PrescribedPerformance:
     return PrescribedPerformance(rho_0=0.058, rho_inf=0.017, phi=1.5)
 
 
-def gas_stiffness(plant: QuarterCarParameters, static_pressure: float) -> float:
+def gas_stiffness(plant: CornerParameters, static_pressure: float) -> float:
     """The closed air spring's stiffness ``kappa p_0 A / z_as0`` (N/m) at the static
     charge ``p_0`` (Pa; 0: the paper's gauge-pressure model, no gas stiffness)."""
     return plant.polytropic_index * static_pressure * plant.effective_area / plant.air_spring_height
 
 
-def valve_jerk_authority(plant: QuarterCarParameters, voltage_limit: float) -> float:
+def valve_jerk_authority(plant: CornerParameters, voltage_limit: float) -> float:
     """``g u_max`` at rest (m/s^3): the fastest change of x5 = A p / m the valve gives
     (eq. 23's g at x1 = x3 = 0 times the voltage limit; inf without a limit)."""
     g = (plant.polytropic_index * plant.gas_constant * plant.gas_temperature * plant.valve_gain) / (
@@ -191,15 +190,16 @@ class SaturationAwareConfig(FunnelConfig):
         return type(self).measures or ()
 
     def parameters(
-        self, plant: QuarterCarParameters, sample_period: float, voltage_limit: float
+        self, plant: CornerParameters, sample_period: float, voltage_limit: float
     ) -> dict[str, Any]:
         """The law's (with the static pressure and the feasible phi), the observer's,
         the reference car's, the anti-windup and widening settings, the network."""
         phi = feasible_phi(self.ppf, valve_jerk_authority(plant, voltage_limit), self.jerk_share)
         cfg = self.model_copy(update={"ppf": self.ppf.model_copy(update={"phi": phi})})
         base = FunnelConfig.parameters(cfg, plant, sample_period, voltage_limit)
-        p0 = static_pressure_for(self.static_pressure, None)
+        p0 = static_pressure_for(self.static_pressure, plant)
         base["static_pressure"] = p0
+        dead_band, full_scale = plant.actuator.spool_overlap()
         springs = plant.spring_stiffness + gas_stiffness(plant, p0)
         return {
             **base,
@@ -212,24 +212,12 @@ class SaturationAwareConfig(FunnelConfig):
             "gamma_w": self.widening_gain,
             "lambda_w": self.widening_decay,
             "guard": self.widening_guard,
-            "dead_band": self.dead_band or 0.0,
-            "full_scale_voltage": self.full_scale_voltage or 10.0,
+            "dead_band": dead_band if self.dead_band is None else self.dead_band,
+            "full_scale_voltage": (
+                full_scale if self.full_scale_voltage is None else self.full_scale_voltage
+            ),
             "network": self.network.pack(),
         }
-
-    def for_actuator(self, actuator: Actuator) -> SaturationAwareConfig:
-        """The valve known to the design: the unset static charge, overlap and full-scale
-        voltage from the scenario's ``[actuator]`` (for ``model = "valve"``; the ideal
-        actuator has none: 0, 0, 10 V)."""
-        valve = actuator.model == "valve"
-        update: dict[str, float] = {}
-        if self.static_pressure is None:
-            update["static_pressure"] = static_pressure_for(None, actuator)
-        if self.dead_band is None:
-            update["dead_band"] = float(actuator.dead_band) if valve else 0.0
-        if self.full_scale_voltage is None:
-            update["full_scale_voltage"] = float(actuator.full_scale_voltage)
-        return self.model_copy(update=update) if update else self
 
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
         """e1(0) = 0 (the reference starts at the body): every start is inside."""

@@ -1,8 +1,6 @@
-"""The actuator: the paper's ideal valve (eqs. 7-8) or a real proportional valve.
-
-``[actuator] model = "ideal"`` (the default) is the paper's: mass flow
-``valve_gain * u`` without limit, the chamber pressure a perturbation ``p_as`` about an
-unspecified charge. ``model = "valve"`` is the plant a vehicle engineer would build:
+"""The real actuator: a proportional 3/3 valve by ISO 6358 between a supply, the air
+spring and the atmosphere (``[actuator] model = "valve"``), the plant a vehicle
+engineer would build:
 
 * the chamber on its **absolute** pressure ``p_abs = static_pressure + p_as`` (Pa), the
   polytropic law ``dp_abs/dt = n/V (R T m_dot - p_abs dV/dt)``, ``V = A_as (z_as0 + z_s -
@@ -16,35 +14,38 @@ unspecified charge. ``model = "valve"`` is the plant a vehicle engineer would bu
 * orifice flow by ISO 6358 (:func:`orifice_flow`), choked below the critical pressure
   ratio ``b``, subsonic above it, linear (laminar) above ``laminar_pressure_ratio`` so the
   law has a finite slope through zero pressure difference; the law itself reverses the
-  flow when the chamber is above the supply or below the atmosphere.
+  flow when the chamber is above the supply or below the atmosphere;
+* the plant faults (:mod:`..faults`): the spool stuck, the supply lost, a leak.
 
-The pydantic :class:`Actuator` is the scenario's ``[actuator]`` table; its
-:meth:`Actuator.compiled` packs the plain :class:`ValveParams` tuple the compiled plant
-reads (with the plant faults' times: :mod:`.faults`).
+Its one state per corner is the spool position (``spool``, -1..1, closed at t = 0); it
+records ``spool``, ``p_abs`` (Pa abs) and ``mass_flow`` (kg/s into the chamber).
+:meth:`ValveActuator.compiled` packs the plain :class:`ValveParams` tuple the compiled
+laws read (with the plant faults' times).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal, NamedTuple
+from collections.abc import Sequence
+from typing import Any, ClassVar, Literal, NamedTuple
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from ._compiling import inlined
+from .._compiling import inlined
+from ..status import OK, PRESSURE
+from . import compiled
+from .interface import ActuatorConfig, Column, CornerGas
 
 #: ISO 6358 / ISO 8778 reference conditions (the "ANR" standard atmosphere): density
 #: rho0 (kg/m^3) at T0 (K), 100 kPa, 65% relative humidity.
 REFERENCE_DENSITY = 1.185
 REFERENCE_TEMPERATURE = 293.15
 
-IDEAL, VALVE = 0.0, 1.0  # ValveParams.model
-
 
 class ValveParams(NamedTuple):
-    """The compiled actuator (plain floats, SI). ``model`` 0: ideal (the others unused);
-    1: the valve. Fault times are ``inf`` when the fault does not happen."""
+    """The compiled valve (plain floats, SI). Fault times are ``inf`` when the fault
+    does not happen."""
 
-    model: float
     static_pressure: float  # Pa abs
     supply_pressure: float  # Pa abs
     atmospheric_pressure: float  # Pa abs
@@ -70,48 +71,37 @@ def _phi_subsonic(r: float, b: float) -> float:
     return math.sqrt(1.0 - ((r - b) / (1.0 - b)) ** 2)
 
 
-def ideal_valve() -> ValveParams:
-    """The compiled form of the paper's ideal actuator (no valve, no fault)."""
-    inf = math.inf
-    return ValveParams(
-        model=IDEAL,
-        static_pressure=4e5,
-        supply_pressure=8e5,
-        atmospheric_pressure=1e5,
-        supply_conductance=0.0,
-        exhaust_conductance=0.0,
-        critical_pressure_ratio=0.3,
-        laminar_pressure_ratio=0.999,
-        laminar_slope=1.0,
-        flow_scale=1.0,
-        full_scale_voltage=10.0,
-        spool_time_constant=1.0,
-        spool_slew_rate=inf,
-        dead_band=0.0,
-        stuck_time=inf,
-        supply_loss_time=inf,
-        supply_decay_time=1.0,
-        leak_time=inf,
-        leak_conductance=0.0,
+def fault_times(faults: Sequence[Any]) -> dict[str, float]:
+    """The keyword arguments of :meth:`ValveActuator.compiled_with` the plant faults set."""
+    out: dict[str, float] = {}
+    for f in faults:
+        if f.type == "valve_stuck":
+            out["stuck_time"] = float(f.time)
+        elif f.type == "supply_lost":
+            out["supply_loss_time"] = float(f.time)
+            out["supply_decay_time"] = float(f.decay_time)
+        elif f.type == "leak":
+            out["leak_time"] = float(f.time)
+            out["leak_conductance"] = float(f.conductance)
+    return out
+
+
+class ValveActuator(ActuatorConfig):
+    """A real proportional valve (module docstring); the conductances default to the
+    sizing :meth:`conductances` documents."""
+
+    model: Literal["valve"] = Field(
+        "valve", description="'ideal': the paper's eqs. 7-8; 'valve': ISO 6358 valve, p_abs"
     )
 
-
-class Actuator(BaseModel):
-    """The valve: the paper's ideal one (default) or a real proportional valve.
-
-    ``voltage_limit`` applies to both (the paper has none; a real proportional valve
-    saturates at +-10 V). The other fields are the real valve's (``model = "valve"``);
-    the conductances default to the sizing :meth:`conductances` documents.
-    """
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    voltage_limit: float | None = Field(
-        None, gt=0.0, le=1000.0, description="symmetric saturation |u| <= limit (V); none"
+    state_names: ClassVar[tuple[str, ...]] = ("spool",)
+    record_columns: ClassVar[tuple[Column, ...]] = (
+        Column("spool", "-", "valve spool position (-1 exhaust .. 1 supply)"),
+        Column("p_abs", "Pa", "absolute chamber pressure"),
+        Column("mass_flow", "kg/s", "mass flow into the chamber"),
     )
-    model: Literal["ideal", "valve"] = Field(
-        "ideal", description="'ideal': the paper's eqs. 7-8; 'valve': ISO 6358 valve, p_abs"
-    )
+    plant_faults: ClassVar[tuple[str, ...]] = ("valve_stuck", "supply_lost", "leak")
+
     static_pressure: float = Field(
         4.0e5, gt=0.0, le=1.0e8, description="static charge of the chamber (Pa abs)"
     )
@@ -151,9 +141,7 @@ class Actuator(BaseModel):
     )
 
     @model_validator(mode="after")
-    def _check(self) -> Actuator:
-        if self.model == "ideal":
-            return self
+    def _check(self) -> ValveActuator:
         if self.static_pressure <= self.atmospheric_pressure:
             raise ValueError(
                 f"actuator.static_pressure = {self.static_pressure:.6g} Pa must be above "
@@ -216,7 +204,7 @@ class Actuator(BaseModel):
             c_out * scale * p0 * self.phi(p_atm / p0) / u,
         )
 
-    def compiled(
+    def compiled_with(
         self,
         valve_gain: float,
         gas_temperature: float,
@@ -227,15 +215,12 @@ class Actuator(BaseModel):
         leak_time: float = math.inf,
         leak_conductance: float = 0.0,
     ) -> ValveParams:
-        """The plain-float tuple the compiled plant reads (``valve_gain`` kg/(s V) and the
-        gas temperature T (K) of the plant size the conductances)."""
-        if self.model == "ideal":
-            return ideal_valve()
+        """The plain-float tuple the compiled laws read (``valve_gain`` kg/(s V) and the
+        gas temperature T (K) of the air spring size the conductances)."""
         b, r_lam = self.critical_pressure_ratio, self.laminar_pressure_ratio
         c_in, c_out = self.conductances(valve_gain, gas_temperature)
         slew = math.inf if self.spool_slew_rate is None else float(self.spool_slew_rate)
         return ValveParams(
-            model=VALVE,
             static_pressure=float(self.static_pressure),
             supply_pressure=float(self.supply_pressure),
             atmospheric_pressure=float(self.atmospheric_pressure),
@@ -255,6 +240,26 @@ class Actuator(BaseModel):
             leak_time=float(leak_time),
             leak_conductance=float(leak_conductance),
         )
+
+    def compiled(self, gas: CornerGas, faults: Sequence[Any] = ()) -> ValveParams:
+        return self.compiled_with(gas.valve_gain, gas.gas_temperature, **fault_times(faults))
+
+    def static_pressure_offset(self) -> float:
+        return float(self.static_pressure)
+
+    def spool_overlap(self) -> tuple[float, float]:
+        return float(self.dead_band), float(self.full_scale_voltage)
+
+    def initial_state(self) -> tuple[float, ...]:
+        return (0.0,)  # the spool at rest, closed
+
+    def check_initial(self, p_as: float, where: str) -> None:
+        if self.static_pressure + p_as <= 0.0:
+            raise ValueError(
+                f"{where} = {p_as:.6g} Pa: the absolute chamber pressure "
+                f"actuator.static_pressure + p_as = {self.static_pressure + p_as:.6g} Pa must "
+                f"be > 0 (valid: p_as > {-self.static_pressure:.6g} Pa)"
+            )
 
 
 # ------------------------------------------------------------------ compiled laws
@@ -341,3 +346,50 @@ def valve_exogenous(t: float, v: ValveParams) -> tuple[float, float, float]:
     leak = v.leak_conductance if t >= v.leak_time else 0.0
     free = 0.0 if t >= v.stuck_time else 1.0
     return p_supply, leak, free
+
+
+# ------------------------------------------------------------------ the interface (compiled.py)
+
+
+@inlined
+def _exogenous(act: ValveParams, t: float) -> tuple[float, float, float]:
+    return valve_exogenous(t, act)
+
+
+@inlined
+def _compression_pressure(act: ValveParams, p_as: float) -> float:
+    return act.static_pressure + p_as
+
+
+@inlined
+def _inflow(act, p_chamber, x, j, u, aexo, gas_constant, gas_temperature, area):  # type: ignore[no-untyped-def]
+    # eq. (8) on the absolute pressure: the ISO 6358 valve's mass flow
+    m_dot = chamber_mass_flow(p_chamber, x[j], act, aexo[0], aexo[1])
+    return gas_constant * gas_temperature * m_dot / area
+
+
+@inlined
+def _rates(act, x, j, u, aexo, dx):  # type: ignore[no-untyped-def]
+    dx[j] = spool_rate(x[j], u, act, aexo[2])
+
+
+@inlined
+def _check(act: ValveParams, p_as: float) -> int:
+    return PRESSURE if act.static_pressure + p_as <= 0.0 else OK
+
+
+@inlined
+def _record(act, p_as, x, j, aexo, vals, i):  # type: ignore[no-untyped-def]
+    p_abs = act.static_pressure + p_as
+    vals[i] = x[j]
+    vals[i + 1] = p_abs
+    vals[i + 2] = chamber_mass_flow(p_abs, x[j], act, aexo[0], aexo[1])
+    return i + 3
+
+
+compiled.actuator_exogenous.implement(ValveParams, _exogenous)
+compiled.compression_pressure.implement(ValveParams, _compression_pressure)
+compiled.chamber_inflow.implement(ValveParams, _inflow)
+compiled.actuator_rates.implement(ValveParams, _rates)
+compiled.actuator_check.implement(ValveParams, _check)
+compiled.actuator_record.implement(ValveParams, _record)

@@ -25,8 +25,8 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
-from ._compiling import inlined
-from .controllers._law import nominal_f1, nominal_f2, nominal_g
+from .._compiling import inlined
+from ._law import nominal_f1, nominal_f2, nominal_g
 
 N_OBSERVER = 4
 

@@ -1,30 +1,5 @@
-"""Road profiles as validated, serialisable specifications.
-
-Every road is a frozen pydantic model with a literal ``type`` discriminator and a method
-``build(duration, dt) -> Signal`` that returns the compiled road signal for a run of
-``duration`` seconds integrated with the fixed step ``dt`` seconds. The signal gives the
-road height ``z_r`` (m, positive up) and its exact time derivative ``z_r_dot`` (m/s): the
-velocity is always the derivative of the height that is returned, never an independent
-approximation.
-
-Closed-form roads (:class:`ZeroRoad`, :class:`SineRoad`, :class:`BumpRoad`,
-:class:`StepRoad`) are evaluated analytically by the compiled evaluator at any time.
-The ISO 8608 road (:class:`ISO8608Road`) is a spatial profile the compiled evaluator
-interpolates at ``x = speed*t`` (memory: the road's length, not the run's). A measured profile
-(:class:`ProfileRoad`) is sampled on the grid ``t_i = i*dt/2``
-(:func:`~pneumatic_suspension.series.time_grid`), i.e. exactly at the RK4 stage times
-``t_k``, ``t_k + dt/2``, ``t_k + dt``, so the simulator sees the tabulated values
-themselves, not interpolants, up to one point past the end of its data or of the run;
-after the end of the table the last height is held with zero velocity.
-
-:data:`Road` is the discriminated union to embed in a bigger scenario model::
-
-    class Scenario(BaseModel):
-        road: Road = SineRoad()
-
-The spec base class and the tabulation helpers it shares with
-:mod:`pneumatic_suspension.disturbances` live in :mod:`pneumatic_suspension.series`.
-"""
+"""The ISO 8608 random road: a spatial profile of a road class, synthesised once per
+process and shared (:data:`PROFILE_CACHE`), driven at a constant speed."""
 
 from __future__ import annotations
 
@@ -34,8 +9,7 @@ import threading
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable
-from pathlib import Path
-from typing import Annotated, Literal
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -43,28 +17,8 @@ from numpy.fft import irfft
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 from scipy.fft import next_fast_len
 
-from pneumatic_suspension._signals import (
-    Signal,
-    bump_signal,
-    evaluate,
-    sine_signal,
-    spatial_signal,
-    spatial_table_signal,
-    step_signal,
-    zero_signal,
-)
-from pneumatic_suspension.series import SignalSpec, check_run, load_series, spline_signal, time_grid
-
-__all__ = [
-    "ISO8608_GD0",
-    "BumpRoad",
-    "ISO8608Road",
-    "ProfileRoad",
-    "Road",
-    "SineRoad",
-    "StepRoad",
-    "ZeroRoad",
-]
+from .._signals import Signal, evaluate, spatial_signal, spatial_table_signal
+from ..series import SignalSpec, check_run, time_grid
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -83,116 +37,6 @@ ISO8608_GD0: dict[str, float] = {
 
 _MAX_ROAD_POINTS = 2**24  # spatial grid points of an ISO 8608 road
 _TWO_PI = 2.0 * math.pi
-
-
-# ---------------------------------------------------------------------------------------
-# Closed-form roads
-# ---------------------------------------------------------------------------------------
-
-
-class ZeroRoad(SignalSpec):
-    """A flat road, ``z_r = 0`` m and ``z_r_dot = 0`` m/s at every time.
-
-    The road of an equilibrium: a scenario with it and no disturbances stays at rest
-    from the rest state (``adapters.python_control.equilibrium``), and the road inputs of
-    the python-control systems start from it.
-    """
-
-    type: Literal["zero"] = "zero"
-
-    def build(self, duration: float, dt: float) -> Signal:
-        """The zero signal (``duration``, ``dt`` in s are only validated)."""
-        check_run(duration, dt)
-        return zero_signal()
-
-
-class SineRoad(SignalSpec):
-    """Harmonic road ``z_r(t) = amplitude * sin(2*pi*frequency*t + phase)`` (m).
-
-    The defaults are the paper's road ``z_r = 0.02 sin(4 pi t)``. Velocity
-    ``z_r_dot = 2*pi*frequency*amplitude*cos(2*pi*frequency*t + phase)`` (m/s).
-    """
-
-    type: Literal["sine"] = "sine"
-    amplitude: float = Field(default=0.02, gt=0.0, le=1.0, description="height amplitude (m)")
-    frequency: float = Field(default=2.0, gt=0.0, le=100.0, description="temporal frequency (Hz)")
-    phase: float = Field(
-        default=0.0, ge=-_TWO_PI, le=_TWO_PI, description="phase at t = 0 (rad), in [-2 pi, 2 pi]"
-    )
-
-    def build(self, duration: float, dt: float) -> Signal:
-        """Closed-form sine signal (``duration``, ``dt`` in s are only validated)."""
-        check_run(duration, dt)
-        return sine_signal(self.amplitude, _TWO_PI * self.frequency, self.phase, 0.0, 0.0)
-
-
-class BumpRoad(SignalSpec):
-    """One ``1 - cos`` bump (or pothole) of ``length`` m driven over at ``speed`` m/s.
-
-    With ``D = length/speed`` (s) and ``tau = t - start_time``:
-    ``z_r = height/2 * (1 - cos(2*pi*tau/D))`` for ``0 < tau < D`` and 0 otherwise (m);
-    the velocity is its exact derivative ``height*pi/D * sin(2*pi*tau/D)`` (m/s).
-    A negative ``height`` is a pothole.
-    """
-
-    type: Literal["bump"] = "bump"
-    height: float = Field(
-        default=0.05, ge=-0.5, le=0.5, description="peak height (m), nonzero; < 0 for a pothole"
-    )
-    length: float = Field(
-        default=5.0, gt=0.0, le=100.0, description="bump length along the road (m)"
-    )
-    speed: float = Field(default=10.0, gt=0.0, le=60.0, description="vehicle speed (m/s)")
-    start_time: float = Field(
-        default=0.5, ge=0.0, le=1.0e5, description="time the wheel reaches the bump (s)"
-    )
-
-    @field_validator("height")
-    @classmethod
-    def _nonzero_height(cls, v: float) -> float:
-        if v == 0.0:
-            raise ValueError("height must be nonzero (m): > 0 for a bump, < 0 for a pothole")
-        return v
-
-    @property
-    def bump_duration(self) -> float:
-        """Time the wheel spends on the bump, ``length/speed`` (s)."""
-        return self.length / self.speed
-
-    def build(self, duration: float, dt: float) -> Signal:
-        """Closed-form bump signal (``duration``, ``dt`` in s are only validated)."""
-        check_run(duration, dt)
-        return bump_signal(self.height, self.bump_duration, self.start_time)
-
-
-class StepRoad(SignalSpec):
-    """A step of ``height`` m at ``start_time`` s, optionally smoothed.
-
-    With ``tau = t - start_time``: 0 before the step; for ``rise_time > 0`` a half-cosine
-    rise ``height/2 * (1 - cos(pi*tau/rise_time))`` over ``0 <= tau < rise_time`` with its
-    exact derivative; ``height`` afterwards. ``rise_time = 0`` is an ideal step whose
-    (Dirac) derivative is taken as 0: the road velocity is 0 everywhere, so the tire
-    damping term sees no impulse.
-    """
-
-    type: Literal["step"] = "step"
-    height: float = Field(
-        default=0.05, ge=-0.5, le=0.5, description="step height (m), < 0 steps down"
-    )
-    start_time: float = Field(default=0.5, ge=0.0, le=1.0e5, description="start of the step (s)")
-    rise_time: float = Field(
-        default=0.0, ge=0.0, le=100.0, description="half-cosine rise time (s); 0 = ideal step"
-    )
-
-    def build(self, duration: float, dt: float) -> Signal:
-        """Closed-form step signal (``duration``, ``dt`` in s are only validated)."""
-        check_run(duration, dt)
-        return step_signal(self.height, self.start_time, self.rise_time)
-
-
-# ---------------------------------------------------------------------------------------
-# ISO 8608 random road
-# ---------------------------------------------------------------------------------------
 
 
 @functools.lru_cache(maxsize=16)
@@ -472,124 +316,3 @@ class ISO8608Road(SignalSpec):
         return spatial_table_signal(table, dx, self.speed, self.lead_in)
 
 
-# ---------------------------------------------------------------------------------------
-# Measured profile
-# ---------------------------------------------------------------------------------------
-
-
-class ProfileRoad(SignalSpec):
-    """A measured road profile, from a CSV file or from in-memory data.
-
-    Sources (exactly one): ``path``, a CSV file with a header row whose columns
-    ``axis_column`` and ``height_column`` (m) are read (comma-separated; blank lines and
-    lines starting with ``#`` are skipped; relative paths are resolved against the
-    current directory); or ``axis_values``/``heights`` (use :meth:`from_arrays`), which
-    keeps the data inside the model so it stays validated and serialisable.
-
-    The axis is time (s) for ``axis="time"`` or distance along the road (m) for
-    ``axis="distance"``; a distance profile needs ``speed`` (m/s) and is traversed as
-    ``x(t) = speed*t`` (the axis is absolute: the wheel is at ``x = 0`` at ``t = 0``).
-    Likewise a time axis is simulation time.
-
-    Validation (at construction, reported as :class:`ValueError` naming the file, column
-    and offending row/value): file exists and is readable, columns present, at least 4
-    rows, all values finite, axis strictly increasing, ``speed`` given iff the axis is
-    distance. The file is read again (and re-validated) by :meth:`build`.
-
-    Tabulation: a not-a-knot :class:`scipy.interpolate.CubicSpline` through the samples is
-    evaluated on ``t_i = i*dt/2``: heights from the spline, velocities from its derivative
-    (times ``speed`` for a distance axis). Outside the measured range the end height is
-    held with zero velocity (so the road is continuous but its velocity may jump at the
-    ends; a profile that does not start at 0 m makes the road start at that height).
-    """
-
-    type: Literal["profile"] = "profile"
-    path: Path | None = Field(default=None, description="CSV file with a header row (heights in m)")
-    axis: Literal["time", "distance"] = Field(
-        default="time", description="meaning of the axis column: time (s) or distance (m)"
-    )
-    speed: float | None = Field(
-        default=None,
-        gt=0.0,
-        le=60.0,
-        description="vehicle speed (m/s); required iff axis='distance'",
-    )
-    height_column: str = Field(default="z", min_length=1, description="CSV column of heights (m)")
-    axis_column: str | None = Field(
-        default=None,
-        min_length=1,
-        description="CSV column of the axis (s or m); default 't' (time) or 'x' (distance)",
-    )
-    axis_values: tuple[float, ...] | None = Field(
-        default=None, description="in-memory axis samples (s or m), strictly increasing"
-    )
-    heights: tuple[float, ...] | None = Field(
-        default=None, description="in-memory heights (m), one per axis sample"
-    )
-
-    @model_validator(mode="after")
-    def _validate_source(self) -> ProfileRoad:
-        if self.axis == "distance" and self.speed is None:
-            raise ValueError("speed (m/s) is required when axis='distance'")
-        if self.axis == "time" and self.speed is not None:
-            raise ValueError(
-                "speed must not be given when axis='time' (it is only used "
-                "to traverse a distance axis)"
-            )
-        self.load()
-        return self
-
-    @classmethod
-    def from_arrays(
-        cls,
-        axis_values: npt.ArrayLike,
-        heights: npt.ArrayLike,
-        axis: Literal["time", "distance"] = "time",
-        speed: float | None = None,
-    ) -> ProfileRoad:
-        """A profile from in-memory samples: ``axis_values`` (s or m) and ``heights`` (m).
-
-        Both are 1-D of the same length (>= 4); they are stored as tuples of floats.
-        """
-        a = np.asarray(axis_values, dtype=np.float64)
-        z = np.asarray(heights, dtype=np.float64)
-        if a.ndim != 1 or z.ndim != 1:
-            raise ValueError("ProfileRoad.from_arrays: axis_values and heights must be 1-D")
-        return cls(
-            axis=axis,
-            speed=speed,
-            axis_values=tuple(float(v) for v in a),
-            heights=tuple(float(v) for v in z),
-        )
-
-    @property
-    def resolved_axis_column(self) -> str:
-        """The CSV axis column actually read (``axis_column`` or its default)."""
-        if self.axis_column is not None:
-            return self.axis_column
-        return "t" if self.axis == "time" else "x"
-
-    def load(self) -> tuple[FloatArray, FloatArray]:
-        """The validated samples ``(axis, heights)``: s or m, and m; shape ``(rows,)``."""
-        return load_series(
-            owner="ProfileRoad",
-            path=self.path,
-            axis_column=self.resolved_axis_column,
-            value_column=self.height_column,
-            axis_values=self.axis_values,
-            values=self.heights,
-            names=("axis_values", "heights"),
-        )
-
-    def build(self, duration: float, dt: float) -> Signal:
-        """Spline-resampled road signal on ``t_i = i*dt/2`` (see the class docstring)."""
-        axis, z = self.load()
-        scale = 1.0 if self.axis == "time" else float(self.speed or 0.0)
-        return spline_signal(axis, z, duration, dt, scale)
-
-
-Road = Annotated[
-    ZeroRoad | SineRoad | BumpRoad | StepRoad | ISO8608Road | ProfileRoad,
-    Field(discriminator="type"),
-]
-"""Any road specification, discriminated by its ``type`` field."""

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ._compiling import inlined
+from .._compiling import inlined
 
 N_INPUTS = 4
 # packed layout: [n, Lambda_h, delta_h, sigma, c_0 (4 values), c_1, ...]

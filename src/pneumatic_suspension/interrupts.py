@@ -1,0 +1,56 @@
+"""Stopping a long compiled run from outside: an abort flag the loop polls (every 1024
+RK4 steps), and Ctrl-C turned into it for command lines, notebooks and sweeps."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor, wait
+from typing import Any, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+
+T = TypeVar("T")
+
+
+def new_abort_flag() -> npt.NDArray[np.float64]:
+    """A fresh abort flag for :func:`~.simulator.run_scenario`: set ``flag[0] = 1`` (from any
+    thread) to stop the runs given it within 1024 RK4 steps (they raise
+    ``KeyboardInterrupt``). Each caller owns its flag, so nothing is left set for others."""
+    return np.zeros(1)
+
+
+def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
+    """``run(flag)`` on a worker thread, so that Ctrl-C in the main thread stops a long
+    compiled run at once (``flag``, a :func:`new_abort_flag`, is passed on to
+    :func:`~.simulator.simulate` / :func:`~.simulator.run_scenario` as ``abort=``) instead of after it ends; the
+    ``KeyboardInterrupt`` is re-raised. A further Ctrl-C while the run winds down is
+    absorbed. For command lines and notebooks."""
+    flag = new_abort_flag()
+    futures: list[Future[T]] = []
+    with ThreadPoolExecutor(1, thread_name_prefix="simulate") as pool:
+        try:  # a Ctrl-C even while the run is being submitted sets the flag
+            futures.append(pool.submit(run, flag))
+            return futures[0].result()
+        except KeyboardInterrupt:
+            wind_down(flag, futures)
+            raise
+
+
+def wind_down(
+    flag: npt.NDArray[np.float64],
+    futures: Iterable[Future[Any]],
+    executor: ThreadPoolExecutor | None = None,
+) -> None:
+    """The Ctrl-C wind-down: set ``flag`` (the :func:`new_abort_flag` the runs were
+    given: they stop within 1024 RK4 steps), cancel what waits in ``executor``'s queue,
+    and wait for the ``futures`` still running; a further Ctrl-C meanwhile is absorbed."""
+    flag[0] = 1.0
+    if executor is not None:  # a future cancelled in the queue counts as done
+        executor.shutdown(wait=False, cancel_futures=True)
+    running = [f for f in futures if not f.done()]
+    while running:
+        with contextlib.suppress(KeyboardInterrupt):
+            wait(running)
+        running = [f for f in running if not f.done()]

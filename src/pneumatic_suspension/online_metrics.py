@@ -1,0 +1,176 @@
+"""The metrics the closed loop accumulates at every RK4 step (memory-free), for any
+vehicle: what the loop is given (:class:`OnlineMetrics`) and what its accumulators
+mean (:func:`online_metrics`).
+
+The vehicle's :class:`~.vehicles.MetricLayout` says which signals the metrics are of (its
+comfort accelerations, limit ratios, settling displacements; the commands come from the
+loop) and names each metric; their units and meanings are in :mod:`.metric_registry`.
+The offline twin, from recorded signals, is :func:`.metrics.compute_metrics`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from .metric_registry import MIN_WINDOW_SAMPLES, WINDOW_NAMES
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+    from .vehicles.interface import MetricLayout
+
+FloatArray = npt.NDArray[np.float64]
+
+# the accumulator columns: these four, then 5 per acceleration, 1 per ratio, 2 per
+# command, 2 per settling displacement (acc_layout)
+ACC_COUNT, ACC_FIRST_T, ACC_LAST_T, ACC_MIN_MARGIN = range(4)
+ACC_SUM_A2, ACC_MAX_A, ACC_SUM_AW2, ACC_SUM_AWK2, ACC_SUM_AWK4 = range(5)  # + base
+ACC_SUM_U2, ACC_MAX_U = range(2)  # + base
+ACC_LAST_VIOLATION, ACC_LAST_VIOLATED = range(2)  # + base
+N_HEAD = 4
+
+
+class OnlineMetrics(NamedTuple):
+    """The windows (rows ``(t_start, t_end)``) and what they accumulate into the rows of
+    ``acc`` (:func:`acc_layout`); ``sos_paper`` / ``sos_weighted`` (n_acc, n_sections,
+    6) the paper's W(s) and the ISO 2631-1 weighting of each comfort acceleration;
+    ``n_ratios`` and ``n_settle`` the metric inputs after the accelerations;
+    ``settle_band`` (m)."""
+
+    windows: FloatArray
+    acc: FloatArray
+    sos_paper: FloatArray
+    sos_weighted: FloatArray
+    n_ratios: int
+    n_settle: int
+    settle_band: float
+
+
+def acc_layout(
+    n_acc: int, n_ratios: int, n_commands: int, n_settle: int
+) -> tuple[int, int, int, int, int]:
+    """``(acceleration base, ratio base, command base, settle base, width)`` of the
+    accumulator columns."""
+    a = N_HEAD
+    r = a + 5 * n_acc
+    c = r + n_ratios
+    s = c + 2 * n_commands
+    return a, r, c, s, s + 2 * n_settle
+
+
+def metric_windows(scenario: Scenario) -> FloatArray:
+    """Rows (t_start, t_end) of the windows in :data:`WINDOW_NAMES`."""
+    return np.array([[0.0, math.inf], [scenario.metrics.steady_start, math.inf]])
+
+
+@functools.lru_cache(maxsize=16)  # a run's step dt: a sweep uses one or a few
+def weighting_filters(dt: float, rotational: str = "wk") -> tuple[FloatArray, FloatArray]:
+    """Discrete SOS of the paper's W(s) and of the ISO 2631-1 weighting ``rotational``
+    (``"wk"``, vertical) at the step rate 1/dt (read-only arrays)."""
+    from .weighting import weighting_sos
+
+    fs = 1.0 / dt
+    out = (
+        np.ascontiguousarray(weighting_sos("paper", fs), dtype=np.float64),
+        np.ascontiguousarray(weighting_sos(rotational, fs), dtype=np.float64),  # type: ignore[arg-type]
+    )
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def _stacked(filters: list[FloatArray]) -> FloatArray:
+    """Sections of several filters (n, sections, 6), padded with pass-through sections
+    (b = [1, 0, 0], a = [1, 0, 0]: exactly the input) to the longest."""
+    n = max(f.shape[0] for f in filters)
+    out = np.zeros((len(filters), n, 6))
+    out[:, :, 0] = 1.0
+    out[:, :, 3] = 1.0
+    for i, f in enumerate(filters):
+        out[i, : f.shape[0]] = f
+    return out
+
+
+def build_online_metrics(scenario: Scenario, layout: MetricLayout, n_commands: int) -> OnlineMetrics:
+    """The loop's :class:`OnlineMetrics` for a run of ``scenario`` with the vehicle's
+    metric ``layout`` and ``n_commands`` actuators."""
+    windows = metric_windows(scenario)
+    width = acc_layout(len(layout.accelerations), len(layout.ratios), n_commands, len(layout.settle))
+    acc = np.zeros((windows.shape[0], width[-1]))
+    acc[:, ACC_MIN_MARGIN] = math.inf
+    base_s = width[3]
+    for i in range(len(layout.settle)):
+        acc[:, base_s + 2 * i + ACC_LAST_VIOLATION] = -math.inf
+    dt = scenario.simulation.dt
+    pairs = [weighting_filters(dt, rot) for _, rot in layout.accelerations]
+    return OnlineMetrics(
+        windows,
+        acc,
+        _stacked([p[0] for p in pairs]),
+        _stacked([p[1] for p in pairs]),
+        len(layout.ratios),
+        len(layout.settle),
+        float(scenario.metrics.settling_band),
+    )
+
+
+def online_metrics(
+    acc: FloatArray, layout: MetricLayout, n_commands: int, dt: float
+) -> dict[str, dict[str, float]]:
+    """The metrics of each window (:data:`WINDOW_NAMES`) from the loop's accumulators,
+    named and ordered as ``layout.names``; a window with fewer than
+    ``MIN_WINDOW_SAMPLES`` steps has only its ``n_samples``."""
+    base_a, base_r, base_c, base_s, _ = acc_layout(
+        len(layout.accelerations), len(layout.ratios), n_commands, len(layout.settle)
+    )
+    out: dict[str, dict[str, float]] = {}
+    for w, name in enumerate(WINDOW_NAMES[: acc.shape[0]]):
+        r = acc[w]
+        n = r[ACC_COUNT]
+        if n < MIN_WINDOW_SAMPLES:  # nothing to average: no numbers, only the count
+            out[name] = {"n_samples": n}
+            continue
+
+        def value(stat: str, i: int, r: FloatArray = r, n: float = n) -> float:
+            a = base_a + 5 * i
+            if stat == "rms":
+                return math.sqrt(r[a + ACC_SUM_A2] / n)
+            if stat == "peak":
+                return float(r[a + ACC_MAX_A])
+            if stat == "rms_paper":
+                return math.sqrt(r[a + ACC_SUM_AW2] / n)
+            if stat == "rms_weighted":
+                return math.sqrt(r[a + ACC_SUM_AWK2] / n)
+            if stat == "vdv":
+                return float((r[a + ACC_SUM_AWK4] * dt) ** 0.25)
+            if stat == "max_abs":
+                return float(r[base_r + i])
+            if stat == "within_limit":
+                return float(r[base_r + i] < 1.0)
+            if stat == "rms_command":
+                return math.sqrt(r[base_c + 2 * i + ACC_SUM_U2] / n)
+            if stat == "max_abs_command":
+                return float(r[base_c + 2 * i + ACC_MAX_U])
+            if stat == "settling_time":
+                s = base_s + 2 * i
+                if r[s + ACC_LAST_VIOLATED]:
+                    return math.nan
+                if r[s + ACC_LAST_VIOLATION] < r[ACC_FIRST_T]:
+                    return float(r[ACC_FIRST_T])
+                return float(r[s + ACC_LAST_VIOLATION] + dt)
+            if stat == "min_margin":
+                return float(r[ACC_MIN_MARGIN])
+            if stat == "window_start":
+                return float(r[ACC_FIRST_T])
+            if stat == "window_end":
+                return float(r[ACC_LAST_T])
+            if stat == "n_samples":
+                return float(n)
+            raise ValueError(f"metric layout: unknown statistic {stat!r}")
+
+        out[name] = {key: value(stat, i) for key, stat, i in layout.names}
+    return out
