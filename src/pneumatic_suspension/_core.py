@@ -338,22 +338,23 @@ RECORDING_TYPE = types.NamedTuple((_I8, _A2, types.int64[::1]), Recording)
 METRICS_TYPE = types.NamedTuple((_A2, _A2, _A3, _A3, _I8, _I8, _F8), OnlineMetrics)
 
 
-def loop_signature(model_type: Any, ideal_sensors: bool) -> Any:
-    """The loop's signature for a compiled vehicle model of numba type ``model_type``
-    (its actuators are part of it) with the sensor models (``sensing`` a
-    :class:`Sensing`) or ideal sensors (``None``). One object per specialisation,
-    however it is asked for, so that :func:`compiled_loop` finds it compiled by its id
-    (hashing its argument types costs more than a short run's set-up)."""
-    return _loop_signature(model_type, bool(ideal_sensors))
+def loop_signature(key: Any, ideal_sensors: bool) -> Any:
+    """The loop's signature for a compiled vehicle model of shape ``key``
+    (:func:`model_key`; its actuators are part of it) with the sensor models
+    (``sensing`` a :class:`Sensing`) or ideal sensors (``None``). One object per
+    specialisation, however it is asked for, so that :func:`compiled_loop` finds it
+    compiled by its id (hashing its argument types costs more than a short run's
+    set-up)."""
+    return _loop_signature(key, bool(ideal_sensors))
 
 
-@functools.cache  # bounded: one entry per (vehicle, actuator) model type and sensor kind
-def _loop_signature(model_type: Any, ideal_sensors: bool) -> Any:
+@functools.cache  # bounded: one entry per (vehicle, actuator) model shape and sensor kind
+def _loop_signature(key: Any, ideal_sensors: bool) -> Any:
     return types.UniTuple(_I8, 3)(
         STEP_TYPE,
         VEHICLE_STEP_TYPE,
         CONTROL_TYPE,
-        model_type,
+        _MODEL_TYPES[key],
         types.none if ideal_sensors else SENSING_TYPE,
         _A1,
         _F8,
@@ -365,17 +366,41 @@ def _loop_signature(model_type: Any, ideal_sensors: bool) -> Any:
     )
 
 
+def _shape_key(obj: Any) -> Any:
+    """What the numba type of ``obj`` depends on: the classes of its tuples and the
+    kinds of its leaves (floats, ints, arrays by dtype, rank, layout and writability)."""
+    if isinstance(obj, tuple):
+        return (type(obj), *(_shape_key(v) for v in obj))
+    if isinstance(obj, np.ndarray):
+        f = obj.flags
+        return (obj.dtype.str, obj.ndim, f.c_contiguous, f.f_contiguous, f.writeable)
+    return type(obj)
+
+
+_MODEL_TYPES: dict[Any, Any] = {}  # bounded: one per vehicle and actuator class and shape
+
+
+def model_key(model: Any) -> Any:
+    """The shape of a compiled vehicle model (:func:`_shape_key`), the key of its numba
+    type (:func:`model_type`), its loop and its signatures: ``numba.typeof`` walks every
+    signal (milliseconds, a short sweep run's whole set-up) and a numba type hashes
+    slowly, so both are done once per shape."""
+    key = _shape_key(model)
+    if key not in _MODEL_TYPES:
+        _MODEL_TYPES[key] = numba.typeof(model)
+    return key
+
+
 def model_type(model: Any) -> Any:
-    """The numba type of a compiled vehicle model (``numba.typeof``, once per class and
-    shape: the type of its signals and actuators)."""
-    return numba.typeof(model)
+    """The numba type of a compiled vehicle model (once per shape: :func:`model_key`)."""
+    return _MODEL_TYPES[model_key(model)]
 
 
 @functools.cache  # bounded like _loop_signature
-def measurement_signature(model_type: Any) -> Any:
+def measurement_signature(key: Any) -> Any:
     """The signature of ``vehicles.compiled._measurement`` (the first measurement) for a
-    vehicle model type: ``(model, t, x, y, w)``."""
-    return types.none(model_type, _F8, _A1, _A1, _A2)
+    vehicle model of shape ``key`` (:func:`model_key`): ``(model, t, x, y, w)``."""
+    return types.none(_MODEL_TYPES[key], _F8, _A1, _A1, _A2)
 
 
 _LOOPS: dict[tuple[Any, bool], Any] = {}  # bounded like _loop_signature
@@ -385,7 +410,7 @@ def _in_package(model_cls: type) -> bool:
     return model_cls.__module__.split(".")[0] == __name__.split(".")[0]
 
 
-def loop_dispatcher(model_type: Any, ideal_sensors: bool) -> Any:
+def loop_dispatcher(key: Any, ideal_sensors: bool) -> Any:
     """The compiled :func:`_loop` (releases the GIL, so batches run on threads) for a
     vehicle model type and sensor kind: a dispatcher per specialisation, compiled for
     its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen,
@@ -393,18 +418,18 @@ def loop_dispatcher(model_type: Any, ideal_sensors: bool) -> Any:
     Cached on disk for the package's own vehicles; a vehicle defined elsewhere (a
     user's file, whose changes the package's cache key does not see) compiles once per
     process."""
-    key = (model_type, bool(ideal_sensors))
-    loop = _LOOPS.get(key)
+    which = (key, bool(ideal_sensors))
+    loop = _LOOPS.get(which)
     if loop is None:
-        cached = _in_package(model_type.instance_class)
-        loop = _LOOPS[key] = njit(cache=cached, nogil=True)(_loop)
+        cached = _in_package(key[0])  # the model's NamedTuple class
+        loop = _LOOPS[which] = njit(cache=cached, nogil=True)(_loop)
     return loop
 
 
-def compiled_loop(model_type: Any, ideal_sensors: bool) -> Any:
+def compiled_loop(key: Any, ideal_sensors: bool) -> Any:
     """The compiled loop (loaded from numba's cache, or compiled, the first time) for a
-    vehicle model type, with ideal sensors (call it with ``sensing=None``) or the sensor
-    models."""
-    loop = loop_dispatcher(model_type, ideal_sensors)
-    ensure_compiled(loop, loop_signature(model_type, ideal_sensors), "the closed loop", freeze=True)
+    vehicle model of shape ``key`` (:func:`model_key`), with ideal sensors (call it with
+    ``sensing=None``) or the sensor models."""
+    loop = loop_dispatcher(key, ideal_sensors)
+    ensure_compiled(loop, loop_signature(key, ideal_sensors), "the closed loop", freeze=True)
     return loop

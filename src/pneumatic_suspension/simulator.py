@@ -131,14 +131,16 @@ def measurement_buffers(model: Any, scenario: Scenario) -> tuple[Any, Any]:
     return np.empty(len(scenario.vehicle.channels())), np.empty((len(model.roads), 2))
 
 
-def initial_measurement(scenario: Scenario, model: Any) -> npt.NDArray[np.float64]:
+def initial_measurement(
+    scenario: Scenario, model: Any, key: Any = None
+) -> npt.NDArray[np.float64]:
     """The noise-free measurement (every channel of the vehicle) at t = 0, for the
-    controllers' initial states."""
+    controllers' initial states (``key``: the model's ``_core.model_key`` if known)."""
     y, w = measurement_buffers(model, scenario)
     x = np.ascontiguousarray(initial_plant_state(scenario))
-    mtype = _core.model_type(model)
+    key = _core.model_key(model) if key is None else key
     ensure_compiled(
-        vehicle_compiled._measurement, _core.measurement_signature(mtype), "the plant's measurement"
+        vehicle_compiled._measurement, _core.measurement_signature(key), "the plant's measurement"
     )
     vehicle_compiled._measurement(model, 0.0, x, y, w)
     return y
@@ -255,9 +257,9 @@ def run_scenario(
     channels = vehicle.channels()
     faults = sensor_fault_table(sc.faults, [ch.name for ch in channels])
     sensing = sc.sensors.build(channels, faults)
-    mtype = _core.model_type(model)
-    signature = _core.loop_signature(mtype, sensing is None)
-    loop = _core.loop_dispatcher(mtype, sensing is None)
+    key = _core.model_key(model)
+    signature = _core.loop_signature(key, sensing is None)
+    loop = _core.loop_dispatcher(key, sensing is None)
     if needs_compile(loop, signature):
         # a cold start: the controller's step compiles in a helper process, on the other
         # core, while this one compiles the loop (they are independent)
@@ -267,8 +269,8 @@ def run_scenario(
             "VEHICLE_STEP_SIGNATURE" if vehicle_scope else "STEP_SIGNATURE",
         )  # fmt: skip
     # first, so that a cold compile is announced at once
-    loop = _core.compiled_loop(mtype, sensing is None)
-    run = compile_controller(sc, initial_measurement(sc, model))
+    loop = _core.compiled_loop(key, sensing is None)
+    run = compile_controller(sc, initial_measurement(sc, model, key))
     available = available_signals(sc, run.diagnostic_names)
     recording, kept = build_recording(sc, available, record)
     layout = vehicle.metric_layout()

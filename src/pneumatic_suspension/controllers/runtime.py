@@ -230,7 +230,7 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
         params=_rows([b.params for b in built], "params", cfg.name),
         state=_rows([b.initial_state for b in built], "initial_state", cfg.name),
         diag=_guarded(len(built), len(built[0].diagnostic_names)),
-        channel_index=np.ascontiguousarray(index, dtype=np.int64),
+        channel_index=np.array(index, dtype=np.int64),  # a writeable copy
         measured=np.ascontiguousarray(measured, dtype=np.float64),
         n_sub=int(sim.steps_per_sample),
         delay=0,

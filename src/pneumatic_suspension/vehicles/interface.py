@@ -25,6 +25,7 @@ the adapters and the command line read all of that from the model.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
@@ -269,9 +270,11 @@ def vehicle_from_dict(data: Any) -> VehicleModel:
     return config_from_data(VehicleModel, data)
 
 
+@functools.lru_cache(maxsize=64)  # a run's vehicle: a sweep has one or a few
 def corner_channel_index(vehicle: VehicleModel) -> npt.NDArray[np.int64]:
     """``(n_corners, len(CORNER_KINDS))``: the index in ``y`` of each corner's channel
-    of each kind (what the loop gathers a per-corner controller's ``y`` from)."""
+    of each kind (what the loop gathers a per-corner controller's ``y`` from; a
+    read-only array)."""
     table = vehicle.channels()
     out = np.full((len(vehicle.corners), len(CORNER_KINDS)), -1, dtype=np.int64)
     for i, ch in enumerate(table):
@@ -283,4 +286,5 @@ def corner_channel_index(vehicle: VehicleModel) -> npt.NDArray[np.int64]:
             f"vehicle {vehicle.model!r}: corner {vehicle.corners[c]!r} has no channel of kind "
             f"{CORNER_KINDS[k]!r} (every corner needs all of {', '.join(CORNER_KINDS)})"
         )
+    out.flags.writeable = False
     return out

@@ -72,6 +72,10 @@ COLUMNS = (
     Column("m_s", "kg", "true sprung mass"),
     Column("x5", "m/s^2", "the paper's state A_as p_as / m_s (eq. 9)"),
 )
+CHANNELS = tuple(
+    ChannelSpec(name, name, kind.unit, 0, kind.description) for name, kind in CORNER_CHANNELS.items()
+)
+WHEELS = (Wheel("wheel", 0.0, 0.0),)
 LAYOUT = MetricLayout(
     accelerations=(("z_s_ddot", "wk"),),
     ratios=("RSD", "RTF"),
@@ -111,13 +115,10 @@ class QuarterCar(VehicleModel):
         return STATES
 
     def channels(self) -> tuple[ChannelSpec, ...]:
-        return tuple(
-            ChannelSpec(name, name, kind.unit, 0, kind.description)
-            for name, kind in CORNER_CHANNELS.items()
-        )
+        return CHANNELS
 
     def wheels(self, scenario: Scenario) -> tuple[Wheel, ...]:
-        return (Wheel("wheel", 0.0, 0.0),)
+        return WHEELS
 
     def record_columns(self, actuator: ActuatorConfig) -> tuple[Column, ...]:
         return (*COLUMNS, *actuator.record_columns)
