@@ -302,7 +302,18 @@ def layout_metrics(
             return int(idx.size)
         raise ValueError(f"metric layout: unknown statistic {stat!r}")
 
-    return {name: value(stat, i) for name, stat, i in layout.names if stat != "min_margin"}
+    def pooled(stat: str, i: int | tuple[int, ...]) -> Any:
+        if isinstance(i, int):
+            return value(stat, i)
+        if stat in ("max_abs", "max_abs_command", "peak"):
+            return max(value(stat, j) for j in i)
+        if stat == "within_limit":
+            return all(value(stat, j) for j in i)
+        if stat == "rms_command":
+            return rms(np.concatenate([commands[j][idx] for j in i]))
+        raise ValueError(f"metric layout: statistic {stat!r} of several signals")
+
+    return {name: pooled(stat, i) for name, stat, i in layout.names if stat != "min_margin"}
 
 
 def _is_number(v: object) -> TypeGuard[float]:

@@ -172,5 +172,16 @@ def online_metrics(
                 return float(n)
             raise ValueError(f"metric layout: unknown statistic {stat!r}")
 
-        out[name] = {key: value(stat, i) for key, stat, i in layout.names}
+        def pooled(stat: str, i: int | tuple[int, ...], r: FloatArray = r, n: float = n) -> float:
+            if isinstance(i, int):
+                return value(stat, i)
+            if stat in ("max_abs", "max_abs_command", "peak"):
+                return max(value(stat, j) for j in i)
+            if stat == "within_limit":
+                return float(all(value(stat, j) for j in i))
+            if stat == "rms_command":
+                return math.sqrt(sum(r[base_c + 2 * j + ACC_SUM_U2] for j in i) / (n * len(i)))
+            raise ValueError(f"metric layout: statistic {stat!r} of several signals")
+
+        out[name] = {key: pooled(stat, i) for key, stat, i in layout.names}
     return out

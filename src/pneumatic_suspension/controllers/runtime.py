@@ -85,12 +85,14 @@ def idle_vehicle_step(t, y, state, params, sample_period, diagnostics, u):  # ty
 @dataclasses.dataclass(frozen=True)
 class ControllerRun:
     """A controller packed for one run: ``compiled`` (one per corner, or one for the
-    vehicle), ``channels`` the vehicle's channel table, ``control`` the loop's tuple."""
+    vehicle), ``channels`` the vehicle's channel table, ``control`` the loop's tuple,
+    ``corners`` the vehicle's corner names."""
 
     config: ControllerConfig
     compiled: tuple[CompiledController, ...]
     channels: tuple[ChannelSpec, ...]
     control: Control
+    corners: tuple[str, ...]
 
     @property
     def name(self) -> str:
@@ -105,10 +107,9 @@ class ControllerRun:
         """The recorded diagnostics: each corner's (``CORNER.name`` on a car with several
         corners), or the vehicle controller's."""
         names = self.compiled[0].diagnostic_names
-        corners = [c.name for c in self.compiled]
-        if len(corners) == 1 or self.scope == "vehicle":
+        if len(self.compiled) == 1:
             return names
-        return tuple(f"{corner}.{n}" for corner in corners for n in names)
+        return tuple(f"{corner}.{n}" for corner in self.corners for n in names)
 
     @property
     def status_messages(self) -> dict[int, str]:
@@ -238,7 +239,7 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
         u_max=limit,
         margin_index=int(built[0].margin_index),
     )
-    return ControllerRun(cfg, built, channels, control)
+    return ControllerRun(cfg, built, channels, control, tuple(vehicle.corners))
 
 
 def _rows(arrays: Sequence[FloatArray], what: str, name: str) -> FloatArray:

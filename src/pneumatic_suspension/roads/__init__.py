@@ -61,13 +61,17 @@ Road = Annotated[
 """Any road specification, discriminated by its ``type`` field."""
 
 
-def wheel_signals(road: Any, wheels: Sequence[Any], duration: float, dt: float) -> tuple[Signal, ...]:
-    """The road signal under each of ``wheels`` (``vehicles.Wheel``: where it meets
-    the road) for a run of ``duration`` s at the step ``dt``: the road's one track for a
-    vehicle with one wheel (the quarter car)."""
-    if len(wheels) == 1:
-        return (road.build(duration, dt),)
+def wheel_signals(
+    road: Any, wheels: Sequence[Any], duration: float, dt: float
+) -> tuple[Signal, ...]:
+    """The road signal under each of ``wheels`` (``vehicles.Wheel``: where it meets the
+    road) for a run of ``duration`` s at the step ``dt``: the road's one track under
+    wheels at one place (the quarter car's one wheel)."""
+    places = {(float(w.x), float(w.y)) for w in wheels}
+    if len(places) == 1:
+        signal = road.build(duration, dt)
+        return tuple(signal for _ in wheels)
     raise ValueError(
-        f"road.type = {road.type!r} gives one track; a vehicle with {len(wheels)} wheels "
-        "needs a road for every wheel"
+        f"road.type = {road.type!r} gives one track; a vehicle with wheels at "
+        f"{len(places)} places needs a road under each"
     )

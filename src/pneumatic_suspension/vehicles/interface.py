@@ -148,14 +148,25 @@ class MetricLayout:
     * ``settle``: the displacement whose band gives the settling time;
     * ``names``: ``(metric name, statistic, index in its group)`` of every online metric,
       in order: what ``SimulationResult.online_metrics`` holds (see
-      :mod:`..metric_registry`).
+      :mod:`..metric_registry`). The index may be a tuple: the statistic over several
+      signals of the group (the largest ``max_abs``/``peak``/``max_abs_command``, all
+      ``within_limit``, the pooled ``rms_command``).
+
+    Statistics: of an acceleration ``rms``, ``peak``, ``rms_paper`` (the paper's W(s)),
+    ``rms_weighted`` (its ISO 2631-1 weighting), ``vdv``; of a ratio ``max_abs``,
+    ``within_limit``; of a command ``rms_command``, ``max_abs_command``; of a settling
+    displacement ``settling_time``; and ``min_margin`` (a controller's funnel margin),
+    ``window_start``, ``window_end``, ``n_samples``. A vehicle with several corners names
+    its whole-vehicle metrics as the quarter car does (its body's comfort, the worst
+    corner's ratios, all commands) and may add per-corner ones as ``CORNER.name``; the
+    meanings and units are :mod:`..metric_registry`'s.
     """
 
     accelerations: tuple[tuple[str, str], ...]
     ratios: tuple[str, ...]
     commands: tuple[str, ...]
     settle: tuple[str, ...]
-    names: tuple[tuple[str, str, int], ...]
+    names: tuple[tuple[str, str, int | tuple[int, ...]], ...]
 
     @property
     def n_inputs(self) -> int:
