@@ -1,8 +1,9 @@
 """The plant (eqs. 1-11) and its RK4 integration against closed forms.
 
-Every reference here is built in the test from the parameters, independently of
-``plant.py``: the linear 2-DOF quarter car's state-space matrices, its frequency
-response and matrix exponential, the pressure equation (8), the tire force (2).
+Every reference here is built in the test from the parameters, independently of the
+quarter car's compiled model (``vehicles/quarter_car.py``): the linear 2-DOF quarter
+car's state-space matrices, its frequency response and matrix exponential, the pressure
+equation (8), the tire force (2).
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ from scipy.linalg import expm
 
 from conftest import STATE, end_state, scenario
 from pneumatic_suspension import paper_scenario, simulate
-from pneumatic_suspension.plant import dynamics
 from pneumatic_suspension.result import SimulationResult
 from pneumatic_suspension.simulator import build_model
+from pneumatic_suspension.vehicles.compiled import dynamics
 
 # Table 1 with the paper's k_ap (bellow stiffness): a missing k_ap would show.
 PLANT = {

@@ -1,6 +1,7 @@
-"""The plant's one stepping routine (``plant.advance``), its measurement
-(``plant.measure``) and the one status enumeration (``status.Status``), against the
-closed loop and the right-hand side they must agree with bit for bit."""
+"""The vehicle's one stepping routine (``vehicles.compiled.advance``), its measurement
+(``vehicles.compiled.measurement``) on the quarter car and the one status enumeration
+(``status.Status``), against the closed loop and the right-hand side they must agree
+with bit for bit."""
 
 from __future__ import annotations
 
@@ -12,17 +13,7 @@ import pytest
 from conftest import scenario
 from pneumatic_suspension import paper_scenario, simulate
 from pneumatic_suspension.controllers import MEASUREMENTS
-from pneumatic_suspension.plant import (
-    N_MEASUREMENTS,
-    N_STATES,
-    STATE_NAMES,
-    Y_ZS_DDOT,
-    Y_ZU_DDOT,
-    advance,
-    dynamics,
-    exogenous,
-    measure,
-)
+from pneumatic_suspension.controllers.interface import Y_ZS_DDOT, Y_ZU_DDOT
 from pneumatic_suspension.simulator import build_model
 from pneumatic_suspension.status import (
     CONTROLLER,
@@ -34,6 +25,17 @@ from pneumatic_suspension.status import (
     Status,
     describe,
 )
+from pneumatic_suspension.vehicles.compiled import (
+    advance,
+    dynamics,
+    exogenous_at,
+    measurement,
+)
+from pneumatic_suspension.vehicles.quarter_car import CHANNELS, N_STATES, STATES
+
+STATE_NAMES = tuple(s.name for s in STATES)
+N_MEASUREMENTS = len(CHANNELS)
+U0 = np.zeros(1)  # the one corner's command (V)
 
 # the wheel follows a 0.5 m step, the body lags: the bellow is crushed at ~0.09 s
 CRUSH = scenario(
@@ -42,20 +44,26 @@ CRUSH = scenario(
 )
 
 
-def _scratch() -> tuple[np.ndarray, np.ndarray]:
-    return np.empty((4, N_STATES)), np.empty(N_STATES)
+def _scratch() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.empty((4, N_STATES)), np.empty(N_STATES), np.empty((1, 2))
+
+
+def exogenous(t: float, model: object) -> tuple:
+    """The quarter car's exogenous inputs at t on its own road."""
+    return exogenous_at(model, t, np.empty((1, 2)))
 
 
 def test_measurement_is_the_state_and_the_accelerations_of_the_rhs() -> None:
     sc = paper_scenario("passive")  # sine road, mass variation and both disturbances
     model = build_model(sc)
     assert MEASUREMENTS[:N_STATES] == STATE_NAMES and N_MEASUREMENTS == 8
+    assert tuple(ch.name for ch in CHANNELS) == MEASUREMENTS
     assert (MEASUREMENTS[Y_ZU_DDOT], MEASUREMENTS[Y_ZS_DDOT]) == ("z_u_ddot", "z_s_ddot")
     rng = np.random.default_rng(3)
     for t in (0.0, 0.37, 1.91):
         x = np.array([0.03, -0.2, 0.004, 0.5, 2.0e4]) * rng.uniform(0.5, 1.5, N_STATES)
         y = np.full(N_MEASUREMENTS, np.nan)
-        measure(t, x, model, y)
+        measurement(model, t, x, y)
         dx = dynamics(t, x, 0.0, model)
         assert np.array_equal(y[:N_STATES], x)
         assert y[Y_ZS_DDOT] == dx[1] and y[Y_ZU_DDOT] == dx[3]
@@ -69,21 +77,21 @@ def test_advance_is_the_closed_loop_plant_bit_for_bit() -> None:
     model = build_model(sc)
     dt = sc.simulation.dt
     n = res.t.size - 1
-    k, xs = _scratch()
+    k, xs, w = _scratch()
     x = sc.initial_state.as_array()
-    status, done, exo = advance(x, 0.0, model, 0, dt, n, exogenous(0.0, model), k, xs)
+    status, done, exo = advance(model, x, U0, 0, dt, n, exogenous(0.0, model), k, xs, w)
     assert (status, done) == (OK, n)
     ours = np.array([res.signals[name][-1] for name in STATE_NAMES])
     assert np.array_equal(x, ours)
     assert exo == exogenous(n * dt, model)
     # the same steps split in two calls, the second starting at step index 3
     x2 = sc.initial_state.as_array()
-    _, d1, exo3 = advance(x2, 0.0, model, 0, dt, 3, exogenous(0.0, model), k, xs)
-    _, d2, _ = advance(x2, 0.0, model, 3, dt, n - 3, exo3, k, xs)
+    _, d1, exo3 = advance(model, x2, U0, 0, dt, 3, exogenous(0.0, model), k, xs, w)
+    _, d2, _ = advance(model, x2, U0, 3, dt, n - 3, exo3, k, xs, w)
     assert d1 + d2 == n and np.array_equal(x2, x)
     # zero steps: nothing moves, the exogenous inputs are the ones given
     x3 = x.copy()
-    assert advance(x3, 5.0, model, n, dt, 0, exo, k, xs) == (OK, 0, exo)
+    assert advance(model, x3, np.array([5.0]), n, dt, 0, exo, k, xs, w) == (OK, 0, exo)
     assert np.array_equal(x3, x)
 
 
@@ -91,9 +99,9 @@ def test_advance_stops_on_a_closed_volume_where_the_simulator_does() -> None:
     model = build_model(CRUSH)
     dt = CRUSH.simulation.dt
     n = round(1.0 / dt)
-    k, xs = _scratch()
+    k, xs, w = _scratch()
     x = CRUSH.initial_state.as_array()
-    status, done, _ = advance(x, 0.0, model, 0, dt, n, exogenous(0.0, model), k, xs)
+    status, done, _ = advance(model, x, U0, 0, dt, n, exogenous(0.0, model), k, xs, w)
     assert status == VOLUME and 0 < done < n
     assert CRUSH.plant.air_spring_height + x[0] - x[2] <= 0.0
     res = simulate(CRUSH, duration=1.0, on_error="return")
@@ -104,10 +112,13 @@ def test_advance_stops_on_a_closed_volume_where_the_simulator_does() -> None:
 def test_advance_stops_on_a_non_finite_state() -> None:
     sc = paper_scenario("passive")
     model = build_model(sc)
-    k, xs = _scratch()
+    k, xs, w = _scratch()
     x = sc.initial_state.as_array()
     exo = exogenous(0.0, model)
-    assert advance(x, math.nan, model, 0, sc.simulation.dt, 10, exo, k, xs)[:2] == (NON_FINITE, 1)
+    assert advance(model, x, np.array([math.nan]), 0, sc.simulation.dt, 10, exo, k, xs, w)[:2] == (
+        NON_FINITE,
+        1,
+    )
     assert math.isnan(x[4])
 
 
