@@ -87,6 +87,53 @@ def dispatched(func: _F) -> _F:
     return stub  # type: ignore[return-value]
 
 
+def generic(func: _F) -> Dispatcher[_F]:
+    """``@generic``: an :func:`inlined` helper of *any* vehicle or actuator model (its
+    argument types may be a user's), never cached on disk. numba's cache index pickles
+    the argument types of every entry; one of a model defined outside the package would
+    make the index unreadable wherever that model's module is not importable. The helper
+    is inlined into its callers, whose cache (for the package's own models) holds it."""
+    return njit(  # type: ignore[call-overload]
+        cache=False, forceinline=True, _nrt=False, no_cfunc_wrapper=True
+    )(func)
+
+
+def in_package(cls: type) -> bool:
+    """Whether ``cls`` (a compiled model's class) is defined in this package."""
+    return cls.__module__.split(".")[0] == __name__.split(".")[0]
+
+
+class ModelEntry:
+    """A compiled entry point whose first argument is a vehicle's compiled model: cached
+    on disk for the package's own models, compiled once per process for a model defined
+    elsewhere (whose source the package's cache key does not see, and whose types must
+    not enter the package's cache index: :func:`generic`). ``for_class(cls)`` is the
+    dispatcher for models of class ``cls``; calling it picks by the model's class."""
+
+    def __init__(self, func: Callable[..., Any], options: dict[str, Any]) -> None:
+        self.py_func = func
+        self.__name__ = func.__name__
+        self.__doc__ = func.__doc__
+        self._options = options
+        self._cached = njit(cache=True, **options)(func)
+        self._plain: Any = None
+
+    def for_class(self, cls: type) -> Any:
+        if in_package(cls):
+            return self._cached
+        if self._plain is None:
+            self._plain = njit(cache=False, **self._options)(self.py_func)
+        return self._plain
+
+    def __call__(self, model: Any, *args: Any) -> Any:
+        return self.for_class(type(model))(model, *args)
+
+
+def model_entry(**options: Any) -> Callable[[Callable[..., Any]], ModelEntry]:
+    """``@model_entry(nogil=True, ...)``: a :class:`ModelEntry` (njit options as given)."""
+    return lambda func: ModelEntry(func, options)
+
+
 ProgressHook = Callable[[str, float, bool], None]
 """``hook(what, elapsed_s, done)``: called when a compile starts (0 s), every
 :data:`TICK` s while it runs, and once when it is done (``done=True``)."""

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit, types
 
-from ._compiling import ensure_compiled, inlined
+from ._compiling import ensure_compiled, in_package, inlined
 from .controllers.interface import STEP_TYPE, VEHICLE_STEP_TYPE
 from .controllers.runtime import Control
 from .online_metrics import (
@@ -406,10 +406,6 @@ def measurement_signature(key: Any) -> Any:
 _LOOPS: dict[tuple[Any, bool], Any] = {}  # bounded like _loop_signature
 
 
-def _in_package(model_cls: type) -> bool:
-    return model_cls.__module__.split(".")[0] == __name__.split(".")[0]
-
-
 def loop_dispatcher(key: Any, ideal_sensors: bool) -> Any:
     """The compiled :func:`_loop` (releases the GIL, so batches run on threads) for a
     vehicle model type and sensor kind: a dispatcher per specialisation, compiled for
@@ -421,7 +417,7 @@ def loop_dispatcher(key: Any, ideal_sensors: bool) -> Any:
     which = (key, bool(ideal_sensors))
     loop = _LOOPS.get(which)
     if loop is None:
-        cached = _in_package(key[0])  # the model's NamedTuple class
+        cached = in_package(key[0])  # the model's NamedTuple class
         loop = _LOOPS[which] = njit(cache=cached, nogil=True)(_loop)
     return loop
 

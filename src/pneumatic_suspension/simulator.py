@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
+
 from . import _core
 from ._compiling import compile_in_helper, ensure_compiled, entry_point, first_class, needs_compile
 from .actuators import IdealActuator
@@ -139,10 +140,9 @@ def initial_measurement(
     y, w = measurement_buffers(model, scenario)
     x = np.ascontiguousarray(initial_plant_state(scenario))
     key = _core.model_key(model) if key is None else key
-    ensure_compiled(
-        vehicle_compiled._measurement, _core.measurement_signature(key), "the plant's measurement"
-    )
-    vehicle_compiled._measurement(model, 0.0, x, y, w)
+    measure = vehicle_compiled._measurement.for_class(key[0])
+    ensure_compiled(measure, _core.measurement_signature(key), "the plant's measurement")
+    measure(model, 0.0, x, y, w)
     return y
 
 

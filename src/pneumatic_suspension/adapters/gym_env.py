@@ -64,8 +64,8 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
-from numba import njit
 
+from .._compiling import model_entry
 from ..controllers.interface import MEASUREMENTS, Y
 from ..roads import ISO8608Road
 from ..scenario import Scenario, load_scenario, paper_scenario
@@ -107,7 +107,7 @@ FloatArray = npt.NDArray[np.float64]
 N_MEASUREMENTS = len(MEASUREMENTS)
 
 
-@njit(cache=True)
+@model_entry()
 def _advance(
     model: Any,
     x: FloatArray,

@@ -61,17 +61,17 @@ from typing import Any
 import control
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
+from .._compiling import model_entry
 from ..controllers.backstepping import BacksteppingConfig
 from ..controllers.eso_backstepping import FunnelConfig
 from ..controllers.interface import MEASUREMENTS
+from ..controllers.observer import N_OBSERVER as N_OBS
 from ..controllers.passive import PassiveConfig
 from ..controllers.proposed import N_HEAD, ProposedConfig
-from ..controllers.observer import N_OBSERVER as N_OBS
+from ..controllers.runtime import compile_controller
 from ..roads import ZeroRoad
 from ..scenario import Disturbances, Scenario
-from ..controllers.runtime import compile_controller
 from ..simulator import (
     build_model,
     initial_measurement,
@@ -197,7 +197,7 @@ class NoContinuousForm(ValueError):
     """The controller is sampled-only: its state advances per sample (no ODE form)."""
 
 
-@njit(cache=True)
+@model_entry()
 def _evaluate(model, t, x, u, w, own_road, dx, y, m, vals):  # type: ignore[no-untyped-def]
     """The vehicle at ``(t, x)`` under the commands ``u``: dx/dt into ``dx``, the
     measurement into ``y``, the recorded columns into ``vals``. The road under each

@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
+from .._compiling import model_entry
 from ..controllers.interface import MEASUREMENTS
 from ..controllers.observer import N_OBSERVER as N_OBS
 from ..controllers.proposed import N_HEAD, ProposedConfig, proposed_controller_rhs
@@ -88,7 +88,7 @@ def passive_rhs(scenario: Scenario) -> Callable[[float, FloatArray], FloatArray]
     return rhs
 
 
-@njit(cache=True)
+@model_entry()
 def _proposed_rhs(
     t: float,
     z: FloatArray,

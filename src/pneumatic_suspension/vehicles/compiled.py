@@ -25,9 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from numba import njit
-
-from .._compiling import dispatched, inlined
+from .._compiling import dispatched, generic, model_entry
 from .._signals import signal_eval
 from ..status import NON_FINITE, OK
 
@@ -63,7 +61,7 @@ def record(model: Any, x: Any, exo: Any, aux: Any, m: Any, u: Any, u_cmd: Any, v
     """The recorded columns after ``t`` into ``vals`` (``u`` applied, ``u_cmd`` asked)."""
 
 
-@inlined
+@generic
 def road_inputs(model: Any, t: float, w: npt.NDArray[np.float64]) -> None:
     """The road under each wheel at t (s) into ``w`` (n_wheels, 2): height (m), rate
     (m/s), from the compiled model's ``roads`` (a tuple of ``Signal``, one per wheel:
@@ -73,14 +71,14 @@ def road_inputs(model: Any, t: float, w: npt.NDArray[np.float64]) -> None:
         w[i, 0], w[i, 1] = signal_eval(roads[i], t)
 
 
-@inlined
+@generic
 def exogenous_at(model: Any, t: float, w: npt.NDArray[np.float64]) -> Any:
     """:func:`exogenous` at t with the model's own road (``w`` is scratch)."""
     road_inputs(model, t, w)
     return exogenous(model, t, w)
 
 
-@inlined
+@generic
 def rk4_step(
     model: Any,
     x: npt.NDArray[np.float64],
@@ -112,7 +110,7 @@ def rk4_step(
         x[i] += h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
-@inlined
+@generic
 def rk4_checked(
     model: Any,
     x: npt.NDArray[np.float64],
@@ -133,7 +131,7 @@ def rk4_checked(
     return check(model, x)
 
 
-@inlined
+@generic
 def advance(
     model: Any,
     x: npt.NDArray[np.float64],
@@ -165,12 +163,12 @@ def advance(
     return OK, n_steps, exo
 
 
-@njit(cache=True)
+@model_entry()
 def _plant_rhs(model: Any, t: float, x: Any, u: Any, dx: Any, w: Any) -> None:
     rhs(model, x, u, exogenous_at(model, t, w), dx)
 
 
-@njit(cache=True)
+@model_entry()
 def _measurement(model: Any, t: float, x: Any, y: Any, w: Any) -> None:
     measure(model, x, exogenous_at(model, t, w), y)
 
