@@ -11,16 +11,17 @@ import pytest
 from numba import njit
 
 from pneumatic_suspension import STEP_SIGNATURE, ControllerConfig, register_controller
-from pneumatic_suspension.actuator import (
+from pneumatic_suspension.actuators import (
     REFERENCE_DENSITY,
     REFERENCE_TEMPERATURE,
-    Actuator,
+    ValveActuator,
     chamber_mass_flow,
     orifice_flow,
 )
-from pneumatic_suspension.plant import MEASUREMENTS, dynamics
+from pneumatic_suspension.controllers import MEASUREMENTS
 from pneumatic_suspension.scenario import Scenario, ScenarioError, load_scenario
 from pneumatic_suspension.simulator import build_model, run_scenario
+from pneumatic_suspension.vehicles.compiled import dynamics
 
 T = 293.15
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -75,7 +76,7 @@ def phi_iso(r: float, b: float) -> float:
 
 
 def test_orifice_flow_matches_iso6358_at_tabulated_points() -> None:
-    v = build_model(valve_scenario()).params.valve
+    v = build_model(valve_scenario()).actuators[0]
     c, p1 = 2.0e-8, 8.0e5
     scale = REFERENCE_DENSITY * math.sqrt(REFERENCE_TEMPERATURE / T)
     assert scale == pytest.approx(1.185, rel=1e-15)
@@ -96,7 +97,7 @@ def test_orifice_flow_matches_iso6358_at_tabulated_points() -> None:
 
 
 def test_default_conductances_give_the_ideal_valve_gain_at_the_static_charge() -> None:
-    act = Actuator(model="valve")
+    act = ValveActuator()
     c_in, c_out = act.conductances(VALVE_GAIN, T)
     # the notes' sizing: 8 bar -> 4 bar (r = 0.5, phi = 0.958) needs C ~ 2.2e-8
     phi = phi_iso(0.5, 0.3)
@@ -105,7 +106,7 @@ def test_default_conductances_give_the_ideal_valve_gain_at_the_static_charge() -
     assert c_in == pytest.approx(2.2e-8, rel=0.02)
     # venting 4 bar -> 1.01325 bar is choked (r = 0.253 < b)
     assert c_out == pytest.approx(0.02 / (1.185 * 4.0e5), rel=1e-13)
-    v = build_model(valve_scenario()).params.valve
+    v = build_model(valve_scenario()).actuators[0]
     assert chamber_mass_flow(4.0e5, 1.0, v, 8.0e5, 0.0) == pytest.approx(0.02, rel=1e-13)
     assert chamber_mass_flow(4.0e5, -1.0, v, 8.0e5, 0.0) == pytest.approx(-0.02, rel=1e-13)
     assert act.equivalent_valve_gain(VALVE_GAIN, T) == pytest.approx((2e-3, 2e-3), rel=1e-13)
