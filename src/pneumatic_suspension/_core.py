@@ -1,7 +1,7 @@
 """The compiled closed loop: fixed-step RK4 on a vehicle, a sampled controller with
 zero-order hold, recording and online (memory-free) metric accumulation.
 
-One function, :func:`_loop`, serves single runs, batches and every adapter, for every
+One function, :func:`_run`, serves single runs, batches and every adapter, for every
 vehicle model (its compiled functions, :mod:`.vehicles.compiled`, are chosen by the type
 of its compiled model) and actuator. It is compiled once per combination of vehicle
 model, actuator model and sensor model (ideal or not: :func:`loop_signature`), with the
@@ -59,7 +59,8 @@ class Workspace(NamedTuple):
     """Scratch the loop writes: ``y`` (n_channels,) the measurement, ``y_c`` (n_kinds,)
     one corner's, ``w`` (n_wheels, 2) the road, ``m`` the metric inputs, ``vals`` the
     recorded columns after ``t``, ``u`` / ``u_cmd`` (n_actuators,) the applied and the
-    asked commands, ``pending`` (max(delay, 1), n_actuators) the commands waiting."""
+    asked commands, ``pending`` (max(delay, 1), n_actuators) the commands waiting,
+    ``feedback`` (1,) a plain-Python controller's status at a sample."""
 
     y: FloatArray
     y_c: FloatArray
@@ -69,6 +70,7 @@ class Workspace(NamedTuple):
     u: FloatArray
     u_cmd: FloatArray
     pending: FloatArray
+    feedback: FloatArray
 
 
 @inlined
@@ -178,7 +180,14 @@ def _control(
     )
 
 
-def _loop(
+SAMPLE = -1
+"""What :func:`_run` yields (``(SAMPLE, k, n_rows)``) at a sample of a controller
+written in plain Python (``Control.external``): its measurement is in ``work.y``; the
+caller writes the commands into ``work.u_cmd`` and the status into ``work.feedback[0]``
+(the diagnostics into ``control.diag``) and resumes it."""
+
+
+def _run(
     corner_step,
     vehicle_step,
     control,
@@ -192,18 +201,21 @@ def _loop(
     metrics,
     abort,
 ):
-    """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0.
+    """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0 (a
+    generator: :func:`run_loop` drives it).
 
     The controller (:class:`Control`; ``corner_step`` or ``vehicle_step``, the other a
     placeholder) runs every ``n_sub`` steps (sample period ``n_sub*dt``) on the
     vehicle's measurement after the sensor models (``sensing``, :mod:`.sensors`; None:
     ideal sensors, a specialisation that compiles none of them); its commands are
     clipped, held (ZOH) and, with a computation delay, applied that many samples late.
-    Recording and online metrics as :class:`Recording` and :class:`OnlineMetrics`.
-    ``abort[0] != 0`` (set by another thread, e.g. a sweep on Ctrl-C) stops the run
-    within 1024 steps (status ``INTERRUPTED``).
+    A controller in plain Python (``control.external``) is run by the caller at each
+    sample instead: the loop yields :data:`SAMPLE` there. Recording and online metrics
+    as :class:`Recording` and :class:`OnlineMetrics`. ``abort[0] != 0`` (set by another
+    thread, e.g. a sweep on Ctrl-C) stops the run within 1024 steps (status
+    ``INTERRUPTED``).
 
-    Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
+    Yields, last, ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
     recorded rows. A sample at which the controller stops the run (status, or a
     non-finite command) still enters the metrics and the record (the commands held from
@@ -260,7 +272,8 @@ def _loop(
     for k in range(n_steps + 1):
         t = k * dt
         if (k & 1023) == 0 and abort[0] != 0.0:
-            return INTERRUPTED, k, n_rows
+            yield INTERRUPTED, k, n_rows
+            return
         aux = measure(model, x, exo, y)
         if k % n_sub == 0:
             if sensing is not None:
@@ -273,7 +286,11 @@ def _loop(
                     sense(y, t, table, noisy, sensing.faults, held)
                     delayed(y, delay_buffer, n_samples)  # type: ignore[arg-type]
                 n_samples += 1
-            status = _control(corner_step, vehicle_step, control, work, t, sample_period)
+            if control.external != 0:  # a controller in plain Python: the caller runs it
+                yield SAMPLE, k, n_rows
+                status = int(work.feedback[0])
+            else:
+                status = _control(corner_step, vehicle_step, control, work, t, sample_period)
             if status != 0:
                 stop = CONTROLLER + status
             else:
@@ -312,7 +329,8 @@ def _loop(
                     _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])  # type: ignore[arg-type]
             n_rows += 1
         if stop != OK:
-            return stop, k, n_rows
+            yield stop, k, n_rows
+            return
         if k == n_steps:
             break
         exo_mid = exogenous_at(model, t + 0.5 * dt, work.w)
@@ -320,8 +338,20 @@ def _loop(
         plant_status = rk4_checked(model, x, u, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
-            return plant_status, k + 1, n_rows
-    return OK, n_steps, n_rows
+            yield plant_status, k + 1, n_rows
+            return
+    yield OK, n_steps, n_rows
+
+
+def run_loop(loop: Any, args: tuple[Any, ...], sample: Any = None) -> tuple[int, int, int]:
+    """Drive :func:`_run` (``loop``: compiled, its entry point, or the Python function)
+    on ``args`` to its end: ``(status, k, n_rows)``. ``sample(k)``: what runs a plain-
+    Python controller at the sample of step ``k`` (``Control.external``)."""
+    for status, k, n_rows in loop(*args):
+        if status != SAMPLE:
+            return status, k, n_rows
+        sample(k)
+    raise RuntimeError("the closed loop ended without a status")  # pragma: no cover
 
 
 _F8 = types.float64
@@ -330,9 +360,9 @@ _A1 = types.float64[::1]
 _A2 = types.float64[:, ::1]
 _A3 = types.float64[:, :, ::1]
 CONTROL_TYPE = types.NamedTuple(
-    (_I8, _A2, _A2, _A2, types.int64[:, ::1], _A1, _I8, _I8, _F8, _F8, _I8), Control
+    (_I8, _I8, _A2, _A2, _A2, types.int64[:, ::1], _A1, _I8, _I8, _F8, _F8, _I8), Control
 )
-WORKSPACE_TYPE = types.NamedTuple((_A1, _A1, _A2, _A1, _A1, _A1, _A1, _A2), Workspace)
+WORKSPACE_TYPE = types.NamedTuple((_A1, _A1, _A2, _A1, _A1, _A1, _A1, _A2, _A1), Workspace)
 SENSING_TYPE = types.NamedTuple((_A2, _I8, _A2, _I8), Sensing)
 RECORDING_TYPE = types.NamedTuple((_I8, _A2, types.int64[::1]), Recording)
 METRICS_TYPE = types.NamedTuple((_A2, _A2, _A3, _A3, _I8, _I8, _F8), OnlineMetrics)
@@ -350,7 +380,7 @@ def loop_signature(key: Any, ideal_sensors: bool) -> Any:
 
 @functools.cache  # bounded: one entry per (vehicle, actuator) model shape and sensor kind
 def _loop_signature(key: Any, ideal_sensors: bool) -> Any:
-    return types.UniTuple(_I8, 3)(
+    return types.none(
         STEP_TYPE,
         VEHICLE_STEP_TYPE,
         CONTROL_TYPE,
@@ -407,7 +437,7 @@ _LOOPS: dict[tuple[Any, bool], Any] = {}  # bounded like _loop_signature
 
 
 def loop_dispatcher(key: Any, ideal_sensors: bool) -> Any:
-    """The compiled :func:`_loop` (releases the GIL, so batches run on threads) for a
+    """The compiled :func:`_run` (releases the GIL, so batches run on threads) for a
     vehicle model type and sensor kind: a dispatcher per specialisation, compiled for
     its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen,
     so a controller step passed as a first-class function never triggers another.
@@ -418,7 +448,7 @@ def loop_dispatcher(key: Any, ideal_sensors: bool) -> Any:
     loop = _LOOPS.get(which)
     if loop is None:
         cached = in_package(key[0])  # the model's NamedTuple class
-        loop = _LOOPS[which] = njit(cache=cached, nogil=True)(_loop)
+        loop = _LOOPS[which] = njit(cache=cached, nogil=True)(_run)
     return loop
 
 

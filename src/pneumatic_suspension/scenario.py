@@ -38,6 +38,7 @@ from pydantic import (
 )
 
 from . import controllers as _controllers  # noqa: F401  (registers the built-ins)
+from ._registry import family_of
 from ._schema import (
     fields_of,
     is_open,
@@ -45,7 +46,6 @@ from ._schema import (
     models_in,
     valid_range,
 )
-from ._registry import family_of
 from .actuators import ActuatorConfig, IdealActuator, actuator_from_dict
 from .controllers.interface import (
     ControllerConfig,
@@ -93,6 +93,13 @@ class SimulationSettings(_Frozen):
     )
     sample_period: float | None = Field(
         None, gt=0.0, le=1.0, description="controller sample period (s), a multiple of dt"
+    )
+    command_delay: int = Field(
+        0,
+        ge=0,
+        le=1000,
+        description="controller samples a command waits before it is applied (an ECU's "
+        "computation delay: 1 = the command of one sample is applied at the next)",
     )
     record_every: int = Field(
         1, ge=0, le=1_000_000, description="record every n-th step (0: metrics only)"

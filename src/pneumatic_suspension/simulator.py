@@ -27,6 +27,7 @@ from .controllers.interface import (
     ControllerConfig,
     controller_from_dict,
 )
+from .controllers.plain import Samples
 from .controllers.runtime import (
     ControllerRun,
     compile_controller,
@@ -222,24 +223,26 @@ def simulate(
     return run_scenario(sc, on_error=on_error, abort=abort)
 
 
-def _steps(run: ControllerRun, loop_compiled: bool) -> tuple[Any, Any, bool]:
-    """``(corner step, vehicle step, compiled)``: the steps the loop is given (one of
-    them a placeholder), as first-class function values when both the loop and the
-    controller's step are compiled (``compiled``), else as they are (the loop then runs
-    as Python)."""
+def _steps(run: ControllerRun, loop_compiled: bool) -> tuple[Any, Any, Any]:
+    """``(corner step, vehicle step, python)``: the steps the loop is given (one of
+    them a placeholder; first-class function values when the loop is compiled), and
+    the plain-Python step (None: the compiled one runs inside the loop)."""
     step, compiled = jit_step(run.compiled[0])
     corner = run.scope == "corner"
+    python = None if compiled else step
+    if not compiled:  # the loop gets placeholders; the caller runs the step (plain.py)
+        step = idle_corner_step if corner else idle_vehicle_step
     idle: Any = idle_vehicle_step if corner else idle_corner_step
-    if not (compiled and loop_compiled):
-        return (step, idle, False) if corner else (idle, step, False)
-    ensure_compiled(idle, VEHICLE_STEP_SIGNATURE if corner else STEP_SIGNATURE, "the idle step")
-    if corner:
-        return (
-            first_class(step, STEP_SIGNATURE),
-            first_class(idle, VEHICLE_STEP_SIGNATURE),
-            True,
-        )
-    return first_class(idle, STEP_SIGNATURE), first_class(step, VEHICLE_STEP_SIGNATURE), True
+    if not loop_compiled:  # NUMBA_DISABLE_JIT: the loop in Python, the steps as they are
+        return (step, idle, python) if corner else (idle, step, python)
+    ensure_compiled(idle_corner_step, STEP_SIGNATURE, "the idle step")
+    ensure_compiled(idle_vehicle_step, VEHICLE_STEP_SIGNATURE, "the idle step")
+    corner_step, vehicle_step = (step, idle) if corner else (idle, step)
+    return (
+        first_class(corner_step, STEP_SIGNATURE),
+        first_class(vehicle_step, VEHICLE_STEP_SIGNATURE),
+        python,
+    )
 
 
 def run_scenario(
@@ -287,12 +290,18 @@ def run_scenario(
         np.zeros(n_u),
         np.zeros(n_u),
         np.zeros((max(control.delay, 1), n_u)),
+        np.zeros(1),
     )
     x = np.ascontiguousarray(initial_plant_state(sc), dtype=np.float64)
-    corner_step, vehicle_step, compiled = _steps(run, hasattr(loop, "overloads"))
+    loop_compiled = hasattr(loop, "overloads")
+    corner_step, vehicle_step, python = _steps(run, loop_compiled)
+    sample = None
+    if python is not None or run.compiled[0].python is not None:
+        control = control._replace(external=1)
+        sample = Samples(run.compiled, [python], control, work, sim.dt)
     # compiled: called with exactly its argument types (no type resolution per call)
-    loop = entry_point(loop, signature) if compiled else _core._loop
-    status, k_stop, n_rows = loop(
+    loop = entry_point(loop, signature) if loop_compiled else _core._run
+    args = (
         corner_step,
         vehicle_step,
         control,
@@ -306,6 +315,7 @@ def run_scenario(
         metrics,
         new_abort_flag() if abort is None else abort,
     )
+    status, k_stop, n_rows = _core.run_loop(loop, args, sample)
     run.check_guard()
     if status == INTERRUPTED:
         raise KeyboardInterrupt(f"simulation interrupted at t = {k_stop * sim.dt:.6g} s")

@@ -38,6 +38,7 @@ from .interface import (
     ControllerContractError,
     controller_from_dict,
 )
+from .plain import SIMPLE, check_plain, step_form
 from .runtime import compile_controller, jit_step
 
 _GUARD = 16
@@ -160,7 +161,7 @@ def check_controller(
     _check_declared(name, ctrl, columns, channels)
     _check_array(name, "params", ctrl.params, finite=False)
     _check_array(name, "initial_state", ctrl.initial_state, finite=True)
-    step, _ = jit_step(ctrl)
+    step, compiled = jit_step(ctrl)
     ts = sc.simulation.dt * sc.simulation.steps_per_sample
     y_true0 = y_all if vehicle_scope else y_all[run.control.channel_index[0]]
     mask = ctrl.measured_mask(channels) != 0.0
@@ -168,6 +169,13 @@ def check_controller(
     n_d = len(ctrl.diagnostic_names)
     n_u = len(sc.vehicle.corners) if vehicle_scope else None
     allowed = {0, *ctrl.status_messages}
+    if not compiled and (ctrl.python is not None or step_form(step) == SIMPLE):
+        copies = [
+            c.python.step if c.python is not None else step
+            for c in (ctrl, *(compile_controller(sc, y_all).compiled[0] for _ in range(2)))
+        ]
+        check_plain(name, copies, y_true0, mask, channels, ts, n_d, n_u, n_samples)
+        return ctrl
     for k in range(n_samples):
         t = k * ts
         # a slowly moving measurement near the initial one (each channel its own rate)

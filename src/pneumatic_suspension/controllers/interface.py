@@ -36,6 +36,12 @@ fine; a declared code of ``status_messages`` stops the run with its message). A
 whole-vehicle step is ``status = step(t, y, state, params, sample_period, diagnostics,
 u)``: ``y`` every channel, ``u`` (n_actuators,) the commands it writes.
 
+A controller may also be plain Python (numpy, torch, OSQP, ...; ``controllers.plain``):
+a config that overrides :meth:`ControllerConfig.controller` to return an object with
+``step(t, y) -> u``, a step function ``step(t, y) -> u``, or a step of the signature
+above that numba cannot compile. The simulator calls it at each sample, the compiled
+plant stepping in between.
+
 A controller is a :class:`ControllerConfig` subclass: its pydantic fields are its
 settings, the class declares ``measures``, ``diagnostics`` (and optionally
 ``status_messages``, ``margin_diagnostic``) and is registered with its step::
@@ -74,7 +80,6 @@ from numba import types
 from pydantic import ConfigDict, Field
 
 from .._registry import RegisteredConfig
-
 from ..actuators.interface import ActuatorConfig
 from ..vehicles.interface import CORNER_KINDS, CornerParameters
 
@@ -144,7 +149,9 @@ class CompiledController:
     whole vehicle's. ``measures`` names the channels of ``y`` the step is given (the
     others are NaN); ``margin_index`` the diagnostic that holds the
     prescribed-performance margin (``-1`` if none), whose minimum the simulator tracks;
-    ``status_diagnostics`` the diagnostics a stop message shows.
+    ``status_diagnostics`` the diagnostics a stop message shows; ``python`` the object a
+    controller written in plain Python gave (:meth:`ControllerConfig.controller`), whose
+    ``step(t, y)`` the simulator calls at each sample (``step`` is then unused).
     """
 
     name: str
@@ -157,6 +164,7 @@ class CompiledController:
     measures: tuple[str, ...] = MEASUREMENTS
     scope: Scope = "corner"
     status_diagnostics: tuple[str, ...] = ()
+    python: Any = None
 
     def measured_mask(self, channels: Sequence[str] = MEASUREMENTS) -> npt.NDArray[np.float64]:
         """1.0 for each of ``channels`` (default: a corner's, :data:`MEASUREMENTS`) the
@@ -265,6 +273,20 @@ class ControllerConfig(RegisteredConfig):
         channels NaN); default: no state."""
         return np.zeros(0)
 
+    def controller(
+        self, plant: CornerParameters | Any, sample_period: float, y0: npt.NDArray[np.float64]
+    ) -> Any:
+        """A controller written in plain Python (numpy, torch, OSQP, ...): override this
+        instead of registering a compiled step. Return an object whose ``step(t, y)``
+        returns the command (V; a whole-vehicle controller: an array, one per actuator),
+        or ``(command, diagnostics)`` with the declared ``diagnostics`` in order. It is
+        called with ``plant``, ``sample_period`` and ``y0`` as :meth:`build` is, once per
+        corner for a per-corner controller (each corner its own object: keep its memory
+        there), and its step at every sample with that corner's ``y`` (the undeclared
+        channels NaN). The compiled plant steps between the samples
+        (``controllers.plain``)."""
+        raise NotImplementedError
+
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:  # noqa: B027
         """Raise ValueError if the initial condition is outside this controller's domain."""
 
@@ -324,7 +346,15 @@ class ControllerConfig(RegisteredConfig):
         itself (the loop clips the command in any case).
         """
         cls = type(self)
-        if cls.step is None:
+        python = None
+        if _writes_python(cls):
+            python = self.controller(plant, sample_period, y0)
+            if not callable(getattr(python, "step", None)):
+                raise ControllerContractError(
+                    f"controller {self.name!r}: controller() gave {type(python).__name__!r}, "
+                    "which has no step(t, y) method"
+                )
+        elif cls.step is None:
             raise ControllerContractError(
                 f"controller {self.name!r}: no step; register it with "
                 f"register_controller({cls.__name__}, step=...)"
@@ -342,6 +372,7 @@ class ControllerConfig(RegisteredConfig):
             measures=self.measurements(),
             scope=cls.scope,
             status_diagnostics=tuple(cls.status_diagnostics),
+            python=python,
         )
 
 
@@ -417,13 +448,20 @@ def register_controller(
         raise TypeError(f"{cls.__name__}.name needs a string default (a Literal)")
     if step is not None:
         cls.step = staticmethod(step)
-    if "build" not in vars(cls) and cls.step is None and _inherited_build(cls):
+    if "build" not in vars(cls) and cls.step is None and _inherited_build(cls) and not (
+        _writes_python(cls)
+    ):
         raise ControllerContractError(
             f"{cls.__name__}: no step; register_controller({cls.__name__}, step=...)"
         )
     _check_declarations(cls)
     ControllerConfig.registry[default] = cls
     return cls
+
+
+def _writes_python(cls: type[ControllerConfig]) -> bool:
+    """True if ``cls`` is a controller in plain Python (it overrides ``controller``)."""
+    return cls.controller is not ControllerConfig.controller
 
 
 def _inherited_build(cls: type[ControllerConfig]) -> bool:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -22,7 +21,7 @@ import numpy.typing as npt
 from numba import njit
 from numba.core.errors import NumbaError
 
-from .._compiling import ensure_compiled
+from .._compiling import LOG, ensure_compiled
 from ..vehicles.interface import ChannelSpec, corner_channel_index
 from .interface import (
     MEASUREMENTS,
@@ -33,6 +32,7 @@ from .interface import (
     ControllerContractError,
     VehicleDesign,
 )
+from .plain import SIMPLE, step_form
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -47,7 +47,9 @@ GUARD_VALUE = -7.3786976294838206e19  # -2**66: a value no diagnostic is likely 
 class Control(NamedTuple):
     """The controller as the loop runs it.
 
-    ``per_corner`` 1: the corner step runs at each corner on that corner's channels
+    ``external`` 1: the step is plain Python, run by the caller at each sample (the loop
+    yields there, ``_core.SAMPLE``). ``per_corner`` 1: the corner step runs at each
+    corner on that corner's channels
     (``channel_index`` (n_corners, n_kinds): where in ``y`` each corner's channel of
     each kind is; ``measured`` (n_kinds,) 1 for a channel it reads), with row ``c`` of
     ``params``, ``state``, ``diag`` (its diagnostics, then a guard); 0: the vehicle step
@@ -58,6 +60,7 @@ class Control(NamedTuple):
     """
 
     per_corner: int
+    external: int
     params: FloatArray
     state: FloatArray
     diag: FloatArray
@@ -131,25 +134,38 @@ class ControllerRun:
             )
 
 
+_COMPILED: dict[Any, Any] = {}  # a plain function -> its compiled step or None (bounded
+# by the functions registered as steps)
+
+
 def jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
-    """The controller step as a compiled function, or the plain one (slow path)."""
+    """``(step, compiled)``: the controller's step as a compiled function of its
+    signature, or (``compiled`` False) as it is, a step in plain Python the simulator
+    calls at each sample (:mod:`.plain`): a controller object, a ``step(t, y)``
+    function, or a step numba cannot compile (said once on the package's logger)."""
+    if ctrl.python is not None:
+        return None, False
     signature = VEHICLE_STEP_SIGNATURE if ctrl.scope == "vehicle" else STEP_SIGNATURE
     step = ctrl.step
     if hasattr(step, "py_func"):
         if not getattr(step, "signatures", True):  # a lazy dispatcher: compile on first use
             ensure_compiled(step, signature, f"controller {ctrl.name!r}")
         return step, True
-    try:
-        compiled = njit(signature)(step)
-        return compiled, True
-    except NumbaError as exc:
-        warnings.warn(
-            f"controller {ctrl.name!r}: its step does not compile with numba ({exc!s:.200}); "
-            "running the closed loop in plain Python (slow)",
-            RuntimeWarning,
-            stacklevel=3,
-        )
+    if step_form(step) == SIMPLE:
         return step, False
+    if step not in _COMPILED:
+        try:
+            _COMPILED[step] = njit(signature)(step)
+        except NumbaError as exc:
+            LOG.info(
+                "controller %r: its step does not compile with numba (%.200s); it runs as "
+                "plain Python at each sample",
+                ctrl.name,
+                exc,
+            )
+            _COMPILED[step] = None
+    compiled = _COMPILED[step]
+    return (step, False) if compiled is None else (compiled, True)
 
 
 def _declared(cfg: ControllerConfig, valid: Sequence[str]) -> tuple[str, ...]:
@@ -228,13 +244,14 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
         per_corner = 1
     control = Control(
         per_corner=per_corner,
+        external=0,
         params=_rows([b.params for b in built], "params", cfg.name),
         state=_rows([b.initial_state for b in built], "initial_state", cfg.name),
         diag=_guarded(len(built), len(built[0].diagnostic_names)),
         channel_index=np.array(index, dtype=np.int64),  # a writeable copy
         measured=np.ascontiguousarray(measured, dtype=np.float64),
         n_sub=int(sim.steps_per_sample),
-        delay=0,
+        delay=int(sim.command_delay),
         u_min=-limit,
         u_max=limit,
         margin_index=int(built[0].margin_index),
