@@ -33,13 +33,13 @@ import numpy.typing as npt
 from scipy.linalg import solve_continuous_lyapunov
 
 from .controllers.eso_backstepping import FunnelConfig
+from .controllers.runtime import compile_controller
 from .controllers.saturation_aware import (
     SaturationAwareConfig,
     phi_limit,
     valve_jerk_authority,
 )
 from .scenario import Scenario
-from .controllers.runtime import compile_controller
 from .simulator import build_model, initial_measurement, nominal_corner
 
 # eq. (26)

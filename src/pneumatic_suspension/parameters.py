@@ -19,7 +19,6 @@ from typing import NamedTuple
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
 
-
 # The valve gain sigma_pc * q_as (eqs. 7-8) and the bellow stiffness k_ap (eq. 10) are
 # not in the paper: the values filled in live with the paper's preset.
 from .paper_preset import PAPER_BELLOW_STIFFNESS, PAPER_VALVE_GAIN

@@ -46,7 +46,6 @@ import control
 import numpy as np
 import numpy.typing as npt
 
-
 __all__ = [
     "ROAD_INPUTS",
     "VALVE_LINEARIZATIONS",

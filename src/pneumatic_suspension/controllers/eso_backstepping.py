@@ -18,7 +18,6 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
-from .observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
 from ..vehicles.interface import CornerParameters
 from ._law import (
     LAW_PARAMETERS,
@@ -29,6 +28,7 @@ from ._law import (
     virtual_control,
 )
 from .interface import Y, register_controller
+from .observer import ObserverSettings, eso_rhs, observer_initial_state, observer_step
 from .ppf import PrescribedPerformance
 
 # observer bandwidth (rad/s), first-order hold (1/0), wheel states measured (1/0)

@@ -36,8 +36,8 @@ from numba import njit
 from pydantic import Field
 
 from ..vehicles import compiled as vehicle
-from ..vehicles.quarter_car import corner_model
 from ..vehicles.interface import CornerParameters
+from ..vehicles.quarter_car import corner_model
 from ._force_law import static_pressure_field, static_pressure_for
 from .interface import ControllerConfig, Y, register_controller
 

@@ -18,13 +18,12 @@ import numpy.typing as npt
 from numba import njit
 from pydantic import Field
 
-from .network import NetworkSettings, rbf_step, rbf_weight_rate
-from .observer import N_HELD, N_OBSERVER
 from ..vehicles.interface import CornerParameters
 from ._law import DIAGNOSTICS, law_voltage, virtual_control
 from .eso_backstepping import FunnelConfig, observer_front, observer_voltage
 from .interface import Y, register_controller
-from .observer import eso_rhs
+from .network import NetworkSettings, rbf_step, rbf_weight_rate
+from .observer import N_HELD, N_OBSERVER, eso_rhs
 
 # state: the observer's estimates, its held samples, then the network's weights
 N_HEAD = N_OBSERVER + N_HELD

@@ -47,8 +47,6 @@ from numba import njit
 from pydantic import Field
 
 from .._compiling import inlined
-from .network import NetworkSettings, rbf_step
-from .observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
 from ..vehicles.interface import CornerParameters
 from ._force_law import damper_cancellation_field, static_pressure_field, static_pressure_for
 from ._jets import jscale
@@ -64,6 +62,8 @@ from ._law import (
 )
 from .eso_backstepping import FunnelConfig
 from .interface import Y, register_controller
+from .network import NetworkSettings, rbf_step
+from .observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
 from .ppf import PrescribedPerformance, rho, rho_dot
 
 N_HEAD = N_OBSERVER + N_HELD
