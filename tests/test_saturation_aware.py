@@ -14,12 +14,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import pneumatic_suspension as ps
-from pneumatic_suspension.actuator import port_opening
+from pneumatic_suspension.actuators import port_opening
 from pneumatic_suspension.controllers import saturation_aware as sa
+from pneumatic_suspension.controllers.interface import CompiledController
 from pneumatic_suspension.controllers.ppf import PrescribedPerformance
-from pneumatic_suspension.parameters import QuarterCarParameters
-from pneumatic_suspension.scenario import load_scenario
-from pneumatic_suspension.simulator import build_model, compile_controller
+from pneumatic_suspension.controllers.runtime import compile_controller
+from pneumatic_suspension.scenario import Scenario, load_scenario
+from pneumatic_suspension.simulator import build_model, initial_measurement, nominal_corner
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT / "examples" / "scenarios" / "real_valve.toml"
@@ -29,6 +30,18 @@ Y_TEST = np.array([0.012, 0.31, -0.004, -0.83, 2.1e4, 3.7, -1.9, 0.016])
 
 def _real(**updates):
     return load_scenario(REAL).with_updates({"controller": VALVE_CONTROLLER, **updates})
+
+
+def corner_controller(sc: Scenario) -> CompiledController:
+    """The controller the simulator builds for the quarter car's one corner."""
+    return compile_controller(sc, initial_measurement(sc, build_model(sc))).compiled[0]
+
+
+def packed(sc: Scenario) -> dict:
+    """The controller's parameters as the simulator packs them for the corner."""
+    cfg = sc.controller.for_actuator(sc.actuator)
+    ts = sc.simulation.dt * sc.simulation.steps_per_sample
+    return cfg.parameters(nominal_corner(sc), ts, sc.actuator.limit)
 
 
 def test_reference_car_matches_an_independent_ode_solution() -> None:
@@ -91,7 +104,7 @@ def test_anti_windup_update_in_closed_form() -> None:
     """One saturated step: xi3 grows by (1 - e^(-k3 h)) / k3 g (sat(u) - u), xi2 by
     its closed form, and eq. 46's -z2 is replaced by -(z2 - xi2)."""
     sc = _real(**{"actuator.voltage_limit": 0.5, "controller.widening_gain": 0.0})
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = corner_controller(sc)
     state = ctrl.initial_state.copy()
     xi2_0, xi3_0 = 0.01, -0.3
     state[sa.XI2], state[sa.XI3] = xi2_0, xi3_0
@@ -129,7 +142,7 @@ def test_anti_windup_update_in_closed_form() -> None:
 def test_dead_band_inverse_gives_the_commanded_opening() -> None:
     """Through the spool's overlap, the opening of the sent voltage is sat(u) / full scale."""
     sc = _real()
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = corner_controller(sc)
     for y in (Y_TEST, -Y_TEST):
         state = ctrl.initial_state.copy()
         diag = np.zeros(len(ctrl.diagnostic_names))
@@ -141,7 +154,7 @@ def test_dead_band_inverse_gives_the_commanded_opening() -> None:
 
 
 def test_feasible_phi_caps_the_start_up_jerk() -> None:
-    plant = QuarterCarParameters()
+    plant = nominal_corner(load_scenario({}))  # the paper's car, designed for 550 kg
     ppf = PrescribedPerformance(rho_0=0.5, rho_inf=0.01, phi=20.0)
     jerk = sa.valve_jerk_authority(plant, 10.0)
     g = 1.4 * 287.5 * 293.15 * plant.valve_gain / (550.0 * 0.18)
@@ -156,7 +169,7 @@ def test_feasible_phi_caps_the_start_up_jerk() -> None:
 def test_widening_returns_at_its_decay_rate_without_saturation() -> None:
     """rho_w' = -lambda_w rho_w + gamma_w |xi2|: with xi2 = 0 it decays (one Euler step)."""
     sc = _real(**{"actuator.voltage_limit": 1.0e3})
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = corner_controller(sc)
     state = ctrl.initial_state.copy()
     state[sa.RW] = 0.1
     diag = np.zeros(len(ctrl.diagnostic_names))
@@ -196,9 +209,13 @@ def test_scenario_round_trip_with_the_valve_settings_unset() -> None:
     sc = _real()
     again = load_scenario(sc.to_dict())
     assert again.controller == sc.controller and again.controller.static_pressure is None
-    cfg = again.controller.for_actuator(again.actuator)
-    assert (cfg.static_pressure, cfg.dead_band, cfg.full_scale_voltage) == (4.0e5, 0.03, 10.0)
-    ideal = cfg.for_actuator(load_scenario({}).actuator)  # set values are kept
-    assert ideal.static_pressure == 4.0e5
+    # unset: the design takes them from the corner's actuator (the valve)
+    p = packed(again)
+    assert (p["static_pressure"], p["dead_band"], p["full_scale_voltage"]) == (4.0e5, 0.03, 10.0)
+    # set values are kept, also on the ideal actuator
+    values = {"static_pressure": 4.0e5, "dead_band": 0.03, "full_scale_voltage": 10.0}
+    ideal = load_scenario({"controller": {**again.controller.model_dump(), **values}})
+    assert ideal.actuator.model == "ideal"
+    assert packed(ideal)["static_pressure"] == 4.0e5
     fresh = load_scenario({"controller": {"name": "saturation_aware"}})
-    assert fresh.controller.for_actuator(fresh.actuator).dead_band == 0.0
+    assert packed(fresh)["dead_band"] == 0.0
