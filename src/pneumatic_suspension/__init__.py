@@ -1,21 +1,31 @@
-"""pneumatic-suspension: a quarter car with a pneumatic active suspension.
+"""pneumatic-suspension: cars with pneumatic (air-spring) active suspensions.
 
-Compiled (numba) plant, roads, observer and controllers; one entry function,
-:func:`simulate`; validated scenarios; comfort and safety metrics.
+Compiled (numba) vehicles, actuators, roads, observer and controllers; one entry
+function, :func:`simulate`; validated scenarios; comfort and safety metrics. A vehicle
+model (:mod:`.vehicles`: the quarter car by default), an actuator model
+(:mod:`.actuators`) and a controller (:mod:`.controllers`) are each one file.
 """
 
 from . import _numba_cache  # noqa: F401  (first: keys numba's cache on all the sources)
 from ._version import __version__ as __version__
+from .actuators import ActuatorConfig, IdealActuator, ValveActuator
 from .controllers import (
     MEASUREMENTS,
     STEP_SIGNATURE,
+    VEHICLE_STEP_SIGNATURE,
     BacksteppingConfig,
     ControllerConfig,
     ControllerContractError,
     EsoBacksteppingConfig,
+    GroundhookConfig,
+    HybridConfig,
+    LqrConfig,
     PassiveConfig,
     PrescribedPerformance,
     ProposedConfig,
+    SaturationAwareConfig,
+    SkyhookConfig,
+    VehicleDesign,
     Y,
     controller_names,
     layout,
@@ -29,23 +39,37 @@ from .plotting import plot_comparison
 from .result import SimulationResult
 from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
 from .simulator import SimulationError, check_scenario, run_scenario, simulate
+from .vehicles import CornerParameters, QuarterCar, VehicleModel
 
 __all__ = [
     "MEASUREMENTS",
     "STEP_SIGNATURE",
+    "VEHICLE_STEP_SIGNATURE",
+    "ActuatorConfig",
     "BacksteppingConfig",
     "ControllerConfig",
     "ControllerContractError",
+    "CornerParameters",
     "EsoBacksteppingConfig",
+    "GroundhookConfig",
+    "HybridConfig",
+    "IdealActuator",
+    "LqrConfig",
     "MetricWindowWarning",
     "PassiveConfig",
     "PrescribedPerformance",
     "ProposedConfig",
+    "QuarterCar",
     "QuarterCarParameters",
+    "SaturationAwareConfig",
     "Scenario",
     "ScenarioError",
     "SimulationError",
     "SimulationResult",
+    "SkyhookConfig",
+    "ValveActuator",
+    "VehicleDesign",
+    "VehicleModel",
     "Y",
     "check_controller",
     "check_scenario",

@@ -47,12 +47,8 @@ from ._schema import (
     valid_range,
 )
 from .actuators import ActuatorConfig, IdealActuator, actuator_from_dict
-from .controllers.interface import (
-    ControllerConfig,
-    controller_from_dict,
-    load_plugin,
-    resolve_plugin,
-)
+from .controllers.interface import ControllerConfig, controller_from_dict
+from .controllers.plugins import load_plugin, resolve_plugin
 from .disturbances import Disturbance, NoDisturbance
 from .faults import Fault, check_faults
 from .paper_preset import PAPER_RHO_INF, PAPER_STEADY_START, paper_preset

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..controllers.interface import load_plugin, resolve_plugin
+from ..controllers.plugins import load_plugin, resolve_plugin
 from ..metric_registry import WINDOW_NAMES, Window, resolve_window
 from ..scenario import Scenario
 

@@ -1,5 +1,8 @@
-"""Controllers. Each is one file: a registered, validated config and its compiled step,
-written against the public :mod:`.interface` (re-exported here: its ``__all__``)."""
+"""Controllers. Each is one file: a registered, validated config and its compiled step
+(or a step in plain Python: :mod:`.plain`), written against the public
+:mod:`.interface` (re-exported here: its ``__all__``). Their shared parts: the
+backstepping law ``_law``, the observer :mod:`.observer`, the RBF network
+:mod:`.network`, the funnel :mod:`.ppf`, the force laws' pressure loop ``_force_law``."""
 
 from . import interface
 from .backstepping import BacksteppingConfig

@@ -63,15 +63,8 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import hashlib
-import importlib
-import importlib.util
 import math
-import sys
-import types as pytypes
 from collections.abc import Callable, Mapping, Sequence
-from importlib import metadata
-from pathlib import Path
 from typing import Any, ClassVar, Literal, overload
 
 import numpy as np
@@ -82,6 +75,11 @@ from pydantic import ConfigDict, Field
 from .._registry import RegisteredConfig
 from ..actuators.interface import ActuatorConfig
 from ..vehicles.interface import CORNER_KINDS, CornerParameters
+from .plugins import (
+    ENTRY_POINT_GROUP,
+    load_entry_points,
+    load_plugin,
+)
 
 #: The channels of a per-corner controller's ``y``, in order (a corner's channels:
 #: ``vehicles.CORNER_CHANNELS``).
@@ -112,10 +110,6 @@ of a whole-vehicle controller's step (``u`` (n_actuators,) the commands it write
 VEHICLE_STEP_TYPE = types.FunctionType(VEHICLE_STEP_SIGNATURE)
 Scope = Literal["corner", "vehicle"]
 
-
-ENTRY_POINT_GROUP = "pneumatic_suspension.controllers"
-"""Entry-point group through which installed packages provide controllers: each entry
-point names a module (imported: it registers its controllers) or a config class."""
 
 
 def layout(names: Sequence[str], typename: str = "Layout") -> Any:
@@ -467,89 +461,6 @@ def _writes_python(cls: type[ControllerConfig]) -> bool:
 def _inherited_build(cls: type[ControllerConfig]) -> bool:
     """True if ``cls`` uses the default :meth:`ControllerConfig.build`."""
     return cls.build is ControllerConfig.build
-
-
-# -- finding controllers: the registry, entry points, plugin files and modules ------------
-
-_ENTRY_POINTS_LOADED = False
-_PLUGINS: dict[str, pytypes.ModuleType] = {}
-
-
-def load_entry_points() -> None:
-    """Import the controllers installed packages provide (:data:`ENTRY_POINT_GROUP`),
-    once per process; an entry point that is a config class not registered yet is
-    registered. A broken entry point raises ValueError naming it."""
-    global _ENTRY_POINTS_LOADED
-    if _ENTRY_POINTS_LOADED:
-        return
-    _ENTRY_POINTS_LOADED = True
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            target = ep.load()
-        except Exception as exc:
-            raise ValueError(
-                f"entry point {ep.name!r} = {ep.value!r} (group {ENTRY_POINT_GROUP}) "
-                f"does not load: {type(exc).__name__}: {exc}"
-            ) from exc
-        is_config = isinstance(target, type) and issubclass(target, ControllerConfig)
-        if is_config and target not in ControllerConfig.registry.values():
-            register_controller(target)
-
-
-def is_plugin_path(spec: str) -> bool:
-    """A plugin given as a file (``*.py`` or a path with a separator), not a module."""
-    return spec.endswith(".py") or "/" in spec or "\\" in spec
-
-
-def resolve_plugin(spec: str, base: Path | None = None) -> str:
-    """``spec`` with a relative file path made absolute against ``base`` (default: the
-    current folder); a module name is returned as is."""
-    if not is_plugin_path(spec):
-        return spec
-    path = Path(spec).expanduser()
-    if not path.is_absolute():
-        path = (base or Path.cwd()) / path
-    return str(path.resolve())
-
-
-def load_plugin(spec: str, base: Path | None = None) -> pytypes.ModuleType:
-    """Import a plugin that registers controllers: a Python file (relative to ``base``)
-    or an importable module name; each is imported once per process. Raises ValueError
-    naming the plugin if it cannot be found or fails to import."""
-    key = resolve_plugin(spec, base)
-    if key in _PLUGINS:
-        return _PLUGINS[key]
-    try:
-        if is_plugin_path(key):
-            path = Path(key)
-            if not path.is_file():
-                raise ValueError(f"plugin {spec!r}: no such file {path}")
-            digest = hashlib.sha1(key.encode()).hexdigest()[:10]
-            mod_name = f"pneumatic_suspension_plugin_{path.stem}_{digest}"
-            mspec = importlib.util.spec_from_file_location(mod_name, path)
-            if mspec is None or mspec.loader is None:
-                raise ValueError(f"plugin {spec!r}: cannot import {path}")
-            module = importlib.util.module_from_spec(mspec)
-            sys.modules[mod_name] = module
-            try:
-                mspec.loader.exec_module(module)
-            except BaseException:
-                del sys.modules[mod_name]
-                raise
-        else:
-            module = importlib.import_module(key)
-    except ValueError:
-        raise
-    except ModuleNotFoundError as exc:
-        if exc.name == key:
-            raise ValueError(
-                f"plugin {spec!r}: no such module (a file needs a .py suffix or a path)"
-            ) from None
-        raise ValueError(f"plugin {spec!r}: import failed: {exc}") from exc
-    except Exception as exc:
-        raise ValueError(f"plugin {spec!r}: import failed: {type(exc).__name__}: {exc}") from exc
-    _PLUGINS[key] = module
-    return module
 
 
 def controller_names() -> tuple[str, ...]:
