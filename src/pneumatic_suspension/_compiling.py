@@ -141,6 +141,8 @@ TICK = 0.25  # s
 
 _hook: ProgressHook | None = None
 _lock = threading.Lock()  # one compile at a time (threads of a sweep wait for it)
+# The caches below are bounded by what this process compiles: one entry per dispatcher
+# and signature (the package's few functions, a loop per vehicle and sensor kind).
 _ready: set[tuple[int, Any]] = set()  # (id(dispatcher), argument types) compiled here
 # the same by the signature object's id (hashing a signature's types costs more than a
 # short run's set-up; the signature is kept, so that its id is not reused)

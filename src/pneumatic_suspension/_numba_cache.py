@@ -84,7 +84,14 @@ class PackageUserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
 
 
 def install() -> bool:
-    """Put the package's locators first in numba's locator list (idempotent)."""
+    """Put the package's locators first in numba's locator list (idempotent).
+
+    Why at import, and why a patch: numba chooses a function's cache locator when
+    ``@njit(cache=True)`` creates its dispatcher, which happens as the package's modules
+    are imported; a locator added later would not serve the functions defined before,
+    and numba has no public hook for the source stamp. The patch touches only files of
+    this package (``from_function`` declines every other file), so other libraries'
+    caches behave as numba's own."""
     locators = getattr(caching.CacheImpl, "_locator_classes", None)
     if not isinstance(locators, list):  # pragma: no cover - a numba without it
         return False
