@@ -173,3 +173,33 @@ def test_a_command_delay_is_validated() -> None:
     with pytest.raises(ps.ScenarioError, match="simulation.command_delay"):
         scenario(**{"simulation.command_delay": -1})
     assert math.isfinite(ps.simulate(scenario(), controller="pd").online_metrics["full"]["rms_u"])
+
+
+def test_a_plain_controller_reads_the_road_ahead() -> None:
+    """``step(t, y, preview)``: the height the look-ahead sensor gives d metres ahead at
+    t is the road under the wheel at t + d / speed; its noise is the sensor's."""
+
+    class Ahead(ps.ControllerConfig):
+        name: Literal["reads_ahead"] = "reads_ahead"
+        measures: ClassVar[Any] = ()
+        diagnostics: ClassVar[Any] = ("ahead_5m",)
+
+        def controller(self, plant: Any, sample_period: float, y0: np.ndarray) -> Any:
+            class Step:
+                def step(self, t: float, y: np.ndarray, preview: Any) -> tuple[float, Any]:
+                    return 0.0, (float(preview.ahead(t, [5.0])[0]),)
+
+            return Step()
+
+    ps.register_controller(Ahead)
+    road = {"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": 4}
+    sc = ps.load_scenario({"road": road, "simulation": {"duration": 1.0, "sample_period": 1e-3}})
+    run = ps.simulate(sc, controller="reads_ahead")
+    t = run.t
+    k = np.flatnonzero((t > 0.1) & (t < 0.7) & np.isclose(np.mod(t + 1e-9, 1e-3), 0.0, atol=2e-9))
+    later = np.searchsorted(t, t[k] + 5.0 / 20.0 - 1e-9)
+    np.testing.assert_array_equal(run["ahead_5m"][k], run["z_r"][later])
+    noisy = ps.simulate(sc.with_updates({"sensors.preview_noise": 0.003}), controller="reads_ahead")
+    err = noisy["ahead_5m"][k] - run["ahead_5m"][k]
+    assert 0.0025 < float(np.std(err)) < 0.0035  # the sensor's 3 mm
+    ps.check_controller("reads_ahead", scenario=sc)

@@ -103,6 +103,13 @@ class Sensors(_SensorNoise):  # type: ignore[misc,valid-type]
     resolution: SensorResolution = Field(  # type: ignore[valid-type]
         default_factory=SensorResolution
     )
+    preview_noise: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="noise std of the look-ahead (preview) sensor's road heights (m), for "
+        "a controller that reads the road ahead",
+    )
     channels: tuple[str, ...] | None = Field(
         None,
         description="the channels the car has sensors for (none: every channel); a "

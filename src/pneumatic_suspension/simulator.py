@@ -27,7 +27,7 @@ from .controllers.interface import (
     ControllerConfig,
     controller_from_dict,
 )
-from .controllers.plain import Samples
+from .controllers.plain import Preview, Samples
 from .controllers.runtime import (
     ControllerRun,
     compile_controller,
@@ -298,7 +298,13 @@ def run_scenario(
     sample = None
     if python is not None or run.compiled[0].python is not None:
         control = control._replace(external=1)
-        sample = Samples(run.compiled, [python], control, work, sim.dt)
+        preview = Preview(
+            model.roads,
+            getattr(sc.road, "speed", None),
+            sc.sensors.preview_noise,
+            seed=sc.sensors.seed + 1,
+        )
+        sample = Samples(run.compiled, [python], control, work, sim.dt, preview)
     # compiled: called with exactly its argument types (no type resolution per call)
     loop = entry_point(loop, signature) if loop_compiled else _core._run
     args = (

@@ -38,7 +38,7 @@ from .interface import (
     ControllerContractError,
     controller_from_dict,
 )
-from .plain import SIMPLE, check_plain, step_form
+from .plain import FULL, PREVIEW, Preview, check_plain, step_form
 from .runtime import compile_controller, jit_step
 
 _GUARD = 16
@@ -169,12 +169,15 @@ def check_controller(
     n_d = len(ctrl.diagnostic_names)
     n_u = len(sc.vehicle.corners) if vehicle_scope else None
     allowed = {0, *ctrl.status_messages}
-    if not compiled and (ctrl.python is not None or step_form(step) == SIMPLE):
+    if not compiled and (ctrl.python is not None or step_form(step) != FULL):
         copies = [
             c.python.step if c.python is not None else step
             for c in (ctrl, *(compile_controller(sc, y_all).compiled[0] for _ in range(2)))
         ]
-        check_plain(name, copies, y_true0, mask, channels, ts, n_d, n_u, n_samples)
+        preview = None
+        if step_form(copies[0]) == PREVIEW:
+            preview = Preview(model.roads, getattr(sc.road, "speed", None))
+        check_plain(name, copies, y_true0, mask, channels, ts, n_d, n_u, n_samples, preview)
         return ctrl
     for k in range(n_samples):
         t = k * ts

@@ -11,6 +11,10 @@ Three forms (``ControllerConfig`` docs):
 * **a step of the compiled signature** (``t, y, state, params, sample_period,
   diagnostics``) that numba cannot compile: called as the compiled one would be.
 
+A ``step(t, y, preview)`` (three parameters, object or function) is also given the
+road ahead: a :class:`Preview` (a look-ahead sensor: the profile ahead of each wheel at
+the distances it asks, with that sensor's noise).
+
 The closed loop (``_core._run``, a generator) yields at each sample; :class:`Samples`
 runs the step(s) on the sensed measurement (each corner's channels gathered, the
 undeclared ones NaN), writes the commands and the status back, and the loop resumes:
@@ -33,11 +37,13 @@ from .interface import CompiledController, ControllerContractError
 
 FloatArray = npt.NDArray[np.float64]
 
-SIMPLE, FULL = "simple", "full"  # step(t, y) / step(t, y, state, params, ts, diag[, u])
+# step(t, y) / step(t, y, preview) / step(t, y, state, params, ts, diag[, u])
+SIMPLE, PREVIEW, FULL = "simple", "preview", "full"
 
 
 def step_form(step: Callable[..., Any]) -> str:
-    """:data:`SIMPLE` for ``step(t, y)`` (two positional parameters), else :data:`FULL`."""
+    """:data:`SIMPLE` for ``step(t, y)`` (two positional parameters), :data:`PREVIEW`
+    for ``step(t, y, preview)`` (three), else :data:`FULL`."""
     try:
         params = inspect.signature(step).parameters.values()
     except (TypeError, ValueError):  # a builtin or an extension: the full form
@@ -45,7 +51,44 @@ def step_form(step: Callable[..., Any]) -> str:
     positional = [
         p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
     ]
-    return SIMPLE if len(positional) == 2 else FULL
+    return {2: SIMPLE, 3: PREVIEW}.get(len(positional), FULL)
+
+
+class Preview:
+    """The road ahead of each wheel, as a look-ahead sensor (a camera reading the road
+    15-20 m ahead) gives it to a controller at a sample.
+
+    ``roads``: the compiled road signal under each wheel; ``speed`` (m/s) the car's
+    speed (None: the road has no speed; then only :meth:`at_times`); ``noise_std`` (m)
+    the sensor's Gaussian noise on each height, drawn from a stream seeded by ``seed``.
+    """
+
+    def __init__(
+        self, roads: Sequence[Any], speed: float | None, noise_std: float = 0.0, seed: int = 0
+    ) -> None:
+        self.roads = tuple(roads)
+        self.speed = None if speed is None else float(speed)
+        self.noise_std = float(noise_std)
+        self._rng = np.random.default_rng(seed)
+
+    def at_times(self, times: npt.ArrayLike, wheel: int = 0) -> FloatArray:
+        """The road heights (m) under ``wheel`` at the given (future) times (s), with the
+        sensor's noise."""
+        from .._signals import evaluate
+
+        z, _ = evaluate(self.roads[wheel], times)
+        if self.noise_std > 0.0:
+            z = z + self.noise_std * self._rng.standard_normal(z.shape)
+        return z
+
+    def ahead(self, t: float, distances: npt.ArrayLike, wheel: int = 0) -> FloatArray:
+        """The road heights (m) ``distances`` (m, >= 0) ahead of ``wheel`` at time t (s)."""
+        if self.speed is None:
+            raise ValueError(
+                "preview: this road has no speed (road.speed); read it by time with at_times"
+            )
+        d = np.asarray(distances, dtype=np.float64)
+        return self.at_times(t + d / self.speed, wheel)
 
 
 def _split(out: Any, n_diag: int, name: str) -> tuple[Any, Any]:
@@ -76,8 +119,10 @@ class Samples:
         control: Any,
         work: Any,
         dt: float,
+        preview: Preview | None = None,
     ) -> None:
         self.compiled = tuple(compiled)
+        self.preview = preview
         self.control = control
         self.work = work
         self.dt = float(dt)
@@ -90,10 +135,14 @@ class Samples:
         self.index = [np.asarray(row) for row in control.channel_index]
         if first.python is not None:
             self.calls = [c.python.step for c in self.compiled]
-            self.form = SIMPLE
         else:
             self.calls = [steps[0]] * len(self.compiled)
-            self.form = step_form(steps[0])
+        self.form = step_form(self.calls[0])
+        if self.form == FULL and first.python is not None:
+            raise ControllerContractError(
+                f"controller {self.name!r}: its object's step takes t, y (and optionally "
+                "preview), not the compiled step's arguments"
+            )
 
     def measurement(self, c: int) -> FloatArray:
         """The sensed measurement controller ``c`` is given (undeclared channels NaN)."""
@@ -114,7 +163,8 @@ class Samples:
                     u, status = call(t, y, state, params, self.sample_period, diag)
                     work.u_cmd[c] = float(u)
             else:
-                u, diagnostics = _split(call(t, y), self.n_diag, self.name)
+                out = call(t, y) if self.form == SIMPLE else call(t, y, self.preview)
+                u, diagnostics = _split(out, self.n_diag, self.name)
                 if self.vehicle:
                     work.u_cmd[:] = np.asarray(u, dtype=np.float64).reshape(-1)
                 else:
@@ -136,20 +186,23 @@ def check_plain(
     n_diag: int,
     n_u: int | None,
     n_samples: int,
+    preview: Preview | None = None,
 ) -> None:
     """The contract of a ``step(t, y)`` controller (``check_controller``): two fresh
     copies (``steps``: the first two for the drive, a third for the diagnosis) fed the
     same slowly moving measurement give the same commands and diagnostics, bit for bit;
     the commands finite and shaped (a number, or ``n_u`` of them); the diagnostics as
     declared; an undeclared channel not read (a NaN output that the full measurement
-    avoids names the channel). Raises ControllerContractError."""
+    avoids names the channel); a ``step(t, y, preview)`` is given ``preview``. Raises
+    ControllerContractError."""
 
     def fail(message: str) -> ControllerContractError:
         return ControllerContractError(f"check_controller({name!r}): {message}")
 
     def call(step: Callable[[float, FloatArray], Any], t: float, y: FloatArray) -> Any:
         try:
-            u, diag = _split(step(t, y.copy()), n_diag, name)
+            out = step(t, y.copy()) if preview is None else step(t, y.copy(), preview)
+            u, diag = _split(out, n_diag, name)
         except ControllerContractError:
             raise
         except Exception as exc:

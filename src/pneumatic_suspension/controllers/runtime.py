@@ -32,7 +32,7 @@ from .interface import (
     ControllerContractError,
     VehicleDesign,
 )
-from .plain import SIMPLE, step_form
+from .plain import FULL, step_form
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -151,7 +151,7 @@ def jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
         if not getattr(step, "signatures", True):  # a lazy dispatcher: compile on first use
             ensure_compiled(step, signature, f"controller {ctrl.name!r}")
         return step, True
-    if step_form(step) == SIMPLE:
+    if step_form(step) != FULL:  # step(t, y) or step(t, y, preview)
         return step, False
     if step not in _COMPILED:
         try:
