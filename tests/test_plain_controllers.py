@@ -198,7 +198,8 @@ def test_a_plain_controller_reads_the_road_ahead() -> None:
     t = run.t
     k = np.flatnonzero((t > 0.1) & (t < 0.7) & np.isclose(np.mod(t + 1e-9, 1e-3), 0.0, atol=2e-9))
     later = np.searchsorted(t, t[k] + 5.0 / 20.0 - 1e-9)
-    np.testing.assert_array_equal(run["ahead_5m"][k], run["z_r"][later])
+    # the same road at the same time (t + 0.25 s and step k' * dt differ in their last bit)
+    np.testing.assert_allclose(run["ahead_5m"][k], run["z_r"][later], rtol=1e-12, atol=1e-15)
     noisy = ps.simulate(sc.with_updates({"sensors.preview_noise": 0.003}), controller="reads_ahead")
     err = noisy["ahead_5m"][k] - run["ahead_5m"][k]
     assert 0.0025 < float(np.std(err)) < 0.0035  # the sensor's 3 mm
