@@ -16,10 +16,10 @@ import pytest
 
 from pneumatic_suspension import cli
 from pneumatic_suspension.commands.sweep import robustness_sweep_path
-from pneumatic_suspension.controllers import controller_from_dict
-from pneumatic_suspension.plant import MEASUREMENTS
+from pneumatic_suspension.controllers import MEASUREMENTS, controller_from_dict
+from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.scenario import load_scenario
-from pneumatic_suspension.simulator import build_model, compile_controller
+from pneumatic_suspension.simulator import build_model, initial_measurement, nominal_corner
 from pneumatic_suspension.sweeps import (
     SweepError,
     expand_sweep,
@@ -77,10 +77,10 @@ def _packed_static_pressure(name: str, **updates: Any) -> float:
     sc = load_scenario(expand_sweep(load_sweep(REAL)).scenario_dict(0)).with_updates(
         {"controller": {"name": name}, **updates}
     )
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = compile_controller(sc, initial_measurement(sc, build_model(sc))).compiled[0]
     if name == "lqr":  # the design's compression stiffness -kappa p0 / z_as0 (eq. 8)
         cfg = sc.controller.for_actuator(sc.actuator)
-        plant = sc.plant
+        plant = nominal_corner(sc)  # what the design is given: the corner's nominal car
         a, _, _ = cfg.design_model(plant)
         return float(-a[4, 1] * plant.air_spring_height / plant.polytropic_index)
     return float(ctrl.params[type(sc.controller).P.static_pressure])
@@ -92,12 +92,14 @@ def test_the_baselines_take_the_static_charge_of_the_valve(name: str) -> None:
     assert _packed_static_pressure(name, **{"actuator.static_pressure": 3.0e5}) == pytest.approx(
         3.0e5, rel=1e-12
     )
-    # the ideal actuator: the paper's air spring, no compression term
-    assert _packed_static_pressure(name, **{"actuator.model": "ideal"}) == 0.0
+    # the ideal actuator: the paper's air spring, no compression term (a whole table: an
+    # ideal one has none of the valve's fields)
+    ideal = {"actuator": {"model": "ideal", "voltage_limit": 10.0}}
+    assert _packed_static_pressure(name, **ideal) == 0.0
     # given explicitly, it wins over the actuator's
     explicit = {"controller": {"name": name, "static_pressure": 1.5e5}}
     sc = load_scenario(expand_sweep(load_sweep(REAL)).scenario_dict(0)).with_updates(explicit)
-    assert sc.controller.for_actuator(sc.actuator).static_pressure == 1.5e5
+    assert _packed_static_pressure(name, **explicit) == 1.5e5
     assert sc.controller.static_pressure == 1.5e5
 
 
