@@ -8,16 +8,27 @@ from pathlib import Path
 import pytest
 from numba import njit
 
-from pneumatic_suspension import _core, _numba_cache, observer
-from pneumatic_suspension.controllers import proposed
+from pneumatic_suspension import _core, _numba_cache, paper_scenario
+from pneumatic_suspension.controllers import observer, proposed
+from pneumatic_suspension.simulator import build_model
 
 
-@pytest.mark.parametrize(
-    "func",
-    [_core.run_closed_loop, proposed.proposed_step, observer.eso_rhs],
-    ids=["loop", "proposed_step", "eso_rhs"],
-)
-def test_package_functions_are_cached_under_the_package_digest(func: object) -> None:
+def _quarter_car_loop() -> object:
+    """The general loop (sensor models) of the quarter car: the package's own vehicle."""
+    key = _core.model_key(build_model(paper_scenario("passive")))
+    return _core.loop_dispatcher(key, False)
+
+
+FUNCTIONS = {
+    "loop": _quarter_car_loop,
+    "proposed_step": lambda: proposed.proposed_step,
+    "eso_rhs": lambda: observer.eso_rhs,
+}
+
+
+@pytest.mark.parametrize("name", list(FUNCTIONS))
+def test_package_functions_are_cached_under_the_package_digest(name: str) -> None:
+    func = FUNCTIONS[name]()
     locator = func._cache._impl.locator  # type: ignore[attr-defined]
     assert isinstance(locator, _numba_cache.PackageSourceLocator)
     assert locator.get_source_stamp() == ("pneumatic_suspension", _numba_cache.package_digest())
@@ -54,7 +65,7 @@ def test_a_read_only_tree_falls_back_to_the_user_cache_with_the_same_digest(
 
     monkeypatch.setattr(_numba_cache.PackageSourceLocator, "ensure_cache_path", read_only)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    py_func = _core._loop
+    py_func = _quarter_car_loop().py_func  # type: ignore[attr-defined]
     py_file = _core.__file__
     assert _numba_cache.PackageSourceLocator.from_function(py_func, py_file) is None
     fallback = _numba_cache.PackageUserWideLocator.from_function(py_func, py_file)
