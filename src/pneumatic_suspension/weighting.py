@@ -17,6 +17,12 @@ acceleration in m/s^2 and return a weighted acceleration in m/s^2:
     tabulated factors are this formula at the nominal one-third-octave frequencies,
     rounded to three significant digits).
 
+``"we"``
+    The ISO 2631-1:1997 rotational weighting ``We`` (roll and pitch, r_x and r_y, for
+    comfort), Annex A: the band limits ``f1 = 0.4 Hz``, ``f2 = 100 Hz`` and the
+    acceleration-velocity transition ``f3 = f4 = 1 Hz``, ``Q4 = 0.63``, no upward step;
+    it takes an angular acceleration (rad/s^2) and returns it weighted (rad/s^2).
+
 Continuous filters are converted to discrete second-order sections with the bilinear
 (Tustin) transform, without pre-warping, section-wise from poles and zeros
 (:func:`scipy.signal.bilinear_zpk` then :func:`scipy.signal.zpk2sos`). The discrete gain
@@ -43,6 +49,9 @@ __all__ = [
     "paper_weighting_zpk",
     "iso2631_wk_sos_analog",
     "iso2631_wk_zpk",
+    "WE_PARAMETERS",
+    "iso2631_we_sos_analog",
+    "we_magnitude",
     "paper_magnitude",
     "wk_magnitude",
     "min_sample_rate",
@@ -50,7 +59,7 @@ __all__ = [
     "apply_weighting",
 ]
 
-WeightingName = Literal["paper", "wk"]
+WeightingName = Literal["paper", "wk", "we"]
 
 _TWO_PI = 2.0 * math.pi
 _SQRT2 = math.sqrt(2.0)
@@ -68,11 +77,14 @@ WK_PARAMETERS: dict[str, float] = {
     "Q6": 0.91,
 }
 
+#: ISO 2631-1:1997 Annex A (Table A.2) parameters of the rotational ``We`` weighting (Hz).
+WE_PARAMETERS: dict[str, float] = {"f1": 0.4, "f2": 100.0, "f3": 1.0, "f4": 1.0, "Q4": 0.63}
+
 # Highest corner frequency (Hz) relevant to each weighting, and the required margin:
 # the sample rate must exceed 4x that corner so that the bilinear warping stays small.
 # "wk": f2 = 100 Hz band limit. "paper": eq. (98) has its poles at 0.40 Hz and 7.5 Hz and a
 # zero at 1.97 Hz; 25 Hz is taken as the top of its comfort band, giving fs > 100 Hz.
-_HIGHEST_CORNER_HZ: dict[str, float] = {"paper": 25.0, "wk": 100.0}
+_HIGHEST_CORNER_HZ: dict[str, float] = {"paper": 25.0, "wk": 100.0, "we": 100.0}
 _FS_MARGIN = 4.0
 
 
@@ -132,6 +144,27 @@ def iso2631_wk_sos_analog() -> npt.NDArray[np.float64]:
         [1.0, w5 / q5, w5 * w5, 1.0, w6 / q6, w6 * w6],
     ]
     return np.array(rows, dtype=np.float64)
+
+
+def iso2631_we_sos_analog() -> npt.NDArray[np.float64]:
+    """Analog second-order sections of the ISO 2631-1 rotational ``We`` weighting: the
+    band-limiting high-pass and low-pass and the acceleration-velocity transition, as
+    :func:`iso2631_wk_sos_analog`'s first three rows with ``WE_PARAMETERS`` (no upward
+    step). Shape (3, 6), ``s`` in rad/s."""
+    p = WE_PARAMETERS
+    w1, w2, w3, w4 = (_TWO_PI * p[k] for k in ("f1", "f2", "f3", "f4"))
+    q4 = p["Q4"]
+    rows = [
+        [1.0, 0.0, 0.0, 1.0, _SQRT2 * w1, w1 * w1],
+        [0.0, 0.0, w2 * w2, 1.0, _SQRT2 * w2, w2 * w2],
+        [0.0, w4 * w4 / w3, w4 * w4, 1.0, w4 / q4, w4 * w4],
+    ]
+    return np.array(rows, dtype=np.float64)
+
+
+def we_magnitude(f_hz: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """``|We(j 2 pi f)|`` of the continuous ISO 2631-1 rotational ``We`` cascade."""
+    return np.abs(_analog_response(iso2631_we_sos_analog(), f_hz)).astype(np.float64)
 
 
 def iso2631_wk_zpk() -> tuple[npt.NDArray[np.complex128], npt.NDArray[np.complex128], float]:
@@ -223,10 +256,11 @@ def _paper_sections_zpk() -> list[_ZPK]:
     return [(z[:1], real_p, 1.0), (z[1:], cplx_p, k)]
 
 
-def _wk_sections_zpk() -> list[_ZPK]:
-    # One analog biquad of ISO 2631-1 Annex A per discrete section: Hh, Hl, Ht, Hs.
+def _wk_sections_zpk(analog: npt.NDArray[np.float64] | None = None) -> list[_ZPK]:
+    # One analog biquad of ISO 2631-1 Annex A per discrete section: Hh, Hl, Ht, Hs (We:
+    # the first three with its own parameters).
     out: list[_ZPK] = []
-    for row in iso2631_wk_sos_analog():
+    for row in iso2631_wk_sos_analog() if analog is None else analog:
         b = np.trim_zeros(row[:3], trim="f")
         out.append((_roots(b), _roots(row[3:]), float(b[0] / row[3])))
     return out
@@ -234,7 +268,12 @@ def _wk_sections_zpk() -> list[_ZPK]:
 
 @functools.lru_cache(maxsize=64)
 def _discrete_sos(name: str, fs: float) -> npt.NDArray[np.float64]:
-    sections = _paper_sections_zpk() if name == "paper" else _wk_sections_zpk()
+    if name == "paper":
+        sections = _paper_sections_zpk()
+    elif name == "we":
+        sections = _wk_sections_zpk(iso2631_we_sos_analog())
+    else:
+        sections = _wk_sections_zpk()
     rows = []
     for z, p, k in sections:
         # Bilinear (Tustin) transform of this section's poles/zeros (no pre-warping); the
@@ -252,7 +291,8 @@ def weighting_sos(name: WeightingName, fs: float) -> npt.NDArray[np.float64]:
     Parameters
     ----------
     name
-        ``"paper"`` (eq. 98) or ``"wk"`` (ISO 2631-1 ``Wk``).
+        ``"paper"`` (eq. 98), ``"wk"`` (ISO 2631-1 ``Wk``) or ``"we"`` (its rotational
+        ``We``).
     fs
         Sample rate in Hz. Must exceed 4x the highest corner frequency: ``fs > 400 Hz`` for
         ``"wk"``, ``fs > 100 Hz`` for ``"paper"``.
