@@ -19,13 +19,14 @@ from pneumatic_suspension.adapters.scipy_ivp import (
     passive_rhs,
     proposed_closed_loop,
 )
-from pneumatic_suspension.plant import STATE_NAMES
 from pneumatic_suspension.scenario import Scenario
+from pneumatic_suspension.vehicles.quarter_car import STATES
 
 control = pytest.importorskip("control")
 gym = pytest.importorskip("gymnasium")
 
 FloatArray = npt.NDArray[np.float64]
+STATE_NAMES = tuple(s.name for s in STATES)  # the quarter car's state
 NO_DISTURBANCES = {
     "mass_variation": {"type": "zero"},
     "body": {"type": "zero"},
@@ -74,8 +75,8 @@ def test_passive_rk4_vs_solve_ivp_vs_python_control(passive_paths) -> None:
 
 
 def test_passive_rhs_is_the_plant() -> None:
-    from pneumatic_suspension.plant import dynamics
     from pneumatic_suspension.simulator import build_model
+    from pneumatic_suspension.vehicles.compiled import dynamics
 
     sc = paper_scenario("passive")
     x = np.array([0.01, -0.2, 0.003, 0.5, 2.0e4])
