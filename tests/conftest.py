@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 from typing import Any
 
@@ -13,6 +14,25 @@ from pneumatic_suspension.result import SimulationResult
 from pneumatic_suspension.scenario import Scenario, load_scenario
 
 STATE = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
+
+# -- slow tests ----------------------------------------------------------------------
+
+#: Set to 1 to run the tests marked ``@pytest.mark.slow`` (minutes: the golden test's
+#: full sweeps, ``reproduce`` and tunes, tests/test_golden.py); skipped otherwise.
+SLOW_ENV = "GOLDEN_FULL"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", f"slow: takes minutes; runs only with {SLOW_ENV}=1")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if os.environ.get(SLOW_ENV) == "1":
+        return
+    skip = pytest.mark.skip(reason=f"slow: set {SLOW_ENV}=1 to run it")
+    for item in items:
+        if item.get_closest_marker("slow") is not None:
+            item.add_marker(skip)
 
 
 def scenario(**fields: Any) -> Scenario:
