@@ -16,8 +16,15 @@ thread counts and a second checkout with its own compiled code). Toleranced only
 an adaptive or iterative solver lies between the code and the number (scipy
 ``solve_ivp``; python-control's ``find_eqpt``, whose root the linearisation is taken
 at): there a last-bit change of the right-hand side (an operation reordered) moves the
-solver's steps or iterates, measured at up to ~3e-10 of a signal's range (a 1-ulp change
-of a plant constant), while a wrong constant or term moves the results by 1e-4 and more.
+solver's steps or iterates: measured at up to 1e-9 of a signal's range (each plant
+constant moved by one ulp), so the tolerances (below) are 1e-7 to 1e-6, while a wrong
+sign or a dropped term moves the results by O(1).
+
+Checked: with a wrong sign (eq. 8's compression term of the ideal actuator), a dropped
+term (the pressure disturbance of the valve's eq. 8) or a plant constant changed by
+1e-6 relative (the tire damping) in src/pneumatic_suspension/plant.py, this test fails
+(11, 2 and 19 of its tests; the dropped term only in the cases of the valve under the
+paper's disturbances, which no example scenario or shipped sweep has).
 
 ``GOLDEN_FULL=1`` also runs the slow cases (``@pytest.mark.slow``): the full sweep tables
 (660 runs of 10 s), ``pneumatic-suspension reproduce`` and every short tune.
@@ -38,14 +45,24 @@ from golden import cases
 from golden.compare import SKIP, Tolerance, differences, report, table_differences
 
 # -- tolerances (adaptive and iterative solvers only; see the module docstring) ---------
+# Each is >= 100x what a 1-ulp change of a plant constant moves (measured on today's code
+# with every plant constant moved one ulp up and down), and tight enough that a 1e-6
+# relative change of one (the tire damping) still fails 141 python-control and 22 scipy
+# numbers here (and every exact case); a wrong sign or a dropped term moves them by O(1).
 
-#: Trajectories and roots found by a solver (solve_ivp, find_eqpt) and what follows from
-#: the root (frequency responses): 1e-7 of the list's scale (a state's range over the
-#: trajectory), 1e-15 absolute (the RBF weights of the proposed loop stay ~1e-23 here).
-SOLVED = Tolerance(rtol=1e-7, floor=1e-7, atol=1e-15)
-#: Linearisations at a solver's root: 1e-7 of each entry, plus 1e-11 of its row's largest
-#: entry for the entries that are round-off (1e-24 where the exact value is 0).
+#: solve_ivp trajectories (each state's row; u): 1e-7 of the row's largest |value|
+#: (1-ulp change: <= 3e-10), 1e-15 absolute (the proposed loop's RBF weights stay ~1e-23).
+TRAJECTORY = Tolerance(rtol=1e-7, floor=1e-7, atol=1e-15)
+#: find_eqpt's root (mixed units: per entry): 1e-7 relative (1-ulp change: <= 1e-15),
+#: 1e-11 absolute for the entries that are round-off around 0 (1-ulp change: <= 7e-15).
+EQUILIBRIUM = Tolerance(rtol=1e-7, atol=1e-11)
+#: Linearisations at that root (per entry): 1e-7 relative (1-ulp change: <= 1e-12), plus
+#: 1e-11 of the row's largest entry for entries that are round-off (1e-24 where exactly 0).
 LINEAR = Tolerance(rtol=1e-7, floor=1e-11)
+#: Road frequency responses of those (each output's re or im over the frequencies): 1e-6
+#: of the list's largest |value| (1-ulp change: <= 1e-9, the valve held open by the
+#: disturbance; the high-gain loops make (j w I - A) ill-conditioned).
+FREQUENCY = Tolerance(rtol=1e-6, floor=1e-6)
 
 
 def adapter_rule(path: str) -> Tolerance | str | None:
@@ -56,13 +73,15 @@ def adapter_rule(path: str) -> Tolerance | str | None:
     if section == "python_control" and case != "points":
         if key.startswith("linear_"):
             return LINEAR if sub in ("A", "B", "C", "D") else None
-        if key == "equilibrium" or key.startswith("frequency_response_"):
-            return SOLVED
+        if key == "equilibrium":
+            return EQUILIBRIUM
+        if key.startswith("frequency_response_"):
+            return FREQUENCY
     if section == "scipy":
         if key == "nfev":  # the solver's step count: informational
             return SKIP
         if key in ("y", "u"):
-            return SOLVED
+            return TRAJECTORY
     return None
 
 
@@ -238,11 +257,11 @@ def test_the_comparison_sees_a_last_bit() -> None:
     assert adapter_rule("python_control.paper_proposed.linear_local.A[3]") is LINEAR
     assert adapter_rule("python_control.paper_proposed.linear_open.D[0][1]") is LINEAR
     assert adapter_rule("python_control.paper_proposed.linear_local.states[0]") is None
-    assert adapter_rule("python_control.paper_proposed.equilibrium.states[2]") is SOLVED
-    assert adapter_rule("python_control.paper_proposed.frequency_response_local.F_t.re") is SOLVED
+    assert adapter_rule("python_control.paper_proposed.equilibrium.states[2]") is EQUILIBRIUM
+    assert adapter_rule("python_control.paper_proposed.frequency_response_open.F_t.re") is FREQUENCY
     assert adapter_rule("python_control.paper_proposed.x0[1]") is None
     assert adapter_rule("python_control.points.valve[0].plant_dynamics") is None
-    assert adapter_rule("scipy.proposed_closed_loop.y[4]") is SOLVED
+    assert adapter_rule("scipy.proposed_closed_loop.y[4]") is TRAJECTORY
     assert adapter_rule("scipy.proposed_closed_loop.rhs_at_points[0]") is None
     assert adapter_rule("scipy.passive_valve.nfev") == SKIP
     assert adapter_rule("gym.default.obs[3]") is None

@@ -6,8 +6,10 @@ saved beside it; ``scripts/make_golden.py`` writes those from the code installed
 
 * ``simulate`` - every example scenario (``examples/scenarios/*.toml``) with every
   built-in controller, 1.5 s at the scenario's own ``dt``: status, online and offline
-  metrics and a fingerprint of every recorded signal (:func:`fingerprint`); a few
-  variants (faults inside the short run, ``record_every``, a sample period of 5 dt);
+  metrics and a fingerprint of every recorded signal (:func:`fingerprint`); with every
+  controller too faults.toml with its faults inside the short run and real_valve.toml
+  under the paper's disturbances; a few variants (``record_every``, a sample period of
+  5 dt, an initial state);
 * ``paper`` - the four runs of the paper study (10 s), metrics as ``reproduce`` writes
   them into ``metrics.json`` (:func:`paper_metrics`);
 * ``sweeps`` - ``run_sweep`` on the shipped robustness sweeps: the full tables (slow) or
@@ -178,6 +180,7 @@ def simulate_case_ids() -> list[str]:
     built-in controller, then the variants (:func:`simulate_case`)."""
     ids = [f"{s}/{c}" for s in SCENARIOS for c in CONTROLLERS]
     ids += [f"faults_early/{c}" for c in CONTROLLERS]
+    ids += [f"real_valve_disturbed/{c}" for c in CONTROLLERS]
     ids += [f"variants/{v}" for v in VARIANTS]
     return ids
 
@@ -198,6 +201,9 @@ def simulate_case(case_id: str) -> Case:
         return _variant(controller)
     if group == "faults_early":
         sc = short_scenario("faults").with_updates({"faults": EARLY_FAULTS})
+    elif group == "real_valve_disturbed":  # the valve under the paper's disturbances
+        disturbances = ps.paper_scenario("proposed").disturbances.model_dump()
+        sc = short_scenario("real_valve").with_updates({"disturbances": disturbances})
     else:
         sc = short_scenario(group)
     own = None if controller == sc.controller.name else controller
@@ -255,7 +261,12 @@ def paper_metrics() -> dict[str, Any]:
     for name in PAPER_CONTROLLERS:
         r = ps.simulate(ps.paper_scenario(name), on_error="return")
         entry: dict[str, Any] = {"status": r.status}
+        t_end = float(r.signals["t"][-1]) if r.signals["t"].size else -math.inf
+        if t_end < PAPER_STEADY_START:  # stopped before the steady window: null there
+            entry["steady"] = None
         for window, start in (("full", 0.0), ("steady", PAPER_STEADY_START)):
+            if window in entry:
+                continue
             m = r.metrics((start, math.inf))
             t = r.signals["t"]
             mask = (t >= start) & (t <= math.inf)
@@ -537,6 +548,14 @@ def python_control_cases() -> dict[str, Any]:
         "real_valve_proposed": linearisation_case(ideal_valve_scenario(), valve_open=True),
         "real_valve_backstepping": linearisation_case(
             ideal_valve_scenario("backstepping"), valve_open=True
+        ),
+        "real_valve_backstepping_disturbances_t0": linearisation_case(
+            ideal_valve_scenario("backstepping").with_updates(
+                {"disturbances": paper.disturbances.model_dump()}
+            ),
+            disturbances=True,
+            t=0.0,
+            valve_open=True,
         ),
         "real_valve_passive_z_s_10mm": linearisation_case(
             ideal_valve_scenario("passive"), z_s=0.01, valve_open=True
