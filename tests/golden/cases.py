@@ -400,8 +400,8 @@ TUNES = (
     "tune_saturation_aware_real",
     "tune_skyhook_real",
 )
-#: The short tunes the default test runs (about 15 s together; all six: about 50 s).
-QUICK_TUNES = ("tune", "tune_groundhook_real", "tune_hybrid_real", "tune_skyhook_real")
+#: The short tunes the default test runs (about 6 s together, unloaded; all six: about 50 s).
+QUICK_TUNES = ("tune", "tune_skyhook_real")
 #: One generation of a small population: 2 x max(popsize x parameters, 5) candidates.
 SHORT_OPTIMIZER = {"maxiter": 1, "popsize": 2}
 
