@@ -1,5 +1,5 @@
 """The baseline controllers (skyhook, groundhook, hybrid, lqr) against their closed forms,
-the inner pressure loop's inverse against plant.rhs, the LQR and Kalman gains against
+the inner pressure loop's inverse against the quarter car's rhs, the LQR and Kalman gains against
 independent Riccati solutions, the filter's convergence, the ride against passive, and
 their use from a scenario file, the command line and a sweep."""
 
@@ -17,12 +17,14 @@ from scipy.linalg import solve_continuous_are, solve_discrete_are
 from scipy.signal import cont2discrete
 
 import pneumatic_suspension as ps
-from pneumatic_suspension import plant
 from pneumatic_suspension.controllers import _force_law, lqr
 from pneumatic_suspension.controllers.interface import controller_from_dict
+from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.scenario import load_scenario
-from pneumatic_suspension.simulator import build_model, compile_controller, nominal_plant
+from pneumatic_suspension.simulator import build_model, initial_measurement, nominal_corner
 from pneumatic_suspension.sweeps import load_sweep, run_sweep
+from pneumatic_suspension.vehicles import compiled as vehicle
+from pneumatic_suspension.vehicles.quarter_car import corner_model
 
 ROOT = Path(__file__).resolve().parents[1]
 ISO_C = ROOT / "examples" / "scenarios" / "iso_c_baselines.toml"
@@ -33,7 +35,8 @@ Y_TEST = np.array([0.012, 0.31, -0.004, -0.83, 2.1e4, 3.7, -1.9, 0.016])
 
 def _built(controller: dict, **updates):
     sc = load_scenario(ISO_C).with_updates({"controller": controller, **updates})
-    return sc, compile_controller(sc, build_model(sc))
+    run = compile_controller(sc, initial_measurement(sc, build_model(sc)))
+    return sc, run.compiled[0]  # the quarter car's one corner
 
 
 def _step(ctrl, y=Y_TEST):
@@ -76,14 +79,14 @@ def test_skyhook_pushes_against_the_body_velocity() -> None:
 
 @pytest.mark.parametrize("feedforward", [True, False])
 def test_inner_loop_inverts_the_pressure_dynamics(feedforward: bool) -> None:
-    """The computed u fed into plant.rhs gives p_as' = p_des' + k_p (p_des - p_as)."""
+    """The computed u fed into the plant's rhs gives p_as' = p_des' + k_p (p_des - p_as)."""
     sc, ctrl = _built(
         {"name": "hybrid", "pressure_gain": 77.0, "rate_feedforward": feedforward},
         **{"actuator.voltage_limit": None},
     )
     u, _, diag = _step(ctrl)
     model = build_model(sc)
-    dx = plant.dynamics(0.0, Y_TEST[:5], u, model)
+    dx = vehicle.dynamics(0.0, Y_TEST[:5], u, model)
     cfg = sc.controller
     c_b, c_w = (
         cfg.alpha * cfg.c_sky - cfg.damper_cancellation * 2300.0,
@@ -96,8 +99,10 @@ def test_inner_loop_inverts_the_pressure_dynamics(feedforward: bool) -> None:
 
 def test_inner_loop_with_a_static_pressure_inverts_its_compression_term() -> None:
     """static_pressure p0 adds p0 (z_s_dot - z_u_dot) to the inflow: checked against eq. 8
-    evaluated with the pressure p_as + p0 (plant.rhs at the state with p_as + p0)."""
-    p = nominal_plant(load_scenario(ISO_C)).compiled()
+    evaluated with the pressure p_as + p0 (the quarter car's rhs, on the nominal corner
+    with the paper's actuator, at the state with p_as + p0)."""
+    p = nominal_corner(load_scenario(ISO_C))
+    model = corner_model(p)
     p0, p_des, p_des_dot = 3.0e5, 1.5e4, -2.0e5
     defl, rate = Y_TEST[0] - Y_TEST[2], Y_TEST[1] - Y_TEST[3]
     u = _force_law.pressure_loop_voltage(
@@ -108,7 +113,8 @@ def test_inner_loop_with_a_static_pressure_inverts_its_compression_term() -> Non
     x = Y_TEST[:5].copy()
     x[4] += p0
     dx = np.empty(5)
-    plant.rhs(x, u, p, (p.sprung_mass, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), dx)
+    exo = (p.sprung_mass, 0.0, 0.0, 0.0, 0.0, 0.0, ())  # at rest, no disturbance
+    vehicle.rhs(model, x, np.array([u]), exo, dx)
     assert dx[4] == pytest.approx(p_des_dot + 40.0 * (p_des - Y_TEST[4]), rel=1e-12)
 
 
@@ -122,7 +128,7 @@ def test_the_force_laws_clip_to_the_voltage_limit() -> None:
 
 
 def test_linear_model_matches_the_hand_linearisation() -> None:
-    q = nominal_plant(load_scenario(ISO_C))
+    q = nominal_corner(load_scenario(ISO_C))
     a, b, e = lqr.linear_model(q)
     m, mu, ks, ca, kt, ct = 550.0, 60.0, 16000.0, 2300.0, 145000.0, 1100.0
     area = 0.0047
@@ -142,7 +148,7 @@ def test_linear_model_matches_the_hand_linearisation() -> None:
 
 def test_lqr_gain_against_scipy_riccati() -> None:
     cfg = controller_from_dict({"name": "lqr", "q_acc": 2.0, "q_susp": 50.0, "r_u": 1e-3})
-    q = nominal_plant(load_scenario(ISO_C))
+    q = nominal_corner(load_scenario(ISO_C))
     a, b, _ = lqr.linear_model(q)
     cz = np.vstack([a[1], [1, 0, -1, 0, 0], [0, 0, 1, 0, 0]])
     qq = cz.T @ np.diag([2.0, 50.0, cfg.q_tire]) @ cz
@@ -154,7 +160,7 @@ def test_lqr_gain_against_scipy_riccati() -> None:
 
 def test_kalman_gain_against_scipy_riccati() -> None:
     cfg = controller_from_dict("lqr")
-    q = nominal_plant(load_scenario(ISO_C))
+    q = nominal_corner(load_scenario(ISO_C))
     ts = 1e-3
     ad, bd, c, m = cfg.estimator(q, ts)
     a, b, e = lqr.linear_model(q)
@@ -177,7 +183,7 @@ def test_kalman_estimate_converges_on_the_linear_plant() -> None:
     sc, ctrl = _built({"name": "lqr"})
     cfg = sc.controller
     ts = 1e-4
-    ad, bd, c, _ = cfg.estimator(nominal_plant(sc), ts)
+    ad, bd, c, _ = cfg.estimator(nominal_corner(sc), ts)
     xi = np.array([0.01, 0.2, 0.003, -0.5, 5.0e3])  # true relative state
     state = np.zeros(5)  # the filter's prior: wrong
     diag = np.zeros(len(ctrl.diagnostic_names))
