@@ -68,7 +68,7 @@ def wheel_signals(
     road) for a run of ``duration`` s at the step ``dt``: the road's one track under
     wheels at one place (the quarter car's one wheel)."""
     places = {(float(w.x), float(w.y)) for w in wheels}
-    if len(places) == 1:
+    if len(places) == 1 or road.type == "zero":  # the same under every wheel
         signal = road.build(duration, dt)
         return tuple(signal for _ in wheels)
     raise ValueError(
