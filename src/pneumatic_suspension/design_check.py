@@ -82,7 +82,7 @@ def stability_condition(
     plant = nominal_corner(scenario)
     k1, k2, k3 = cfg.k1, cfg.k2, cfg.k3
     w0 = cfg.observer.observer_bandwidth
-    m = cfg.nominal_sprung_mass
+    m = plant.sprung_mass
     kappa = plant.polytropic_index
     h_min = plant.air_spring_height - bounds.deflection
     if h_min <= 0.0:

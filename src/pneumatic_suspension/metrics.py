@@ -26,6 +26,7 @@ import numpy.typing as npt
 from scipy import signal as _sig
 
 from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
+from pneumatic_suspension.online_metrics import per_g
 from pneumatic_suspension.paper_preset import PAPER_RHO_INF
 from pneumatic_suspension.vehicles.interface import MetricLayout
 from pneumatic_suspension.vehicles.quarter_car import LAYOUT
@@ -288,6 +289,8 @@ def layout_metrics(
             return float(np.max(np.abs(ratios[i][idx])))
         if stat == "within_limit":
             return bool(float(np.max(np.abs(ratios[i][idx]))) < 1.0)
+        if stat == "over_limit":
+            return bool(float(np.max(np.abs(ratios[i][idx]))) >= 1.0)
         if stat == "rms_command":
             return rms(commands[i][idx])
         if stat == "max_abs_command":
@@ -311,6 +314,12 @@ def layout_metrics(
             return all(value(stat, j) for j in i)
         if stat == "rms_command":
             return rms(np.concatenate([commands[j][idx] for j in i]))
+        if stat == "vtv":
+            k = layout.total_factors
+            return math.sqrt(sum((k[j] * value("rms_weighted", j)) ** 2 for j in i))
+        if stat == "per_g":
+            angle, acc = (float(np.max(np.abs(ratios[j][idx]))) for j in i)
+            return per_g(angle, acc, layout.gravity)
         raise ValueError(f"metric layout: statistic {stat!r} of several signals")
 
     return {name: pooled(stat, i) for name, stat, i in layout.names if stat != "min_margin"}

@@ -118,6 +118,14 @@ def build_online_metrics(scenario: Scenario, layout: MetricLayout, n_commands: i
     )
 
 
+def per_g(angle: float, acceleration: float, gravity: float) -> float:
+    """The largest angle (rad) per the largest acceleration (m/s^2), in deg per g (NaN
+    without an acceleration)."""
+    if not acceleration > 0.0:
+        return math.nan
+    return float(math.degrees(angle) / (acceleration / gravity))
+
+
 def online_metrics(
     acc: FloatArray, layout: MetricLayout, n_commands: int, dt: float
 ) -> dict[str, dict[str, float]]:
@@ -151,6 +159,8 @@ def online_metrics(
                 return float(r[base_r + i])
             if stat == "within_limit":
                 return float(r[base_r + i] < 1.0)
+            if stat == "over_limit":
+                return float(r[base_r + i] >= 1.0)
             if stat == "rms_command":
                 return math.sqrt(r[base_c + 2 * i + ACC_SUM_U2] / n)
             if stat == "max_abs_command":
@@ -181,6 +191,11 @@ def online_metrics(
                 return float(all(value(stat, j) for j in i))
             if stat == "rms_command":
                 return math.sqrt(sum(r[base_c + 2 * j + ACC_SUM_U2] for j in i) / (n * len(i)))
+            if stat == "vtv":
+                k = layout.total_factors
+                return math.sqrt(sum((k[j] * value("rms_weighted", j)) ** 2 for j in i))
+            if stat == "per_g":
+                return per_g(r[base_r + i[0]], r[base_r + i[1]], layout.gravity)
             raise ValueError(f"metric layout: statistic {stat!r} of several signals")
 
         out[name] = {key: pooled(stat, i) for key, stat, i in layout.names}

@@ -51,6 +51,7 @@ from .controllers.interface import ControllerConfig, controller_from_dict
 from .controllers.plugins import load_plugin, resolve_plugin
 from .disturbances import Disturbance, NoDisturbance
 from .faults import Fault, check_faults
+from .manoeuvres import Manoeuvre
 from .paper_preset import PAPER_RHO_INF, PAPER_STEADY_START, paper_preset
 from .parameters import QuarterCarParameters
 from .roads import Road, SineRoad
@@ -184,6 +185,11 @@ class Scenario(_Frozen):
     )
     sensors: Sensors = Field(default_factory=Sensors)
     faults: tuple[Fault, ...] = Field((), description="timed faults ([[faults]], faults.py)")
+    manoeuvres: tuple[Manoeuvre, ...] = Field(
+        (),
+        description="braking, accelerating, steering ([[manoeuvres]], manoeuvres.py): they "
+        "add up and act on the body through its centre of gravity",
+    )
     metrics: MetricSettings = Field(default_factory=MetricSettings)
 
     @model_validator(mode="before")

@@ -33,7 +33,7 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
 from ._compiling import inlined
-from .vehicles.interface import CORNER_CHANNELS, CORNER_KINDS, ChannelSpec
+from .vehicles.interface import BODY_CHANNELS, CORNER_CHANNELS, CORNER_KINDS, ChannelSpec
 
 SENSOR_FROZEN, SENSOR_DROPOUT = 0.0, 1.0  # kinds in the compiled fault table
 # rows of the compiled sensor table (3, number of channels)
@@ -58,7 +58,7 @@ class _Frozen(BaseModel):
 #: Each channel kind: its unit and the largest magnitude a noise std, bias or resolution
 #: of it may have (the three per-kind tables below).
 CHANNEL_UNITS: dict[str, tuple[str, float]] = {
-    kind: (spec.unit, spec.bound) for kind, spec in CORNER_CHANNELS.items()
+    kind: (spec.unit, spec.bound) for kind, spec in {**CORNER_CHANNELS, **BODY_CHANNELS}.items()
 }
 
 

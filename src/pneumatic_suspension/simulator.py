@@ -99,7 +99,9 @@ def nominal_corner(scenario: Scenario, c: int = 0) -> CornerParameters:
     """What a per-corner controller may know of corner ``c``: its nominal quarter car for
     the controller's ``nominal_sprung_mass``, without the bellow stiffness k_ap (eq. 10,
     unknown to every design); the mass variation and the disturbances are not in it."""
-    return scenario.vehicle.corner(scenario, c, scenario.controller.nominal_sprung_mass)
+    vehicle = scenario.vehicle
+    nominal = vehicle.nominal_mass(scenario, scenario.controller.nominal_sprung_mass)
+    return vehicle.corner(scenario, c, nominal)
 
 
 def require_ideal_plant(scenario: Scenario, where: str) -> None:

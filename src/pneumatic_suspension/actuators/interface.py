@@ -31,11 +31,13 @@ class Column(NamedTuple):
 
 class CornerGas(NamedTuple):
     """What an actuator needs of its corner's air spring to size itself: the valve
-    gain ``sigma_pc q_as`` of the paper's model (kg/(s V), eqs. 7-8) and the gas
-    temperature T (K)."""
+    gain ``sigma_pc q_as`` of the paper's model (kg/(s V), eqs. 7-8), the gas
+    temperature T (K) and the corner's static charge (Pa abs; None: the actuator's own,
+    ``[actuator] static_pressure``; a car charges each corner for its own load)."""
 
     valve_gain: float
     gas_temperature: float
+    static_pressure: float | None = None
 
 
 class ActuatorConfig(RegisteredConfig):
@@ -79,11 +81,15 @@ class ActuatorConfig(RegisteredConfig):
         corner of air spring ``gas``, with the plant ``faults`` of the scenario."""
         raise NotImplementedError
 
-    def static_pressure_offset(self) -> float:
+    def static_pressure_offset(self, charge: float | None = None) -> float:
         """The pressure (Pa) the compression term of eq. 8 adds to the state ``p_as``:
-        0 for the paper's gauge-pressure air spring, the static charge for one on its
-        absolute pressure (what the force laws and LQR invert)."""
+        0 for the paper's gauge-pressure air spring, the static charge (``charge``, the
+        corner's, or the table's) for one on its absolute pressure (what the force laws
+        and LQR invert)."""
         return 0.0
+
+    def check_charge(self, charge: float, where: str) -> None:  # noqa: B027
+        """Raise ValueError if a corner's static charge (Pa abs) cannot be held."""
 
     def spool_overlap(self) -> tuple[float, float]:
         """``(overlap dead band as a fraction of the stroke, full-scale command (V))`` of

@@ -242,10 +242,22 @@ class ValveActuator(ActuatorConfig):
         )
 
     def compiled(self, gas: CornerGas, faults: Sequence[Any] = ()) -> ValveParams:
-        return self.compiled_with(gas.valve_gain, gas.gas_temperature, **fault_times(faults))
+        table = self
+        if gas.static_pressure is not None:  # the corner's own charge
+            table = self.model_copy(update={"static_pressure": float(gas.static_pressure)})
+        return table.compiled_with(gas.valve_gain, gas.gas_temperature, **fault_times(faults))
 
-    def static_pressure_offset(self) -> float:
-        return float(self.static_pressure)
+    def static_pressure_offset(self, charge: float | None = None) -> float:
+        return float(self.static_pressure if charge is None else charge)
+
+    def check_charge(self, charge: float, where: str) -> None:
+        if not self.atmospheric_pressure < charge < self.supply_pressure:
+            raise ValueError(
+                f"{where}: its static charge {charge:.6g} Pa abs must be between "
+                f"actuator.atmospheric_pressure = {self.atmospheric_pressure:.6g} Pa and "
+                f"actuator.supply_pressure = {self.supply_pressure:.6g} Pa (raise the supply, "
+                "the air spring's area or lower vehicle.air_load_share)"
+            )
 
     def spool_overlap(self) -> tuple[float, float]:
         return float(self.dead_band), float(self.full_scale_voltage)

@@ -362,7 +362,7 @@ class LawConfig(ControllerConfig):
             gains=(self.k1, self.k2, self.k3),
             ppf=self.funnel(),
             full_alpha2_dot=self.full_alpha2_dot,
-            nominal_mass=self.nominal_sprung_mass,
+            nominal_mass=plant.sprung_mass,  # the corner's share of the nominal mass
             spring_stiffness=plant.spring_stiffness,
             damper_coefficient=plant.damper_coefficient,
             polytropic_index=plant.polytropic_index,

@@ -215,8 +215,13 @@ class ControllerConfig(RegisteredConfig):
     family: ClassVar[str] = "controller"
 
     name: str
-    nominal_sprung_mass: float = Field(
-        550.0, gt=0.0, le=1.0e5, description="sprung mass the controller is designed for (kg)"
+    nominal_sprung_mass: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0e5,
+        description="sprung mass the controller is designed for (kg; the whole vehicle's: "
+        "each corner gets its share); unset: the vehicle's nominal mass (the quarter car's "
+        "550 kg, Table 1)",
     )
 
     registry: ClassVar[dict[str, type[ControllerConfig]]] = {}

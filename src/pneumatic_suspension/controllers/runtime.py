@@ -213,7 +213,7 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
     sim = scenario.simulation
     ts = sim.dt * sim.steps_per_sample
     limit = scenario.actuator.limit
-    nominal = cfg.nominal_sprung_mass
+    nominal = vehicle.nominal_mass(scenario, cfg.nominal_sprung_mass)
     names = [ch.name for ch in channels]
     if type(cfg).scope == "vehicle":
         measures = _declared(cfg, names)

@@ -173,9 +173,7 @@ def _measurement(model: Any, t: float, x: Any, y: Any, w: Any) -> None:
     measure(model, x, exogenous_at(model, t, w), y)
 
 
-def dynamics(
-    t: float, x: npt.ArrayLike, u: npt.ArrayLike, model: Any
-) -> npt.NDArray[np.float64]:
+def dynamics(t: float, x: npt.ArrayLike, u: npt.ArrayLike, model: Any) -> npt.NDArray[np.float64]:
     """``f(t, x, u, params)``: dx/dt of the compiled vehicle ``model`` at state ``x``
     under the commands ``u`` (V, one per actuator; a number for one), on its own road
     and disturbances; a new array."""

@@ -84,6 +84,20 @@ CORNER_CHANNELS: dict[str, ChannelKind] = {
 }
 CORNER_KINDS: tuple[str, ...] = tuple(CORNER_CHANNELS)
 
+#: The body's channels (a body-mounted IMU and its integrals), by kind; a vehicle with a
+#: body that heaves, pitches and rolls names them so.
+BODY_CHANNELS: dict[str, ChannelKind] = {
+    "heave": ChannelKind("m", 1.0, "body heave at the centre of gravity"),
+    "heave_dot": ChannelKind("m/s", 10.0, "heave rate"),
+    "heave_ddot": ChannelKind("m/s^2", 1000.0, "heave acceleration"),
+    "pitch": ChannelKind("rad", 1.0, "pitch angle (nose-down positive)"),
+    "pitch_dot": ChannelKind("rad/s", 10.0, "pitch rate"),
+    "pitch_ddot": ChannelKind("rad/s^2", 1000.0, "pitch acceleration"),
+    "roll": ChannelKind("rad", 1.0, "roll angle (left side up positive)"),
+    "roll_dot": ChannelKind("rad/s", 10.0, "roll rate"),
+    "roll_ddot": ChannelKind("rad/s^2", 1000.0, "roll acceleration"),
+}
+
 
 class Wheel(NamedTuple):
     """Where a wheel meets the road: ``x`` (m, ahead of the centre of gravity; a rear
@@ -154,8 +168,13 @@ class MetricLayout:
 
     Statistics: of an acceleration ``rms``, ``peak``, ``rms_paper`` (the paper's W(s)),
     ``rms_weighted`` (its ISO 2631-1 weighting), ``vdv``; of a ratio ``max_abs``,
-    ``within_limit``; of a command ``rms_command``, ``max_abs_command``; of a settling
-    displacement ``settling_time``; and ``min_margin`` (a controller's funnel margin),
+    ``within_limit``, ``over_limit`` (its max reached 1: a tyre lifting off); of a command
+    ``rms_command``, ``max_abs_command``; of a settling displacement ``settling_time``;
+    of several accelerations ``vtv`` (ISO 2631-1's vibration total value
+    ``sqrt(sum k_j^2 a_wj^2)`` of their weighted RMS, ``k_j`` the ``total_factors``); of
+    a pair of ratio signals (an angle in rad, an acceleration in m/s^2) ``per_g`` (the
+    largest angle over the largest acceleration, deg per g: roll per g, pitch per g;
+    NaN without an acceleration); and ``min_margin`` (a controller's funnel margin),
     ``window_start``, ``window_end``, ``n_samples``. A vehicle with several corners names
     its whole-vehicle metrics as the quarter car does (its body's comfort, the worst
     corner's ratios, all commands) and may add per-corner ones as ``CORNER.name``; the
@@ -167,6 +186,8 @@ class MetricLayout:
     commands: tuple[str, ...]
     settle: tuple[str, ...]
     names: tuple[tuple[str, str, int | tuple[int, ...]], ...]
+    total_factors: tuple[float, ...] = ()
+    gravity: float = 9.81
 
     @property
     def n_inputs(self) -> int:
@@ -247,6 +268,12 @@ class VehicleModel(RegisteredConfig):
         """The static equilibrium of the scenario's vehicle."""
         raise NotImplementedError
 
+    def nominal_mass(self, scenario: Scenario, given: float | None = None) -> float:
+        """The sprung mass (kg) a controller is designed for: ``given`` (its
+        ``nominal_sprung_mass``), or unset the vehicle's nominal one (its parameter set's,
+        not the scenario's load)."""
+        raise NotImplementedError
+
     def corner(self, scenario: Scenario, c: int, nominal_mass: float) -> CornerParameters:
         """The nominal quarter car of corner ``c`` for a controller designed for the
         sprung mass ``nominal_mass`` (kg, the whole vehicle's)."""
@@ -261,9 +288,7 @@ class VehicleModel(RegisteredConfig):
         """The plant state at t = 0 (the actuators' initial states included)."""
         raise NotImplementedError
 
-    def compiled(
-        self, scenario: Scenario, roads: Sequence[Any], actuators: Sequence[Any]
-    ) -> Any:
+    def compiled(self, scenario: Scenario, roads: Sequence[Any], actuators: Sequence[Any]) -> Any:
         """The compiled model: a ``NamedTuple`` whose class implements
         :mod:`.compiled`, from the scenario, the road signal of each wheel and the
         compiled actuator of each corner."""

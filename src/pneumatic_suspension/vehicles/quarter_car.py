@@ -33,7 +33,7 @@ from .._signals import Signal, signal_eval, zero_signal
 from ..actuators import compiled as act
 from ..actuators.ideal import IdealParams
 from ..actuators.interface import ActuatorConfig, Column, CornerGas
-from ..parameters import PlantParams
+from ..parameters import PlantParams, QuarterCarParameters
 from ..status import VOLUME
 from . import compiled
 from .interface import (
@@ -73,7 +73,8 @@ COLUMNS = (
     Column("x5", "m/s^2", "the paper's state A_as p_as / m_s (eq. 9)"),
 )
 CHANNELS = tuple(
-    ChannelSpec(name, name, kind.unit, 0, kind.description) for name, kind in CORNER_CHANNELS.items()
+    ChannelSpec(name, name, kind.unit, 0, kind.description)
+    for name, kind in CORNER_CHANNELS.items()
 )
 WHEELS = (Wheel("wheel", 0.0, 0.0),)
 LAYOUT = MetricLayout(
@@ -132,6 +133,13 @@ class QuarterCar(VehicleModel):
         load = (p.sprung_mass + p.unsprung_mass) * p.gravity
         return Equilibrium(np.zeros(n), (load,), (p.sprung_mass,))
 
+    def nominal_mass(self, scenario: Scenario, given: float | None = None) -> float:
+        """``given``, else Table 1's 550 kg (``QuarterCarParameters``' default sprung mass:
+        the paper's controllers are designed for it, whatever ``plant.sprung_mass``)."""
+        if given is not None:
+            return float(given)
+        return float(QuarterCarParameters.__pydantic_fields__["sprung_mass"].default)
+
     def corner(self, scenario: Scenario, c: int, nominal_mass: float) -> CornerParameters:
         p = scenario.plant
         return CornerParameters(
@@ -189,6 +197,11 @@ class QuarterCar(VehicleModel):
                 f"{height:.4g} m must be > 0 (the volume of eq. 6 must be positive)"
             )
         scenario.actuator.check_initial(x0.p_as, "initial_state.p_as")
+        if scenario.manoeuvres:
+            raise ValueError(
+                "manoeuvres: the quarter car has no pitch or roll for a braking or a turn to "
+                "act on; use vehicle.model = 'half_car' (braking) or 'full_car'"
+            )
         variation = scenario.disturbances.mass_variation
         if variation.type != "zero":
             lowest = variation.lowest(scenario.simulation.duration, scenario.simulation.dt)
