@@ -17,11 +17,15 @@ Kinds (``Signal.kind``) and their parameter vector ``p``:
               ``t0 + i*dt``; linear interpolation of each column; the end values are held
               (derivative 0) outside the table.
 ``SPATIAL``   a periodic profile over distance driven at constant speed:
-              ``p = [speed (m/s), dx (m), lead_in (m)]``, ``table[:, 0]`` heights and
-              ``table[:, 1]`` slopes at ``x_j = j*dx`` (one period, ``M*dx``); at
-              ``x = speed*t`` the cubic Hermite interpolant of heights and slopes, faded in
-              by ``3s^2 - 2s^3`` (``s = x/lead_in``) over the first ``lead_in`` m; the time
-              derivative is ``speed`` times the exact x-derivative. Its size is the road's,
+              ``p = [speed (m/s), dx (m), lead_in (m), offset (m)]``, ``table[:, 0]``
+              heights and ``table[:, 1]`` slopes at ``x_j = j*dx`` (one period, ``M*dx``);
+              at ``x = speed*t - offset`` the cubic Hermite interpolant of heights and
+              slopes, faded in by ``3s^2 - 2s^3`` (``s = x/lead_in``) over the first
+              ``lead_in`` m; the time derivative is ``speed`` times the exact x-derivative.
+              ``offset`` is how far the wheel is behind the one that meets ``x = 0`` at
+              ``t = 0`` (0: that wheel, the quarter car's): before it reaches ``x = 0`` the
+              road under it is flat (0 m) when faded in, and the periodic profile itself
+              (``x < 0`` is ``x + M*dx``) when ``lead_in = 0``. Its size is the road's,
               not the run's.
 """
 
@@ -110,19 +114,26 @@ def table_signal(values: npt.ArrayLike, derivatives: npt.ArrayLike, t0: float, d
 
 
 def spatial_signal(
-    heights: npt.ArrayLike, slopes: npt.ArrayLike, dx: float, speed: float, lead_in: float
+    heights: npt.ArrayLike,
+    slopes: npt.ArrayLike,
+    dx: float,
+    speed: float,
+    lead_in: float,
+    offset: float = 0.0,
 ) -> Signal:
     """A periodic spatial profile (heights in m, slopes dz/dx) on ``j*dx`` driven at
-    ``speed`` m/s, faded in over ``lead_in`` m (see the module docstring)."""
+    ``speed`` m/s, faded in over ``lead_in`` m, under a wheel ``offset`` m behind the one
+    that meets ``x = 0`` at ``t = 0`` (see the module docstring)."""
     h = np.asarray(heights, dtype=np.float64)
     d = np.asarray(slopes, dtype=np.float64)
     if h.ndim != 1 or h.shape != d.shape or h.size < 2:
         raise ValueError("spatial signal needs two 1-D arrays of equal length >= 2")
-    return spatial_table_signal(np.ascontiguousarray(np.stack([h, d], axis=1)), dx, speed, lead_in)
+    table = np.ascontiguousarray(np.stack([h, d], axis=1))
+    return spatial_table_signal(table, dx, speed, lead_in, offset)
 
 
 def spatial_table_signal(
-    table: npt.NDArray[np.float64], dx: float, speed: float, lead_in: float
+    table: npt.NDArray[np.float64], dx: float, speed: float, lead_in: float, offset: float = 0.0
 ) -> Signal:
     """:func:`spatial_signal` of a ready ``(M, 2)`` C-contiguous float64 table (heights,
     slopes), used as it is: not copied (a shared road profile), only read."""
@@ -130,11 +141,12 @@ def spatial_table_signal(
         raise ValueError(f"spatial signal needs an (M >= 2, 2) table, got {table.shape}")
     if table.dtype != np.float64 or not table.flags.c_contiguous:
         raise ValueError("spatial signal table must be C-contiguous float64")
-    if not (dx > 0.0 and speed > 0.0 and lead_in >= 0.0):
+    if not (dx > 0.0 and speed > 0.0 and lead_in >= 0.0 and 0.0 <= offset < math.inf):
         raise ValueError(
-            f"spatial signal: need dx > 0, speed > 0, lead_in >= 0 ({dx}, {speed}, {lead_in})"
+            "spatial signal: need dx > 0, speed > 0, lead_in >= 0, finite offset >= 0 "
+            f"({dx}, {speed}, {lead_in}, {offset})"
         )
-    return Signal(SPATIAL, _params(speed, dx, lead_in), table, 0.0, float(dx))
+    return Signal(SPATIAL, _params(speed, dx, lead_in, offset), table, 0.0, float(dx))
 
 
 @inlined
@@ -194,7 +206,11 @@ def signal_eval(s: Signal, t: float) -> tuple[float, float]:
         return 0.5 * p[0] * (1.0 - math.cos(w * tau)), 0.5 * p[0] * w * math.sin(w * tau)
     if kind == SPATIAL:
         speed = p[0]
-        z, slope = _spatial_eval(s.table, p[1], p[2], speed * t if t > 0.0 else 0.0)
+        # offset 0 (the front wheel): x - 0.0 is x to the bit, so the road is as before
+        x = (speed * t if t > 0.0 else 0.0) - p[3]
+        if x < 0.0:  # a wheel behind, not yet at x = 0: flat, or the periodic profile
+            x = 0.0 if p[2] > 0.0 else x % (s.table.shape[0] * p[1])
+        z, slope = _spatial_eval(s.table, p[1], p[2], x)
         return z, speed * slope
     # TABLE
     table = s.table

@@ -1,10 +1,12 @@
 """The ISO 8608 random road: a spatial profile of a road class, synthesised once per
-process and shared (:data:`PROFILE_CACHE`), driven at a constant speed."""
+process and shared (:data:`PROFILE_CACHE`), driven at a constant speed; a left and a
+right track of a chosen coherence under a vehicle with wheels on both sides."""
 
 from __future__ import annotations
 
 import functools
 import math
+import sys
 import threading
 import warnings
 from collections import OrderedDict
@@ -18,7 +20,8 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from scipy.fft import next_fast_len
 
 from .._signals import Signal, evaluate, spatial_signal, spatial_table_signal
-from ..series import SignalSpec, check_run, time_grid
+from ..series import check_run, time_grid
+from .tracks import BOGSJO_RHO, Coherence, RoadSpec, WheelLayout, coherence, coherent_track
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -133,7 +136,15 @@ PROFILE_CACHE = ProfileCache(max_bytes=64 * 2**20)
 """The ISO 8608 profiles of this process (64 MiB: 25 roads of the default 2 km)."""
 
 
-class ISO8608Road(SignalSpec):
+def _profile_cache() -> ProfileCache:
+    """The cache in use: ``pneumatic_suspension.roads.PROFILE_CACHE``, looked up at each
+    use, so that replacing it there (another budget, a test's own) takes effect."""
+    package = sys.modules.get(__package__ or "")
+    cache = getattr(package, "PROFILE_CACHE", PROFILE_CACHE)
+    return cache if isinstance(cache, ProfileCache) else PROFILE_CACHE
+
+
+class ISO8608Road(RoadSpec):
     """Random road of an ISO 8608 class driven at constant ``speed``.
 
     Target one-sided displacement PSD over spatial frequency ``n`` (cycles/m):
@@ -162,7 +173,22 @@ class ISO8608Road(SignalSpec):
     Time signal (:meth:`build`, kind ``SPATIAL``): ``z_r(t) = w h`` at ``x = speed*t``,
     ``z_r_dot = speed * d(w h)/dx``, the exact derivative of the height, evaluated by the
     compiled simulator at every RK4 stage; its memory is the road's, not the run's.
+
+    Under several wheels (:meth:`wheel_signals`): a wheel ``d`` m behind the front ones
+    is at ``x = speed*t - d`` on the same profile (flat before it reaches the faded-in
+    start; with ``lead_in = 0`` on the periodic profile's end). A vehicle with wheels on
+    both sides runs on two tracks ``B`` m apart (``B`` from its wheels,
+    :mod:`.tracks`): the left track is the one-track profile above (the quarter car's
+    road of the same fields), the right one has per spectral line
+    ``R_k = gamma(n_k) L_k + sqrt(1 - gamma(n_k)^2) N_k`` with ``N_k`` of the left's
+    amplitude and phases drawn from the same generator after the left's
+    (:func:`.tracks.coherent_track`); ``gamma`` is the ``coherence`` model
+    (:func:`.tracks.coherence`: ``"isotropic"`` from the PSD alone, or ``"bogsjo"``,
+    ``exp(-coherence_rho B n)``). Both tracks have the PSD ``Gd`` (the right one in
+    expectation) and the pair the coherence ``gamma``; both are cached.
     """
+
+    omitted_at_default = ("coherence", "coherence_rho")
 
     type: Literal["iso8608"] = "iso8608"
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(
@@ -192,6 +218,20 @@ class ISO8608Road(SignalSpec):
     )
     lead_in: float = Field(
         default=5.0, ge=0.0, le=1000.0, description="fade-in distance from height 0 (m)"
+    )
+    coherence: Coherence = Field(
+        default="isotropic",
+        description=(
+            "coherence of the left and right tracks: 'isotropic' (Dodds & Robson 1973, "
+            "Kamash & Robson 1978: fixed by the PSD) or 'bogsjo' (Bogsjo 2008: "
+            "exp(-coherence_rho B n), B the track width in m, n in cycles/m)"
+        ),
+    )
+    coherence_rho: float = Field(
+        default=BOGSJO_RHO,
+        gt=0.0,
+        le=50.0,
+        description="rho of the 'bogsjo' coherence exp(-rho B n) (1; median of Bogsjo's fits)",
     )
 
     @field_validator("n_max")
@@ -250,23 +290,59 @@ class ISO8608Road(SignalSpec):
         """The ``(M, 2)`` table of heights and slopes (the two inverse FFTs written into
         its columns) and its ``dx`` (m)."""
         m, idx, n, slope_factor = _spectral_grid(self.length, self.n_min, self.n_max)
-        dx = self.length / m
         rng = np.random.default_rng(self.seed)
         phases = rng.uniform(0.0, _TWO_PI, size=idx.size)
         amplitudes = np.sqrt(2.0 * self.gd(n[idx]) / self.length)
-        spectrum = np.zeros(m // 2 + 1, dtype=np.complex128)
         # irfft(X)[j] = (1/M) sum_k 2 Re(X_k e^{j 2 pi k j / M}) for 0 < k < M/2.
-        spectrum[idx] = 0.5 * m * amplitudes * np.exp(1j * phases)
+        return self._tabulate(0.5 * m * amplitudes * np.exp(1j * phases))
+
+    def _tabulate(self, lines: npt.NDArray[np.complex128]) -> tuple[FloatArray, float]:
+        """The ``(M, 2)`` table of heights and slopes of the spectral ``lines`` (at the
+        generated frequencies, irfft-scaled) and its ``dx`` (m)."""
+        m, idx, _, slope_factor = _spectral_grid(self.length, self.n_min, self.n_max)
+        spectrum = np.zeros(m // 2 + 1, dtype=np.complex128)
+        spectrum[idx] = lines
         table = np.empty((m, 2))
         irfft(spectrum, m, out=table[:, 0])  # heights h
         irfft(spectrum * slope_factor, m, out=table[:, 1])  # slopes dh/dx
-        return table, dx
+        return table, self.length / m
+
+    def coherence_of(self, n: npt.ArrayLike, track_width: float) -> FloatArray:
+        """The model coherence ``gamma`` (1) of the two tracks ``track_width`` m apart at
+        spatial frequencies ``n`` (cycles/m): :func:`.tracks.coherence` of the fields."""
+        return coherence(self.coherence, n, track_width, self.waviness, self.coherence_rho)
+
+    def _synthesise_right(self, track_width: float) -> tuple[FloatArray, float]:
+        """The right track's table (:meth:`_synthesise`'s, for the track of coherence
+        ``gamma`` with the left one ``track_width`` m away)."""
+        m, idx, n, _ = _spectral_grid(self.length, self.n_min, self.n_max)
+        rng = np.random.default_rng(self.seed)
+        left = np.exp(1j * rng.uniform(0.0, _TWO_PI, size=idx.size))  # the left's phases
+        independent = np.exp(1j * rng.uniform(0.0, _TWO_PI, size=idx.size))  # then N's
+        amplitudes = np.sqrt(2.0 * self.gd(n[idx]) / self.length)
+        lines = coherent_track(left, independent, self.coherence_of(n[idx], track_width))
+        return self._tabulate(0.5 * m * amplitudes * lines)
+
+    def _right_table(self, track_width: float) -> tuple[FloatArray, float]:
+        """The right track's table from :data:`PROFILE_CACHE` (the left's key, the
+        coherence model and the track width)."""
+        rho = self.coherence_rho if self.coherence == "bogsjo" else None
+        key = (*self.profile_key(), "right", self.coherence, rho, float(track_width))
+        return _profile_cache().get(key, lambda: self._synthesise_right(track_width))
 
     def _table(self) -> tuple[FloatArray, float]:
         """The profile's ``(M, 2)`` table of heights and slopes and its ``dx`` (m), from
         :data:`PROFILE_CACHE` (synthesised once per :meth:`profile_key`; shared, never
         written: the compiled evaluator only reads it)."""
-        return PROFILE_CACHE.get(self.profile_key(), self._synthesise)
+        return _profile_cache().get(self.profile_key(), self._synthesise)
+
+    def track_heights(self, track_width: float) -> tuple[FloatArray, FloatArray, float]:
+        """The unfaded left and right tracks ``track_width`` m apart on their grid:
+        ``(h_left, h_right, dx)``, shapes ``(M,)``, m, m, m (copies; ``h_left`` is
+        :meth:`heights`' ``h``)."""
+        left, dx = self._table()
+        right, _ = self._right_table(track_width)
+        return left[:, 0].copy(), right[:, 0].copy(), dx
 
     def heights(self) -> tuple[FloatArray, FloatArray, float]:
         """The unfaded profile on its grid: ``(h, dh/dx, dx)``, shapes ``(M,)``, m, 1, m.
@@ -304,15 +380,36 @@ class ISO8608Road(SignalSpec):
         Its memory is the road's (``M`` points), whatever the run's ``duration`` (s);
         ``dt`` (s) is only validated. Warns if the run drives past ``length``.
         """
+        self._check_run(duration, dt)
+        table, dx = self._table()
+        return spatial_table_signal(table, dx, self.speed, self.lead_in)
+
+    def _check_run(self, duration: float, dt: float) -> None:
         check_run(duration, dt)
         distance = self.speed * duration
         if distance > self.length:
             warnings.warn(
                 f"the ISO 8608 road ({self.length:g} m long) repeats: this run drives "
                 f"{distance:.0f} m; raise road.length for a road that does not repeat",
-                stacklevel=2,
+                stacklevel=3,
             )
-        table, dx = self._table()
-        return spatial_table_signal(table, dx, self.speed, self.lead_in)
 
+    def check_layout(self, layout: WheelLayout) -> None:
+        """Wheels on both sides need every wheel on a side (none at y = 0)."""
+        layout.side_tracks(f"road.type = {self.type!r} under this vehicle")
 
+    def wheel_signals(self, layout: WheelLayout, duration: float, dt: float) -> tuple[Signal, ...]:
+        """The profile under each wheel, ``behind`` m late: the left and right tracks for
+        a vehicle with wheels on both sides, the one track otherwise (class docstring)."""
+        self.check_layout(layout)
+        self._check_run(duration, dt)
+        left = self._table()
+        width = layout.track_width
+        right = left if width is None else self._right_table(width)
+        tables = {"left": left, "right": right, "centre": left}
+        return tuple(
+            spatial_table_signal(
+                tables[w.track][0], tables[w.track][1], self.speed, self.lead_in, w.behind
+            )
+            for w in layout.wheels
+        )
