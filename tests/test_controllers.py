@@ -28,6 +28,8 @@ from pneumatic_suspension.controllers import (
 from pneumatic_suspension.controllers._jets import jdiv
 from pneumatic_suspension.controllers._law import P as LAW_P
 from pneumatic_suspension.controllers._law import virtual_control
+from pneumatic_suspension.controllers.interface import CompiledController
+from pneumatic_suspension.controllers.observer import eso_advance, eso_rhs
 from pneumatic_suspension.controllers.ppf import (
     PrescribedPerformance,
     error_from_z1,
@@ -36,14 +38,24 @@ from pneumatic_suspension.controllers.ppf import (
     transform,
     z1_of_error,
 )
+from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.experiments.paper import PAPER_CONTROLLERS
-from pneumatic_suspension.observer import eso_advance, eso_rhs
 from pneumatic_suspension.result import SimulationResult
 from pneumatic_suspension.scenario import Scenario
-from pneumatic_suspension.simulator import build_model, compile_controller
+from pneumatic_suspension.simulator import build_model, initial_measurement
 
 AREA = 0.0047  # A_as (m^2), Table 1
 M_NOMINAL = 550.0
+# what a run of the quarter car with the ideal actuator records before the diagnostics
+RECORD_COLUMNS = (
+    "t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_dot", "z_s_ddot",
+    "z_u_ddot", "u", "u_cmd", "F_t", "RSD", "RTF", "m_s", "x5",
+)  # fmt: skip
+
+
+def corner_controller(sc: Scenario) -> CompiledController:
+    """The controller the simulator builds for the quarter car's one corner."""
+    return compile_controller(sc, initial_measurement(sc, build_model(sc))).compiled[0]
 
 
 def central(x: np.ndarray, h: float) -> np.ndarray:
@@ -66,7 +78,7 @@ def law_params(**changes: float) -> np.ndarray:
     sc = paper_scenario("proposed")
     if changes:
         sc = sc.with_updates({f"controller.{k}": v for k, v in changes.items()})
-    return compile_controller(sc, build_model(sc)).params
+    return corner_controller(sc).params
 
 
 # == 11. the extended state observer ==================================================
@@ -312,8 +324,8 @@ def test_initial_error_outside_the_funnel_is_refused_before_the_run(
     def never(*args: object) -> None:
         raise AssertionError("the closed loop ran")
 
-    monkeypatch.setattr(core, "LOOPS", dict.fromkeys(core.LOOPS, never))
-    monkeypatch.setattr(core, "_loop", never)
+    monkeypatch.setattr(core, "run_loop", never)  # what drives the loop, compiled or not
+    monkeypatch.setattr(core, "_run", never)
     sc = paper_scenario("proposed")
     with pytest.raises(ValueError, match="outside the prescribed") as info:
         simulate(sc, initial_state=[0.06, 0.0, 0.0, 0.0, 5e4])
@@ -379,7 +391,7 @@ def paper_run() -> PaperRun:
     sc = paper_scenario("proposed")
     r = simulate(sc, duration=2.0, dt=1e-4)
     assert r.completed
-    return sc, r, compile_controller(sc, build_model(sc)).params
+    return sc, r, corner_controller(sc).params
 
 
 def test_alpha1_dot_matches_the_finite_difference_of_alpha1(paper_run: PaperRun) -> None:
@@ -461,13 +473,15 @@ def test_controller_contract(name: str, guarded_buffers: GuardedNumpy) -> None:
     assert guarded_buffers.overwritten() == [0] * len(guarded_buffers.buffers), (
         "the loop wrote past a buffer's end"
     )
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = corner_controller(sc)
     names = ctrl.diagnostic_names
     assert all(isinstance(n, str) and n for n in names)
-    assert len(set(names)) == len(names) and not set(names) & set(core.RECORD_COLUMNS)
+    columns = ("t", *(c.name for c in sc.vehicle.record_columns(sc.actuator)))
+    assert columns == RECORD_COLUMNS
+    assert len(set(names)) == len(names) and not set(names) & set(RECORD_COLUMNS)
     first, second = runs
     assert first.completed, first.message
-    assert tuple(first.signals) == core.RECORD_COLUMNS + tuple(names)
+    assert tuple(first.signals) == RECORD_COLUMNS + tuple(names)
     n = round(0.2 / sc.simulation.dt) + 1
     for key, values in first.signals.items():
         assert values.shape == (n,), key
@@ -512,7 +526,7 @@ def test_proposed_keeps_e1_in_the_funnel_for_constant_masses(mass: float) -> Non
 def test_observer_controllers_read_only_their_measured_channels(name: str, wheels: str) -> None:
     """x1 always; x3, x4 only when the wheel states are measured; never x2, P_as, x2''."""
     sc = paper_scenario(name).with_updates({"controller.wheel_states": wheels})
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = corner_controller(sc)
     y = np.array([0.02, 0.1, 0.01, 0.2, 6.0e4, 1.0, 2.0])
 
     def u_of(yy: np.ndarray) -> float:
@@ -553,6 +567,8 @@ def test_controllers_are_built_from_the_nominal_plant(monkeypatch: pytest.Monkey
     monkeypatch.setattr(cls, "build", spy)
     simulate(sc, duration=0.01)
     assert len(seen) == 1
-    assert seen[0].sprung_mass == sc.controller.nominal_sprung_mass == 550.0
+    # unset, the design mass is the vehicle's nominal one: Table 1's 550 kg, not the true
+    assert sc.controller.nominal_sprung_mass is None
+    assert seen[0].sprung_mass == sc.vehicle.nominal_mass(sc) == 550.0 != sc.plant.sprung_mass
     assert seen[0].bellow_stiffness == 0.0
     assert seen[0].spring_stiffness == sc.plant.spring_stiffness  # the known model stays
