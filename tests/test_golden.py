@@ -199,6 +199,42 @@ def test_sweep_full(baseline: dict[str, Any], name: str) -> None:
 # -- tuning --------------------------------------------------------------------------------
 
 
+#: The valve's fields, which the ideal actuator's table carried before (unused) and has
+#: no longer (each actuator model has its own table).
+_VALVE_FIELDS = (
+    "static_pressure", "supply_pressure", "atmospheric_pressure", "sonic_conductance",
+    "exhaust_conductance", "critical_pressure_ratio", "laminar_pressure_ratio",
+    "full_scale_voltage", "spool_time_constant", "spool_slew_rate", "dead_band",
+)  # fmt: skip
+
+
+def in_todays_schema(scenario: dict[str, Any]) -> dict[str, Any]:
+    """A scenario file written by the baseline's code, as today's code writes the same
+    scenario: the fields added since at their defaults (``vehicle``,
+    ``simulation.command_delay``, ``sensors.preview_noise``, the sensor settings of the
+    body's channels, ``manoeuvres``), the ideal actuator without the valve's fields, a
+    controller's ``nominal_sprung_mass`` of 550 kg (Table 1's, the quarter car's nominal)
+    written as unset. No number of the baseline changes: only the file's shape."""
+    from pneumatic_suspension.vehicles import BODY_CHANNELS
+
+    out = json.loads(json.dumps(scenario))
+    out = {"vehicle": {"model": "quarter_car"}, **out}
+    out["simulation"] = {**out["simulation"], "command_delay": 0}
+    sensors = dict(out["sensors"])
+    for kind in BODY_CHANNELS:
+        sensors[kind] = 0.0
+        sensors["bias"] = {**sensors["bias"], kind: 0.0}
+        sensors["resolution"] = {**sensors["resolution"], kind: 0.0}
+    sensors["preview_noise"] = 0.0
+    out["sensors"] = sensors
+    if out["actuator"].get("model") == "ideal":
+        out["actuator"] = {k: v for k, v in out["actuator"].items() if k not in _VALVE_FIELDS}
+    if out["controller"].get("nominal_sprung_mass") == 550.0:
+        del out["controller"]["nominal_sprung_mass"]
+    out["manoeuvres"] = []
+    return out
+
+
 @pytest.mark.parametrize(
     "name",
     [
@@ -208,9 +244,13 @@ def test_sweep_full(baseline: dict[str, Any], name: str) -> None:
 )
 def test_short_tune(baseline: dict[str, Any], name: str) -> None:
     """One generation of every tuning file's search: ``tuning.json`` (every evaluation)
-    and ``best_scenario.toml``, exact."""
+    and ``best_scenario.toml``, exact (the scenario file in today's schema:
+    :func:`in_todays_schema`)."""
     assert baseline["tune"]["optimizer"] == cases.SHORT_OPTIMIZER
-    check(baseline["tune"]["cases"][name], cases.short_tune(name), f"tune {name}")
+    expected = dict(baseline["tune"]["cases"][name])
+    expected["best_scenario"] = in_todays_schema(expected["best_scenario"])
+    got = cases.short_tune(name)
+    check(expected, got, f"tune {name}")
 
 
 # -- (d) adapters ----------------------------------------------------------------------------
