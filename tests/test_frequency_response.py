@@ -17,15 +17,17 @@ import pytest
 
 from conftest import quarter_car_transmissibility
 from pneumatic_suspension import paper_scenario, simulate
-from pneumatic_suspension.plant import STATE_NAMES, dynamics
 from pneumatic_suspension.roads import SineRoad, ZeroRoad
 from pneumatic_suspension.scenario import load_scenario
 from pneumatic_suspension.simulator import build_model
+from pneumatic_suspension.vehicles.compiled import dynamics
+from pneumatic_suspension.vehicles.quarter_car import STATES
 
 control = pytest.importorskip("control")
 pc = pytest.importorskip("pneumatic_suspension.adapters.python_control")
 
 FloatArray = npt.NDArray[np.float64]
+STATE_NAMES = tuple(s.name for s in STATES)  # the quarter car's state
 NO_DISTURBANCES = {
     "mass_variation": {"type": "zero"},
     "body": {"type": "zero"},
