@@ -38,11 +38,12 @@ from pneumatic_suspension.controllers._law import (
 )
 from pneumatic_suspension.controllers._law import D as LAW_D
 from pneumatic_suspension.controllers._law import P as LAW_P
+from pneumatic_suspension.controllers.network import NetworkSettings, rbf_step, rbf_weight_rate
+from pneumatic_suspension.controllers.observer import N_HELD, N_OBSERVER
 from pneumatic_suspension.controllers.ppf import transform
-from pneumatic_suspension.network import NetworkSettings, rbf_step, rbf_weight_rate
-from pneumatic_suspension.observer import N_HELD, N_OBSERVER
+from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.scenario import Scenario
-from pneumatic_suspension.simulator import build_model, compile_controller
+from pneumatic_suspension.simulator import build_model, initial_measurement
 
 Floats = npt.NDArray[np.float64]
 Jet3 = tuple[float, float, float]
@@ -80,6 +81,11 @@ UPDATES = {
     "controller.ppf.kappa_upper": FUNNEL.kappa_upper,
 }
 WIDE = {"controller.network.width": 0.8}  # wide nodes: activations are not negligible
+
+
+def corner_controller(sc: Scenario) -> CompiledController:
+    """The controller the simulator builds for the quarter car's one corner."""
+    return compile_controller(sc, initial_measurement(sc, build_model(sc))).compiled[0]
 
 
 def law_vector(*, full_alpha2_dot: bool = True, ppf: bool = True) -> Floats:
@@ -453,7 +459,7 @@ def test_the_law_voltage_is_clipped_to_the_valve_limit() -> None:
 def controller(name: str, **updates: float) -> tuple[Scenario, CompiledController]:
     base = {k: v for k, v in UPDATES.items() if name != "backstepping" or "ppf" not in k}
     sc = paper_scenario(name).with_updates({**base, **updates})
-    return sc, compile_controller(sc, build_model(sc))
+    return sc, corner_controller(sc)
 
 
 def random_measurement_and_estimates(
@@ -679,7 +685,7 @@ def run_states(request: pytest.FixtureRequest) -> RunStates:
     keys = ("z_s", "z_u", "z_u_dot", "xhat1", "xhat2", "xhat5", "xhat6", "alpha2c")
     signals = {k: r[k][RUN_SAMPLES] for k in keys}
     signals["t"] = r.t[RUN_SAMPLES]
-    return sc, compile_controller(sc, build_model(sc)), signals
+    return sc, corner_controller(sc), signals
 
 
 @dataclass(frozen=True)
