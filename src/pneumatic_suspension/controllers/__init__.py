@@ -11,6 +11,7 @@ from .groundhook import GroundhookConfig
 from .hybrid import HybridConfig
 from .interface import *  # noqa: F403  (the public interface, as listed in its __all__)
 from .lqr import LqrConfig
+from .mpc import MpcConfig
 from .passive import PassiveConfig
 from .ppf import PrescribedPerformance
 from .proposed import ProposedConfig
@@ -24,6 +25,7 @@ __all__ = [
     "GroundhookConfig",
     "HybridConfig",
     "LqrConfig",
+    "MpcConfig",
     "PassiveConfig",
     "PrescribedPerformance",
     "ProposedConfig",
