@@ -25,9 +25,9 @@ from numba import njit
 
 from conftest import quarter_car_transmissibility
 from pneumatic_suspension import STEP_SIGNATURE, ControllerConfig, register_controller, simulate
-from pneumatic_suspension.plant import VALVE_STATE_NAMES, dynamics
 from pneumatic_suspension.scenario import Scenario, load_scenario
-from pneumatic_suspension.simulator import build_model, initial_plant_state
+from pneumatic_suspension.simulator import build_model, initial_plant_state, plant_state_names
+from pneumatic_suspension.vehicles.compiled import dynamics
 
 control = pytest.importorskip("control")
 pc = pytest.importorskip("pneumatic_suspension.adapters.python_control")
@@ -35,6 +35,8 @@ pc = pytest.importorskip("pneumatic_suspension.adapters.python_control")
 FloatArray = npt.NDArray[np.float64]
 FREQS = np.logspace(-1.0, 2.0, 61)  # 0.1 .. 100 Hz
 RHO0_SQRT = 1.185  # ISO 8778 reference density (kg/m^3) at T = T0 = 293.15 K
+# the quarter car's state on the valve: the spool after the five
+VALVE_STATE_NAMES = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "spool")
 
 
 class HoldConfig(ControllerConfig):
@@ -106,6 +108,7 @@ def point(system: Any, x: npt.ArrayLike, u: npt.ArrayLike, dead_band: float = 0.
         valve_voltage=0.0,
         residual=math.nan,
         dead_band=dead_band,
+        n_plant=len(system.state_labels),  # a plant system: every state is the plant's
     )
 
 
@@ -122,6 +125,7 @@ def test_valve_plant_system_is_the_compiled_plant() -> None:
     road = {"type": "sine", "amplitude": 0.01, "frequency": 3.0, "phase": 0.4}
     sc = valve_scenario(road=road)
     plant = pc.plant_system(sc)
+    assert plant_state_names(sc) == VALVE_STATE_NAMES
     assert plant.state_labels == list(VALVE_STATE_NAMES)
     assert plant.input_labels == ["z_r", "z_r_dot", "u"]
     assert plant.output_labels == list(pc.PLANT_OUTPUTS)
