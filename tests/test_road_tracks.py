@@ -244,16 +244,18 @@ def test_one_sided_bump_hits_its_side_only_and_a_pothole_is_a_negative_bump() ->
 # ------------------------------------------------------------- ISO 8608: two tracks
 
 COH_LENGTH, COH_N_MAX, COH_WIDTH, COH_SEEDS = 30000.0, 1.5, 1.5, (0, 1)
-NPERSEG = 4096  # 256 m segments: 0.0039 cycles/m bins, 234 half-overlapping segments
+# dx = 1/(8 n_max) = 1/12 m: segments of 341 m, bins of 0.0029 cycles/m, 175 segments
+# overlapping by half per 30 km track
+NPERSEG = 4096
 COH_BANDS = np.array([0.02, 0.04, 0.08, 0.15, 0.25, 0.4, 0.7])
 
 
 def _coherence_estimate(
     model: str,
 ) -> tuple[ISO8608Road, list[tuple[float, float, float, float]], float]:
-    """Per band of COH_BANDS, over COH_SEEDS: (estimated gamma^2, the model's gamma^2,
-    the estimator's bias, its standard deviation), and the effective number of
-    independent segments ``n_d`` of the Welch estimate."""
+    """Per band of COH_BANDS, averaged over COH_SEEDS: (estimated gamma^2, the model's
+    gamma^2, the estimator's bias, its standard deviation), and ``n_d``, the equivalent
+    number of independent segments of one track's Welch estimate."""
     est = []
     for seed in COH_SEEDS:
         road = ISO8608Road(seed=seed, length=COH_LENGTH, n_max=COH_N_MAX, coherence=model)
@@ -261,19 +263,20 @@ def _coherence_estimate(
         f, c = coherence(hl, hr, fs=1.0 / dx, nperseg=NPERSEG)
         est.append(c)
     c_mean = np.mean(est, axis=0)
-    # Welch with a Hann window at 50 % overlap: n_d ~ (segments) * 18/11 (Welch 1967)
-    n_d = (COH_LENGTH / (NPERSEG * dx) * 2 - 1) * 18 / 11 / 2 * len(COH_SEEDS)
+    # K Hann segments overlapping by half average like 9K/11 independent ones (Welch 1967)
+    n_d = (2.0 * COH_LENGTH / (NPERSEG * dx) - 1.0) * 9.0 / 11.0
     out = []
     for lo, hi in zip(COH_BANDS[:-1], COH_BANDS[1:], strict=True):
         band = (f >= lo) & (f < hi)
         g2 = float(np.mean(road.coherence_of(f[band], COH_WIDTH) ** 2))
-        # Bendat & Piersol (Random Data, 4th ed., 9.3.3): bias (1 - g2)^2 / n_d and
-        # std sqrt(2) (1 - g2) sqrt(g2) / sqrt(n_d) per bin; adjacent Hann bins overlap,
-        # so a band of b bins holds about b / 2 independent ones (+ 1/n_d near g2 = 0)
+        # the magnitude-squared coherence estimate (Bendat & Piersol, Random Data, ch. 9):
+        # bias (1 - g2)^2 / n_d (the seeds' mean keeps it), standard deviation
+        # sqrt(2) (1 - g2) sqrt(g2) / sqrt(n_d) per bin (about 1/n_d near g2 = 0), less
+        # by the root of the seeds and of the band's independent bins (b/2: adjacent
+        # Hann bins overlap)
         bias = (1.0 - g2) ** 2 / n_d
-        std = (math.sqrt(2.0) * (1.0 - g2) * math.sqrt(g2) + 1.0 / math.sqrt(n_d)) / math.sqrt(
-            n_d * max(1.0, band.sum() / 2.0)
-        )
+        per_bin = math.sqrt(2.0) * (1.0 - g2) * math.sqrt(g2) / math.sqrt(n_d) + 1.0 / n_d
+        std = per_bin / math.sqrt(len(COH_SEEDS) * max(1.0, band.sum() / 2.0))
         out.append((float(np.mean(c_mean[band])), g2, bias, std))
     return road, out, n_d
 
@@ -295,13 +298,16 @@ def test_iso_tracks_have_the_coherence_of_the_model(model: str) -> None:
                 np.mean(model_coherence(other, np.linspace(lo, hi, 50), COH_WIDTH, 2.0, 3.6) ** 2)
             )
             assert abs(c - (g2_other + bias)) > 4.0 * std, (other, lo, hi, c, g2_other)
-    assert 200 < n_d < 800
+    assert 100 < n_d < 200
 
 
 def test_iso_each_track_has_the_psd_of_its_class() -> None:
     """Welch PSD of each track over distance against Gd(n) in bands, within the
-    estimator's variance (relative std 1/sqrt(n_d * bins/2) per band: below 4 %; the
-    right track's lines have random amplitudes, so its spread is the larger)."""
+    estimate's spread: a band holds >= 540 spectral lines of the 30 km track; the right
+    track's line power (1 + 2 gamma sqrt(1 - gamma^2) cos(phase difference) times the
+    left's) has a variance <= 1/2, so its band mean spreads by <= sqrt(0.5/540) = 3 %
+    (the left track's amplitudes are the PSD's own: it spreads far less); 0.12 is 4 of
+    those. A wrong mix (1 - gamma^2 for its root) is 0.75 where gamma = 0.7."""
     road = ISO8608Road(seed=3, length=COH_LENGTH, n_max=COH_N_MAX, coherence="bogsjo")
     hl, hr, dx = road.track_heights(COH_WIDTH)
     edges = np.geomspace(0.02, 1.0, 7)
