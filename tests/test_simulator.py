@@ -21,13 +21,20 @@ from conftest import STATE, number_after, scenario
 from pneumatic_suspension import SimulationError, paper_scenario, simulate
 from pneumatic_suspension.controllers import CompiledController, ControllerConfig
 from pneumatic_suspension.controllers._law import P as LAW_P
+from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.experiments.paper import PAPER_CONTROLLERS
-from pneumatic_suspension.parameters import QuarterCarParameters
 from pneumatic_suspension.result import SimulationResult
-from pneumatic_suspension.scenario import ScenarioError
-from pneumatic_suspension.simulator import build_model, compile_controller
+from pneumatic_suspension.scenario import Scenario, ScenarioError
+from pneumatic_suspension.simulator import build_model, initial_measurement
+from pneumatic_suspension.vehicles import CornerParameters
 
 MODEL_BASED = ("backstepping", "eso_backstepping", "proposed")
+
+
+def corner_controller(sc: Scenario) -> CompiledController:
+    """The controller the simulator builds for the quarter car's one corner."""
+    return compile_controller(sc, initial_measurement(sc, build_model(sc))).compiled[0]
+
 
 # -- 6. the air-spring volume ------------------------------------------------------------
 
@@ -107,14 +114,14 @@ def test_controllers_pack_the_nominal_mass_only(name: str) -> None:
             "disturbances.mass_variation": {"type": "zero"},
         }
     )
-    packed = [compile_controller(sc, build_model(sc)) for sc in (heavy, light)]
+    packed = [corner_controller(sc) for sc in (heavy, light)]
     np.testing.assert_array_equal(packed[0].params, packed[1].params)
     np.testing.assert_array_equal(packed[0].initial_state, packed[1].initial_state)
     assert packed[0].params[LAW_P.nominal_mass] == 550.0
     for bad in (650.0, 450.0, 2000.0):
         assert bad not in packed[0].params, f"{bad} leaked into {name}'s parameters"
     other = heavy.with_updates({"controller.nominal_sprung_mass": 600.0})
-    assert compile_controller(other, build_model(other)).params[LAW_P.nominal_mass] == 600.0
+    assert corner_controller(other).params[LAW_P.nominal_mass] == 600.0
 
 
 # -- 8. online metrics equal offline metrics --------------------------------------------
@@ -220,7 +227,7 @@ class SkyhookConfig(ControllerConfig):
 
     def build(
         self,
-        plant: QuarterCarParameters,
+        plant: CornerParameters,
         sample_period: float,
         y0: npt.NDArray[np.float64],
         *,
@@ -264,10 +271,15 @@ def test_plain_python_controller_is_compiled_by_the_simulator(skyhook: type[Skyh
     assert r.scenario.controller.name == "test_skyhook"
 
 
-def test_python_only_controller_falls_back_to_the_python_loop(skyhook: type[SkyhookConfig]) -> None:
+def test_python_only_controller_falls_back_to_the_python_loop(
+    skyhook: type[SkyhookConfig], caplog: pytest.LogCaptureFixture
+) -> None:
+    """A step numba cannot compile runs as plain Python at each sample (said on the
+    package's logger), with the same result."""
     sc = paper_scenario("passive")
-    with pytest.warns(RuntimeWarning, match="plain Python"):
+    with caplog.at_level("INFO", logger="pneumatic_suspension"):
         slow = simulate(sc, controller=skyhook(python_only=True), duration=0.02)
+    assert any("plain Python" in rec.getMessage() for rec in caplog.records), caplog.text
     _check_skyhook(slow, 40.0)
     fast = simulate(sc, controller=skyhook(), duration=0.02)
     for name, values in fast.signals.items():
@@ -303,7 +315,7 @@ def test_zero_order_hold_holds_the_voltage_over_each_sample_period() -> None:
 
 
 def test_online_metric_keys_name_every_online_metric() -> None:
-    from pneumatic_suspension.simulator import ONLINE_METRIC_KEYS
+    from pneumatic_suspension.metric_registry import ONLINE_METRIC_KEYS
 
     r = simulate(paper_scenario("proposed"), duration=3.0, record_every=0)
     for window in ("full", "steady"):
@@ -328,25 +340,32 @@ def test_sensor_noise_is_seeded_and_reaches_only_the_measurement() -> None:
 def test_the_paper_specialisation_equals_the_general_loop_bit_for_bit(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Ideal sensors and the ideal actuator run a specialisation of the loop without the
-    sensor and valve models (``sensor_table=None``, ``valve=None``); the general loop,
-    with every sensor model at zero and the ideal valve tuple, gives the same run, bit for
-    bit (and so does each half-way specialisation)."""
+    """Ideal sensors run a specialisation of the loop without the sensor models
+    (``sensing=None``); the general loop, with every sensor model at zero, gives the same
+    run, bit for bit. (The actuator is no specialisation any more: its laws are chosen
+    by the type of the compiled model, so the ideal actuator compiles no valve.)"""
     from pneumatic_suspension import _core
-    from pneumatic_suspension import simulator as sim
+    from pneumatic_suspension.sensors import Sensing, Sensors
 
     sc = paper_scenario("proposed").with_updates({"simulation.duration": 0.3})
-    assert sim.loop_specialisation(sc) == (True, True)
+    key = _core.model_key(build_model(sc))
+    channels = sc.vehicle.channels()
+    no_faults = np.zeros((0, 4))
+    assert sc.sensors.build(channels, no_faults) is None  # the paper's: ideal sensors
     fast = simulate(sc)
-    assert _core.LOOPS[True, True].signatures == [_core.PAPER_LOOP_SIGNATURE.args]
-    for key in ((False, False), (True, False), (False, True)):
-        monkeypatch.setattr(sim, "loop_specialisation", lambda s, key=key: key)
-        general = simulate(sc)
-        assert _core.LOOPS[key].signatures == [_core.loop_signature(*key).args]
-        assert fast.signals.keys() == general.signals.keys()
-        for name, values in fast.signals.items():
-            assert np.array_equal(values, general[name]), (key, name)
-        assert fast.online_metrics == general.online_metrics, key
+    assert _core.loop_dispatcher(key, True).signatures == [_core.loop_signature(key, True).args]
+
+    def zero_sensors(self: Sensors, channels: Any, faults: Any) -> Sensing:
+        return Sensing(self.table(channels), int(self.delay), faults, int(self.seed))
+
+    monkeypatch.setattr(Sensors, "build", zero_sensors)
+    general = simulate(sc)
+    loop = _core.loop_dispatcher(key, False)
+    assert loop.signatures == [_core.loop_signature(key, False).args]
+    assert fast.signals.keys() == general.signals.keys()
+    for name, values in fast.signals.items():
+        assert np.array_equal(values, general[name]), name
+    assert fast.online_metrics == general.online_metrics
 
 
 def test_valve_limit_clips_the_applied_voltage() -> None:
