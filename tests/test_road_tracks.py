@@ -32,6 +32,7 @@ from pneumatic_suspension.roads import (
     wheel_signals,
 )
 from pneumatic_suspension.roads import coherence as model_coherence
+from pneumatic_suspension.roads.tracks import Coherence
 from pneumatic_suspension.scenario import load_scenario
 from pneumatic_suspension.vehicles import Wheel
 
@@ -133,7 +134,7 @@ def test_the_quarter_car_road_is_todays_to_the_bit(lead_in: float) -> None:
         for wheels in (QUARTER, (Wheel("a", 0.0, 0.0), Wheel("b", 0.0, 0.0))):
             signals = wheel_signals(r, wheels, 5.0, 1e-3)
             assert len(signals) == len(wheels)
-            assert all(same_signal(s, r.build(5.0, 1e-3)) for s in signals), r.type
+            assert all(same_signal(s, r.build(5.0, 1e-3)) for s in signals), type(r).__name__
 
 
 def test_new_fields_at_their_defaults_leave_scenario_dicts_and_road_seeds_as_before() -> None:
@@ -209,10 +210,11 @@ def test_closed_form_rear_wheels_are_the_front_delayed() -> None:
         zf, zdf = evaluate(signals[0], t)
         zr, zdr = evaluate(signals[1], t + delay)
         scale = max(np.max(np.abs(zf)), 1e-3)
-        np.testing.assert_allclose(zr, zf, rtol=0, atol=1e-12 * scale, err_msg=road.type)
-        np.testing.assert_allclose(zdr, zdf, rtol=0, atol=1e-10 * scale * 100, err_msg=road.type)
+        name = type(road).__name__
+        np.testing.assert_allclose(zr, zf, rtol=0, atol=1e-12 * scale, err_msg=name)
+        np.testing.assert_allclose(zdr, zdf, rtol=0, atol=1e-8 * scale, err_msg=name)
         zb, zdb = evaluate(signals[1], np.linspace(0.0, delay, 40, endpoint=False))
-        assert np.all(zb == 0.0) and np.all(zdb == 0.0), road.type  # flat before
+        assert np.all(zb == 0.0) and np.all(zdb == 0.0), name  # flat before
     assert all(s.kind == 0 for s in wheel_signals(ZeroRoad(), FULL, 1.0, 1e-3))
 
 
@@ -251,7 +253,7 @@ COH_BANDS = np.array([0.02, 0.04, 0.08, 0.15, 0.25, 0.4, 0.7])
 
 
 def _coherence_estimate(
-    model: str,
+    model: Coherence,
 ) -> tuple[ISO8608Road, list[tuple[float, float, float, float]], float]:
     """Per band of COH_BANDS, averaged over COH_SEEDS: (estimated gamma^2, the model's
     gamma^2, the estimator's bias, its standard deviation), and ``n_d``, the equivalent
@@ -282,12 +284,12 @@ def _coherence_estimate(
 
 
 @pytest.mark.parametrize("model", ["isotropic", "bogsjo"])
-def test_iso_tracks_have_the_coherence_of_the_model(model: str) -> None:
+def test_iso_tracks_have_the_coherence_of_the_model(model: Coherence) -> None:
     """scipy.signal.coherence of the two tracks (30 km, two seeds) against the model's
     gamma^2 per band, within 4 standard deviations of the estimator (plus its bias); the
     other model, 0.11 to 0.13 away in the bands below 0.08 cycles/m, is outside."""
     _, bands, n_d = _coherence_estimate(model)
-    other = "bogsjo" if model == "isotropic" else "isotropic"
+    other: Coherence = "bogsjo" if model == "isotropic" else "isotropic"
     for (lo, hi), (c, g2, bias, std) in zip(
         zip(COH_BANDS[:-1], COH_BANDS[1:], strict=True), bands, strict=True
     ):
@@ -338,10 +340,10 @@ def test_isotropic_coherence_is_the_isotropic_surface_integral() -> None:
             assert got == pytest.approx(cross / auto, rel=1e-6, abs=1e-9), (w, n)
     x = 2 * np.pi * np.array([0.1, 0.5]) * width
     np.testing.assert_allclose(model_coherence("isotropic", [0.1, 0.5], width, 2.0, 0), x * k1(x))
-    note = {"isotropic": [0.63, 0.026], "bogsjo": [0.58, 0.067]}  # the note's, 2 digits
-    for name, values in note.items():
-        got = model_coherence(name, [0.1, 0.5], width, 2.0, 3.6)
-        np.testing.assert_allclose(got, values, rtol=0.02)
+    note: dict[Coherence, list[float]] = {"isotropic": [0.63, 0.026], "bogsjo": [0.58, 0.067]}
+    for name, values in note.items():  # the reference note's, to its 2 digits
+        gammas = model_coherence(name, [0.1, 0.5], width, 2.0, 3.6)
+        np.testing.assert_allclose(gammas, values, rtol=0.02)
     assert float(model_coherence("isotropic", 0.0, width, 2.0, 0)) == 1.0
 
 
@@ -438,13 +440,13 @@ def test_errors_name_the_field(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"road\.vehicle_speed .* required.*2\.8 m behind"):
         wheel_signals(timed, HALF, 1.0, 1e-3)
     mixed = (*FULL, Wheel("spare", 0.0, 0.0))
-    for road in (ISO8608Road(), BumpRoad(track="left"),
-                 ProfileRoad.from_arrays([0, 1, 2, 3], left=[0, 1, 0, 1], right=[1, 0, 1, 0],
-                                         vehicle_speed=5.0)):  # fmt: skip
+    for two_sided in (ISO8608Road(), BumpRoad(track="left"),
+                      ProfileRoad.from_arrays([0, 1, 2, 3], left=[0, 1, 0, 1],
+                                              right=[1, 0, 1, 0], vehicle_speed=5.0)):  # fmt: skip
         with pytest.raises(ValueError, match=r"left and a right track: wheel 'spare' is at y = 0"):
-            wheel_signals(road, mixed, 1.0, 1e-3)
+            wheel_signals(two_sided, mixed, 1.0, 1e-3)
         with pytest.raises(ValueError, match=r"wheel 'spare'"):
-            check_wheels(road, mixed)
+            check_wheels(two_sided, mixed)
     wheel_signals(BumpRoad(), mixed, 1.0, 1e-3)  # both sides: every wheel meets it
     with pytest.raises(ValueError, match=r"wheel 'w': x = nan m"):
         wheel_signals(ZeroRoad(), (Wheel("w", math.nan, 0.0),), 1.0, 1e-3)
