@@ -19,24 +19,34 @@ from numba import njit, types
 from pneumatic_suspension import _compiling, _core
 from pneumatic_suspension.controllers.interface import STEP_SIGNATURE
 from pneumatic_suspension.controllers.proposed import proposed_step
-from pneumatic_suspension.scenario import paper_scenario
-from pneumatic_suspension.simulator import simulate
+from pneumatic_suspension.scenario import Scenario, paper_scenario
+from pneumatic_suspension.simulator import build_model, simulate
+
+
+def _key(sc: Scenario) -> object:
+    """The shape of the scenario's compiled vehicle (its loop's key)."""
+    return _core.model_key(build_model(sc))
 
 
 def test_the_loop_and_the_step_are_compiled_once_and_cached() -> None:
     simulate("examples/scenarios/paper.toml", duration=0.01)  # ideal sensors and actuator
     simulate("examples/scenarios/paper.toml", controller="passive", duration=0.01)
-    paper = _core.LOOPS[True, True]
-    assert paper.signatures == [_core.PAPER_LOOP_SIGNATURE.args]  # one for every controller
-    assert _compiling.is_cached(paper, _core.PAPER_LOOP_SIGNATURE) is True
+    ideal = _key(paper_scenario("passive"))
+    paper = _core.loop_dispatcher(ideal, True)
+    paper_signature = _core.loop_signature(ideal, True)
+    assert paper.signatures == [paper_signature.args]  # one for every controller
+    assert _compiling.is_cached(paper, paper_signature) is True
     modelled = {"sensors.z_s": 1e-4, "actuator.model": "valve"}
     simulate(paper_scenario("proposed").with_updates(modelled), duration=0.01)
     simulate(paper_scenario("passive").with_updates(modelled), duration=0.01)
-    loop = _core.run_closed_loop
-    assert loop is _core.LOOPS[False, False]
-    assert loop.signatures == [_core.LOOP_SIGNATURE.args]
-    assert _compiling.is_cached(loop, _core.LOOP_SIGNATURE) is True
-    assert paper.signatures == [_core.PAPER_LOOP_SIGNATURE.args]
+    valve = _key(paper_scenario("passive").with_updates(modelled))
+    assert valve != ideal  # the actuator is part of the compiled model's type
+    loop = _core.loop_dispatcher(valve, False)  # the general loop (sensor models)
+    signature = _core.loop_signature(valve, False)
+    assert loop is not paper
+    assert loop.signatures == [signature.args]  # one for both controllers
+    assert _compiling.is_cached(loop, signature) is True
+    assert paper.signatures == [paper_signature.args]
     assert _compiling.is_cached(proposed_step, STEP_SIGNATURE) is True
     assert proposed_step.signatures == [STEP_SIGNATURE.args]
 
@@ -108,8 +118,9 @@ def test_the_loop_entered_without_type_resolution_gives_the_dispatchers_result(
     monkeypatch.setattr(simulator, "entry_point", spy)
     fast = simulator.run_scenario(sc)
     loop, signature = seen["loop"], seen["signature"]
-    assert loop is _core.LOOPS[True, True] and signature is _core.PAPER_LOOP_SIGNATURE
-    assert _core.loop_signature(ideal_sensors=True, ideal_actuator=True) is signature
+    key = _core.model_key(build_model(sc))  # a fresh model of the same shape
+    assert loop is _core.loop_dispatcher(key, True) and signature is _core.loop_signature(key, True)
+    assert _core.loop_signature(key, ideal_sensors=True) is signature  # one object
     assert not _compiling.needs_compile(loop, signature)  # compiled here: known by id
     assert (id(loop), id(signature)) in _compiling._ready_by_id
     entry = _compiling.entry_point(loop, signature)
@@ -151,14 +162,17 @@ def test_a_cold_start_compiles_the_step_in_a_helper_process_beside_the_loop(
         from pneumatic_suspension import _compiling, _core, paper_scenario, simulate
         from pneumatic_suspension.controllers.interface import STEP_SIGNATURE
         from pneumatic_suspension.controllers.proposed import proposed_step
+        from pneumatic_suspension.simulator import build_model
         records = []
         handler = logging.Handler()
         handler.emit = lambda r: records.append(r.getMessage())
         log = logging.getLogger("pneumatic_suspension")
         log.addHandler(handler)
         log.setLevel(logging.DEBUG)
+        key = _core.model_key(build_model(paper_scenario("proposed")))
         cold = [_compiling.needs_compile(proposed_step, STEP_SIGNATURE),
-                _compiling.needs_compile(_core.LOOPS[True, True], _core.PAPER_LOOP_SIGNATURE)]
+                _compiling.needs_compile(_core.loop_dispatcher(key, True),
+                                         _core.loop_signature(key, True))]
         r = simulate(paper_scenario("proposed"), duration=0.05)
         stats = proposed_step.stats  # loaded from numba's cache, or compiled here
         print(json.dumps({"cold": cold, "log": records, "z_s": r["z_s"].tolist(),
