@@ -139,7 +139,7 @@ def passive_system(scenario: Scenario, *, name: str = "quarter_car") -> control.
         updfcn,
         outfcn,
         inputs=list(plant.command_names),
-        states=list(plant_state_names(scenario)),
+        states=list(plant.states),
         outputs=list(plant.channels),
         name=name,
     )
@@ -212,6 +212,12 @@ def _evaluate(model, t, x, u, w, own_road, dx, y, m, vals):  # type: ignore[no-u
     vehicle.record(model, x, exo, aux, m, u, u, vals)
 
 
+def signal_name(name: str) -> str:
+    """A vehicle's signal name as python-control allows it (no ``.``): ``FL.z_s`` is
+    ``FL_z_s``; the quarter car's names are as they are."""
+    return name.replace(".", "_")
+
+
 class _Plant:
     """A scenario's compiled vehicle evaluated for python-control (one source with the
     simulator's: :mod:`..vehicles.compiled`)."""
@@ -219,20 +225,21 @@ class _Plant:
     def __init__(self, scenario: Scenario, model: Any) -> None:
         vehicle_ = scenario.vehicle
         self.model = model
-        self.channels = tuple(ch.name for ch in vehicle_.channels())
+        self.channels = tuple(signal_name(ch.name) for ch in vehicle_.channels())
         self.n_channels = len(self.channels)
         columns = [c.name for c in vehicle_.record_columns(scenario.actuator)]
         picked = [vehicle_.corner_name(c, n) for c in range(len(vehicle_.corners))
                   for n in vehicle_.output_columns]  # fmt: skip
         self.picks = np.array([columns.index(n) for n in picked], dtype=np.int64)
-        self.extra = tuple(picked)
+        self.extra = tuple(signal_name(n) for n in picked)
+        self.states = tuple(signal_name(n) for n in plant_state_names(scenario))
         self.n_x = len(plant_state_names(scenario))
         self.n_wheels = len(vehicle_.wheels(scenario))
         self.command_names = tuple(
-            vehicle_.corner_name(c, "u") for c in range(len(vehicle_.corners))
+            signal_name(vehicle_.corner_name(c, "u")) for c in range(len(vehicle_.corners))
         )
         self.road_names = tuple(
-            f"{w.name}.{r}" if self.n_wheels > 1 else r
+            f"{w.name}_{r}" if self.n_wheels > 1 else r
             for w in vehicle_.wheels(scenario)
             for r in ROAD_INPUTS
         )
@@ -255,7 +262,8 @@ class _Plant:
 
 def plant_inputs(scenario: Scenario) -> tuple[str, ...]:
     """The inputs of :func:`plant_system`: the road height and rate under each wheel
-    (``z_r``, ``z_r_dot``; ``WHEEL.z_r`` ... with several wheels), then each command."""
+    (``z_r``, ``z_r_dot``; ``WHEEL_z_r`` ... with several wheels), then each command
+    (``u``; ``CORNER_u``: python-control's names have no ``.``, :func:`signal_name`)."""
     plant = _Plant(_flat(scenario, False), build_model(_flat(scenario, False)))
     return (*plant.road_names, *plant.command_names)
 
@@ -304,7 +312,7 @@ def plant_system(
         lambda t, x, u, params: evaluate(t, x, u)[0],
         lambda t, x, u, params: evaluate(t, x, u)[1],
         inputs=[*plant.road_names, *plant.command_names],
-        states=list(plant_state_names(scenario)),
+        states=list(plant.states),
         outputs=[*plant.channels, *plant.extra],
         name=name,
     )
