@@ -16,6 +16,7 @@ import math
 from typing import Literal
 
 __all__ = [
+    "BODY_METRICS",
     "METRICS",
     "OFFLINE_METRIC_KEYS",
     "ONLINE_METRIC_KEYS",
@@ -143,7 +144,30 @@ METRICS: tuple[Metric, ...] = (
     Metric("n_samples", "-", "samples in the window", kind="count"),
 )  # fmt: skip
 
-_BY_NAME = {m.name: m for m in METRICS}
+#: The metrics a rigid body on several corners adds (the half car, the full car: their
+#: ``MetricLayout``); a per-corner one is named ``CORNER.name`` (``FL.max_abs_rtf``) and
+#: read here by its ``name``.
+BODY_METRICS: tuple[Metric, ...] = (
+    Metric("rms_pitch_acc", "rad/s^2", "RMS pitch acceleration"),
+    Metric("rms_pitch_acc_we", "rad/s^2",
+           "RMS of the pitch acceleration weighted by ISO 2631-1 We (rotational)"),
+    Metric("rms_roll_acc", "rad/s^2", "RMS roll acceleration"),
+    Metric("rms_roll_acc_we", "rad/s^2",
+           "RMS of the roll acceleration weighted by ISO 2631-1 We (rotational)"),
+    Metric("vtv", "m/s^2",
+           "vibration total value sqrt(a_wz^2 + (0.40 a_w,pitch)^2 + (0.63 a_w,roll)^2) "
+           "(ISO 2631-1, seat-surface factors in m/rad)"),
+    Metric("pitch_per_g", "deg/g",
+           "largest |pitch| over the largest |a_x| (per g): in steady braking the pitch "
+           "gradient (NaN without a manoeuvre)"),
+    Metric("roll_per_g", "deg/g",
+           "largest |roll| over the largest |a_y| (per g): in steady cornering the roll "
+           "gradient (NaN without a manoeuvre)"),
+    Metric("lift_off", "-", "the tyre left the road (max |RTF| >= 1)", kind="flag"),
+    Metric("max_abs_p_as", "Pa", "largest |air-spring pressure| from its charge"),
+)  # fmt: skip
+
+_BY_NAME = {m.name: m for m in (*METRICS, *BODY_METRICS)}
 
 #: Keys of each window of ``SimulationResult.online_metrics``, in order.
 ONLINE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.online)
@@ -154,10 +178,14 @@ TABLE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.kind == 
 
 
 def metric(name: str) -> Metric:
-    """The registry entry of ``name`` (``KeyError`` naming the known metrics)."""
+    """The registry entry of ``name`` (a per-corner ``CORNER.name`` by its ``name``;
+    ``KeyError`` naming the known metrics)."""
     try:
         return _BY_NAME[name]
     except KeyError:
+        base = name.rsplit(".", 1)[-1]
+        if base != name and base in _BY_NAME:
+            return _BY_NAME[base]
         raise KeyError(f"no metric {name!r}; metrics: {', '.join(_BY_NAME)}") from None
 
 
@@ -166,7 +194,10 @@ def units_legend(names: tuple[str, ...] | list[str]) -> str:
     the order the units first appear (``-``: dimensionless)."""
     groups: dict[str, list[str]] = {}
     for name in names:
-        entry = _BY_NAME.get(name)
+        try:
+            entry: Metric | None = metric(name)
+        except KeyError:
+            entry = None
         if entry is not None:
             groups.setdefault(entry.unit, []).append(name)
     return "; ".join(f"{unit}: {', '.join(group)}" for unit, group in groups.items())
