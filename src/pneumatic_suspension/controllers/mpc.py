@@ -165,9 +165,7 @@ class MpcConfig(ControllerConfig):
         "tire_deflection_hat", "spool_hat", "road_rate_ahead",
     )  # fmt: skip
 
-    def controller(
-        self, plant: CornerParameters, sample_period: float, y0: FloatArray
-    ) -> Any:
+    def controller(self, plant: CornerParameters, sample_period: float, y0: FloatArray) -> Any:
         """The running MPC of this corner (:class:`MpcController`); with ``preview`` its
         step reads the road ahead (``step(t, y, preview)``)."""
         _osqp()
@@ -271,7 +269,7 @@ class RoadAhead:
         fresh = idx > self.top
         self.sums[slot[fresh]] = 0.0
         self.counts[slot[fresh]] = 0.0
-        z = np.asarray(read(idx * self.period), dtype=np.float64)
+        z = np.asarray(read(idx.astype(np.float64) * self.period), dtype=np.float64)
         if self.averaging:
             self.sums[slot] += z
             self.counts[slot] += 1.0
@@ -448,11 +446,14 @@ class MpcController:
         return self.road.knots(t, qp.knot_times)
 
     def _voltage(self, v: float) -> float:
-        """The voltage to send for ``v`` (V past the overlap), within the voltage limit."""
+        """The voltage to send for ``v`` (V past the overlap), within the voltage limit:
+        ``sign(v) d U_fs + (1 - d) v``, the jump over the overlap a ramp for ``|v|`` below
+        1% of the limit (a command near zero does not chatter across it)."""
         d = self.design.dead_band
         u = v
-        if d > 0.0 and v != 0.0:
-            u = math.copysign(d * self.design.full_scale, v) + (1.0 - d) * v
+        if d > 0.0:
+            ramp = 0.01 * self.design.v_max
+            u = d * self.design.full_scale * min(max(v / ramp, -1.0), 1.0) + (1.0 - d) * v
         lim = self.design.u_limit
         return min(max(u, -lim), lim)
 

@@ -142,7 +142,7 @@ def corner_linear_model(plant: CornerParameters) -> CornerModel:
         a[4, 5] = n / z0 * rt * gain * u_fs / area
         a[5, 5] = -1.0 / tau
         b[5] = 1.0 / (tau * u_fs)
-        states = CORNER_STATES
+        states: tuple[str, ...] = CORNER_STATES
     else:
         gain = plant.valve_gain
         b[4] = n / z0 * rt * gain / area
@@ -152,7 +152,7 @@ def corner_linear_model(plant: CornerParameters) -> CornerModel:
     return CornerModel(a, b, e, a[1].copy(), c_tire, -c_t, states, gain)
 
 
-def comfort_filter(weighting: Weighting) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+def comfort_filter(weighting: Weighting) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """``(A_w, B_w, C_w, D_w)``: the comfort weighting of the body acceleration as a
     continuous state space (input and output in m/s^2; module docstring)."""
     if weighting == "paper":
@@ -220,6 +220,7 @@ class DiscreteDesign:
     def lq_matrices(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(Q, R, S)`` of the stage cost ``xi' Q xi + 2 xi' S v + R v^2`` (road at rest)."""
         q = self.c_z.T @ self.w @ self.c_z
+        q = 0.5 * (q + q.T)  # symmetric to the bit
         r = np.array([[float(self.d_z @ self.w @ self.d_z)]])
         s = (self.c_z.T @ self.w @ self.d_z)[:, None]
         return q, r, s
@@ -371,7 +372,7 @@ def condense(
     nm = blocks.size
     block_of = np.repeat(np.arange(nm), blocks.astype(int))  # the move of each sample
     n_knots = int(math.ceil(nh / knot_steps)) + 1
-    knot_times = np.arange(n_knots) * knot_steps * design.h
+    knot_times = np.arange(n_knots, dtype=np.float64) * (knot_steps * design.h)
     # road rate at each sample from the knot heights: the slope of its interval
     road = np.zeros((nh, n_knots))
     for k in range(nh):
