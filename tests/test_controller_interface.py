@@ -265,7 +265,9 @@ def _reads_the_wheel(t, y, state, p, ts, diag):
     return -100.0 * (y[Y.z_s] - y[Y.z_u]), 0
 
 
-def test_check_controller_names_what_is_wrong(registered: list[str]) -> None:
+def test_check_controller_names_what_is_wrong(
+    registered: list[str], caplog: pytest.LogCaptureFixture
+) -> None:
     _register(registered, "diag", _writes_past_diagnostics, diagnostics=("e",))
     with pytest.raises(ControllerContractError, match="wrote diagnostics past its 1 declared"):
         check_controller("test_diag")
@@ -292,10 +294,12 @@ def test_check_controller_names_what_is_wrong(registered: list[str]) -> None:
 
     _register(registered, "drift", drifting)
     with (
-        pytest.warns(RuntimeWarning, match="plain Python"),
+        caplog.at_level("INFO", logger="pneumatic_suspension"),
         pytest.raises(ControllerContractError, match="not deterministic"),
     ):
         check_controller("test_drift")
+    # numba cannot compile it: it runs as plain Python at each sample, and says so
+    assert any("plain Python" in rec.getMessage() for rec in caplog.records), caplog.text
 
 
 def test_declarations_are_checked_at_registration(registered: list[str]) -> None:
@@ -312,10 +316,11 @@ def test_declarations_are_checked_at_registration(registered: list[str]) -> None
 
 def test_undeclared_measurements_are_nan_in_the_loop(pd: type[ControllerConfig]) -> None:
     """Every channel but the declared ones reaches the step as NaN (the first sample)."""
-    from pneumatic_suspension.simulator import build_model, compile_controller
+    from pneumatic_suspension.controllers.runtime import compile_controller
+    from pneumatic_suspension.simulator import build_model, initial_measurement
 
     sc = ps.load_scenario({"controller": "pd"})
-    ctrl = compile_controller(sc, build_model(sc))
+    ctrl = compile_controller(sc, initial_measurement(sc, build_model(sc))).compiled[0]
     mask = ctrl.measured_mask()
     assert mask.tolist() == [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     y = ctrl.mask(np.arange(8.0))
