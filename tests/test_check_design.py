@@ -12,8 +12,9 @@ import pytest
 from scipy.linalg import solve_continuous_lyapunov
 
 from pneumatic_suspension import design_check
+from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.scenario import load_scenario, paper_scenario
-from pneumatic_suspension.simulator import build_model, compile_controller, initial_measurement
+from pneumatic_suspension.simulator import build_model, initial_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,7 +67,7 @@ def test_startup_demand_is_the_step_at_t0_without_a_limit() -> None:
     u0 = design_check.startup_demand(sc)
     free = sc.with_updates({"actuator.voltage_limit": None})
     model = build_model(free)
-    ctrl = compile_controller(free, model)
+    ctrl = compile_controller(free, initial_measurement(free, model)).compiled[0]
     diag = np.zeros(len(ctrl.diagnostic_names))
     u, _ = ctrl.step(0.0, ctrl.mask(initial_measurement(free, model)),
                      ctrl.initial_state.copy(), ctrl.params, 1e-4, diag)  # fmt: skip
