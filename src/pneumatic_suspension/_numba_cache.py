@@ -83,6 +83,51 @@ class PackageUserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
     site-packages would fall back to numba's per-file stamps (and stale code)."""
 
 
+def _uses_package(py_func: Any) -> bool:
+    """Whether a function outside the package reads something of it (a module, a class,
+    a controller's generated layout ``P``, ``Y``) from its globals: its machine code then
+    depends on the package too (numba freezes such globals as constants)."""
+    name = __name__.split(".")[0]
+    for value in getattr(py_func, "__globals__", {}).values():
+        module = getattr(value, "__module__", None) or getattr(value, "__name__", "")
+        if isinstance(module, str) and module.split(".")[0] == name:
+            return True
+        kind = getattr(type(value), "__module__", "")
+        if isinstance(kind, str) and kind.split(".")[0] == name:
+            return True
+    return False
+
+
+class _UserStamp:
+    """Mixin for numba locators: a file outside the package that uses it (a plugin's
+    controller step), stamped with numba's own per-file stamp and the package's digest,
+    so that a change of the package (a controller layout ``P`` it reads, say) recompiles
+    it once instead of loading stale machine code."""
+
+    def get_source_stamp(self) -> Any:
+        return (super().get_source_stamp(), package_digest())  # type: ignore[misc]
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if _inside_package(py_file) or not _uses_package(py_func):
+            return None
+        return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+
+class UserSourceLocator(_UserStamp, caching.InTreeCacheLocator):
+    """numba's in-tree locator for a file that uses the package (:class:`_UserStamp`)."""
+
+    def __init__(self, py_func: Any, py_file: str) -> None:
+        super().__init__(py_func, py_file)
+        user_dir = getattr(config, "CACHE_DIR", "")
+        if user_dir:  # the user's NUMBA_CACHE_DIR, as numba's own locator does
+            self._cache_path = os.path.join(user_dir, self.get_suitable_cache_subpath(py_file))
+
+
+class UserWideUserLocator(_UserStamp, caching.UserWideCacheLocator):
+    """numba's user-wide locator for such a file in a read-only folder."""
+
+
 def install() -> bool:
     """Put the package's locators first in numba's locator list (idempotent).
 
@@ -90,12 +135,13 @@ def install() -> bool:
     ``@njit(cache=True)`` creates its dispatcher, which happens as the package's modules
     are imported; a locator added later would not serve the functions defined before,
     and numba has no public hook for the source stamp. The patch touches only files of
-    this package (``from_function`` declines every other file), so other libraries'
-    caches behave as numba's own."""
+    this package and the files that use it (``from_function`` declines every other
+    file), so other libraries' caches behave as numba's own."""
     locators = getattr(caching.CacheImpl, "_locator_classes", None)
     if not isinstance(locators, list):  # pragma: no cover - a numba without it
         return False
-    for position, cls in enumerate((PackageSourceLocator, PackageUserWideLocator)):
+    ours = (PackageSourceLocator, PackageUserWideLocator, UserSourceLocator, UserWideUserLocator)
+    for position, cls in enumerate(ours):
         if cls not in locators:
             locators.insert(position, cls)
     return True

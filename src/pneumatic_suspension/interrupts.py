@@ -24,9 +24,9 @@ def new_abort_flag() -> npt.NDArray[np.float64]:
 def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
     """``run(flag)`` on a worker thread, so that Ctrl-C in the main thread stops a long
     compiled run at once (``flag``, a :func:`new_abort_flag`, is passed on to
-    :func:`~.simulator.simulate` / :func:`~.simulator.run_scenario` as ``abort=``) instead of after it ends; the
-    ``KeyboardInterrupt`` is re-raised. A further Ctrl-C while the run winds down is
-    absorbed. For command lines and notebooks."""
+    :func:`~.simulator.simulate` / :func:`~.simulator.run_scenario` as ``abort=``)
+    instead of after it ends; the ``KeyboardInterrupt`` is re-raised. A further Ctrl-C
+    while the run winds down is absorbed. For command lines and notebooks."""
     flag = new_abort_flag()
     futures: list[Future[T]] = []
     with ThreadPoolExecutor(1, thread_name_prefix="simulate") as pool:

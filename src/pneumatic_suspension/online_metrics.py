@@ -95,11 +95,15 @@ def _stacked(filters: list[FloatArray]) -> FloatArray:
     return out
 
 
-def build_online_metrics(scenario: Scenario, layout: MetricLayout, n_commands: int) -> OnlineMetrics:
+def build_online_metrics(
+    scenario: Scenario, layout: MetricLayout, n_commands: int
+) -> OnlineMetrics:
     """The loop's :class:`OnlineMetrics` for a run of ``scenario`` with the vehicle's
     metric ``layout`` and ``n_commands`` actuators."""
     windows = metric_windows(scenario)
-    width = acc_layout(len(layout.accelerations), len(layout.ratios), n_commands, len(layout.settle))
+    width = acc_layout(
+        len(layout.accelerations), len(layout.ratios), n_commands, len(layout.settle)
+    )
     acc = np.zeros((windows.shape[0], width[-1]))
     acc[:, ACC_MIN_MARGIN] = math.inf
     base_s = width[3]

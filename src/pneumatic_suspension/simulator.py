@@ -135,9 +135,7 @@ def measurement_buffers(model: Any, scenario: Scenario) -> tuple[Any, Any]:
     return np.empty(len(scenario.vehicle.channels())), np.empty((len(model.roads), 2))
 
 
-def initial_measurement(
-    scenario: Scenario, model: Any, key: Any = None
-) -> npt.NDArray[np.float64]:
+def initial_measurement(scenario: Scenario, model: Any, key: Any = None) -> npt.NDArray[np.float64]:
     """The noise-free measurement (every channel of the vehicle) at t = 0, for the
     controllers' initial states (``key``: the model's ``_core.model_key`` if known)."""
     y, w = measurement_buffers(model, scenario)
@@ -364,4 +362,3 @@ def _stopped(
         result.message += "; " + ", ".join(parts)
     if on_error == "raise":
         raise SimulationError(result.message, result)
-

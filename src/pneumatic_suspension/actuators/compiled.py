@@ -56,8 +56,6 @@ def actuator_check(act: Any, p_as: float) -> int:
 
 
 @dispatched
-def actuator_record(
-    act: Any, p_as: float, x: Any, j: int, aexo: Any, vals: Any, i: int
-) -> int:
+def actuator_record(act: Any, p_as: float, x: Any, j: int, aexo: Any, vals: Any, i: int) -> int:
     """Write the actuator's recorded columns into ``vals[i:]``; returns the index
     after them."""

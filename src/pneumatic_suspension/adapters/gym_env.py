@@ -18,10 +18,10 @@ imported by this module only. Importing it registers the environment, so::
   valve gets ``u = a * limit`` (V), ``limit`` the scenario's ``actuator.voltage_limit``
   or 10 V if it has none. Out-of-range actions are clipped to [-1, 1]. The voltage is
   held over one control period.
-* **observation** - the eight channels of the measurement vector ``z_s, z_s_dot, z_u,
-  z_u_dot, p_as, z_u_ddot, z_s_ddot, deflection`` at the end of the control period, with the scenario's sensor
-  noise (drawn from the environment's ``np_random``), each divided by its scale in
-  :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2, 0.1 m,
+* **observation** - the eight channels of the measurement vector ``z_s, z_s_dot,
+  z_u, z_u_dot, p_as, z_u_ddot, z_s_ddot, deflection`` at the end of the control
+  period, with the scenario's sensor noise (drawn from the environment's
+  ``np_random``), each divided by its scale in :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2, 0.1 m,
   so that typical values are O(1)) and clipped to ``[-OBSERVATION_BOUND,
   OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (8,), float64)``. ``info["measurement"]``
   is the same vector in SI units, unscaled and unclipped; ``info["clipped"]`` says whether
@@ -33,9 +33,9 @@ imported by this module only. Importing it registers the environment, so::
 
   (``z_s_ddot`` in m/s^2, so the comfort term is in (m/s^2)^2.) ``RSD = (z_s -
   z_u)/z_R`` (rattle-space use, eq. 13), RTF the relative dynamic tire load (eq. 12,
-  ``vehicles.quarter_car.relative_tire_force``: 1 at lift-off); defaults 10, 10 and 1000. A non-finite
-  reward is ``-failure_penalty``. ``info`` holds ``z_s_ddot``, ``rsd``, ``rtf`` and
-  ``u`` (V) to split it.
+  ``vehicles.quarter_car.relative_tire_force``: 1 at lift-off); defaults 10, 10 and
+  1000. A non-finite reward is ``-failure_penalty``. ``info`` holds ``z_s_ddot``,
+  ``rsd``, ``rtf`` and ``u`` (V) to split it.
 * **terminated** - the air-spring volume left its valid region (``z_as0 + z_s - z_u <=
   0``, eq. 6), for the valve actuator the absolute chamber pressure is not positive
   (status ``pressure``), or the state became non-finite (the last finite state is

@@ -65,6 +65,7 @@ import collections
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
+from importlib import metadata
 from typing import Any, ClassVar, Literal, overload
 
 import numpy as np
@@ -75,11 +76,7 @@ from pydantic import ConfigDict, Field
 from .._registry import RegisteredConfig
 from ..actuators.interface import ActuatorConfig
 from ..vehicles.interface import CORNER_KINDS, CornerParameters
-from .plugins import (
-    ENTRY_POINT_GROUP,
-    load_entry_points,
-    load_plugin,
-)
+from .plugins import ENTRY_POINT_GROUP, load_plugin
 
 #: The channels of a per-corner controller's ``y``, in order (a corner's channels:
 #: ``vehicles.CORNER_CHANNELS``).
@@ -109,7 +106,6 @@ VEHICLE_STEP_SIGNATURE = types.int64(
 of a whole-vehicle controller's step (``u`` (n_actuators,) the commands it writes)."""
 VEHICLE_STEP_TYPE = types.FunctionType(VEHICLE_STEP_SIGNATURE)
 Scope = Literal["corner", "vehicle"]
-
 
 
 def layout(names: Sequence[str], typename: str = "Layout") -> Any:
@@ -447,8 +443,11 @@ def register_controller(
         raise TypeError(f"{cls.__name__}.name needs a string default (a Literal)")
     if step is not None:
         cls.step = staticmethod(step)
-    if "build" not in vars(cls) and cls.step is None and _inherited_build(cls) and not (
-        _writes_python(cls)
+    if (
+        "build" not in vars(cls)
+        and cls.step is None
+        and _inherited_build(cls)
+        and not (_writes_python(cls))
     ):
         raise ControllerContractError(
             f"{cls.__name__}: no step; register_controller({cls.__name__}, step=...)"
@@ -466,6 +465,30 @@ def _writes_python(cls: type[ControllerConfig]) -> bool:
 def _inherited_build(cls: type[ControllerConfig]) -> bool:
     """True if ``cls`` uses the default :meth:`ControllerConfig.build`."""
     return cls.build is ControllerConfig.build
+
+
+_ENTRY_POINTS_LOADED = False
+
+
+def load_entry_points() -> None:
+    """Import the controllers installed packages provide (:data:`ENTRY_POINT_GROUP`),
+    once per process; an entry point that is a config class not registered yet is
+    registered. A broken entry point raises ValueError naming it."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            target = ep.load()
+        except Exception as exc:
+            raise ValueError(
+                f"entry point {ep.name!r} = {ep.value!r} (group {ENTRY_POINT_GROUP}) "
+                f"does not load: {type(exc).__name__}: {exc}"
+            ) from exc
+        is_config = isinstance(target, type) and issubclass(target, ControllerConfig)
+        if is_config and target not in ControllerConfig.registry.values():
+            register_controller(target)
 
 
 def controller_names() -> tuple[str, ...]:

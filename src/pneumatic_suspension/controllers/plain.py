@@ -48,9 +48,7 @@ def step_form(step: Callable[..., Any]) -> str:
         params = inspect.signature(step).parameters.values()
     except (TypeError, ValueError):  # a builtin or an extension: the full form
         return FULL
-    positional = [
-        p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
-    ]
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
     return {2: SIMPLE, 3: PREVIEW}.get(len(positional), FULL)
 
 

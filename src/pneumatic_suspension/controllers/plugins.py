@@ -9,38 +9,13 @@ import importlib
 import importlib.util
 import sys
 import types as pytypes
-from importlib import metadata
 from pathlib import Path
 
 ENTRY_POINT_GROUP = "pneumatic_suspension.controllers"
 """Entry-point group through which installed packages provide controllers: each entry
 point names a module (imported: it registers its controllers) or a config class."""
 
-_ENTRY_POINTS_LOADED = False
 _PLUGINS: dict[str, pytypes.ModuleType] = {}
-
-
-def load_entry_points() -> None:
-    """Import the controllers installed packages provide (:data:`ENTRY_POINT_GROUP`),
-    once per process; an entry point that is a config class not registered yet is
-    registered. A broken entry point raises ValueError naming it."""
-    global _ENTRY_POINTS_LOADED
-    if _ENTRY_POINTS_LOADED:
-        return
-    _ENTRY_POINTS_LOADED = True
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            target = ep.load()
-        except Exception as exc:
-            raise ValueError(
-                f"entry point {ep.name!r} = {ep.value!r} (group {ENTRY_POINT_GROUP}) "
-                f"does not load: {type(exc).__name__}: {exc}"
-            ) from exc
-        from .interface import ControllerConfig, register_controller
-
-        is_config = isinstance(target, type) and issubclass(target, ControllerConfig)
-        if is_config and target not in ControllerConfig.registry.values():
-            register_controller(target)
 
 
 def is_plugin_path(spec: str) -> bool:

@@ -18,7 +18,7 @@ import pandas as pd
 from .._io import write_json, write_text
 from ..metric_registry import WINDOW_NAMES
 from ..plotting import save_figure
-from .columns import STATUS_COLUMNS, metric_columns
+from .columns import STATUS_COLUMNS, is_metric_column
 from .spec import SweepError
 
 __all__ = ["plot_sweep", "relative_to_reference", "summarize_sweep", "write_relative"]
@@ -306,10 +306,11 @@ RELATIVE_COLUMNS = (
 def _pair_keys(df: pd.DataFrame) -> list[str]:
     """The columns that say which load, road and speed a run drove (everything but the
     controller, the ids, the metrics and the status): runs equal on them are a pair."""
-    skip = {"scenario_index", "scenario_id", *STATUS_COLUMNS, *metric_columns()}
+    skip = {"scenario_index", "scenario_id", *STATUS_COLUMNS}
     return [
         c for c in df.columns
-        if c not in skip and c != "controller" and not c.startswith("controller.")
+        if c not in skip and not is_metric_column(c) and c != "controller"
+        and not c.startswith("controller.")
     ]  # fmt: skip
 
 

@@ -15,7 +15,8 @@ from pydantic import ValidationError
 
 from .. import __version__
 from ..scenario import Scenario, ScenarioError, apply_dotted, format_validation_error
-from .columns import DESCRIPTOR_FIELDS, STATUS_COLUMNS, metric_columns
+from ..vehicles import vehicle_from_dict
+from .columns import DESCRIPTOR_FIELDS, METRIC_NAMES, STATUS_COLUMNS, metric_columns
 from .spec import SweepError, SweepSpec
 
 __all__ = ["PlannedScenario", "SweepPlan", "apply_updates", "canonical_json",
@@ -154,6 +155,7 @@ class SweepPlan:
     scenarios: tuple[PlannedScenario, ...]
     spec_hash: str
     column_kinds: dict[str, str] = field(default_factory=dict)
+    metric_names: tuple[str, ...] = METRIC_NAMES
 
     @property
     def varied_fields(self) -> tuple[str, ...]:
@@ -245,7 +247,7 @@ class SweepPlan:
         prefix = ["scenario_index", "scenario_id", *(self.column_of(k) for k in self.varied_fields)]
         prefix += [c for c in self.fixed_columns if c not in prefix]
         prefix += [k for k in DESCRIPTOR_FIELDS if k not in prefix]
-        return [*prefix, "road_seed", *metric_columns(), *STATUS_COLUMNS]
+        return [*prefix, "road_seed", *metric_columns(self.metric_names), *STATUS_COLUMNS]
 
     def manifest(self) -> dict[str, Any]:
         """The content of ``sweep.json``."""
@@ -355,5 +357,6 @@ def expand_sweep(
             "scenarios": [[s.scenario_id, s.values, s.road_seed] for s in scenarios],
         }
     )
+    names = tuple(n for n, _, _ in vehicle_from_dict(base.get("vehicle", {})).metric_layout().names)
     return SweepPlan(spec.name, spec.seed, spec.chunk_size, base, fixed, grid_fields,
-                     random_fields, tuple(scenarios), spec_hash, kinds)  # fmt: skip
+                     random_fields, tuple(scenarios), spec_hash, kinds, names)  # fmt: skip

@@ -17,7 +17,7 @@ import pandas as pd
 
 from .._io import atomic_write, write_json
 from ..metric_registry import metric
-from .columns import metric_columns
+from .columns import is_metric_column, metric_columns
 from .execute import Pool
 from .plan import SweepPlan, expand_sweep
 from .spec import SweepError, SweepSpec, load_sweep
@@ -137,7 +137,7 @@ def _typed(plan: SweepPlan, df: pd.DataFrame) -> pd.DataFrame:
     for key in ("plant.sprung_mass", "road.speed"):
         if key not in kinds:
             cast(key, "float64", coerce=True)
-    for column in metric_columns():
+    for column in metric_columns(plan.metric_names):
         kind = metric(column.split(".", 1)[1]).kind
         cast(column, _METRIC_DTYPES[kind], coerce=kind in ("flag", "count"))
     return df.assign(**typed) if typed else df.copy()
@@ -151,7 +151,7 @@ def tidy(df: pd.DataFrame) -> pd.DataFrame:
     then ``window`` (``full``, ``steady``), ``metric`` (a registry name) and ``value``
     (float64; flags as 1.0 / 0.0, a missing value as NaN).
     """
-    metrics = [c for c in df.columns if c in set(metric_columns())]
+    metrics = [c for c in df.columns if is_metric_column(c)]
     ids = [c for c in df.columns if c not in set(metrics)]
     values = df[metrics].astype("float64")
     long = pd.concat([df[ids], values], axis=1).melt(

@@ -6,8 +6,8 @@ implementation by that type when the caller is compiled: ``_compiling.dispatched
 Shapes: ``x`` the plant state (vehicle states, then the actuators' of every corner),
 ``u`` (n_corners,) the commands (V) held over the step, ``w`` (n_wheels, 2) the road
 height (m) and rate (m/s) under each wheel (:func:`road_inputs`: every compiled model
-has a field ``roads``, one compiled road signal per wheel), ``y`` the measurement (the model's channel
-table), ``m`` the metric inputs (the model's :class:`~.interface.MetricLayout`),
+has a field ``roads``, one compiled road signal per wheel), ``y`` the measurement (the
+model's channel table), ``m`` the metric inputs (the model's :class:`~.interface.MetricLayout`),
 ``vals`` the recorded columns after ``t``. ``exo`` is the model's tuple of exogenous
 inputs at one time and ``aux`` what its measurement computes on the way (forces), both
 passed back to it untouched.

@@ -271,8 +271,10 @@ class VehicleModel(RegisteredConfig):
     def nominal_mass(self, scenario: Scenario, given: float | None = None) -> float:
         """The sprung mass (kg) a controller is designed for: ``given`` (its
         ``nominal_sprung_mass``), or unset the vehicle's nominal one (its parameter set's,
-        not the scenario's load)."""
-        raise NotImplementedError
+        not the scenario's load; by default the body mass its corners carry at rest)."""
+        if given is not None:
+            return float(given)
+        return float(sum(self.equilibrium(scenario).corner_masses))
 
     def corner(self, scenario: Scenario, c: int, nominal_mass: float) -> CornerParameters:
         """The nominal quarter car of corner ``c`` for a controller designed for the
