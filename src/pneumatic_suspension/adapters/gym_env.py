@@ -21,8 +21,9 @@ imported by this module only. Importing it registers the environment, so::
 * **observation** - the eight channels of the measurement vector ``z_s, z_s_dot,
   z_u, z_u_dot, p_as, z_u_ddot, z_s_ddot, deflection`` at the end of the control
   period, with the scenario's sensor noise (drawn from the environment's
-  ``np_random``), each divided by its scale in :data:`OBSERVATION_SCALES` (0.1 m, 1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2, 0.1 m,
-  so that typical values are O(1)) and clipped to ``[-OBSERVATION_BOUND,
+  ``np_random``), each divided by its scale in :data:`OBSERVATION_SCALES` (0.1 m,
+  1 m/s, 0.1 m, 1 m/s, 1e5 Pa, 100 m/s^2, 10 m/s^2, 0.1 m, so that typical values are
+  O(1)) and clipped to ``[-OBSERVATION_BOUND,
   OBSERVATION_BOUND]`` = [-10, 10]: ``Box(-10, 10, (8,), float64)``. ``info["measurement"]``
   is the same vector in SI units, unscaled and unclipped; ``info["clipped"]`` says whether
   any entry was clipped.

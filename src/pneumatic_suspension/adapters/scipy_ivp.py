@@ -129,7 +129,8 @@ class ProposedClosedLoop:
     ``z = [z_s, z_s_dot, z_u, z_u_dot, p_as, xhat1, xhat2, xhat5, xhat6, W_0 .. W_n-1]``
     (:attr:`state_names`; the plant's part :attr:`plant_state_names`). Each call is one
     compiled function; the Python part is the call and the output array. Raises
-    :class:`ClosedLoopError` when the tracking error leaves the prescribed-performance funnel with ``ppf.on_violation = "stop"``.
+    :class:`ClosedLoopError` when the tracking error leaves the prescribed-performance
+    funnel with ``ppf.on_violation = "stop"``.
     """
 
     def __init__(
