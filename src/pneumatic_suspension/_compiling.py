@@ -22,7 +22,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, TextIO, TypeVar
+from typing import Any, Protocol, TextIO, TypeVar
 
 from numba import njit
 from numba.core.dispatcher import Dispatcher
@@ -49,7 +49,18 @@ def inlined(func: _F) -> Dispatcher[_F]:
     )(func)
 
 
-def dispatched(func: _F) -> _F:
+class DispatchedFunction(Protocol):
+    """What :func:`dispatched` makes: the stub compiled callers call, with the
+    implementations of each model type."""
+
+    implementations: dict[type, Callable[..., Any]]
+
+    def implement(self, cls: type, impl: Callable[..., Any]) -> None: ...
+
+    def __call__(self, *args: Any) -> Any: ...
+
+
+def dispatched(func: Callable[..., Any]) -> DispatchedFunction:
     """``@dispatched`` on a documented, empty ``def name(model, ...)``: a function of an
     interface that each model type implements (a vehicle's dynamics, an actuator's
     laws: :mod:`.vehicles.compiled`, :mod:`.actuators.compiled`).
@@ -68,7 +79,7 @@ def dispatched(func: _F) -> _F:
 
     @overload(stub)
     def _typed(*args: Any) -> Any:
-        impl = table.get(getattr(args[0], "instance_class", None))
+        impl = table.get(getattr(args[0], "instance_class", None))  # type: ignore[arg-type]
         if impl is None:
             return None
 

@@ -318,15 +318,15 @@ def _run(
         _accumulate(metrics, t, m, weighted, u, margin)
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
         if every > 0 and (k % every == 0 or stop != OK) and n_rows < rec.shape[1]:
-            j = n_rows
+            j = n_rows  # type: ignore[assignment]
             vals = work.vals
             record(model, x, exo, aux, m, u, u_cmd, vals)
-            _put(rec, rows, 0, j, t)  # type: ignore[arg-type]
+            _put(rec, rows, 0, j, t)
             for i in range(n_vals):
-                _put(rec, rows, 1 + i, j, vals[i])  # type: ignore[arg-type]
+                _put(rec, rows, 1 + i, j, vals[i])
             for c in range(diag.shape[0]):
                 for i in range(n_diag_c):
-                    _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])  # type: ignore[arg-type]
+                    _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])
             n_rows += 1
         if stop != OK:
             yield stop, k, n_rows

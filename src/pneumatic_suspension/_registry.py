@@ -70,10 +70,11 @@ def config_from_data(base: type[C], data: Any) -> C:
     name = data.get(tag, base.default_tag)
     member = base.registry.get(name) if isinstance(name, str) else None
     if member is None:
-        member = base.lookup(name) if hasattr(base, "lookup") else None
+        lookup = getattr(base, "lookup", None)
+        member = lookup(name) if lookup is not None else None
     if member is None:
         raise ValueError(
             f"{base.family}.{tag} = {name!r} is not a known {base.family}; valid: "
             f"{', '.join(sorted(base.registry))}{base.hint}"
         )
-    return member.model_validate(data)  # type: ignore[no-any-return]
+    return member.model_validate(data)

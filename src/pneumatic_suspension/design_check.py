@@ -136,6 +136,7 @@ def startup_demand(scenario: Scenario) -> float:
     state = ctrl.initial_state.copy()
     diag = np.zeros(len(ctrl.diagnostic_names))
     dt = free.simulation.dt * free.simulation.steps_per_sample
+    assert ctrl.step is not None  # a funnel controller: a compiled step
     u, _ = ctrl.step(0.0, np.ascontiguousarray(y0), state, ctrl.params, dt, diag)
     return float(u)
 

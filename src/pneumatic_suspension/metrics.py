@@ -216,7 +216,7 @@ def compute_metrics(
     }
     return layout_metrics(
         t, signals, LAYOUT, window=window, settling_band=settling_band, labels=labels
-    )  # type: ignore[return-value]
+    )
 
 
 def layout_metrics(

@@ -44,12 +44,12 @@ def _compression_pressure(act: IdealParams, p_as: float) -> float:
 
 
 @inlined
-def _inflow(act, p_chamber, x, j, u, aexo, gas_constant, gas_temperature, area):  # type: ignore[no-untyped-def]
+def _inflow(act, p_chamber, x, j, u, aexo, gas_constant, gas_temperature, area):
     return gas_constant * gas_temperature * act.valve_gain * u / area  # eq. (8)
 
 
 @inlined
-def _rates(act, x, j, u, aexo, dx):  # type: ignore[no-untyped-def]
+def _rates(act, x, j, u, aexo, dx):
     return None
 
 
@@ -59,7 +59,7 @@ def _check(act: IdealParams, p_as: float) -> int:
 
 
 @inlined
-def _record(act, p_as, x, j, aexo, vals, i):  # type: ignore[no-untyped-def]
+def _record(act, p_as, x, j, aexo, vals, i):
     return i
 
 

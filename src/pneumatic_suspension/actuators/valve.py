@@ -374,14 +374,14 @@ def _compression_pressure(act: ValveParams, p_as: float) -> float:
 
 
 @inlined
-def _inflow(act, p_chamber, x, j, u, aexo, gas_constant, gas_temperature, area):  # type: ignore[no-untyped-def]
+def _inflow(act, p_chamber, x, j, u, aexo, gas_constant, gas_temperature, area):
     # eq. (8) on the absolute pressure: the ISO 6358 valve's mass flow
     m_dot = chamber_mass_flow(p_chamber, x[j], act, aexo[0], aexo[1])
     return gas_constant * gas_temperature * m_dot / area
 
 
 @inlined
-def _rates(act, x, j, u, aexo, dx):  # type: ignore[no-untyped-def]
+def _rates(act, x, j, u, aexo, dx):
     dx[j] = spool_rate(x[j], u, act, aexo[2])
 
 
@@ -391,7 +391,7 @@ def _check(act: ValveParams, p_as: float) -> int:
 
 
 @inlined
-def _record(act, p_as, x, j, aexo, vals, i):  # type: ignore[no-untyped-def]
+def _record(act, p_as, x, j, aexo, vals, i):
     p_abs = act.static_pressure + p_as
     vals[i] = x[j]
     vals[i + 1] = p_abs

@@ -198,7 +198,7 @@ class NoContinuousForm(ValueError):
 
 
 @model_entry()
-def _evaluate(model, t, x, u, w, own_road, dx, y, m, vals):  # type: ignore[no-untyped-def]
+def _evaluate(model, t, x, u, w, own_road, dx, y, m, vals):
     """The vehicle at ``(t, x)`` under the commands ``u``: dx/dt into ``dx``, the
     measurement into ``y``, the recorded columns into ``vals``. The road under each
     wheel is ``w`` (n_wheels, 2), or the model's own when ``own_road``; the mass
@@ -383,6 +383,7 @@ def controller_system(
 
     if isinstance(cfg, BacksteppingConfig):
         step = ctrl.step
+        assert step is not None  # backstepping's compiled step
         state = np.ascontiguousarray(ctrl.initial_state, dtype=np.float64)
         diag = np.zeros(len(ctrl.diagnostic_names))
         ts = scenario.simulation.dt * scenario.simulation.steps_per_sample

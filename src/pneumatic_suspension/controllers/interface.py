@@ -145,7 +145,7 @@ class CompiledController:
     """
 
     name: str
-    step: Callable[..., Any]
+    step: Callable[..., Any] | None
     params: npt.NDArray[np.float64]
     initial_state: npt.NDArray[np.float64]
     diagnostic_names: tuple[str, ...] = ()

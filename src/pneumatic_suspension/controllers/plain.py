@@ -197,7 +197,7 @@ def check_plain(
     def fail(message: str) -> ControllerContractError:
         return ControllerContractError(f"check_controller({name!r}): {message}")
 
-    def call(step: Callable[[float, FloatArray], Any], t: float, y: FloatArray) -> Any:
+    def call(step: Callable[..., Any], t: float, y: FloatArray) -> Any:
         try:
             out = step(t, y.copy()) if preview is None else step(t, y.copy(), preview)
             u, diag = _split(out, n_diag, name)

@@ -74,13 +74,13 @@ class Control(NamedTuple):
 
 
 @njit(STEP_SIGNATURE, cache=True)
-def idle_corner_step(t, y, state, params, sample_period, diagnostics):  # type: ignore[no-untyped-def]
+def idle_corner_step(t, y, state, params, sample_period, diagnostics):
     """The placeholder per-corner step the loop is given beside a vehicle step."""
     return 0.0, 0
 
 
 @njit(VEHICLE_STEP_SIGNATURE, cache=True)
-def idle_vehicle_step(t, y, state, params, sample_period, diagnostics, u):  # type: ignore[no-untyped-def]
+def idle_vehicle_step(t, y, state, params, sample_period, diagnostics, u):
     """The placeholder vehicle step the loop is given beside a per-corner step."""
     return 0
 
@@ -147,6 +147,8 @@ def jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
         return None, False
     signature = VEHICLE_STEP_SIGNATURE if ctrl.scope == "vehicle" else STEP_SIGNATURE
     step = ctrl.step
+    if step is None:
+        raise ControllerContractError(f"controller {ctrl.name!r}: no step")
     if hasattr(step, "py_func"):
         if not getattr(step, "signatures", True):  # a lazy dispatcher: compile on first use
             ensure_compiled(step, signature, f"controller {ctrl.name!r}")
@@ -223,7 +225,7 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
         cfg.check_initial(y)
         corners = tuple(vehicle.corner(scenario, c, nominal) for c in range(len(vehicle.corners)))
         design = VehicleDesign(vehicle, corners, channels)
-        built = (cfg.build(design, ts, y, voltage_limit=limit),)
+        built: tuple[CompiledController, ...] = (cfg.build(design, ts, y, voltage_limit=limit),)
         _built(cfg, built[0], measures)
         measured = built[0].measured_mask(names)
         index = np.zeros((1, len(MEASUREMENTS)), dtype=np.int64)

@@ -33,32 +33,38 @@ from ..status import NON_FINITE, OK
 @dispatched
 def exogenous(model: Any, t: float, w: Any) -> Any:
     """The time-dependent inputs at t (s) given the road ``w`` at t (a tuple)."""
+    raise NotImplementedError  # each model type registers its implementation
 
 
 @dispatched
 def rhs(model: Any, x: Any, u: Any, exo: Any, dx: Any) -> None:
     """dx/dt at state ``x`` under the commands ``u`` (V) into ``dx``."""
+    raise NotImplementedError  # each model type registers its implementation
 
 
 @dispatched
 def check(model: Any, x: Any) -> int:
     """A status after a step: ``OK`` or why ``x`` left the valid region (a volume, a
     pressure); the finite check is :func:`rk4_checked`'s."""
+    raise NotImplementedError  # each model type registers its implementation
 
 
 @dispatched
 def measure(model: Any, x: Any, exo: Any, y: Any) -> Any:
     """The noise-free measurement at state ``x`` into ``y``; returns ``aux``."""
+    raise NotImplementedError  # each model type registers its implementation
 
 
 @dispatched
 def metric_inputs(model: Any, x: Any, exo: Any, aux: Any, m: Any) -> None:
     """The metric inputs (accelerations, ratios, settling displacements) into ``m``."""
+    raise NotImplementedError  # each model type registers its implementation
 
 
 @dispatched
 def record(model: Any, x: Any, exo: Any, aux: Any, m: Any, u: Any, u_cmd: Any, vals: Any) -> None:
     """The recorded columns after ``t`` into ``vals`` (``u`` applied, ``u_cmd`` asked)."""
+    raise NotImplementedError  # each model type registers its implementation
 
 
 @generic

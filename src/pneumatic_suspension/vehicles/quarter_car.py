@@ -138,7 +138,7 @@ class QuarterCar(VehicleModel):
         the paper's controllers are designed for it, whatever ``plant.sprung_mass``)."""
         if given is not None:
             return float(given)
-        return float(QuarterCarParameters.__pydantic_fields__["sprung_mass"].default)
+        return float(QuarterCarParameters().sprung_mass)
 
     def corner(self, scenario: Scenario, c: int, nominal_mass: float) -> CornerParameters:
         p = scenario.plant
