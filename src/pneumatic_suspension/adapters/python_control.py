@@ -6,15 +6,16 @@ is docs/python-control.md.
 The road as an input (what a control researcher analyses):
 
 * :func:`plant_system` - the plant with inputs ``z_r``, ``z_r_dot`` (road height, m, and
-  velocity, m/s) and ``u`` (valve voltage, V); states :data:`..plant.STATE_NAMES` (and
-  ``spool`` for the valve actuator, :data:`..plant.VALVE_STATE_NAMES`); outputs
+  velocity, m/s) and ``u`` (valve voltage, V); states ``simulator.plant_state_names``
+  (the quarter car's five, and ``spool`` for the valve actuator); outputs
   :data:`PLANT_OUTPUTS` (the measurement vector, then the suspension deflection ``z_s -
   z_u`` (m), the dynamic tire force ``F_t`` (N, eq. 2), ``RTF`` (eq. 12) and ``RSD``
-  (eq. 13)). Its update calls the compiled plant (:func:`..plant.rhs`).
+  (eq. 13)). Its update calls the compiled vehicle (:func:`..vehicles.compiled.rhs`).
 * :func:`controller_system` - the scenario's controller in continuous time, inputs the
   measurement vector, output ``u``: ``passive`` (a zero gain), ``backstepping`` (its
   law is static in the measurement: the compiled step itself) and ``proposed`` (the
-  observer and the adaptive law integrated, :func:`.scipy_ivp.proposed_controller_rhs`).
+  observer and the adaptive law integrated,
+  :func:`..controllers.proposed.proposed_controller_rhs`).
   ``eso_backstepping`` and user controllers are sampled-only (their state advances per
   sample): :class:`NoContinuousForm`.
 * :func:`closed_loop_system` - both joined by :func:`control.interconnect`: inputs the
@@ -25,10 +26,11 @@ The road as an input (what a control researcher analyses):
   *height* (the ``z_r_dot`` channel folded in as ``j w z_r``).
 
 Both actuators (``[actuator] model``): the paper's ideal valve, and the ISO 6358 valve
-(:mod:`..actuator`: absolute chamber pressure, spool lag, slew-rate limit, dead band),
-whose spool is the sixth plant state ``spool``. The same compiled right-hand side as the
-simulator's (:func:`..plant.rhs`) in both. Faults and sensor delay, bias and resolution
-are refused (the sampled loop applies them; a continuous system has no room for them).
+(:mod:`..actuators.valve`: absolute chamber pressure, spool lag, slew-rate limit, dead
+band), whose spool is the sixth plant state ``spool``. The same compiled right-hand side
+as the simulator's (:func:`..vehicles.compiled.rhs`) in both. Faults and sensor delay,
+bias and resolution are refused (the sampled loop applies them; a continuous system has
+no room for them).
 
 The linearisation (:func:`linearize`, :class:`Equilibrium`,
 :func:`road_frequency_response`) lives in :mod:`.linearization`, which says what it does
@@ -333,7 +335,7 @@ def controller_system(
       evaluated at each call, which is exact in continuous time since it keeps no state;
     * ``proposed``: states ``xhat1, xhat2, xhat5, xhat6, W_0 .. W_n-1``, the observer
       (eq. 24) and the adaptive law (eq. 67) as ODEs
-      (:func:`.scipy_ivp.proposed_controller_rhs`); the funnel makes it time varying
+      (:func:`..controllers.proposed.proposed_controller_rhs`); the funnel makes it time varying
       until ``rho(t)`` has converged (:func:`settled_time`). A funnel violation in "stop"
       mode raises :class:`.scipy_ivp.ClosedLoopError`.
 
