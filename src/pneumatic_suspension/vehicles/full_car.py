@@ -104,8 +104,9 @@ def _exogenous(model: FullCarModel, t: float, w: Any) -> Any:
 
 
 compiled.exogenous.implement(FullCarModel, _exogenous)
-compiled.rhs.implement(FullCarModel, rigid_body.body_rhs)
-compiled.check.implement(FullCarModel, rigid_body.body_check)
-compiled.measure.implement(FullCarModel, rigid_body.body_measure)
-compiled.metric_inputs.implement(FullCarModel, rigid_body.body_metric_inputs)
-compiled.record.implement(FullCarModel, rigid_body.body_record)
+_BODY = rigid_body.body_functions(3, 4)
+compiled.rhs.implement(FullCarModel, _BODY.rhs)
+compiled.check.implement(FullCarModel, _BODY.check)
+compiled.measure.implement(FullCarModel, _BODY.measure)
+compiled.metric_inputs.implement(FullCarModel, _BODY.metric_inputs)
+compiled.record.implement(FullCarModel, _BODY.record)

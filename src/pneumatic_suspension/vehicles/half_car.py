@@ -74,8 +74,9 @@ def _exogenous(model: HalfCarModel, t: float, w: Any) -> Any:
 
 
 compiled.exogenous.implement(HalfCarModel, _exogenous)
-compiled.rhs.implement(HalfCarModel, rigid_body.body_rhs)
-compiled.check.implement(HalfCarModel, rigid_body.body_check)
-compiled.measure.implement(HalfCarModel, rigid_body.body_measure)
-compiled.metric_inputs.implement(HalfCarModel, rigid_body.body_metric_inputs)
-compiled.record.implement(HalfCarModel, rigid_body.body_record)
+_BODY = rigid_body.body_functions(2, 2)
+compiled.rhs.implement(HalfCarModel, _BODY.rhs)
+compiled.check.implement(HalfCarModel, _BODY.check)
+compiled.measure.implement(HalfCarModel, _BODY.measure)
+compiled.metric_inputs.implement(HalfCarModel, _BODY.metric_inputs)
+compiled.record.implement(HalfCarModel, _BODY.record)

@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .._compiling import inlined
+from .._compiling import generic
 from ..actuators import compiled as act
 from ..status import OK, VOLUME
 
@@ -182,215 +182,224 @@ def corner_row(axle: Axle, x: float, y: float, load: float) -> list[float]:
 
 
 # ------------------------------------------------------------------ compiled dynamics
-# exo = (m_s, dm, d, p_dist, a_x, a_y, roads (z_r, z_r' per wheel, flat), actuator inputs)
 
 
-@inlined
-def _evaluate(model: Any, x: Any, exo: Any) -> tuple[float, float, float]:
-    """Every corner's forces into ``model.scratch`` and the body's accelerations
-    ``(z'', theta'', phi'')`` at state x; the wheels' accelerations in ``SAU``."""
-    b = model.body
-    cs = model.corners
-    s = model.scratch
-    nb = b.n_body
-    n = cs.shape[0]
-    z, zd, th, thd = x[0], x[1], x[2], x[3]
-    ph = x[4] if nb == 3 else 0.0
-    phd = x[5] if nb == 3 else 0.0
-    roads = exo[6]
-    f_sum = 0.0
-    m_pitch = 0.0
-    m_roll = 0.0
-    for i in range(n):
-        j = 2 * nb + 3 * i
-        xi, yi = cs[i, CX], cs[i, CY]
-        zb = z - xi * th + yi * ph
-        zbd = zd - xi * thd + yi * phd
-        zu, zud, p = x[j], x[j + 1], x[j + 2]
-        d = zb - zu
-        dd = zbd - zud
-        ft = cs[i, CKT] * (zu - roads[2 * i]) + cs[i, CCT] * (zud - roads[2 * i + 1])
-        if b.tire_liftoff != 0.0 and ft > cs[i, CLOAD]:
-            ft = cs[i, CLOAD]  # the contact force (static load - F_t) never negative
-        f = cs[i, CA] * p - cs[i, CK] * d - cs[i, CC] * dd
-        s[i, SF], s[i, SFT], s[i, SD], s[i, SDD] = f, ft, d, dd
-        s[i, SH], s[i, SZB], s[i, SZBD] = cs[i, CH0] + d, zb, zbd
-        s[i, SAU] = (-f - ft) / cs[i, CMU]
-        f_sum += f
-        m_pitch -= xi * f
-        m_roll += yi * f
-    m_s, dm = exo[0], exo[1]
-    z_acc = f_sum / m_s + exo[2]
-    if b.load_weight_change != 0.0:
-        z_acc -= dm * b.gravity / m_s
-    th_acc = m_pitch - m_s * b.pitch_arm * exo[4] + m_s * b.gravity * b.pitch_arm * th
-    th_acc /= b.pitch_inertia
-    ph_acc = 0.0
-    if nb == 3:
-        arb = model.arb
-        for k in range(arb.shape[0]):
-            left, right = int(arb[k, 2]), int(arb[k, 3])
-            jl, jr = 2 * nb + 3 * left, 2 * nb + 3 * right
-            rel = ph - (x[jl] - x[jr]) / arb[k, 1]
-            m_roll -= arb[k, 0] * rel
-            s[left, SAU] += arb[k, 0] / arb[k, 1] * rel / cs[left, CMU]
-            s[right, SAU] -= arb[k, 0] / arb[k, 1] * rel / cs[right, CMU]
-        ph_acc = m_roll + m_s * b.roll_arm * exo[5] + m_s * b.gravity * b.roll_arm * ph
-        ph_acc /= b.roll_inertia
-    return z_acc, th_acc, ph_acc
+class BodyFunctions(NamedTuple):
+    """The compiled functions of a rigid body with ``NB`` degrees of freedom (2: heave
+    and pitch; 3: and roll) on ``N`` corners, the counts constants of their machine code
+    (loops over the corners unrolled, the roll pruned from the half car's)."""
+
+    rhs: Any
+    check: Any
+    measure: Any
+    metric_inputs: Any
+    record: Any
 
 
-@inlined
-def body_rhs(model: Any, x: Any, u: Any, exo: Any, dx: Any) -> None:
-    """dx/dt of the rigid body on its corners (module docstring)."""
-    b = model.body
-    nb = b.n_body
-    s = model.scratch
-    n = model.corners.shape[0]
-    za, tha, pha = _evaluate(model, x, exo)
-    dx[0], dx[1], dx[2], dx[3] = x[1], za, x[3], tha
-    if nb == 3:
-        dx[4], dx[5] = x[5], pha
-    n_act = (x.shape[0] - 2 * nb - 3 * n) // n
-    for i in range(n):
-        j = 2 * nb + 3 * i
-        a = model.actuators[i]
-        aexo = exo[7][i]
-        ja = 2 * nb + 3 * n + n_act * i
-        dx[j], dx[j + 1] = x[j + 1], s[i, SAU]
-        # eq. (8) at the corner, plus the lumped pressure disturbance of eq. (11)
-        p_c = act.compression_pressure(a, x[j + 2])
-        inflow = act.chamber_inflow(a, p_c, x, ja, u[i], aexo, b.gas_constant,
-                                    b.gas_temperature, model.corners[i, CA])  # fmt: skip
-        dx[j + 2] = b.polytropic_index / s[i, SH] * (inflow - p_c * s[i, SDD]) + exo[3]
-        act.actuator_rates(a, x, ja, u[i], aexo, dx)
+def body_functions(NB: int, N: int) -> BodyFunctions:  # noqa: N803  (the constants)
+    """:class:`BodyFunctions` for ``NB`` body degrees of freedom on ``N`` corners."""
+    # exo = (m_s, dm, d, p_dist, a_x, a_y, roads (z_r, z_r' per wheel, flat), actuator inputs)
 
+    @generic  # closures over NB, N: inlined into the cached loop, not cached themselves
+    def _evaluate(model: Any, x: Any, exo: Any) -> tuple[float, float, float]:
+        """Every corner's forces into ``model.scratch`` and the body's accelerations
+        ``(z'', theta'', phi'')`` at state x; the wheels' accelerations in ``SAU``."""
+        b = model.body
+        cs = model.corners
+        s = model.scratch
+        nb = NB
+        n = N
+        z, zd, th, thd = x[0], x[1], x[2], x[3]
+        ph = x[4] if nb == 3 else 0.0
+        phd = x[5] if nb == 3 else 0.0
+        roads = exo[6]
+        f_sum = 0.0
+        m_pitch = 0.0
+        m_roll = 0.0
+        for i in range(n):
+            j = 2 * nb + 3 * i
+            xi, yi = cs[i, CX], cs[i, CY]
+            zb = z - xi * th + yi * ph
+            zbd = zd - xi * thd + yi * phd
+            zu, zud, p = x[j], x[j + 1], x[j + 2]
+            d = zb - zu
+            dd = zbd - zud
+            ft = cs[i, CKT] * (zu - roads[2 * i]) + cs[i, CCT] * (zud - roads[2 * i + 1])
+            if b.tire_liftoff != 0.0 and ft > cs[i, CLOAD]:
+                ft = cs[i, CLOAD]  # the contact force (static load - F_t) never negative
+            f = cs[i, CA] * p - cs[i, CK] * d - cs[i, CC] * dd
+            s[i, SF], s[i, SFT], s[i, SD], s[i, SDD] = f, ft, d, dd
+            s[i, SH], s[i, SZB], s[i, SZBD] = cs[i, CH0] + d, zb, zbd
+            s[i, SAU] = (-f - ft) / cs[i, CMU]
+            f_sum += f
+            m_pitch -= xi * f
+            m_roll += yi * f
+        m_s, dm = exo[0], exo[1]
+        z_acc = f_sum / m_s + exo[2]
+        if b.load_weight_change != 0.0:
+            z_acc -= dm * b.gravity / m_s
+        th_acc = m_pitch - m_s * b.pitch_arm * exo[4] + m_s * b.gravity * b.pitch_arm * th
+        th_acc /= b.pitch_inertia
+        ph_acc = 0.0
+        if nb == 3:
+            arb = model.arb
+            for k in range(arb.shape[0]):
+                left, right = int(arb[k, 2]), int(arb[k, 3])
+                jl, jr = 2 * nb + 3 * left, 2 * nb + 3 * right
+                rel = ph - (x[jl] - x[jr]) / arb[k, 1]
+                m_roll -= arb[k, 0] * rel
+                s[left, SAU] += arb[k, 0] / arb[k, 1] * rel / cs[left, CMU]
+                s[right, SAU] -= arb[k, 0] / arb[k, 1] * rel / cs[right, CMU]
+            ph_acc = m_roll + m_s * b.roll_arm * exo[5] + m_s * b.gravity * b.roll_arm * ph
+            ph_acc /= b.roll_inertia
+        return z_acc, th_acc, ph_acc
 
-@inlined
-def body_check(model: Any, x: Any) -> int:
-    """``VOLUME`` if a corner's bellow height is not positive, or an actuator's status."""
-    nb = model.body.n_body
-    cs = model.corners
-    z, th = x[0], x[2]
-    ph = x[4] if nb == 3 else 0.0
-    for i in range(cs.shape[0]):
-        j = 2 * nb + 3 * i
-        if cs[i, CH0] + z - cs[i, CX] * th + cs[i, CY] * ph - x[j] <= 0.0:
-            return VOLUME
-        status = act.actuator_check(model.actuators[i], x[j + 2])
-        if status != OK:
-            return status
-    return OK
+    @generic
+    def body_rhs(model: Any, x: Any, u: Any, exo: Any, dx: Any) -> None:
+        """dx/dt of the rigid body on its corners (module docstring)."""
+        b = model.body
+        nb = NB
+        s = model.scratch
+        n = N
+        za, tha, pha = _evaluate(model, x, exo)
+        dx[0], dx[1], dx[2], dx[3] = x[1], za, x[3], tha
+        if nb == 3:
+            dx[4], dx[5] = x[5], pha
+        n_act = (x.shape[0] - 2 * nb - 3 * n) // n
+        for i in range(n):
+            j = 2 * nb + 3 * i
+            a = model.actuators[i]
+            aexo = exo[7][i]
+            ja = 2 * nb + 3 * n + n_act * i
+            dx[j], dx[j + 1] = x[j + 1], s[i, SAU]
+            # eq. (8) at the corner, plus the lumped pressure disturbance of eq. (11)
+            p_c = act.compression_pressure(a, x[j + 2])
+            inflow = act.chamber_inflow(a, p_c, x, ja, u[i], aexo, b.gas_constant,
+                                        b.gas_temperature, model.corners[i, CA])  # fmt: skip
+            dx[j + 2] = b.polytropic_index / s[i, SH] * (inflow - p_c * s[i, SDD]) + exo[3]
+            act.actuator_rates(a, x, ja, u[i], aexo, dx)
 
+    @generic
+    def body_check(model: Any, x: Any) -> int:
+        """``VOLUME`` if a corner's bellow height is not positive, or an actuator's status."""
+        nb = NB
+        cs = model.corners
+        z, th = x[0], x[2]
+        ph = x[4] if nb == 3 else 0.0
+        for i in range(N):
+            j = 2 * nb + 3 * i
+            if cs[i, CH0] + z - cs[i, CX] * th + cs[i, CY] * ph - x[j] <= 0.0:
+                return VOLUME
+            status = act.actuator_check(model.actuators[i], x[j + 2])
+            if status != OK:
+                return status
+        return OK
 
-@inlined
-def body_measure(model: Any, x: Any, exo: Any, y: Any) -> Any:
-    """Each corner's eight channels (``CORNER_CHANNELS``), then the body's (heave,
-    pitch, roll and their rates and accelerations; the half car without roll)."""
-    nb = model.body.n_body
-    s = model.scratch
-    cs = model.corners
-    n = cs.shape[0]
-    za, tha, pha = _evaluate(model, x, exo)
-    for i in range(n):
-        j = 2 * nb + 3 * i
-        k = 8 * i
-        y[k], y[k + 1] = s[i, SZB], s[i, SZBD]
-        y[k + 2], y[k + 3], y[k + 4] = x[j], x[j + 1], x[j + 2]
-        y[k + 5] = s[i, SAU]
-        y[k + 6] = za - cs[i, CX] * tha + cs[i, CY] * pha
-        y[k + 7] = s[i, SD]
-    k = 8 * n
-    y[k], y[k + 1], y[k + 2] = x[0], x[1], za
-    y[k + 3], y[k + 4], y[k + 5] = x[2], x[3], tha
-    if nb == 3:
-        y[k + 6], y[k + 7], y[k + 8] = x[4], x[5], pha
-    return (za, tha, pha)
+    @generic
+    def body_measure(model: Any, x: Any, exo: Any, y: Any) -> Any:
+        """Each corner's eight channels (``CORNER_CHANNELS``), then the body's (heave,
+        pitch, roll and their rates and accelerations; the half car without roll)."""
+        nb = NB
+        s = model.scratch
+        cs = model.corners
+        n = N
+        za, tha, pha = _evaluate(model, x, exo)
+        for i in range(n):
+            j = 2 * nb + 3 * i
+            k = 8 * i
+            y[k], y[k + 1] = s[i, SZB], s[i, SZBD]
+            y[k + 2], y[k + 3], y[k + 4] = x[j], x[j + 1], x[j + 2]
+            y[k + 5] = s[i, SAU]
+            y[k + 6] = za - cs[i, CX] * tha + cs[i, CY] * pha
+            y[k + 7] = s[i, SD]
+        k = 8 * n
+        y[k], y[k + 1], y[k + 2] = x[0], x[1], za
+        y[k + 3], y[k + 4], y[k + 5] = x[2], x[3], tha
+        if nb == 3:
+            y[k + 6], y[k + 7], y[k + 8] = x[4], x[5], pha
+        return (za, tha, pha)
 
+    @generic
+    def relative_tire_force(model: Any, i: int, exo: Any) -> float:
+        """RTF (eq. 12) of corner ``i``: its dynamic tyre load over its static load (the
+        weight change of a mass variation shared by the corners as their static loads)."""
+        b = model.body
+        load = model.corners[i, CLOAD]
+        dw = 0.0
+        if b.load_weight_change != 0.0:
+            dw = exo[1] * b.gravity * load / total_load(model)
+        return (model.scratch[i, SFT] + dw) / (load + dw)
 
-@inlined
-def relative_tire_force(model: Any, i: int, exo: Any) -> float:
-    """RTF (eq. 12) of corner ``i``: its dynamic tyre load over its static load (the
-    weight change of a mass variation shared by the corners as their static loads)."""
-    b = model.body
-    load = model.corners[i, CLOAD]
-    dw = 0.0
-    if b.load_weight_change != 0.0:
-        dw = exo[1] * b.gravity * load / total_load(model)
-    return (model.scratch[i, SFT] + dw) / (load + dw)
+    @generic
+    def total_load(model: Any) -> float:
+        total = 0.0
+        for i in range(N):
+            total += model.corners[i, CLOAD]
+        return total
 
+    @generic
+    def body_metric_inputs(model: Any, x: Any, exo: Any, aux: Any, m: Any) -> None:
+        """``[z'', theta'', (phi'')]``, then each corner's RSD, each corner's RTF, each
+        corner's p_as, |theta|, |a_x|, (|phi|, |a_y|), then z (settling)."""
+        nb = NB
+        cs = model.corners
+        n = N
+        m[0], m[1] = aux[0], aux[1]
+        k = 2
+        if nb == 3:
+            m[2] = aux[2]
+            k = 3
+        for i in range(n):
+            m[k + i] = model.scratch[i, SD] / cs[i, CRS]
+            m[k + n + i] = relative_tire_force(model, i, exo)
+            m[k + 2 * n + i] = x[2 * nb + 3 * i + 2]
+        k += 3 * n
+        m[k], m[k + 1] = x[2], exo[4]
+        if nb == 3:
+            m[k + 2], m[k + 3] = x[4], exo[5]
+            k += 2
+        m[k + 2] = x[0]
 
-@inlined
-def total_load(model: Any) -> float:
-    total = 0.0
-    for i in range(model.corners.shape[0]):
-        total += model.corners[i, CLOAD]
-    return total
+    @generic
+    def body_record(
+        model: Any, x: Any, exo: Any, aux: Any, m: Any, u: Any, u_cmd: Any, vals: Any
+    ) -> None:
+        """The body's columns, then each corner's (``CORNER_COLUMNS``), then the actuators'."""
+        nb = NB
+        s = model.scratch
+        cs = model.corners
+        n = N
+        vals[0], vals[1], vals[2] = x[0], x[1], aux[0]
+        vals[3], vals[4], vals[5] = x[2], x[3], aux[1]
+        k = 6
+        if nb == 3:
+            vals[6], vals[7], vals[8] = x[4], x[5], aux[2]
+            k = 9
+        vals[k], vals[k + 1], vals[k + 2] = exo[4], exo[5], exo[0]
+        k += 3
+        base_ratios = nb
+        roads = exo[6]
+        for i in range(n):
+            j = 2 * nb + 3 * i
+            vals[k], vals[k + 1] = s[i, SZB], x[j]
+            vals[k + 2], vals[k + 3], vals[k + 4] = x[j + 1], x[j + 2], roads[2 * i]
+            vals[k + 5] = roads[2 * i + 1]
+            vals[k + 6] = aux[0] - cs[i, CX] * aux[1] + cs[i, CY] * aux[2]
+            vals[k + 7] = s[i, SAU]
+            vals[k + 8], vals[k + 9] = u[i], u_cmd[i]
+            vals[k + 10] = s[i, SFT]
+            vals[k + 11] = m[base_ratios + i]
+            vals[k + 12] = m[base_ratios + n + i]
+            vals[k + 13] = s[i, SD]
+            k += N_CORNER_COLUMNS
+        n_act = (x.shape[0] - 2 * nb - 3 * n) // n
+        for i in range(n):
+            ja = 2 * nb + 3 * n + n_act * i
+            k = act.actuator_record(
+                model.actuators[i], x[2 * nb + 3 * i + 2], x, ja, exo[7][i], vals, k
+            )
 
-
-@inlined
-def body_metric_inputs(model: Any, x: Any, exo: Any, aux: Any, m: Any) -> None:
-    """``[z'', theta'', (phi'')]``, then each corner's RSD, each corner's RTF, each
-    corner's p_as, |theta|, |a_x|, (|phi|, |a_y|), then z (settling)."""
-    nb = model.body.n_body
-    cs = model.corners
-    n = cs.shape[0]
-    m[0], m[1] = aux[0], aux[1]
-    k = 2
-    if nb == 3:
-        m[2] = aux[2]
-        k = 3
-    for i in range(n):
-        m[k + i] = model.scratch[i, SD] / cs[i, CRS]
-        m[k + n + i] = relative_tire_force(model, i, exo)
-        m[k + 2 * n + i] = x[2 * nb + 3 * i + 2]
-    k += 3 * n
-    m[k], m[k + 1] = x[2], exo[4]
-    if nb == 3:
-        m[k + 2], m[k + 3] = x[4], exo[5]
-        k += 2
-    m[k + 2] = x[0]
-
-
-@inlined
-def body_record(
-    model: Any, x: Any, exo: Any, aux: Any, m: Any, u: Any, u_cmd: Any, vals: Any
-) -> None:
-    """The body's columns, then each corner's (``CORNER_COLUMNS``), then the actuators'."""
-    b = model.body
-    nb = b.n_body
-    s = model.scratch
-    cs = model.corners
-    n = cs.shape[0]
-    vals[0], vals[1], vals[2] = x[0], x[1], aux[0]
-    vals[3], vals[4], vals[5] = x[2], x[3], aux[1]
-    k = 6
-    if nb == 3:
-        vals[6], vals[7], vals[8] = x[4], x[5], aux[2]
-        k = 9
-    vals[k], vals[k + 1], vals[k + 2] = exo[4], exo[5], exo[0]
-    k += 3
-    base_ratios = nb
-    roads = exo[6]
-    for i in range(n):
-        j = 2 * nb + 3 * i
-        vals[k], vals[k + 1] = s[i, SZB], x[j]
-        vals[k + 2], vals[k + 3], vals[k + 4] = x[j + 1], x[j + 2], roads[2 * i]
-        vals[k + 5] = roads[2 * i + 1]
-        vals[k + 6] = aux[0] - cs[i, CX] * aux[1] + cs[i, CY] * aux[2]
-        vals[k + 7] = s[i, SAU]
-        vals[k + 8], vals[k + 9] = u[i], u_cmd[i]
-        vals[k + 10] = s[i, SFT]
-        vals[k + 11] = m[base_ratios + i]
-        vals[k + 12] = m[base_ratios + n + i]
-        vals[k + 13] = s[i, SD]
-        k += N_CORNER_COLUMNS
-    n_act = (x.shape[0] - 2 * nb - 3 * n) // n
-    for i in range(n):
-        ja = 2 * nb + 3 * n + n_act * i
-        k = act.actuator_record(
-            model.actuators[i], x[2 * nb + 3 * i + 2], x, ja, exo[7][i], vals, k
-        )
+    return BodyFunctions(body_rhs, body_check, body_measure, body_metric_inputs, body_record)
 
 
 #: Each corner's recorded columns (after the body's), as the quarter car names them.
