@@ -272,3 +272,40 @@ def test_each_corner_is_charged_for_its_load() -> None:
         assert act.static_pressure == pytest.approx(1.01325e5 + loads[i] * v.gravity / area)
     with pytest.raises(ps.ScenarioError, match="supply_pressure"):
         scenario(body("full_car"), actuator={"model": "valve", "supply_pressure": 4.0e5})
+
+
+def two_track(left: np.ndarray, right: np.ndarray, speed: float = 20.0) -> dict[str, Any]:
+    """A measured road of two tracks over distance (m), heights in m."""
+    from pneumatic_suspension.roads import ProfileRoad
+
+    x = np.arange(left.size) * 0.05
+    return ProfileRoad.from_arrays(x, axis="distance", speed=speed, left=left,
+                                   right=right).model_dump()  # fmt: skip
+
+
+def rough(seed: int, n: int = 1200) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    z = np.cumsum(rng.standard_normal(n)) * 1e-3
+    return z - np.linspace(z[0], z[-1], n)
+
+
+def test_a_symmetric_road_rolls_no_car_an_antisymmetric_one_heaves_none() -> None:
+    """Both tracks the same: no roll, to the bit. One the other's negative: no heave and
+    no pitch (the passive car on the paper's actuator is linear there: no lift-off, the
+    chamber closed at its charge)."""
+    z = rough(1)
+    sim = {"duration": 2.5, "dt": 1.0e-4}
+    same = ps.simulate(scenario(body("full_car"), road=two_track(z, z), simulation=sim))
+    assert np.max(np.abs(same["heave"])) > 1e-3
+    assert np.max(np.abs(same["roll"])) == 0.0
+    np.testing.assert_array_equal(same["FL.z_u"], same["FR.z_u"])
+    anti = ps.simulate(scenario(body("full_car"), road=two_track(z, -z), simulation=sim))
+    assert np.max(np.abs(anti["roll"])) > 1e-4
+    assert np.max(np.abs(anti["heave"])) <= 1e-15
+    assert np.max(np.abs(anti["pitch"])) <= 1e-15
+    np.testing.assert_array_equal(anti["FL.z_u"], -anti["FR.z_u"])
+
+
+def test_a_multi_axle_car_needs_a_road_with_a_speed() -> None:
+    with pytest.raises(ps.ScenarioError, match="road.speed"):
+        ps.load_scenario({"vehicle": {"model": "half_car"}})  # the paper's sine, no speed

@@ -12,6 +12,7 @@ import numpy.typing as npt
 
 from ..actuators.interface import ActuatorConfig, Column, CornerGas
 from ..manoeuvres import build_accelerations
+from ..roads import check_wheels
 from .interface import (
     BODY_CHANNELS,
     CORNER_CHANNELS,
@@ -315,6 +316,7 @@ class RigidBodyVehicle(BodyVehicle, VehicleModel):
         )
 
     def check(self, scenario: Scenario) -> None:
+        check_wheels(scenario.road, self.wheels(scenario))  # a road under every wheel
         x0 = scenario.initial_state
         for c in self.corner_places():
             height = c.axle.air_spring_height + x0.z_s - x0.z_u
