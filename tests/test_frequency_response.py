@@ -32,6 +32,8 @@ NO_DISTURBANCES = {
     "pressure": {"type": "zero"},
 }
 FREQS = np.logspace(-1.0, 2.0, 61)  # 0.1 .. 100 Hz
+PAPER = "examples/scenarios/paper.toml"
+REAL_VALVE = "examples/scenarios/real_valve.toml"
 
 
 # ------------------------------------------------------------------------ zero road
@@ -216,6 +218,113 @@ def test_passive_transmissibility_is_the_linear_quarter_car(z_s: float) -> None:
         assert np.max(np.abs(got[0] - stiff) / np.abs(stiff)) > 1e-2
 
 
+# ------------------------------------------------------------ the stepped sines
+
+
+def test_fit_sine_reads_amplitude_and_phase() -> None:
+    """y = 3 sin(w t + 0.7) + 0.2 + a harmonic: the fit gives 3 e^(0.7 j) (a phase of the
+    wrong sign, or sin and cos swapped, gives another number)."""
+    from pneumatic_suspension.frequency_response import fit_sine
+
+    f = 2.5
+    t = np.arange(0.0, 4.0 / f, 1e-3)
+    w = 2.0 * math.pi * f
+    y = 3.0 * np.sin(w * t + 0.7) + 0.2 + 0.5 * np.sin(2.0 * w * t)
+    h, rest = fit_sine(t, y, f)
+    assert abs(h - 3.0 * np.exp(0.7j)) < 1e-9
+    assert rest == pytest.approx(0.5 / math.sqrt(2.0), rel=1e-6)  # the harmonic is left over
+
+
+def _valve_k_air(sc: object) -> float:
+    p = sc.plant  # type: ignore[attr-defined]
+    act = sc.actuator  # type: ignore[attr-defined]
+    if act.model != "valve":
+        return 0.0
+    return p.polytropic_index * p.effective_area * act.static_pressure / p.air_spring_height
+
+
+@pytest.mark.parametrize("path", [PAPER, REAL_VALVE])
+def test_simulated_passive_response_is_the_analytic_quarter_car(path: str) -> None:
+    """Stepped sines on the nonlinear model of the passive car against the closed-form
+    linear quarter car (conftest; the valve's closed chamber adds n p_abs A / z_as0) over
+    0.5-20 Hz: within 1e-3 (the issue asks 2%; measured 4e-5 at 0.2 mm)."""
+    from pneumatic_suspension.frequency_response import (
+        DEFAULT_FREQUENCIES,
+        OUTPUTS,
+        passive_decay_rate,
+        quiet_scenario,
+        stepped_sines,
+    )
+
+    sc, notes = quiet_scenario(load_scenario(path).replace(controller={"name": "passive"}))
+    assert sc.disturbances.mass_variation.type == "zero" and sc.initial_state.z_s == 0.0
+    assert notes  # what was switched off is said
+    freqs = np.array(DEFAULT_FREQUENCIES)
+    assert freqs[0] == 0.5 and freqs[-1] == 20.0
+    measured = stepped_sines(sc, freqs, 2.0e-4)
+    expected = quarter_car_transmissibility(sc.plant, _valve_k_air(sc), freqs)
+    for o in OUTPUTS:
+        err = np.abs(measured.response(o) - expected[o]) / np.abs(expected[o])
+        assert np.max(err) < 1e-3, (o, float(np.max(err)))
+    assert all(p.ok and not p.saturated and not p.lifts_off for p in measured.points)
+    assert measured.unsettled == []
+    # the wait: nine e-folds of the slowest root of the same quarter car
+    cl, _ = pc.closed_loop_system(sc, disturbances=False)
+    poles = np.linalg.eigvals(pc.linearize(cl, pc.equilibrium(sc, disturbances=False)).A)
+    rate = -poles.real[poles.real < -1e-9].max()
+    assert passive_decay_rate(sc) == pytest.approx(rate, rel=1e-6)
+
+
+def test_the_valve_at_its_limit_is_seen() -> None:
+    """Skyhook on the real valve, 5 mm road: the valve holds 10 V at the wheel hop, not
+    at 0.5 Hz; a tyre-lifting road (5 cm at 12 Hz) is flagged."""
+    from pneumatic_suspension.frequency_response import quiet_scenario, stepped_sines
+
+    sc, _ = quiet_scenario(
+        load_scenario("examples/scenarios/real_valve.toml").replace(controller={"name": "skyhook"})
+    )
+    low, hop = stepped_sines(sc, [0.5, 8.0], 5.0e-3).points
+    assert not low.saturated and low.max_abs_u < 2.0
+    assert hop.saturated and hop.max_abs_u == pytest.approx(10.0, rel=1e-12)
+    lifted = stepped_sines(sc, [12.0], 0.05, retry=False).points[0]
+    assert lifted.lifts_off and lifted.max_abs_rtf >= 1.0
+
+
+SHIPPED = ("passive", "backstepping", "eso_backstepping", "proposed", "skyhook", "groundhook",
+           "hybrid", "lqr", "saturation_aware")  # fmt: skip
+
+
+@pytest.mark.parametrize("controller", SHIPPED)
+def test_every_shipped_controller_on_paper_and_real_valve(controller: str) -> None:
+    """Two frequencies each (1.2 Hz: the body mode, 8 Hz: the wheel hop). On the paper's
+    ideal actuator every run finishes, and the linear forms agree with the runs (the ZOH's
+    half sample is the gap); on the real valve (3 % dead band) the linearised loops of
+    backstepping and proposed do not act while their simulated ones do: a mismatch."""
+    from pneumatic_suspension.controllers import controller_names
+    from pneumatic_suspension.frequency_response import frequency_response
+
+    assert set(SHIPPED) <= set(controller_names())
+    for path in (PAPER, REAL_VALVE):
+        sc = load_scenario(path).replace(controller={"name": controller})
+        study = frequency_response(sc, frequencies=[1.2, 8.0], curve_frequencies=[1.0, 10.0])
+        names = [s.name for s in study.systems]
+        assert names == (["passive"] if controller == "passive" else ["passive", controller])
+        mine = study.systems[-1]
+        assert (mine.linear is not None) == (controller in pc.CONTINUOUS_CONTROLLERS)
+        if mine.linear is None:
+            assert any(f"{controller} has no continuous-time form" in n for n in study.notes)
+        if "paper" in path:
+            assert all(p.ok for p in mine.measured.points)
+            assert study.problems() == [], study.problems()
+            if mine.linear is not None:
+                assert mine.max_discrepancy < 0.02
+        elif controller in ("backstepping", "proposed"):
+            assert mine.max_discrepancy > 0.5  # the dead band: see docs/python-control.md
+            assert study.problems()
+        elif controller == "passive":
+            assert mine.max_discrepancy < 1e-3
+
+
 # -------------------------------------------------------------------------- command
 
 
@@ -228,49 +337,71 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_frequency_response_command_passive(tmp_path: Path) -> None:
+def test_frequency_response_command_agrees_on_the_paper(tmp_path: Path) -> None:
     out = tmp_path / "fr"
     r = _cli(
         "frequency-response", "examples/scenarios/paper.toml", "--out", str(out),
-        "--points", "40", "--check", "1.2", "10",
+        "--controller", "backstepping", "--points", "40", "--frequencies", "1.2", "10",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["systems"][0] == "passive"
+    assert list(summary["systems"]) == ["passive", "backstepping"]
+    assert summary["agree"] is True and summary["problems"] == []
+    assert summary["controller"] == "backstepping"
     with (out / "frequency_response.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 40
     f = np.array([float(r["f_Hz"]) for r in rows])
     assert f[0] == pytest.approx(0.1) and f[-1] == pytest.approx(100.0)
-    with (out / "sine_check.csv").open() as fh:
-        checks = [r for r in csv.DictReader(fh) if r["system"] == "passive"]
-    assert len(checks) == 6
-    # the passive sine runs are the linear model (P_as stays 0, no lift-off at 0.2 mm)
-    assert max(float(c["discrepancy"]) for c in checks) < 1e-4
+    with (out / "simulated_response.csv").open() as fh:
+        runs = list(csv.DictReader(fh))
+    assert len(runs) == 2 * 2 * 3  # systems x frequencies x outputs
+    passive = [float(c["discrepancy"]) for c in runs if c["system"] == "passive"]
+    assert max(passive) < 1e-4  # P_as stays 0, no lift-off at 0.2 mm: the linear model
+    assert {c["saturated"] for c in runs} == {"false"}  # the paper's valve has no limit
     assert (out / "frequency_response.png").stat().st_size > 10_000
-    assert "max discrepancy" in r.stdout
+    assert "largest discrepancy to the linearised loop" in r.stdout
 
 
-def test_frequency_response_command_sampled_only_controller_falls_back(tmp_path: Path) -> None:
-    sc = tmp_path / "eso.toml"
-    sc.write_text('[controller]\nname = "eso_backstepping"\n')
+def test_frequency_response_command_a_mismatch_exits_non_zero(tmp_path: Path) -> None:
+    """real_valve.toml as shipped: the linearised proposed loop does not act (the dead
+    band), the simulated one does: the response differs several times over; the files
+    are written and the exit code is 1."""
     out = tmp_path / "fr"
-    r = _cli("frequency-response", str(sc), "--out", str(out), "--points", "10", "--check")
-    assert r.returncode == 0, r.stderr
-    assert "'eso_backstepping' has no continuous-time form" in r.stderr
+    r = _cli("frequency-response", "examples/scenarios/real_valve.toml", "--out", str(out),
+             "--points", "10", "--frequencies", "0.5", "5")  # fmt: skip
+    assert r.returncode == 1, r.stderr
+    assert "mismatch: proposed: the simulated suspension deflection response differs" in r.stderr
+    assert "spool rests inside its dead band" in r.stderr and "Traceback" not in r.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["systems"] == ["passive"]
+    assert summary["agree"] is False and summary["problems"]
+    assert summary["systems"]["proposed"]["max_discrepancy"] > 2.0
+    # a tolerance that admits it: exit 0
+    r = _cli("frequency-response", "examples/scenarios/real_valve.toml", "--out", str(out),
+             "--points", "10", "--frequencies", "0.5", "5", "--tolerance", "10")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+
+
+def test_frequency_response_command_any_controller_and_plugins(tmp_path: Path) -> None:
+    out = tmp_path / "fr"
+    r = _cli("frequency-response", "examples/scenarios/paper.toml", "--out", str(out),
+             "--controller", "pd", "--plugin", "examples/controllers/pd.py", "--points", "10",
+             "--frequencies", "1.2")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "pd has no continuous-time form" in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["systems"]) == ["passive", "pd"]
+    assert summary["systems"]["pd"]["linearised"] is False
 
 
 @pytest.mark.parametrize(
     ("args", "message"),
     [
         (["--fmax", "0.05"], "--fmax 0.05: must be in (--fmin = 0.1, 1e4] Hz"),
-        (["--check", "200"], "--check 200.0: each frequency must be in (0, 100] Hz"),
-        (
-            ["--amplitude", "0.5"],
-            "--amplitude 0.5: must be in (0, 0.01] m (a small road: linear regime)",
-        ),
+        (["--frequencies", "200"], "--frequencies 200.0: each frequency must be in (0, 100] Hz"),
+        (["--amplitude", "0.5"], "--amplitude 0.5: must be a road amplitude in (0, 0.1] m"),
+        (["--tolerance", "0"], "--tolerance 0.0: must be a relative discrepancy in (0, 10]"),
+        (["--controller", "nope"], "--controller nope: not a known controller; valid: "),
     ],
 )
 def test_frequency_response_command_bad_input(
@@ -279,5 +410,6 @@ def test_frequency_response_command_bad_input(
     out = tmp_path / "fr"
     r = _cli("frequency-response", "examples/scenarios/paper.toml", "--out", str(out), *args)
     assert r.returncode == 2
-    assert r.stderr.strip() == f"error: {message}"
+    assert r.stderr.strip().startswith(f"error: {message}"), r.stderr
+    assert "Traceback" not in r.stderr
     assert not out.exists()

@@ -424,9 +424,9 @@ def test_faults_are_still_refused_and_scipy_closed_loop_needs_the_ideal_valve() 
 def test_frequency_response_command_on_the_valve(
     tmp_path: Path, dead_band: float, amplitude: float, bound: float
 ) -> None:
-    """Backstepping on the valve: the local linearisation against the sine-road runs.
+    """Backstepping on the valve: the stepped sines against the local linearisation.
     Inside the dead band the linearised loop is the passive car; that holds for roads
-    small enough to keep |u| < dead_band U_fs (0.3 V), and the check shows where not."""
+    small enough to keep |u| < dead_band U_fs (0.3 V), and the command exits 1 where not."""
     toml = tmp_path / "valve.toml"
     toml.write_text(
         f'[controller]\nname = "backstepping"\n[actuator]\nmodel = "valve"\n'
@@ -435,17 +435,17 @@ def test_frequency_response_command_on_the_valve(
     out = tmp_path / "fr"
     r = subprocess.run(
         [sys.executable, "-m", "pneumatic_suspension.cli", "frequency-response", str(toml),
-         "--out", str(out), "--points", "20", "--check", "1.2", "10",
+         "--out", str(out), "--points", "20", "--frequencies", "1.2", "10",
          "--amplitude", str(amplitude)],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == (0 if bound > 0.0 else 1), r.stderr
     assert ("spool rests inside its dead band" in r.stderr) == (dead_band > 0.0)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["systems"] == ["passive", "backstepping"]
-    for label in summary["systems"]:
-        assert list(summary["equilibria"][label]["plant_state"]) == list(VALVE_STATE_NAMES)
-    with (out / "sine_check.csv").open() as fh:
+    assert list(summary["systems"]) == ["passive", "backstepping"]
+    for entry in summary["systems"].values():
+        assert list(entry["equilibrium"]["plant_state"]) == list(VALVE_STATE_NAMES)
+    with (out / "simulated_response.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     passive = [float(c["discrepancy"]) for c in rows if c["system"] == "passive"]
     active = [float(c["discrepancy"]) for c in rows if c["system"] == "backstepping"]
@@ -454,6 +454,7 @@ def test_frequency_response_command_on_the_valve(
         assert max(active) < bound
     else:
         assert max(active) > -bound
+        assert "mismatch: backstepping:" in r.stderr
 
 
 # ------------------------------------------------------------------- Gymnasium

@@ -1,74 +1,80 @@
-"""``frequency-response``: road transmissibility of the linearised closed loop, checked
-against sine-road runs of the compiled (nonlinear, sampled) simulator.
-
-Needs the ``control`` extra. The scenario's plant and controller are used; its road is
-replaced by the input, and its disturbances, mass variation and sensor noise are
-switched off (a transfer function has no room for them; a note says so). Either actuator:
-for the ISO 6358 valve the linearisation is the local one (``python_control.linearize``
-with ``valve="local"``), so a spool resting inside its dead band gives the controller no
-small-signal authority (a note says so), as the small sine roads of the check see it.
-"""
+"""``frequency-response``: the road transmissibility of any controller, measured by
+stepped sines on the nonlinear model, with the linearised loop's beside it where the
+controller has a continuous-time form; the library is :mod:`..frequency_response`."""
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import math
 import sys
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import numpy as np
-import numpy.typing as npt
-
-from .._io import write_json
-from . import add_commands, add_out_option, add_scenario_argument, check_output_folder, command
-
-if TYPE_CHECKING:
-    from ..scenario import Scenario
-
-__all__ = [
-    "TRANSMISSIBILITIES",
-    "SineCheck",
-    "register",
-    "sine_transmissibility",
-]
-
-FloatArray = npt.NDArray[np.float64]
-
-#: (output, label, unit of |output / z_r|) of the three transmissibilities.
-TRANSMISSIBILITIES: tuple[tuple[str, str, str], ...] = (
-    ("z_s_ddot", "body acceleration", "1/s^2"),
-    ("deflection", "suspension deflection", "m/m"),
-    ("F_t", "dynamic tire force", "N/m"),
+from ..controllers import controller_names
+from . import (
+    add_commands,
+    add_out_option,
+    add_plugin_option,
+    add_scenario_argument,
+    add_seconds_option,
+    check_output_folder,
+    command,
+    load_cli_plugins,
+    with_plugins,
 )
-_MAX_CHECK_HZ = 100.0  # SineRoad.frequency's bound
-_SETTLE_DECADES = 9.0  # run until the slowest linear mode has decayed by e^-9 (~1e-4)
+
+__all__ = ["EXIT_MISMATCH", "register"]
+
+#: The exit code when the simulated and the linearised responses disagree (or a run
+#: stopped); the files are written all the same.
+EXIT_MISMATCH = 1
+_MAX_HZ = 100.0  # SineRoad.frequency's bound
+_MAX_AMPLITUDE = 0.1  # m
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
+    from ..frequency_response import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCIES, DEFAULT_TOLERANCE
+
     add_scenario_argument(p)
     add_out_option(p)
-    p.add_argument("--fmin", metavar="HZ", type=float, default=0.1, help="lowest frequency")
-    p.add_argument("--fmax", metavar="HZ", type=float, default=100.0, help="highest frequency")
-    p.add_argument("--points", metavar="N", type=int, default=300, help="frequencies (log)")
     p.add_argument(
-        "--check",
-        metavar="HZ",
-        type=float,
-        nargs="*",
-        default=[0.5, 1.2, 3.0, 10.0, 30.0],
-        help="frequencies of the sine-road simulations (default 0.5 1.2 3 10 30; none: no check)",
+        "--controller",
+        metavar="NAME",
+        help="replace the scenario's controller by NAME with its default settings "
+        f"({', '.join(sorted(controller_names()))}, or one of --plugin)",
     )
     p.add_argument(
-        "--amplitude",
-        metavar="M",
-        type=float,
-        default=2.0e-4,
-        help="road amplitude of the sine-road simulations (m; default 2e-4)",
-    )
+        "--frequencies", "--check", metavar="HZ", type=float, nargs="+",
+        default=list(DEFAULT_FREQUENCIES),
+        help="frequencies of the stepped sines, one simulation each (Hz, at most "
+        f"{_MAX_HZ:g}; default {' '.join(f'{f:g}' for f in DEFAULT_FREQUENCIES)})",
+    )  # fmt: skip
+    p.add_argument(
+        "--amplitude", metavar="M", type=float, default=DEFAULT_AMPLITUDE,
+        help=f"road amplitude of the stepped sines (m; default {DEFAULT_AMPLITUDE:g})",
+    )  # fmt: skip
+    p.add_argument(
+        "--tolerance", metavar="REL", type=float, default=DEFAULT_TOLERANCE,
+        help="largest relative discrepancy |H_sim - H_lin| / |H_lin| that counts as "
+        f"agreement (default {DEFAULT_TOLERANCE:g}); beyond it the command exits "
+        f"{EXIT_MISMATCH}",
+    )  # fmt: skip
+    add_seconds_option(
+        p, "--settle", "transient waited out before each fit (default: the funnel's "
+        "convergence plus 9 e-folds of the slowest linear mode, or of the passive car's)",
+    )  # fmt: skip
+    p.add_argument(
+        "--sensors", choices=("ideal", "scenario"), default="ideal",
+        help="the simulated runs' sensors: ideal (default; as the linearised loop's) or the "
+        "scenario's (noise, resolution, delay)",
+    )  # fmt: skip
+    p.add_argument("--fmin", metavar="HZ", type=float, default=0.1,
+                   help="lowest frequency of the linearised curves (default 0.1)")  # fmt: skip
+    p.add_argument("--fmax", metavar="HZ", type=float, default=100.0,
+                   help="highest frequency of the linearised curves (default 100)")  # fmt: skip
+    p.add_argument("--points", metavar="N", type=int, default=300,
+                   help="linearised curves: log-spaced frequencies (default 300)")  # fmt: skip
+    add_plugin_option(p)
 
 
 def _check_args(args: argparse.Namespace) -> None:
@@ -79,288 +85,125 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ValueError(f"--fmax {fmax}: must be in (--fmin = {fmin}, 1e4] Hz")
     if not 2 <= points <= 100_000:
         raise ValueError(f"--points {points}: must be in [2, 100000]")
-    for f in args.check:
-        if not (math.isfinite(f) and 0.0 < f <= _MAX_CHECK_HZ):
-            raise ValueError(f"--check {f}: each frequency must be in (0, {_MAX_CHECK_HZ:g}] Hz")
+    for f in args.frequencies:
+        if not (math.isfinite(f) and 0.0 < f <= _MAX_HZ):
+            raise ValueError(f"--frequencies {f}: each frequency must be in (0, {_MAX_HZ:g}] Hz")
     a = args.amplitude
-    if not (math.isfinite(a) and 0.0 < a <= 0.01):
-        raise ValueError(f"--amplitude {a}: must be in (0, 0.01] m (a small road: linear regime)")
-
-
-@dataclass(frozen=True)
-class SineCheck:
-    """One sine-road run: the steady-state complex ratio of each output to the road."""
-
-    system: str
-    frequency: float  # Hz
-    simulated: dict[str, complex]
-    linear: dict[str, complex]
-
-    def discrepancy(self, output: str) -> float:
-        """``|H_sim - H_lin| / |H_lin|`` (-)."""
-        lin = self.linear[output]
-        return abs(self.simulated[output] - lin) / abs(lin)
-
-
-def sine_transmissibility(
-    scenario: Scenario,
-    frequency: float,
-    amplitude: float,
-    settle: float,
-    *,
-    periods: int = 10,
-) -> dict[str, complex]:
-    """Steady-state ``output / z_r`` of the compiled simulator on ``z_r = A sin(2 pi f t)``.
-
-    The run starts at rest (the equilibrium of the flat road), lasts ``settle`` s plus
-    ``periods`` periods (at least 1 s); ``y = a sin + b cos + c`` is fitted by least
-    squares over the last ``periods`` periods and ``H = (a + j b) / A`` returned for
-    each output of :data:`TRANSMISSIBILITIES`.
-    """
-    from ..roads import SineRoad
-    from ..simulator import simulate
-
-    window = max(periods / frequency, 1.0)
-    sc = scenario.model_copy(
-        update={"road": SineRoad(amplitude=amplitude, frequency=frequency, phase=0.0)}
-    )
-    res = simulate(
-        sc,
-        duration=settle + window,
-        record_signals=["z_s", "z_u", "z_s_ddot", "F_t", "z_r"],
-    )
-    s = res.signals
-    t = s["t"]
-    sel = t >= t[-1] - window
-    w = 2.0 * math.pi * frequency
-    basis = np.column_stack([np.sin(w * t[sel]), np.cos(w * t[sel]), np.ones(sel.sum())])
-    series = {"z_s_ddot": s["z_s_ddot"], "deflection": s["z_s"] - s["z_u"], "F_t": s["F_t"]}
-    out: dict[str, complex] = {}
-    for name, y in series.items():
-        coef, *_ = np.linalg.lstsq(basis, y[sel], rcond=None)
-        out[name] = complex(coef[0], coef[1]) / amplitude
-    return out
-
-
-def _rest_scenario(scenario: Scenario, x_rest: FloatArray) -> tuple[Scenario, list[str]]:
-    """The scenario at rest with no disturbance and no noise; notes of what changed.
-    ``x_rest``: the plant's rest state (the valve's spool, if given, is not: the
-    simulator starts it closed)."""
-    from ..scenario import Disturbances, InitialState, Sensors
-
-    notes = []
-    if scenario.disturbances != Disturbances():
-        notes.append("disturbances and mass variation switched off")
-    if np.any(scenario.sensors.noise_std() > 0.0):
-        notes.append("sensor noise switched off")
-    names = ("z_s", "z_s_dot", "z_u", "z_u_dot", "p_as")
-    rest = scenario.model_copy(
-        update={
-            "disturbances": Disturbances(),
-            "sensors": Sensors(),
-            "initial_state": InitialState(
-                **dict(zip(names, map(float, x_rest[: len(names)]), strict=True))
-            ),
-        }
-    )
-    return rest, notes
+    if not (math.isfinite(a) and 0.0 < a <= _MAX_AMPLITUDE):
+        raise ValueError(f"--amplitude {a}: must be a road amplitude in (0, {_MAX_AMPLITUDE:g}] m")
+    tol = args.tolerance
+    if not (math.isfinite(tol) and 0.0 < tol <= 10.0):
+        raise ValueError(f"--tolerance {tol}: must be a relative discrepancy in (0, 10]")
+    if args.settle is not None and not (math.isfinite(args.settle) and 0 <= args.settle <= 600):
+        raise ValueError(f"--settle {args.settle}: must be in [0, 600] s")
 
 
 @command("frequency-response", _arguments)
 def cmd_frequency_response(args: argparse.Namespace) -> int:
-    """road-to-body/deflection/tire-force transmissibility, passive vs the scenario's controller,
-    checked by sine-road simulations
+    """road-to-body/deflection/tyre-force transmissibility of any controller: simulated by
+    stepped sines, the linearised loop's beside it
 
-    Linearise the closed loop of SCENARIO.toml (and of the passive suspension) at its equilibrium on
-    a flat road and write the transmissibility from road height to body acceleration, suspension
-    deflection and dynamic tire force (DIR/frequency_response.csv, DIR/frequency_response.png),
-    checked against runs of the compiled simulator on small sine roads (DIR/sine_check.csv; the
-    largest discrepancy in DIR/summary.json). Needs the 'control' extra.
+    Measure the transmissibility from road height to body acceleration, suspension deflection and
+    dynamic tyre force of SCENARIO.toml's controller (or --controller NAME) and of the passive car:
+    one simulation of the nonlinear model per frequency on a sine road of --amplitude from rest,
+    its steady state fitted over whole periods. Each run's largest valve voltage (saturation at the
+    actuator's voltage_limit) and tyre force (lift-off at |RTF| >= 1) is shown. Where the
+    controller has a continuous-time form (passive, backstepping, proposed) its linearised
+    response is drawn beside it; where the two differ by more than --tolerance, or a run stops,
+    the command says so and exits 1. The scenario's disturbances, faults and (unless --sensors
+    scenario) sensor models are switched off. Writes DIR/frequency_response.csv (the linearised
+    curves), DIR/simulated_response.csv, DIR/frequency_response.png and DIR/summary.json. Cost: one
+    run of the settle time plus at least 1 s per frequency and controller (about 0.02-0.1 s each
+    warm; the default 9 frequencies, passive and a controller, take 1-5 s). Needs the 'control'
+    extra for the linearised response.
 
-    Example:
+    Examples:
       pneumatic-suspension frequency-response examples/scenarios/paper.toml --out out/fr
+      pneumatic-suspension frequency-response examples/scenarios/real_valve.toml --out out/fr_sky \
+        --controller skyhook --amplitude 0.005
     """
+    from ..frequency_response import FILES, frequency_response, write_study
+    from ..frequency_response.stepped_sines import SETTLED_TOLERANCE
     from ..scenario import load_scenario
 
     _check_args(args)
     out: Path = args.out
     check_output_folder(out)
-    scenario = load_scenario(args.scenario)
-    try:
-        from ..adapters import python_control as pc
-    except ModuleNotFoundError as exc:
-        if exc.name != "control":
-            raise
-        raise ValueError(
-            "frequency-response needs python-control: pip install 'pneumatic-suspension[control]'"
-        ) from None
-
-    freqs = np.logspace(math.log10(args.fmin), math.log10(args.fmax), args.points)
-    rest, notes = _rest_scenario(scenario, np.zeros(5))
-    systems: dict[str, Scenario] = {"passive": rest.model_copy(update={"controller": _passive()})}
-    name = scenario.controller.name
-    if name != "passive":
-        if name in pc.CONTINUOUS_CONTROLLERS:
-            systems[name] = rest
-        else:
-            notes.append(
-                f"controller {name!r} has no continuous-time form (sampled-only); "
-                "the passive suspension alone is shown"
-            )
-    for note in notes:
-        print(f"note: {note}", file=sys.stderr)
-
-    curves: dict[str, dict[str, FloatArray]] = {}
-    checks: list[SineCheck] = []
-    equilibria: dict[str, Any] = {}
-    outputs = [o for o, _, _ in TRANSMISSIBILITIES]
-    for label, sc in systems.items():
-        system, _ = pc.closed_loop_system(sc, disturbances=False)
-        eq = pc.equilibrium(sc, disturbances=False)
-        lin = pc.linearize(system, eq)
-        resp = pc.road_frequency_response(lin, freqs, outputs=outputs)
-        h = np.asarray(resp.complex).reshape(len(outputs), freqs.size)
-        curves[label] = {o: h[i] for i, o in enumerate(outputs)}
-        poles = np.linalg.eigvals(np.asarray(lin.A))
-        stable = poles.real[poles.real < -1e-9]
-        slowest = float(-stable.max()) if stable.size else 1.0
-        if np.any(poles.real > 1e-9):
+    plugins = load_cli_plugins(args)
+    scenario = with_plugins(load_scenario(args.scenario), plugins)
+    if args.controller is not None:
+        known = sorted(controller_names())
+        if args.controller not in known:
             raise ValueError(
-                f"the linearised {label} closed loop is unstable (pole at "
-                f"{poles[np.argmax(poles.real)]:.4g} 1/s); no steady-state response"
+                f"--controller {args.controller}: not a known controller; valid: "
+                f"{', '.join(known)} (a controller of your own: --plugin FILE)"
             )
-        settle = max(eq.t, 0.0) + _SETTLE_DECADES / slowest
-        sc_rest, _ = _rest_scenario(sc, eq.plant_state)
-        spool = eq.plant_state[5] if eq.plant_state.size > 5 else math.nan
-        if label != "passive" and eq.dead_band > 0.0 and abs(spool) <= eq.dead_band:
-            note = (
-                f"the valve's spool rests inside its dead band (|s| = {abs(spool):.3g} <= "
-                f"{eq.dead_band:g}): the small-signal valve gain is zero, so the linearised "
-                f"{label} loop does not act (docs/python-control.md)"
-            )
-            notes.append(note)
-            print(f"note: {note}", file=sys.stderr)
-        equilibria[label] = {
-            "t": eq.t,
-            "plant_state": dict(zip(eq.state_names, map(float, eq.plant_state), strict=False)),
-            "valve_voltage": eq.valve_voltage,
-            "residual": eq.residual,
-            "slowest_pole": -slowest,
-            "settle_time": settle,
-        }  # fmt: skip
-        for f in args.check:
-            sim = sine_transmissibility(sc_rest, f, args.amplitude, settle)
-            lin_f = pc.road_frequency_response(lin, [f], outputs=outputs)
-            hf = np.asarray(lin_f.complex).reshape(len(outputs))
-            checks.append(
-                SineCheck(label, f, sim, {o: complex(hf[i]) for i, o in enumerate(outputs)})
-            )
-
-    max_disc = max((c.discrepancy(o) for c in checks for o in outputs), default=math.nan)
-    csv_text = _curves_csv(freqs, curves)
-    check_text = _checks_csv(checks, outputs)
-    figure = _figure(freqs, curves, checks, scenario.name)
-
-    out.mkdir(parents=True, exist_ok=True)
-    from ..result import atomic_write
-
-    atomic_write(out / "frequency_response.csv", lambda fh: fh.write(csv_text))
-    atomic_write(out / "sine_check.csv", lambda fh: fh.write(check_text))
-    atomic_write(
-        out / "frequency_response.png", lambda fh: figure.savefig(fh, format="png", dpi=120), "wb"
+        scenario = scenario.replace(controller={"name": args.controller})
+    print(f"measuring {scenario.name} ({scenario.controller.name}) ...", file=sys.stderr,
+          flush=True)  # fmt: skip
+    study = frequency_response(
+        scenario,
+        frequencies=args.frequencies,
+        amplitude=args.amplitude,
+        tolerance=args.tolerance,
+        curve_frequencies=_log_grid(args.fmin, args.fmax, args.points),
+        sensors=args.sensors,
+        settle=args.settle,
     )
-    write_json(
-        out / "summary.json",
-        {
-            "scenario": scenario.name,
-            "systems": list(curves),
-            "notes": notes,
-            "equilibria": equilibria,
-            "sine_amplitude": args.amplitude,
-            "check_frequencies": list(args.check),
-            "max_discrepancy": max_disc,
-            "max_discrepancy_by_output": {
-                o: max((c.discrepancy(o) for c in checks), default=math.nan) for o in outputs
-            },
-        },
-    )
-    print(f"{'system':<14}{'f [Hz]':>8}" + "".join(f"{o:>24}" for o in outputs))
-    for c in checks:
-        cells = "".join(f"{abs(c.linear[o]):>12.5g} {c.discrepancy(o):>10.2e} " for o in outputs)
-        print(f"{c.system:<14}{c.frequency:>8.3g}{cells}")
-    print(f"max discrepancy |H_sim - H_lin| / |H_lin|: {max_disc:.3e}")
-    print(f"wrote {out}")
+    written = write_study(study, out)
+    for note in study.notes:
+        print(f"note: {note}", file=sys.stderr)
+    _print_table(study)
+    for s in study.systems:
+        loose = [f"{p.frequency:g}" for p in s.measured.unsettled]
+        if loose:
+            print(f"warning: {s.name}: no steady state at {', '.join(loose)} Hz (the two halves "
+                  f"of the fit differ by more than {SETTLED_TOLERANCE:g}): a cycle of its own or a "
+                  "slow transient; try --settle", file=sys.stderr)  # fmt: skip
+    print("wrote " + ", ".join(str(p) for p in written if p.name in FILES))
+    problems = study.problems()
+    for line in problems:
+        print(f"mismatch: {line}", file=sys.stderr)
+    if problems:
+        print(f"the simulated and the linearised responses disagree (--tolerance "
+              f"{study.tolerance:g}); exit {EXIT_MISMATCH}", file=sys.stderr)  # fmt: skip
+        return EXIT_MISMATCH
     return 0
 
 
-def _passive() -> Any:
-    from ..controllers import PassiveConfig
+def _log_grid(fmin: float, fmax: float, points: int) -> Any:
+    import numpy as np
 
-    return PassiveConfig()
-
-
-def _curves_csv(freqs: FloatArray, curves: dict[str, dict[str, FloatArray]]) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    header = ["f_Hz"]
-    for label, per_output in curves.items():
-        for o in per_output:
-            header += [f"{label}_{o}_mag", f"{label}_{o}_phase_deg"]
-    writer.writerow(header)
-    for k, f in enumerate(freqs):
-        row = [f"{f:.10g}"]
-        for per_output in curves.values():
-            for h in per_output.values():
-                row += [f"{abs(h[k]):.10g}", f"{math.degrees(np.angle(h[k])):.6f}"]
-        writer.writerow(row)
-    return buf.getvalue()
+    return np.logspace(math.log10(fmin), math.log10(fmax), points)
 
 
-def _checks_csv(checks: list[SineCheck], outputs: list[str]) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(
-        ["system", "f_Hz", "output", "linear_mag", "simulated_mag", "linear_phase_deg",
-         "simulated_phase_deg", "discrepancy"]
-    )  # fmt: skip
-    for c in checks:
-        for o in outputs:
-            lin, sim = c.linear[o], c.simulated[o]
-            writer.writerow(
-                [c.system, f"{c.frequency:.6g}", o, f"{abs(lin):.10g}", f"{abs(sim):.10g}",
-                 f"{math.degrees(np.angle(lin)):.6f}", f"{math.degrees(np.angle(sim)):.6f}",
-                 f"{c.discrepancy(o):.6e}"]
-            )  # fmt: skip
-    return buf.getvalue()
+def _print_table(study: Any) -> None:
+    from ..frequency_response import OUTPUTS
 
-
-def _figure(
-    freqs: FloatArray,
-    curves: dict[str, dict[str, FloatArray]],
-    checks: list[SineCheck],
-    title: str,
-) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.0, 9.0), layout="constrained")
-    axes = fig.subplots(len(TRANSMISSIBILITIES), 1, sharex=True)
-    for ax, (o, label, unit) in zip(axes, TRANSMISSIBILITIES, strict=True):
-        for i, (system, per_output) in enumerate(curves.items()):
-            color = f"C{i}"
-            ax.loglog(freqs, np.abs(per_output[o]), color=color, label=f"{system} (linearised)")
-            pts = [(c.frequency, abs(c.simulated[o])) for c in checks if c.system == system]
-            if pts:
-                fx, fy = zip(*pts, strict=True)
-                ax.loglog(fx, fy, "o", color=color, mfc="none", label=f"{system} (sine runs)")
-        ax.set_ylabel(f"|{label} / z_r| [{unit}]")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    axes[-1].set_xlabel("frequency [Hz]")
-    fig.suptitle(f"road transmissibility: {title}")
-    return fig
+    heads = {"z_s_ddot": "|a/z_r| 1/s^2", "deflection": "|d/z_r| -", "F_t": "|F_t/z_r| N/m"}
+    print(f"{'system':<18}{'f Hz':>6}" + "".join(f"{heads[o]:>15}{'vs lin':>9}" for o in OUTPUTS)
+          + f"{'max|u| V':>10}{'max|RTF|':>10}  flags")  # fmt: skip
+    for s in study.systems:
+        by_key = {(d.frequency, d.output): d for d in s.discrepancies}
+        for p in s.measured.points:
+            cells = ""
+            for o in OUTPUTS:
+                d = by_key.get((p.frequency, o))
+                rel = "-" if d is None else f"{d.relative:.1e}"
+                cells += f"{abs(p.response[o]):>15.5g}{rel:>9}"
+            flags = [p.status] if not p.ok else []
+            flags += ["valve at limit"] * p.saturated + ["tyre lifts off"] * p.lifts_off
+            flags += ["not periodic"] * (p in s.measured.unsettled)
+            print(f"{s.name:<18}{p.frequency:>6.3g}{cells}{p.max_abs_u:>10.3g}"
+                  f"{p.max_abs_rtf:>10.3g}  {', '.join(flags)}")  # fmt: skip
+        line = f"{s.name}: "
+        if s.linear is None:
+            line += "no linearised response; the simulated one alone"
+        elif not s.linear.stable:
+            line += "the linearised loop is unstable"
+        else:
+            line += f"largest discrepancy to the linearised loop {s.max_discrepancy:.3g}"
+        print(line)
 
 
 def register(subparsers: Any) -> None:
