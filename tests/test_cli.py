@@ -19,6 +19,7 @@ import pytest
 import tomli_w
 
 from pneumatic_suspension import __version__, cli, controller_names, load_scenario
+from pneumatic_suspension.comparison import COMPARE_FILES
 from pneumatic_suspension.experiments import paper
 from pneumatic_suspension.paper_preset import paper_preset
 from pneumatic_suspension.scenario import Scenario, paper_scenario, set_dotted
@@ -70,7 +71,7 @@ def test_simulate_writes_every_file(
     code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out)
     assert code == 0, err
     for name in ("timeseries.csv", "metrics.json", "scenario.toml", "response.png",
-                 "controller.png"):  # fmt: skip
+                 "spectrum.png", "controller.png"):  # fmt: skip
         assert (out / name).is_file(), name
     assert (out / "response.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     header = csv_header(out / "timeseries.csv")
@@ -432,17 +433,19 @@ def test_window_option_and_compare(
     doc_a, doc_b = strict_json(a / "metrics.json"), strict_json(b / "metrics.json")
     win = doc_b["metrics"]["0.1-0.3"]
     assert win["window_start"] == pytest.approx(0.1) and win["window_end"] == pytest.approx(0.3)
-    code, out, _ = run(capsys, "compare", a, b, "--window", "0.1-0.3")
+    page = tmp_path / "page"
+    code, out, _ = run(capsys, "compare", a, b, "--window", "0.1-0.3", "--out", page)
     assert code == 0
     base, prop = doc_a["metrics"]["0.1-0.3"]["rms_acc"], win["rms_acc"]
     row = next(line for line in out.splitlines() if line.startswith("| rms_acc |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert float(cells[-1]) == pytest.approx(100 * (prop - base) / abs(base), rel=1e-3)
     assert "baseline a (passive)" in out
+    assert sorted(p.name for p in page.iterdir()) == sorted(COMPARE_FILES)
     # two folders of the same name and controller are both shown (by path)
     twin = tmp_path / "x" / "a"
     shutil.copytree(a, twin)
-    code, out, _ = run(capsys, "compare", a, b, twin, "--window", "0.1-0.3")
+    code, out, _ = run(capsys, "compare", a, b, twin, "--window", "0.1-0.3", "--no-page")
     header = out.splitlines()[2]
     assert code == 0 and "| a (passive) |" in header and f"| {twin} (passive) |" in header
 
@@ -453,8 +456,9 @@ def test_window_and_compare_errors(
     out = tmp_path / "w"
     code, _, err = run(capsys, "simulate", scenario_file, "--out", out, "--window", "2", "1")
     assert code == 2 and "--window 2 1" in err and not out.exists()
-    code, _, err = run(capsys, "compare", tmp_path / "nothing")
+    code, _, err = run(capsys, "compare", tmp_path / "nothing", "--out", tmp_path / "page")
     assert code == 2 and "metrics.json: no such file" in err and "Traceback" not in err
+    assert not (tmp_path / "page").exists()
 
 
 def test_ctrl_c_stops_a_long_simulate_at_once_and_writes_nothing(tmp_path: Path) -> None:

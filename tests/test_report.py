@@ -19,6 +19,7 @@ import tomli_w
 from pneumatic_suspension import cli
 from pneumatic_suspension.experiments import paper
 from pneumatic_suspension.experiments.paper_figures import FIGURES, LABELS
+from pneumatic_suspension.metric_registry import TABLE_METRIC_KEYS
 from pneumatic_suspension.report import (
     METRIC_UNITS,
     REPORT_NAME,
@@ -207,8 +208,32 @@ base = "paper:proposed"
 """,
         encoding="utf-8",
     )
+    line = root / "line.toml"  # one axis (the load) over three road seeds: lines, not heat maps
+    line.write_text(
+        """
+name = "mini-line"
+base = "paper:proposed"
+[grid]
+"controller" = ["passive", "skyhook"]
+"plant.sprung_mass" = [450.0, 550.0, 650.0]
+"road.seed" = [1, 2, 3]
+[fixed]
+"road" = { type = "iso8608", road_class = "C", speed = 20.0 }
+"disturbances.mass_variation" = { type = "zero" }
+"actuator.voltage_limit" = 2.0
+"simulation.duration" = 0.6
+"simulation.dt" = 5e-4
+"metrics.steady_start" = 0.3
+""",
+        encoding="utf-8",
+    )
     runs = {
         "simulate": ["simulate", sc, "--out", root / "simulate"],
+        "passive": ["simulate", scenario_file(root / "p.toml"), "--out", root / "passive",
+                    "--controller", "passive"],
+        "compare": ["compare", root / "passive", root / "simulate", "--window", "steady",
+                    "--out", root / "compare"],
+        "line": ["sweep", line, "--out", root / "line", "--report"],
         "reproduce": ["reproduce", "--out", root / "reproduce", "--duration", "2.2",
                       "--dt", "2e-4"],
         "sweep": ["sweep", sweep, "--out", root / "sweep", "--report"],
@@ -216,7 +241,7 @@ base = "paper:proposed"
     }  # fmt: skip
     for name, argv in runs.items():
         assert cli.main([str(a) for a in argv]) == 0, name
-    return {name: root / name for name in runs}
+    return {name: root / name for name in runs if name != "passive"}
 
 
 def test_simulate_page(pages: dict[str, Path]) -> None:
@@ -224,15 +249,18 @@ def test_simulate_page(pages: dict[str, Path]) -> None:
     doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
     parsed = _Page((out / REPORT_NAME).read_text(encoding="utf-8"))
     assert [f.name for f in out.iterdir() if f.name.startswith(".")] == []  # no temp file
-    assert len(parsed.images()) == 2  # response.png, controller.png
+    assert len(parsed.images()) == 3  # response.png, spectrum.png, controller.png
+    assert [a["data-figure"] for t, a in parsed.tags if t == "figure"] == [
+        "response.png", "spectrum.png", "controller.png"
+    ]  # fmt: skip
     rows = {r[0]: r for r in parsed.tables["metrics"]}
     assert list(rows) == list(doc["metrics"]["full"])
     assert rows["rms_acc"][1:] == [
         "m/s^2", fmt(doc["metrics"]["full"]["rms_acc"]), fmt(doc["metrics"]["steady"]["rms_acc"])
     ]  # fmt: skip
     assert rows["rsd_within_limit"][2] == fmt(doc["metrics"]["full"]["rsd_within_limit"])
-    online = {r[0]: r for r in parsed.tables["online-metrics"]}
-    assert online["n_samples"][2] == str(doc["online_metrics"]["full"]["n_samples"])[:-2]
+    # one table of metrics, not the recorded and the online ones side by side
+    assert list(parsed.tables) == ["facts", "metrics"]
     facts = dict(parsed.tables["facts"])  # type: ignore[arg-type]
     assert facts["scenario"] == HOSTILE and facts["status"] == "ok"
     text = "".join(parsed.text)
@@ -263,12 +291,41 @@ def test_reproduce_page(pages: dict[str, Path]) -> None:
     proposed = doc["controllers"]["proposed"]["full"]
     assert full["rms_acc"][:2] == ["rms_acc", "m/s^2"]
     assert full["rms_acc"][5] == fmt(proposed["rms_acc"])  # metric, unit, 4 controllers
+    passive = doc["controllers"]["passive"]["full"]["rms_acc"]
+    assert float(full["rms_acc"][8]) == pytest.approx(
+        100 * (proposed["rms_acc"] - passive) / passive, rel=1e-3
+    )  # the % vs passive of a magnitude; none of a margin or a flag
+    assert full["ppf_min_margin"][6:] == full["ppf_violated"][6:] == ["-", "-", "-"]
     assert len(parsed.tables["metrics-steady"]) == len(full)
     # the four resolved scenarios
     assert [a["data-source"] for t, a in parsed.tags if t == "details"] == [
         f"{LABELS[c]} ({c})" for c in paper.PAPER_CONTROLLERS
     ]
     assert not URL.search(page)
+
+
+def test_line_sweep_page(pages: dict[str, Path]) -> None:
+    """One axis (the load) over three road seeds: lines with their spread, no heat map;
+    the skyhook's valve held at its 2 V limit is counted, lettered and listed."""
+    import pandas as pd
+
+    out = pages["line"]
+    parsed = _Page((out / REPORT_NAME).read_text(encoding="utf-8"))
+    assert [a["data-figure"] for t, a in parsed.tags if t == "figure"] == [
+        "boxplots.png", "lines_rms_acc_weighted.png", "ratio_to_passive.png"
+    ]  # fmt: skip
+    facts = dict(parsed.tables["facts"])  # type: ignore[arg-type]
+    assert facts["axes"] == "sprung mass (kg)" and facts["repeats"] == "road.seed"
+    df = pd.read_parquet(out / "results.parquet")
+    sky = df[df["controller.name"] == "skyhook"]
+    saturated = int((sky["steady.max_abs_u"] >= 2.0 * (1 - 1e-9)).sum())
+    assert saturated > 0
+    summary = {r[0]: r for r in parsed.tables["summary"]}
+    assert summary["skyhook"][-2] == f"{saturated}/9" and summary["passive"][-2] == "0/9"
+    flagged = [r for r in parsed.tables["flagged"] if "S" in r[3]]
+    assert len(flagged) == saturated and all(r[0] == "skyhook" for r in flagged)
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    assert "| sprung mass (kg) | passive | skyhook |" in md and " S |" in md
 
 
 def test_sweep_and_robustness_pages(pages: dict[str, Path]) -> None:
@@ -280,6 +337,10 @@ def test_sweep_and_robustness_pages(pages: dict[str, Path]) -> None:
         parsed = _Page(page)
         # heat maps and box plots; both sweeps run passive: its ratio heat maps and box plots
         assert len(parsed.images()) == 4, name
+        assert [a["data-figure"] for t, a in parsed.tags if t == "figure"] == [
+            "boxplots.png", "heatmap_rms_acc_weighted.png", "heatmap_ratio_to_passive.png",
+            "ratio_to_passive.png",
+        ]  # fmt: skip
         summary = parsed.tables["summary"]
         df = pd.read_parquet(out / "results.parquet")
         assert len(summary) == n_controllers
@@ -291,7 +352,7 @@ def test_sweep_and_robustness_pages(pages: dict[str, Path]) -> None:
     summary = {r[0]: r for r in _Page((pages["sweep"] / REPORT_NAME).read_text()).tables["summary"]}
     df = pd.read_parquet(pages["sweep"] / "results.parquet")
     mean = df.loc[(df["controller.name"] == "passive") & ~df["failed"], "steady.rms_acc_weighted"]
-    assert summary["passive"][5] == fmt(float(mean.mean()))
+    assert summary["passive"][4] == fmt(float(mean.mean()))
 
 
 # -- in a real browser ---------------------------------------------------------------------
@@ -368,7 +429,9 @@ def test_the_check_catches_a_broken_page(browser: Any, tmp_path: Path) -> None:
     assert any("Content Security Policy" in e["message"] for e in errors), errors
 
 
-@pytest.mark.parametrize("name", ["simulate", "reproduce", "sweep", "robustness"])
+@pytest.mark.parametrize(
+    "name", ["simulate", "reproduce", "sweep", "robustness", "compare", "line"]
+)
 def test_page_in_chromium(browser: Any, pages: dict[str, Path], name: str) -> None:
     out = pages[name]
     figures = [p for p in out.iterdir() if p.suffix == ".png"]
@@ -384,9 +447,17 @@ def test_page_in_chromium(browser: Any, pages: dict[str, Path], name: str) -> No
         assert state["title"].startswith(HOSTILE)  # shown as text, not run as markup
         doc = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
         assert tables["metrics"] == len(doc["metrics"]["full"])
-        assert tables["online-metrics"] > 10
+        assert "online-metrics" not in tables
     elif name == "reproduce":
         assert tables["claims"] == 6
         assert tables["metrics-full"] == tables["metrics-steady"] == len(paper.MD_KEYS) + 1
+    elif name == "compare":
+        docs = [json.loads((pages[r] / "metrics.json").read_text())["metrics"]["steady"]
+                for r in ("simulate",)] + [json.loads((out.parent / "passive" / "metrics.json")
+                .read_text())["metrics"]["steady"]]  # fmt: skip
+        numeric = {k for d in docs for k, v in d.items() if isinstance(v, int | float)}
+        assert tables["comparison"] == len(numeric & set(TABLE_METRIC_KEYS)) >= 9
+        assert state["title"].startswith("Comparison: passive (passive), simulate (proposed)")
     else:
-        assert tables["summary"] == (2 if name == "sweep" else 4) and tables["status"] >= 1
+        n = {"sweep": 2, "robustness": 4, "line": 2}[name]
+        assert tables["summary"] == n and tables["status"] >= 1 and "flagged" in tables

@@ -108,12 +108,12 @@ def test_every_command_takes_the_same_windows(
         code, _, err = _cli(capsys, "simulate", path, "--out", out, *args, "--no-plots")
         assert code == 0, err
     for window in (["0.2", "2.9"], ["0.2-2.9"], ["steady"], ["full"]):
-        code, out, err = _cli(capsys, "compare", a, b, "--window", *window)
+        code, out, err = _cli(capsys, "compare", a, b, "--window", *window, "--no-page")
         assert code == 0, err
         assert out.startswith(f"window {'0.2-2.9' if '0.2' in window[0] else window[0]};")
-    code, _, err = _cli(capsys, "compare", a, b, "--window", "2", "3")
+    code, _, err = _cli(capsys, "compare", a, b, "--window", "2", "3", "--no-page")
     assert code == 2 and "no metrics for window '2-3'" in err and "simulate --window" in err
-    code, _, err = _cli(capsys, "compare", a, b, "--window", "soon")
+    code, _, err = _cli(capsys, "compare", a, b, "--window", "soon", "--no-page")
     assert code == 2 and "--window soon: not a window" in err and "steady" in err
     code, _, err = _cli(
         capsys, "simulate", path, "--out", tmp_path / "c", "--window", "1", "2", "3"

@@ -99,7 +99,8 @@ def test_units_legend_groups_by_unit_in_order() -> None:
 
 
 # -- save -------------------------------------------------------------------------------
-SAVED = ("scenario.toml", "timeseries.csv", "metrics.json", "response.png", "controller.png")
+SAVED = ("scenario.toml", "timeseries.csv", "metrics.json", "response.png", "spectrum.png",
+         "controller.png")  # fmt: skip
 
 
 def test_save_writes_what_simulate_writes(proposed_run: SimulationResult, tmp_path: Path) -> None:

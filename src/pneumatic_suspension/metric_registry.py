@@ -4,7 +4,8 @@ Every place that names metrics reads :data:`METRICS`: the compiled loop's online
 metrics (:data:`ONLINE_METRIC_KEYS`, ``SimulationResult.online_metrics``), the offline
 definition (:data:`OFFLINE_METRIC_KEYS`, :func:`pneumatic_suspension.metrics.compute_metrics`),
 the comparison tables (:data:`TABLE_METRIC_KEYS`: the paper's ``metrics.md`` and the
-``compare`` command) and the sweep's result columns (``WINDOW.METRIC`` for every online
+``compare`` command; their % change against a baseline only for
+:data:`RATIO_METRIC_KEYS`) and the sweep's result columns (``WINDOW.METRIC`` for every online
 metric). A new metric is added here first; the tests then hold each of those places to
 this list.
 """
@@ -19,6 +20,7 @@ __all__ = [
     "METRICS",
     "OFFLINE_METRIC_KEYS",
     "ONLINE_METRIC_KEYS",
+    "RATIO_METRIC_KEYS",
     "TABLE_METRIC_KEYS",
     "MIN_WINDOW_DURATION",
     "MIN_WINDOW_SAMPLES",
@@ -97,8 +99,10 @@ def resolve_window(window: Window, steady_start: float) -> tuple[str, tuple[floa
 class Metric:
     """One scalar metric of a run over a time window.
 
-    ``kind``: ``"value"`` (a number to compare between runs), ``"flag"`` (a bool),
-    ``"window"`` (a bound of the window's samples) or ``"count"``. ``source``:
+    ``kind``: ``"value"`` (a non-negative magnitude, 0 meaning none of it: its ratio to
+    a baseline's means something), ``"margin"`` (a signed distance to a bound, whose
+    crossing of 0 is the event: no ratio), ``"flag"`` (a bool), ``"window"`` (a bound
+    of the window's samples) or ``"count"``. ``source``:
     ``"signals"`` (defined by :func:`~pneumatic_suspension.metrics.compute_metrics` from
     the body acceleration, RSD, RTF, u and z_s) or ``"funnel"`` (from the distance of
     e1 to the prescribed-performance funnel, eqs. 15-21). ``online``: also accumulated
@@ -108,7 +112,7 @@ class Metric:
     name: str
     unit: str
     description: str
-    kind: Literal["value", "flag", "window", "count"] = "value"
+    kind: Literal["value", "margin", "flag", "window", "count"] = "value"
     source: Literal["signals", "funnel"] = "signals"
     online: bool = True
 
@@ -134,7 +138,7 @@ METRICS: tuple[Metric, ...] = (
            kind="flag", source="funnel", online=False),
     Metric("ppf_min_margin", "m",
            "smallest distance of e1 to the nearer funnel bound (negative: outside)",
-           source="funnel"),
+           kind="margin", source="funnel"),
     Metric("settling_time", "s",
            "time from which |z_s| stays within the settling band to the window's end "
            "(NaN: outside at the end)"),
@@ -149,8 +153,11 @@ _BY_NAME = {m.name: m for m in METRICS}
 ONLINE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.online)
 #: Keys of :func:`pneumatic_suspension.metrics.compute_metrics`, in order.
 OFFLINE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.source == "signals")
-#: Rows of the comparison tables: the metrics worth a % change against a baseline.
-TABLE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.kind == "value")
+#: Rows of the comparison tables: the metrics to compare between runs (values, margins).
+TABLE_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.kind in ("value", "margin"))
+#: The metrics a % change against a baseline run means something for (kind ``value``):
+#: not margins, flags, window bounds or counts.
+RATIO_METRIC_KEYS: tuple[str, ...] = tuple(m.name for m in METRICS if m.kind == "value")
 
 
 def metric(name: str) -> Metric:

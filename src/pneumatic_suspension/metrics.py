@@ -269,6 +269,7 @@ def comparison_table(
     runs: Mapping[str, Mapping[str, float]],
     baseline: str = "passive",
     keys: Sequence[str] | None = None,
+    ratio_keys: Sequence[str] | None = None,
 ) -> pd.DataFrame:
     """Tabulate metric dictionaries of several runs against a baseline run.
 
@@ -281,6 +282,10 @@ def comparison_table(
     keys
         Metric names (rows) to show, in order; default: every key of every run, in order
         of first appearance (baseline first).
+    ratio_keys
+        The rows that get a % change (default: every row); the others get NaN there
+        (e.g. :data:`~pneumatic_suspension.metric_registry.RATIO_METRIC_KEYS`: no % of a
+        margin, a flag or a count).
 
     Returns
     -------
@@ -289,7 +294,7 @@ def comparison_table(
         booleans as 1.0/0.0, missing or non-numeric values as NaN), then for each
         non-baseline run a column ``"<name> vs <baseline> [%]"`` equal to
         ``100 * (value - base) / |base|`` (NaN when ``base`` is 0, missing, boolean or
-        non-numeric, or the value is).
+        non-numeric, or the value is, or the row is not in ``ratio_keys``).
 
     Raises
     ------
@@ -321,7 +326,9 @@ def comparison_table(
         for k in row_keys:
             b = base_run.get(k)
             v = runs[name].get(k)
-            if _is_number(b) and _is_number(v):
+            if ratio_keys is not None and k not in ratio_keys:
+                col.append(math.nan)
+            elif _is_number(b) and _is_number(v):
                 bf, vf = float(b), float(v)
                 col.append(100.0 * (vf - bf) / abs(bf) if bf != 0.0 else math.nan)
             else:

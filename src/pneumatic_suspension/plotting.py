@@ -200,11 +200,18 @@ def save_figure(fig: Any, path: Path, dpi: int = 110) -> Path:
 
 
 def write_plots(result: SimulationResult, folder: Path) -> list[Path]:
-    """``response.png`` and, if the controller recorded internals, ``controller.png``."""
+    """``response.png``, ``spectrum.png`` (the PSD of the body acceleration with ISO
+    2631-1 Wk over it, :func:`.spectra.result_spectrum_figure`) and, if the controller
+    recorded internals, ``controller.png``."""
     from matplotlib.figure import Figure
+
+    from .spectra import result_spectrum_figure
 
     response = Figure(figsize=(8, 1.9 * len(PLOT_SIGNALS)), layout="constrained")
     written = [save_figure(plot_signals(result, fig=response), folder / "response.png")]
+    spectrum = result_spectrum_figure(result)
+    if spectrum is not None:
+        written.append(save_figure(spectrum, folder / "spectrum.png"))
     internals = controller_figure(result)
     if internals is not None:
         written.append(save_figure(internals, folder / "controller.png"))

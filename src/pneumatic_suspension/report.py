@@ -7,7 +7,8 @@ their other outputs. It is built from what the command already computed or wrote
 * the metrics tables, each metric with its unit (:data:`METRIC_UNITS`);
 * for the reproduction, the paper's claims against this run (reproduced or not, and
   why: :func:`pneumatic_suspension.experiments.paper.paper_claims`);
-* for a sweep, the heat maps, the box plots and the per-controller summary;
+* for a sweep (:mod:`.sweeps.page`), its figures and the per-controller summary;
+* for ``compare`` (:mod:`.comparison`), the runs overlaid and their metrics;
 * the resolved scenario (TOML, every default filled in), the package version and the
   run's date.
 
@@ -27,14 +28,11 @@ import math
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from . import __version__
 from ._io import atomic_write
 from .metric_registry import METRICS
-
-if TYPE_CHECKING:
-    from .sweeps import SweepSpec
 
 __all__ = [
     "METRIC_UNITS",
@@ -46,11 +44,9 @@ __all__ = [
     "paper_report",
     "render_report",
     "simulate_report",
-    "sweep_report",
     "write_paper_report",
     "write_report",
     "write_simulate_report",
-    "write_sweep_report",
 ]
 
 #: File name of the page in an output folder.
@@ -65,6 +61,9 @@ METRIC_UNITS: dict[str, str] = {
 
 #: Metrics that are flags (1.0/0.0 in the online metrics): shown as yes/no.
 _FLAGS = frozenset(k for k, unit in METRIC_UNITS.items() if unit == "yes/no")
+#: Metrics whose % change against a baseline means something (the registry's kind
+#: ``value``: not margins, flags, window bounds or counts).
+RATIO_METRICS = frozenset(m.name for m in METRICS if m.kind == "value") | {"e1_settling_time"}
 
 # Figure files a report embeds, by suffix: (MIME type, leading bytes).
 _IMAGE_TYPES = {".png": ("image/png", b"\x89PNG\r\n\x1a\n"), ".svg": ("image/svg+xml", b"<")}
@@ -246,6 +245,9 @@ _SIMULATE_CAPTIONS = {
     "voltage and road.",
     "controller.png": "The controller's internals (observer estimates, funnel, "
     "transformed errors, network).",
+    "spectrum.png": "Power spectral density of the body acceleration (Welch) with the ISO "
+    "2631-1 Wk weighting's magnitude over it (right axis): where the comfort weighting "
+    "counts the vibration most (4-8 Hz).",
 }
 
 
@@ -269,26 +271,26 @@ def simulate_report(out: Path, figures: Sequence[Path]) -> Report:
         facts.insert(3, ("message", str(doc["message"])))
     if scenario.get("description"):
         facts.insert(1, ("description", str(scenario["description"])))
-    tables = []
     offline = doc.get("metrics") or {}
+    online = doc.get("online_metrics") or {}
     computed = {w: m for w, m in offline.items() if isinstance(m, Mapping)}
-    missing = [w for w, m in offline.items() if not isinstance(m, Mapping)]
-    if computed:
-        note = "Computed from the recorded signals (timeseries.csv); a window runs from "
+    # the online metrics (every RK4 step) where the recording gave none (record_every
+    # = 0, a window with too few recorded samples): one table, not two of the same
+    fallback = {w: m for w, m in online.items() if m and w not in computed and len(m) > 1}
+    windows = {**computed, **{f"{w} (online)": m for w, m in fallback.items()}}
+    tables = []
+    if windows:
+        note = "Computed from the recorded signals (timeseries); a window runs from "
         note += "window_start to window_end."
-        if missing:
-            note += f" Not computed from the recording: {', '.join(missing)}."
-        tables.append(metrics_table("metrics", "Metrics", computed, note))
-    online = {w: m for w, m in (doc.get("online_metrics") or {}).items() if m}
-    if online:
-        tables.append(
-            metrics_table(
-                "online-metrics",
-                "Online metrics (every RK4 step)",
-                online,
-                "Accumulated inside the compiled loop at every step, whatever was recorded.",
+        if fallback:
+            note += (
+                f" The '(online)' columns ({', '.join(fallback)}): accumulated inside the "
+                "compiled loop at every RK4 step, the recording having too few samples."
             )
-        )
+        missing = [w for w in offline if w not in windows and w not in fallback]
+        if missing:
+            note += f" Not computed: {', '.join(missing)} (too few samples)."
+        tables.append(metrics_table("metrics", "Metrics", windows, note))
     return Report(
         title=f"{doc.get('scenario', '')}: {doc.get('controller', '')}",
         kind="simulate",
@@ -379,7 +381,11 @@ def paper_report(
         for k in keys:
             row = [Cell(k), Cell(METRIC_UNITS.get(k, ""))]
             row += [_metric_cell(k, runs[name].get(k)) for name in runs]
-            row += [_num(frame.at[k, col]) for col in frame.columns if col not in runs]
+            row += [
+                _num(frame.at[k, col]) if k in RATIO_METRICS else Cell("-", "num")
+                for col in frame.columns
+                if col not in runs
+            ]
             rows.append(row)
         columns = ["metric", "unit", *runs, *(c for c in frame.columns if c not in runs)]
         tables.append(
@@ -388,7 +394,8 @@ def paper_report(
                 f"Metrics over {what} (window {window})",
                 columns,
                 rows,
-                "'vs Passive [%]': 100 (value - passive) / |passive|. ppf_min_margin: the "
+                "'vs Passive [%]': 100 (value - passive) / |passive|, for the magnitudes "
+                "('-': no ratio of a margin or a flag). ppf_min_margin: the "
                 "smallest distance of e1 to the paper's funnel (negative: outside; measured "
                 "against the paper's funnel for the controllers without one too).",
             )
@@ -414,141 +421,3 @@ def write_paper_report(
 ) -> Path:
     """Write ``out/report.html`` of the reproduction (see :func:`paper_report`)."""
     return write_report(paper_report(report, out, scenarios, study), out / REPORT_NAME)
-
-
-# -- sweeps -------------------------------------------------------------------------------
-_SWEEP_CAPTIONS = {
-    "heatmap_rms_acc_weighted.png": "Heat maps: mean weighted RMS body acceleration (m/s^2) "
-    "by road class x sprung mass, one colour scale per controller.",
-    "boxplots.png": "Per controller: the distributions of the weighted RMS acceleration, "
-    "max|RSD| and max|RTF| over the runs that finished.",
-    "heatmap_ratio_to_passive.png": "Heat maps: per controller, the mean ratio of its "
-    "weighted RMS body acceleration to passive on the same load, road and speed, by road "
-    "class x sprung mass (blue: better than passive; one colour scale).",
-    "ratio_to_passive.png": "Per controller: the distribution of the ratio of its weighted "
-    "RMS body acceleration to passive on the same load, road and speed.",
-}
-
-
-def _relative_tables(df: Any, window: str) -> list[Table]:
-    """The table of every controller relative to passive on the same load, road and speed
-    (:func:`~.sweeps.analysis.relative_to_reference`), when the sweep runs passive and
-    another controller."""
-    from .sweeps.analysis import DEFAULT_REFERENCE, has_reference, relative_to_reference
-
-    if not has_reference(df, DEFAULT_REFERENCE):
-        return []
-    table = relative_to_reference(df, DEFAULT_REFERENCE, window)
-    rows = [
-        [
-            Cell(str(r["controller"])),
-            _num(int(r["runs"])),
-            _num(int(r["failed"])),
-            Cell(r["failures"] or "-"),
-            _num(int(r["pairs"])),
-            _num(r["ratio_mean"]),
-            _num(r["ratio_max"]),
-            Cell(_percent(r["ratio_below_1"]), "num"),
-            _num(r["max_abs_rsd"]),
-            _num(r["max_abs_rtf"]),
-            _num(r["rms_u"]),
-        ]  # fmt: skip
-        for r in table.to_dict("records")
-    ]
-    columns = [
-        "controller", "runs", "failed", "failures (status: runs)", "pairs",
-        "RMS a_w / passive, mean (-)", "RMS a_w / passive, worst (-)", "better than passive",
-        "max|RSD| (-)", "max|RTF| (-)", "RMS u (V)",
-    ]  # fmt: skip
-    return [
-        Table(
-            "relative",
-            f"Relative to {DEFAULT_REFERENCE} on the same load, road and speed",
-            columns,
-            rows,
-            f"Metrics of the '{window}' window. Ratio: a run's weighted RMS body acceleration "
-            f"over the {DEFAULT_REFERENCE} run on the same load, road (same seed) and speed; "
-            "mean and worst over the pairs where both finished. max|RSD|, max|RTF| and the "
-            "RMS valve voltage over the runs that finished; failed: status != ok.",
-        )
-    ]
-
-
-def sweep_report(out: Path, spec: SweepSpec, window: str, figures: Sequence[Path]) -> Report:
-    """The page of a finished sweep in ``out``: its per-controller summary (from
-    ``results.parquet``), the plots ``figures`` and the resolved sweep and base scenario."""
-    import pandas as pd
-    import tomli_w
-
-    from .scenario import load_scenario
-    from .sweeps import summarize_sweep
-
-    df = pd.read_parquet(out / "results.parquet")
-    summary = summarize_sweep(df, window)
-    rows = []
-    for r in summary.to_dict("records"):
-        rows.append(
-            [
-                Cell(str(r["controller"])),
-                _num(int(r["runs"])),
-                Cell(_percent(r["failure_rate"]), "num"),
-                Cell(_percent(r["ppf_violation_rate"]), "num"),
-                Cell(_percent(r["rejected_rate"]), "num"),
-                *(_num(r[f"rms_acc_weighted_{s}"]) for s in ("mean", "median", "p95")),
-                _num(r["max_abs_rsd_median"]),
-                _num(r["max_abs_rsd_max"]),
-                Cell(_percent(r["max_abs_rsd_below_1"]), "num"),
-                _num(r["max_abs_rtf_median"]),
-                _num(r["max_abs_rtf_max"]),
-                Cell(_percent(r["max_abs_rtf_below_1"]), "num"),
-            ]
-        )
-    columns = [
-        "controller", "runs", "failed", "PPF violations", "rejected",
-        "RMS a_w mean (m/s^2)", "RMS a_w median (m/s^2)", "RMS a_w p95 (m/s^2)",
-        "max|RSD| median (-)", "max|RSD| max (-)", "RSD < 1",
-        "max|RTF| median (-)", "max|RTF| max (-)", "RTF < 1",
-    ]  # fmt: skip
-    status = df["status"].value_counts()
-    n_failed = int(df["failed"].sum())
-    tables = [
-        Table(
-            "summary",
-            "Per controller",
-            columns,
-            rows,
-            f"Metrics of the '{window}' window; distributions over the runs that finished. "
-            "PPF violations: runs stopped because e1 left the funnel (n/a: the controller "
-            "has no funnel); rejected: runs refused before the start.",
-        ),
-        *_relative_tables(df, window),
-        Table(
-            "status",
-            "Status",
-            ["status", "runs"],
-            [[Cell(str(s)), _num(int(n))] for s, n in status.items()],
-        ),
-    ]
-    facts = [
-        ("sweep", spec.name),
-        *([("description", spec.description)] if spec.description else []),
-        ("scenarios", f"{len(df)} ({n_failed} failed)"),
-        ("varied", ", ".join(spec.varied_fields()) or "nothing"),
-        ("metrics window", window),
-    ]
-    spec_toml = tomli_w.dumps(spec.model_dump(mode="json", exclude_none=True))
-    base_toml = load_scenario(spec.base_dict()).to_toml()
-    return Report(
-        title=f"Sweep {spec.name}",
-        kind="sweep",
-        facts=facts,
-        tables=tables,
-        figures=captioned(figures, _SWEEP_CAPTIONS),
-        sources=[("sweep", spec_toml), ("base scenario", base_toml)],
-    )
-
-
-def write_sweep_report(out: Path, spec: SweepSpec, window: str, written: Sequence[Path]) -> Path:
-    """Write ``out/report.html`` of a sweep; ``written``: the files ``plot_sweep`` wrote
-    (its PNGs are embedded)."""
-    return write_report(sweep_report(out, spec, window, figure_files(written)), out / REPORT_NAME)

@@ -10,7 +10,7 @@ from typing import Any
 
 from ..controllers import controller_names
 from ..controllers.interface import ControllerConfig
-from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend, window_label
+from ..metric_registry import metric, units_legend, window_label
 from ..report import write_simulate_report
 from ..result import SimulationResult
 from ..scenario import Scenario, load_scenario, paper_scenario
@@ -67,6 +67,10 @@ def _compare_arguments(p: argparse.ArgumentParser) -> None:
         help=f"metrics window to compare: {WINDOW_HELP} (default full)",
     )  # fmt: skip
     p.add_argument("--baseline", metavar="DIR", type=Path, help="the baseline run's folder")
+    add_out_option(p, default=Path("compare"))
+    p.add_argument(
+        "--no-page", action="store_true", help="print the table only; write no figures or page"
+    )
 
 
 def _validate_arguments(p: argparse.ArgumentParser) -> None:
@@ -229,55 +233,40 @@ def cmd_show_scenario(args: argparse.Namespace) -> int:
 # -- compare ------------------------------------------------------------------------------
 @command("compare", _compare_arguments)
 def cmd_compare(args: argparse.Namespace) -> int:
-    """tabulate the metrics of several simulate runs with the % change vs a baseline
+    """overlay several simulate runs and tabulate their metrics against a baseline, on one page
 
-    Read DIR/metrics.json of several `simulate` outputs and print one table (markdown): a column per
-    run, and the % change of each run against the baseline run (by default the one whose controller
-    is passive, else the first).
+    Read several `simulate` outputs (DIR/metrics.json, DIR/scenario.toml and the time series) and
+    print one table (markdown): the metrics of --window with their units, a column per run and, for
+    the magnitudes (not the funnel margin), the % change of each run against the baseline run (by
+    default the one whose controller is passive, else the first). Write into --out:
+    compare_time.png (body acceleration, suspension travel, tyre load and valve command against
+    time), compare_spectrum.png (the PSD of the body acceleration over the window, ISO 2631-1 Wk
+    drawn over it), comparison.md and report.html (all of it on one self-contained page).
 
     Example:
-      pneumatic-suspension compare out/passive out/paper --window steady
+      pneumatic-suspension compare out/passive out/paper --window steady --out out/compare
     """
-    import json
+    from ..comparison import comparison_markdown, default_baseline, load_runs, write_comparison
 
-    from ..metrics import comparison_markdown, comparison_table
-
-    window = window_label(parse_window(args.window))
-    docs: dict[str, dict[str, Any]] = {}
-    labels: dict[Path, str] = {}
-    for run in [*args.runs, *([args.baseline] if args.baseline else [])]:
-        if run in labels:
-            continue
-        path = run / "metrics.json"
-        try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ValueError(f"{path}: no such file (is {run} a simulate output?)") from None
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{path}: cannot read: {exc}") from None
-        metrics = (doc.get("metrics") or {}).get(window)
-        if not isinstance(metrics, dict):
-            have = ", ".join(k for k, v in (doc.get("metrics") or {}).items() if v) or "none"
-            raise ValueError(
-                f"{path}: no metrics for window {window!r} (has: {have}; simulate "
-                "--window adds one)"
-            )
-        label = f"{run.name} ({doc.get('controller', '?')})"
-        if label in docs:  # two folders of the same name and controller: use the path
-            label = f"{run} ({doc.get('controller', '?')})"
-        labels[run] = label
-        docs[label] = {k: v for k, v in metrics.items() if isinstance(v, int | float)}
+    window = parse_window(args.window)
+    label = window_label(window)
+    check_output_folder(args.out)
+    folders = [*args.runs, *([args.baseline] if args.baseline else [])]
+    runs = load_runs(folders)
     if args.baseline is not None:
-        base = labels[args.baseline]
+        base = next(r.label for r in runs if r.folder == args.baseline)
     else:
-        passive = [lab for lab in docs if lab.endswith("(passive)")]
-        base = passive[0] if passive else next(iter(docs))
-    # the registry's comparable metrics (not flags, window bounds or counts), in its order
-    keys = [k for k in TABLE_METRIC_KEYS if any(k in d for d in docs.values())]
-    table = comparison_table(docs, baseline=base, keys=keys)
-    print(f"window {window}; baseline {base}\n")
-    print(comparison_markdown(table))
+        base = default_baseline(runs)
+    table = comparison_markdown(runs, label, base)  # refuses a run without the window
+    if not args.no_page:
+        prefetch()
+        written = write_comparison(runs, args.out, window, base)
+    print(f"window {label}; baseline {base}\n")
+    print(table)
+    keys = [line.split("|")[1].strip() for line in table.splitlines()[2:]]
     print(f"Units: {units_legend(keys)}.")
+    if not args.no_page:
+        print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 

@@ -4,7 +4,8 @@
   sweep file (:mod:`pneumatic_suspension.sweeps`, ``docs/sweeps.md``) into ``DIR`` (resumable:
   run it again after an interruption and only the missing chunks run);
 * ``plot-sweep DIR [--window steady|full]`` writes ``DIR/summary.md``,
-  ``DIR/boxplots.png`` and ``DIR/heatmap_rms_acc_weighted.png``;
+  ``DIR/boxplots.png`` and, by the sweep's axes, ``DIR/lines_rms_acc_weighted.png`` or
+  ``DIR/heatmap_rms_acc_weighted.png`` (and the plots relative to passive);
 * ``robustness [--realistic] [--out DIR] [--workers N] [--scheduler ADDRESS] [--duration S]``
   runs the shipped ``examples/sweeps/robustness.toml`` (the paper's four controllers over
   constant sprung masses 450-650 kg on ISO 8608 roads A-C at 10-30 m/s) or, with
@@ -25,7 +26,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..report import write_sweep_report
 from . import (
     add_commands,
     add_force_option,
@@ -190,6 +190,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     df = _run(spec, args)
     _report(df, args.out)
     if args.report:
+        from ..sweeps.page import write_sweep_report
+
         written = plot_sweep(args.out)
         written["report.html"] = write_sweep_report(args.out, spec, "steady", [*written.values()])
         print("wrote " + ", ".join(str(p) for p in written.values()))
@@ -223,11 +225,15 @@ def _print_summary(out: Path, window: str) -> None:
 
 @command("plot-sweep", _plot_sweep_arguments)
 def cmd_plot_sweep(args: argparse.Namespace) -> int:
-    """box plots, heat maps and a summary table of a finished sweep
+    """box plots, lines or heat maps and a summary table of a finished sweep
 
     Read DIR/results.parquet and write DIR/summary.md (per controller: failure and PPF-violation
-    rates, distributions of the weighted RMS acceleration, max|RSD| and max|RTF|), DIR/boxplots.png
-    and DIR/heatmap_rms_acc_weighted.png.
+    rates, distributions of the weighted RMS acceleration, max|RSD| and max|RTF|, the runs where the
+    tyre lifts off, the valve saturates or the funnel is left), DIR/boxplots.png and, by what the
+    sweep varies besides the controller: DIR/lines_rms_acc_weighted.png for one field (the mean and
+    its spread over seeds and samples), DIR/heatmap_rms_acc_weighted.png for two or more (over the
+    first two); with passive in the sweep also each controller relative to it (its table, its box
+    plots and, for two fields, DIR/heatmap_ratio_to_passive.png centred on 1).
 
     Example:
       pneumatic-suspension plot-sweep out/robustness --window steady
@@ -312,6 +318,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     check_output_folder(args.out)
     df = _run(spec, args)
     _report(df, args.out)
+    from ..sweeps.page import write_sweep_report
+
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
     _print_relative(args.out, window)

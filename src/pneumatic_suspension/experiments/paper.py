@@ -19,7 +19,7 @@ import numpy as np
 
 from .._io import jsonable, write_json, write_text
 from ..controllers.ppf import PrescribedPerformance
-from ..metric_registry import METRICS, TABLE_METRIC_KEYS
+from ..metric_registry import METRICS, RATIO_METRIC_KEYS, TABLE_METRIC_KEYS
 from ..paper_preset import PAPER_CONTROLLERS, PAPER_RHO_INF, PAPER_STEADY_START
 from ..report import PaperStudy, write_paper_report
 from .paper_figures import FIGURES, LABELS, write_figures
@@ -255,6 +255,8 @@ def reproduce(
 
 #: Rows of the tables of ``metrics.md``: the registry's comparable metrics.
 MD_KEYS = tuple(PAPER_METRIC_NAMES.get(k, k) for k in TABLE_METRIC_KEYS)
+#: The rows of :data:`MD_KEYS` that get a % change against passive (not the margin).
+RATIO_KEYS = tuple(PAPER_METRIC_NAMES.get(k, k) for k in RATIO_METRIC_KEYS)
 
 
 def metrics_markdown(report: dict[str, Any]) -> str:
@@ -281,7 +283,8 @@ def metrics_markdown(report: dict[str, Any]) -> str:
         runs = {LABELS[c]: ctrl[c][window] for c in ctrl if ctrl[c][window] is not None}
         if len(runs) < 2:
             continue
-        table = comparison_table(runs, baseline="Passive", keys=list(MD_KEYS))
+        table = comparison_table(runs, baseline="Passive", keys=list(MD_KEYS),
+                                 ratio_keys=RATIO_KEYS)  # fmt: skip
         lines += [f"## Window `{window}`", "", comparison_markdown(table), ""]
     if report["claims"]:
         lines += [

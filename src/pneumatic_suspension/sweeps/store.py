@@ -99,7 +99,8 @@ def _arrow_table(schema: Any, records: Sequence[Mapping[str, Any]]) -> Any:
 #: pandas dtype of a metric column by its registry kind: flags are nullable booleans and
 #: counts nullable integers (a failed run has no value), the rest float64.
 _METRIC_DTYPES: dict[str, Any] = {
-    "flag": "boolean", "count": "Int64", "value": "float64", "window": "float64"
+    "flag": "boolean", "count": "Int64", "value": "float64", "margin": "float64",
+    "window": "float64",
 }  # fmt: skip
 #: pandas dtype of a varied or fixed column by its kind (text and JSON stay strings).
 _FIELD_DTYPES: dict[str, Any] = {"float": "float64", "int": "int64", "bool": "bool"}
