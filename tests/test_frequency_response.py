@@ -280,9 +280,10 @@ def test_the_valve_at_its_limit_is_seen() -> None:
     at 0.5 Hz; a tyre-lifting road (5 cm at 12 Hz) is flagged."""
     from pneumatic_suspension.frequency_response import quiet_scenario, stepped_sines
 
-    sc, _ = quiet_scenario(
-        load_scenario("examples/scenarios/real_valve.toml").replace(controller={"name": "skyhook"})
-    )
+    shipped = load_scenario(REAL_VALVE).replace(controller={"name": "skyhook"})
+    sc, notes = quiet_scenario(shipped)
+    assert sc.sensors.noise_std().max() == 0.0 and any("sensor noise" in n for n in notes)
+    assert quiet_scenario(shipped, sensors="scenario")[0].sensors == shipped.sensors
     low, hop = stepped_sines(sc, [0.5, 8.0], 5.0e-3).points
     assert not low.saturated and low.max_abs_u < 2.0
     assert hop.saturated and hop.max_abs_u == pytest.approx(10.0, rel=1e-12)

@@ -108,7 +108,7 @@ def cmd_frequency_response(args: argparse.Namespace) -> int:
     one simulation of the nonlinear model per frequency on a sine road of --amplitude from rest,
     its steady state fitted over whole periods. Each run's largest valve voltage (saturation at the
     actuator's voltage_limit) and tyre force (lift-off at |RTF| >= 1) is shown. Where the
-    controller has a continuous-time form (passive, backstepping, proposed) its linearised
+    controller has a continuous-time form (the python-control adapter's) its linearised
     response is drawn beside it; where the two differ by more than --tolerance, or a run stops,
     the command says so and exits 1. The scenario's disturbances, faults and (unless --sensors
     scenario) sensor models are switched off. Writes DIR/frequency_response.csv (the linearised
@@ -158,12 +158,12 @@ def cmd_frequency_response(args: argparse.Namespace) -> int:
         loose = [f"{p.frequency:g}" for p in s.measured.unsettled]
         if loose:
             print(f"warning: {s.name}: no steady state at {', '.join(loose)} Hz (the two halves "
-                  f"of the fit differ by more than {SETTLED_TOLERANCE:g}): a cycle of its own or a "
-                  "slow transient; try --settle", file=sys.stderr)  # fmt: skip
+                  f"of the fit differ by more than {SETTLED_TOLERANCE:g}): a cycle of its own, a "
+                  "slow transient (try --settle) or sensor noise", file=sys.stderr)  # fmt: skip
     print("wrote " + ", ".join(str(p) for p in written if p.name in FILES))
     problems = study.problems()
     for line in problems:
-        print(f"mismatch: {line}", file=sys.stderr)
+        print(line, file=sys.stderr)
     if problems:
         print(f"the simulated and the linearised responses disagree (--tolerance "
               f"{study.tolerance:g}); exit {EXIT_MISMATCH}", file=sys.stderr)  # fmt: skip

@@ -99,18 +99,18 @@ class FrequencyResponseStudy:
     curves: dict[str, dict[str, npt.NDArray[np.complex128]]]
 
     def problems(self) -> list[str]:
-        """One line per disagreement or failed run (empty: the study agrees)."""
+        """One line per disagreement (``mismatch: ...``) or run that stopped (``stopped:
+        ...``); empty: the study agrees."""
         lines = []
         for s in self.systems:
             for p in s.measured.failed:
-                lines.append(
-                    f"{s.name}: the run at {p.frequency:g} Hz stopped ({p.status}: {p.message})"
-                )
+                why = p.message.split("; state:")[0]
+                lines.append(f"stopped: {s.name}: the run at {p.frequency:g} Hz ({why})")
             if s.linear is not None and not s.linear.stable:
                 pole = s.linear.poles[np.argmax(s.linear.poles.real)]
                 lines.append(
-                    f"{s.name}: the linearised loop is unstable (pole {pole:.4g} 1/s): it has "
-                    "no steady-state response, the simulated loop "
+                    f"mismatch: {s.name}: the linearised loop is unstable (pole {pole:.4g} "
+                    "1/s): it has no steady-state response, the simulated loop "
                     + ("has one" if not s.measured.unsettled else "does not settle either")
                 )
             worst: dict[str, Discrepancy] = {}
@@ -120,8 +120,8 @@ class FrequencyResponseStudy:
             for o, d in worst.items():
                 n = sum(1 for m in s.mismatches(self.tolerance) if m.output == o)
                 lines.append(
-                    f"{s.name}: the simulated {_LABEL[o]} response differs from the linearised "
-                    f"one by up to {d.relative:.3g} at {d.frequency:g} Hz (|H_sim| = "
+                    f"mismatch: {s.name}: the simulated {_LABEL[o]} response differs from the "
+                    f"linearised one by up to {d.relative:.3g} at {d.frequency:g} Hz (|H_sim| = "
                     f"{abs(d.simulated):.4g}, |H_lin| = {abs(d.linear):.4g}; {n} of "
                     f"{len(s.measured.points)} frequencies beyond the tolerance {self.tolerance:g})"
                 )
