@@ -252,7 +252,8 @@ def time_figure(runs: Sequence[SavedRun], window: Any) -> Figure:
     the rattle space (+-z_R) and tyre lift-off (RTF = +-1) dashed."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(9.0, 2.2 * len(TIME_PANELS)), layout="constrained")
+    fig = Figure(figsize=(9.0, 2.2 * len(TIME_PANELS)))  # a fixed layout: cheaper
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.07, top=0.95, hspace=0.12)
     axes = fig.subplots(len(TIME_PANELS), 1, sharex=True, squeeze=False)[:, 0]
     rattle = {r.scenario.get("plant", {}).get("rattle_space") for r in runs}
     ranges: list[list[float]] = [[] for _ in TIME_PANELS]  # the extremes inside the window

@@ -93,6 +93,8 @@ def run_spectrum(
 def draw_spectra(ax: Axes, spectra: Sequence[Spectrum]) -> Axes:
     """The PSDs on ``ax`` (log-log over :data:`PSD_BAND`) and ``|Wk(f)|`` of ISO 2631-1
     on a twin axis (right, dimensionless); returns the twin axis."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
     from .weighting import wk_magnitude
 
     lo, hi = PSD_BAND
@@ -105,14 +107,21 @@ def draw_spectra(ax: Axes, spectra: Sequence[Spectrum]) -> Axes:
     ax.set_xlim(lo, hi)
     if peaks:  # each run's top six decades
         ax.set_ylim(bottom=max(ax.get_ylim()[0], 1e-6 * min(peaks)))
+    ax.yaxis.set_minor_locator(NullLocator())
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("PSD of body acceleration [(m/s^2)^2/Hz]")
-    ax.grid(True, which="both", alpha=0.3)
+    ax.grid(True, alpha=0.3)
     twin = ax.twinx()
     f = np.logspace(math.log10(lo), math.log10(hi), 400)
     twin.loglog(f, wk_magnitude(f), color="0.35", ls="--", lw=1.2, label="ISO 2631-1 |Wk| (right)")
     twin.set_ylabel("|Wk(f)| (ISO 2631-1) [-]")
     twin.set_ylim(1e-2, 2.0)
+    twin.yaxis.set_minor_locator(NullLocator())
+    ticks = [m * 10.0**e for e in range(-1, 3) for m in (1.0, 2.0, 5.0) if m * 10.0**e <= hi]
+    for axis in (ax.xaxis, twin.xaxis):  # 1-2-5 Hz labelled, no minor ticks: cheap to draw
+        axis.set_major_locator(FixedLocator(ticks))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_locator(NullLocator())
     lines = ax.get_lines() + twin.get_lines()
     ax.legend(lines, [str(ln.get_label()) for ln in lines], fontsize="small", loc="lower left")
     return twin
@@ -122,7 +131,8 @@ def spectrum_figure(spectra: Sequence[Spectrum], title: str) -> Figure:
     """A figure of :func:`draw_spectra` (no pyplot)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.0, 4.2), layout="constrained")
+    fig = Figure(figsize=(8.0, 4.2))  # a fixed layout: cheaper than the constrained one
+    fig.subplots_adjust(left=0.11, right=0.89, bottom=0.12, top=0.91)
     ax = fig.subplots()
     draw_spectra(ax, spectra)
     ax.set_title(title)

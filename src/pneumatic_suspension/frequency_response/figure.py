@@ -37,9 +37,13 @@ def _markers(ax: Any, f: Any, y: Any, points: Any, color: str, label: str) -> No
 def response_figure(study: FrequencyResponseStudy) -> Figure:
     """The study's figure (a matplotlib ``Figure``, no pyplot)."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
     rows = len(TRANSMISSIBILITIES) + 1
-    fig = Figure(figsize=(11.0, 2.7 * rows), layout="constrained")
+    # a fixed layout: the constrained one measures every tick of the eight log axes
+    # again, most of the figure's cost
+    fig = Figure(figsize=(11.0, 2.7 * rows))
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.06, top=0.95, hspace=0.12, wspace=0.22)
     axes = fig.subplots(rows, 2, sharex=True, squeeze=False)
     fc = study.curve_frequencies
     for i, (o, label, unit) in enumerate(TRANSMISSIBILITIES):
@@ -65,8 +69,9 @@ def response_figure(study: FrequencyResponseStudy) -> Figure:
         phase.set_ylabel("phase [deg]")
         phase.set_ylim(-180.0, 180.0)
         phase.set_yticks([-180, -90, 0, 90, 180])
-        for ax in (mag, phase):
-            ax.grid(True, which="both", alpha=0.3)
+        mag.yaxis.set_minor_locator(NullLocator())  # the decades suffice: minor ticks on
+        for ax in (mag, phase):  # eight log axes cost most of the figure's drawing
+            ax.grid(True, alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     axes[0, 1].legend(handles, labels, fontsize=7)
     volts, tyre = axes[-1]
@@ -83,10 +88,17 @@ def response_figure(study: FrequencyResponseStudy) -> Figure:
     volts.set_ylabel("max |u| over the fit [V]")
     tyre.axhline(1.0, color="tab:red", ls="--", lw=1.0, label="lift-off (|RTF| = 1)")
     tyre.set_ylabel("max |RTF| over the fit [-]")
+    tyre.yaxis.set_minor_locator(NullLocator())
     for ax in (volts, tyre):
         ax.set_xlabel("frequency [Hz]")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
+    lo, hi = axes[0, 0].get_xlim()
+    ticks = [m * 10.0**e for e in range(-3, 5) for m in (1.0, 2.0, 5.0)]
+    for ax in axes.ravel():  # 1-2-5 frequencies labelled, no minor ticks
+        ax.xaxis.set_major_locator(FixedLocator([t for t in ticks if lo <= t <= hi]))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_locator(NullLocator())
     fig.suptitle(
         f"road transmissibility: {study.scenario} ({study.controller}); stepped sines of "
         f"{study.amplitude:g} m"
