@@ -113,9 +113,9 @@ def cmd_frequency_response(args: argparse.Namespace) -> int:
     the command says so and exits 1. The scenario's disturbances, faults and (unless --sensors
     scenario) sensor models are switched off. Writes DIR/frequency_response.csv (the linearised
     curves), DIR/simulated_response.csv, DIR/frequency_response.png and DIR/summary.json. Cost: one
-    run of the settle time plus at least 1 s per frequency and controller (about 0.02-0.1 s each
-    warm; the default 9 frequencies, passive and a controller, take 1-5 s). Needs the 'control'
-    extra for the linearised response.
+    run of the settle time plus at least 1 s per frequency and controller (the default 9
+    frequencies for passive and a controller: 0.4-1.5 s of CPU, about 5-6 s with the import, the
+    linearisation and the figure). Needs the 'control' extra for the linearised response.
 
     Examples:
       pneumatic-suspension frequency-response examples/scenarios/paper.toml --out out/fr
