@@ -57,7 +57,7 @@ def test_reference_car_matches_an_independent_ode_solution() -> None:
     k_ref = cfg.stiffness_ratio * (plant.spring_stiffness + sa.gas_stiffness(plant, 4.0e5))
     c_sky = cfg.sky_damping
     c_ref = (1.0 - cfg.damper_cancellation) * plant.damper_coefficient
-    m = cfg.nominal_sprung_mass
+    m = nominal_corner(sc).sprung_mass  # the mass the design is for (unset: the car's)
     ts = sc.simulation.dt * sc.simulation.steps_per_sample
     n = int(round(1.5 / ts))
     every = sc.simulation.steps_per_sample
@@ -120,7 +120,7 @@ def test_anti_windup_update_in_closed_form() -> None:
     plant = sc.plant
     h_bellow = plant.air_spring_height + Y_TEST[0] - Y_TEST[2]
     g = (plant.polytropic_index * plant.gas_constant * plant.gas_temperature * plant.valve_gain) / (
-        cfg.nominal_sprung_mass * h_bellow
+        nominal_corner(sc).sprung_mass * h_bellow
     )
     k2, k3 = cfg.k2, cfg.k3
     expect3 = math.exp(-k3 * h) * xi3_0 + (1 - math.exp(-k3 * h)) / k3 * g * (
