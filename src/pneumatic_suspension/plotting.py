@@ -56,7 +56,7 @@ __all__ = [
     "write_plots",
 ]
 
-#: The signals :func:`plot_signals` (and ``response.png``) shows by default.
+#: The quarter car's ``plot_signals`` (``response.png``); each vehicle declares its own.
 PLOT_SIGNALS = ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r")
 
 #: Panels of the controller's figure: (title, ((signal, label, style), ...)); a panel
@@ -110,14 +110,17 @@ def _panels(
 
 def plot_signals(
     result: Run,
-    signals: Sequence[str] = PLOT_SIGNALS,
+    signals: Sequence[str] | None = None,
     *,
     fig: Figure | None = None,
     axes: Axes | Sequence[Axes] | None = None,
     label: str | None = None,
 ) -> Figure:
     """One panel per signal over time (what ``SimulationResult.plot`` draws); into
-    ``axes`` or the axes ``fig`` already has, when given (see :func:`plot_comparison`)."""
+    ``axes`` or the axes ``fig`` already has, when given (see :func:`plot_comparison`);
+    ``signals`` default: the vehicle's ``plot_signals``."""
+    if signals is None:
+        signals = result.scenario.vehicle.plot_signals()
     missing = [n for n in signals if n not in result.signals]
     if missing:
         raise ValueError(
@@ -139,7 +142,7 @@ def plot_signals(
 
 def plot_comparison(
     results: Sequence[Run],
-    signals: Sequence[str] = PLOT_SIGNALS,
+    signals: Sequence[str] | None = None,
     *,
     labels: Sequence[str] | None = None,
     fig: Figure | None = None,
@@ -156,6 +159,8 @@ def plot_comparison(
         labels = [_title(r).replace(" - ", " (", 1) + ")" for r in results]
     elif len(labels) != len(results):
         raise ValueError(f"labels: {len(labels)} labels for {len(results)} results")
+    if signals is None:
+        signals = results[0].scenario.vehicle.plot_signals()
     fig, panels = _panels(signals, fig, axes)
     for result, label in zip(results, labels, strict=True):
         plot_signals(result, signals, axes=panels, label=label)
@@ -202,16 +207,52 @@ def save_figure(fig: Any, path: Path, dpi: int = 110) -> Path:
     return path
 
 
+def corner_figure(result: Run) -> Figure | None:
+    """Each corner of a vehicle with several, a column of panels (its
+    ``corner_quantities``: RSD, RTF, u), or ``None`` for a one-corner vehicle or a run
+    that recorded none of them."""
+    from matplotlib.figure import Figure
+
+    vehicle = result.scenario.vehicle
+    corners = vehicle.corners
+    quantities = [
+        q for q in vehicle.corner_quantities() if all(f"{c}.{q}" in result.signals for c in corners)
+    ]
+    if len(corners) < 2 or not quantities:
+        return None
+    fig = Figure(figsize=(3.2 * len(corners), 1.9 * len(quantities)), layout="constrained")
+    axes = fig.subplots(len(quantities), len(corners), sharex=True, sharey="row", squeeze=False)
+    for j, corner in enumerate(corners):
+        for i, q in enumerate(quantities):
+            ax = axes[i, j]
+            ax.plot(result.t, result[f"{corner}.{q}"], lw=0.8)
+            unit = result.units.get(f"{corner}.{q}", "")
+            if j == 0:
+                ax.set_ylabel(f"{q} [{unit}]" if unit else q)
+            if i == 0:
+                ax.set_title(corner)
+            ax.grid(True, alpha=0.3)
+        axes[-1, j].set_xlabel("t [s]")
+    fig.suptitle(_title(result, " corners"))
+    return fig
+
+
 def write_plots(result: Run, folder: Path) -> list[Path]:
-    """``response.png``, ``spectrum.png`` (the PSD of the body acceleration with ISO
-    2631-1 Wk over it, :func:`.spectra.result_spectrum_figure`) and, if the controller
-    recorded internals, ``controller.png``."""
+    """``response.png`` (the vehicle's ``plot_signals``), ``corners.png`` (a vehicle with
+    several corners: a panel per corner, :func:`corner_figure`), ``spectrum.png`` (the
+    PSD of the body acceleration with ISO 2631-1 Wk over it,
+    :func:`.spectra.result_spectrum_figure`) and, if the controller recorded internals,
+    ``controller.png``."""
     from matplotlib.figure import Figure
 
     from .spectra import result_spectrum_figure
 
-    response = Figure(figsize=(8, 1.9 * len(PLOT_SIGNALS)), layout="constrained")
-    written = [save_figure(plot_signals(result, fig=response), folder / "response.png")]
+    signals = [s for s in result.scenario.vehicle.plot_signals() if s in result.signals]
+    response = Figure(figsize=(8, 1.9 * len(signals)), layout="constrained")
+    written = [save_figure(plot_signals(result, signals, fig=response), folder / "response.png")]
+    corners = corner_figure(result)
+    if corners is not None:
+        written.append(save_figure(corners, folder / "corners.png"))
     spectrum = result_spectrum_figure(result)
     if spectrum is not None:
         written.append(save_figure(spectrum, folder / "spectrum.png"))

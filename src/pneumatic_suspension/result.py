@@ -23,7 +23,7 @@ from .metric_registry import (
     resolve_window,
     window_label,
 )
-from .plotting import PLOT_SIGNALS, plot_signals, write_plots
+from .plotting import plot_signals, write_plots
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -216,7 +216,7 @@ class SimulationResult:
 
     def plot(
         self,
-        signals: Sequence[str] = PLOT_SIGNALS,
+        signals: Sequence[str] | None = None,
         *,
         fig: Figure | None = None,
         ax: Axes | Sequence[Axes] | None = None,

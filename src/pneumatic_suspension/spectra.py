@@ -30,6 +30,7 @@ class _Run(Protocol):
     scenario: Any
     signals: dict[str, npt.NDArray[np.float64]]
 
+
 __all__ = [
     "MAX_SEGMENT",
     "PSD_BAND",

@@ -89,10 +89,19 @@ def _show_scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 
 # -- simulate ----------------------------------------------------------------------------
-#: Signals ``simulate`` always records (the columns of timeseries.csv the metrics and the
-#: plots use), whatever ``simulation.record_signals`` selects besides.
-OUTPUT_SIGNALS = ("t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_dot",
-                  "z_s_ddot", "u", "F_t", "RSD", "RTF")  # fmt: skip
+def output_signals(scenario: Scenario) -> tuple[str, ...]:
+    """The signals ``simulate`` always records (what the metrics and the plots read, as
+    the vehicle declares them), whatever ``simulation.record_signals`` selects besides."""
+    vehicle = scenario.vehicle
+    layout = vehicle.metric_layout()
+    corners = [
+        vehicle.corner_name(c, q)
+        for c in range(len(vehicle.corners))
+        for q in vehicle.corner_quantities()
+    ]
+    names = ["t", *(c for c, _ in layout.accelerations), *layout.ratios, *layout.commands,
+             *layout.settle, *vehicle.plot_signals(), *corners]  # fmt: skip
+    return tuple(dict.fromkeys(names))
 
 
 @command("simulate", _simulate_arguments)
@@ -123,7 +132,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         lambda abort: simulate(
             scenario,
             # a selection still gets the columns timeseries.csv, metrics.json, plots need
-            record_signals=None if wanted is None else (*OUTPUT_SIGNALS, *wanted),
+            record_signals=None if wanted is None else (*output_signals(scenario), *wanted),
             controller=args.controller,
             duration=args.duration,
             dt=args.dt,

@@ -128,6 +128,14 @@ class RigidBodyVehicle(BodyVehicle, VehicleModel):
         ]
         return (*body, *corners, *acts)
 
+    def plot_signals(self) -> tuple[str, ...]:
+        rot = (
+            ("pitch", "pitch_ddot", "roll", "roll_ddot")
+            if self.has_roll
+            else ("pitch", "pitch_ddot")
+        )
+        return ("heave", "heave_ddot", *rot)
+
     def metric_layout(self) -> MetricLayout:
         names = [c.name for c in self.corner_places()]
         n = len(names)

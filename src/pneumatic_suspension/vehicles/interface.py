@@ -263,6 +263,23 @@ class VehicleModel(RegisteredConfig):
         """The signals the metrics are computed from (:class:`MetricLayout`)."""
         raise NotImplementedError
 
+    def plot_signals(self) -> tuple[str, ...]:
+        """The recorded columns a run's ``response.png`` shows, one panel each (default:
+        the first six)."""
+        return tuple(c.name for c in self.record_columns_default()[:6])
+
+    def corner_quantities(self) -> tuple[str, ...]:
+        """The columns ``corners.png`` shows of each corner (``CORNER.name``) of a vehicle
+        with several corners, one panel per corner and quantity."""
+        return ("RSD", "RTF", "u")
+
+    def record_columns_default(self) -> tuple[Column, ...]:
+        """The recorded columns with the paper's actuator (for declarations that do not
+        depend on the actuator)."""
+        from ..actuators.ideal import IdealActuator
+
+        return self.record_columns(IdealActuator())
+
     # -- what it builds from a scenario -------------------------------------------------
     def equilibrium(self, scenario: Scenario) -> Equilibrium:
         """The static equilibrium of the scenario's vehicle."""

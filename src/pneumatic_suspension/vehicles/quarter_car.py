@@ -127,6 +127,9 @@ class QuarterCar(VehicleModel):
     def metric_layout(self) -> MetricLayout:
         return LAYOUT
 
+    def plot_signals(self) -> tuple[str, ...]:
+        return ("z_s", "z_s_ddot", "RSD", "RTF", "u", "z_r")
+
     def equilibrium(self, scenario: Scenario) -> Equilibrium:
         p = scenario.plant
         n = N_STATES + len(scenario.actuator.state_names)
