@@ -24,8 +24,10 @@ on top of this, so cold OSQP is the lower bound of the alternatives. Its first m
 compared with the warm solve's (``max |dv|``, V).
 
 Printed: a table (median, 99th percentile, max in microseconds, the share of samples
-over the 1 ms budget), the machine's load average, and a last line with one JSON object
-of the same figures.
+over the 1 ms budget; the first sample apart, which loads the road's compiled code), the
+machine's load average (on a shared machine the wall-clock tail is other processes'
+preemption: the CPU figures are the controller's own), and a last line with one JSON
+object of the same figures.
 """
 
 from __future__ import annotations
@@ -147,10 +149,11 @@ def main(argv: list[str] | None = None) -> int:
         run = ps.simulate(sc, controller={"name": "mpc_timed", "preview": preview})
         rec = RUNS[0]
         osqp_times = rec["mpc"].solve_times
-        entry: dict[str, Any] = {
-            "step_wall": figures(rec["wall"]),
-            "step_cpu": figures(rec["cpu"]),
-            "osqp_solve": figures(osqp_times),
+        entry: dict[str, Any] = {  # the first sample apart: it loads the road's code
+            "step_wall": figures(rec["wall"][1:]),
+            "step_cpu": figures(rec["cpu"][1:]),
+            "osqp_solve": figures(osqp_times[1:]),
+            "first_sample_wall_us": float(rec["wall"][0] * 1e6),
             "iterations_median": float(np.median(rec["iter"])),
             "iterations_p99": float(np.percentile(rec["iter"], 99)),
             "rms_acc_weighted": float(run.online_metrics["steady"]["rms_acc_weighted"]),
@@ -173,8 +176,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{100 * f['over_budget']:6.2f}%")  # fmt: skip
     for label in ("preview", "no preview"):
         e = out[label]
+        first = e["first_sample_wall_us"]
         print(f"OSQP iterations ({label}): median {e['iterations_median']:.0f}, "
-              f"p99 {e['iterations_p99']:.0f}")  # fmt: skip
+              f"p99 {e['iterations_p99']:.0f}; the first sample {first:.0f} us")  # fmt: skip
     dv = out["cold_osqp"]["max_first_move_difference_V"]
     print(f"cold vs warm first move: max |dv| = {dv:.3g} V")
     print(json.dumps(out))

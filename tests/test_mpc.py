@@ -178,13 +178,13 @@ def _first_move(cfg: MpcConfig, plant: Any, h: float) -> tuple[float, np.ndarray
 
 @pytest.mark.parametrize("delay", [0, 1])
 def test_the_unconstrained_first_move_is_the_lq_gain_for_a_long_horizon(delay: int) -> None:
-    """3 s at 20 ms (150 moves, one per sample, no cost-to-go) against python-control's
-    dlqr on the same discrete matrices (the finite horizon's gain is within 1e-6 of the
-    infinite one's there)."""
+    """4 s at 20 ms (200 moves, one per sample, no cost-to-go) against python-control's
+    dlqr on the same discrete matrices (by the Riccati recursion the finite horizon's gain
+    is within 1e-6 of the infinite one's there, at the default weights)."""
     sc = ps.load_scenario({"actuator": VALVE})
     plant, h = nominal_corner(sc), 0.02
     cfg = MpcConfig(
-        preview=False, horizon=3.0, moves=150, terminal_cost=False, command_delay=delay,
+        preview=False, horizon=4.0, moves=200, terminal_cost=False, command_delay=delay,
         eps_abs=1e-10, eps_rel=1e-10, max_iter=100000,
     )  # fmt: skip
     v, xi, design = _first_move(cfg, plant, h)

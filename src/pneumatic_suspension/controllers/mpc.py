@@ -77,16 +77,16 @@ class MpcConfig(ControllerConfig):
 
     name: Literal["mpc"] = "mpc"
     horizon: float = Field(
-        0.3, gt=0.0, le=10.0, description="prediction horizon (s), whole samples"
+        0.4, gt=0.0, le=10.0, description="prediction horizon (s), whole samples"
     )
     moves: int = Field(
-        12, ge=1, le=2000,
+        16, ge=1, le=2000,
         description="commands over the horizon (blocked: the first one sample long, then "
         "growing; >= the horizon's samples: one per sample)",
     )  # fmt: skip
     preview: bool = Field(True, description="read the road ahead (the look-ahead sensor)")
     preview_distance: float = Field(
-        5.0, gt=0.0, le=200.0, description="how far ahead of the wheel the sensor reads (m)"
+        10.0, gt=0.0, le=200.0, description="how far ahead of the wheel the sensor reads (m)"
     )
     preview_averaging: bool = Field(
         True, description="average the readings of the same road patch over the samples"
@@ -104,13 +104,13 @@ class MpcConfig(ControllerConfig):
         1.0, ge=0.0, le=1.0e9, description="weight on the weighted body acceleration^2 (s^4/m^2)"
     )
     q_travel: float = Field(
-        0.5, ge=0.0, le=1.0e9, description="weight on (deflection / rattle space)^2 (-)"
+        0.1, ge=0.0, le=1.0e9, description="weight on (deflection / rattle space)^2 (-)"
     )
     q_tire: float = Field(
-        0.5, ge=0.0, le=1.0e9, description="weight on (dynamic tyre load / static load)^2 (-)"
+        0.1, ge=0.0, le=1.0e9, description="weight on (dynamic tyre load / static load)^2 (-)"
     )
     r_u: float = Field(
-        1.0e-2, gt=0.0, le=1.0e9, description="weight on (command / voltage limit)^2 (-)"
+        1.0e-3, gt=0.0, le=1.0e9, description="weight on (command / voltage limit)^2 (-)"
     )
     r_du: float = Field(
         1.0e-7, ge=0.0, le=1.0e9,
