@@ -50,7 +50,7 @@ RUNS: list[dict[str, Any]] = []  # what the timed controllers recorded, one per 
 class TimedMpcConfig(MpcConfig):
     """``mpc`` with each step timed (the benchmark's; registered as ``mpc_timed``)."""
 
-    name: Literal["mpc_timed"] = "mpc_timed"
+    name: Literal["mpc_timed"] = "mpc_timed"  # type: ignore[assignment, unused-ignore]
 
     def controller(self, plant: Any, sample_period: float, y0: Any) -> Any:
         ctrl = super().controller(plant, sample_period, y0)
@@ -70,7 +70,7 @@ class TimedMpcConfig(MpcConfig):
             rec["qp"].append(inner.last_qp)
             return out
 
-        inner.step = timed
+        setattr(inner, "step", timed)  # noqa: B010 (the instance's step, timed)
         return ctrl
 
 

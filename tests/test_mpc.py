@@ -18,6 +18,7 @@ Oracles, each an independent path:
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import control
@@ -36,6 +37,9 @@ from pneumatic_suspension.controllers.mpc_model import (
 )
 from pneumatic_suspension.simulator import nominal_corner
 
+HALF_CAR_BUMP = (
+    Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "half_car_bump.toml"
+)
 VALVE = {"model": "valve", "voltage_limit": 10.0, "dead_band": 0.03}
 # z = z_s - z_u replaces z_s, delta = z_u - z_r replaces z_u (the road at zero)
 RELATIVE = np.eye(5)
@@ -230,11 +234,11 @@ def test_the_hard_limits_hold_in_a_run_that_saturates() -> None:
 
 def test_the_preview_lowers_a_bumps_body_acceleration_and_acts_before_it() -> None:
     bump = {"type": "bump", "height": 0.03, "length": 2.0, "speed": 10.0, "start_time": 0.5}
-    sc = real_valve(road=bump, **{"simulation.duration": 2.8, "metrics.steady_start": 0.3})
+    sc = real_valve(road=bump, **{"simulation.duration": 3.0, "metrics.steady_start": 0.3})
     ahead = ps.simulate(sc, controller="mpc")
     blind = ps.simulate(sc, controller={"name": "mpc", "preview": False})
-    acc_ahead = ahead.metrics((0.3, 2.8))["rms_acc_weighted"]
-    acc_blind = blind.metrics((0.3, 2.8))["rms_acc_weighted"]
+    acc_ahead = ahead.metrics((0.3, 2.9))["rms_acc_weighted"]
+    acc_blind = blind.metrics((0.3, 2.9))["rms_acc_weighted"]
     assert acc_ahead < 0.9 * acc_blind
     before = (ahead.t > 0.3) & (ahead.t < 0.5)  # the wheel is still on the flat road
     assert np.max(np.abs(ahead["u"][before])) > 3.0 * np.max(np.abs(blind["u"][before]))
@@ -294,3 +298,15 @@ def test_the_road_ahead_averages_the_readings_of_a_patch() -> None:
     assert 0.002 < errors[False] < 0.004
     assert errors[True] < errors[False] / 4.0
     assert math.isfinite(errors[True])
+
+
+def test_on_a_car_with_several_wheels_it_runs_without_preview_and_says_why_not_with() -> None:
+    """Per corner on the half car: each corner's own model; its preview would need the
+    corner's wheel, which a per-corner controller is not told yet."""
+    sc = ps.load_scenario(HALF_CAR_BUMP).with_updates(
+        {"simulation.duration": 0.3, "simulation.sample_period": 1e-3}
+    )
+    run = ps.simulate(sc, controller={"name": "mpc", "preview": False})
+    assert run.status == "ok" and run.online_metrics["full"]["rms_u"] > 0.0
+    with pytest.raises(ValueError, match="controller.preview = false"):
+        ps.simulate(sc, controller="mpc")

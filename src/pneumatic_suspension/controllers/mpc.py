@@ -436,6 +436,12 @@ class MpcController:
         if preview is None:
             return np.zeros(qp.knot_times.size)
         if self.road is None:
+            if len(getattr(preview, "roads", ())) > 1:
+                raise ValueError(
+                    "controller 'mpc': preview = true reads the road under its own wheel, "
+                    "which a per-corner controller of a car with several wheels cannot tell "
+                    "yet; set controller.preview = false"
+                )
             horizon = self.design.steps * self.design.h
             speed = getattr(preview, "speed", None)
             window = horizon if not speed else min(self.cfg.preview_distance / speed, horizon)

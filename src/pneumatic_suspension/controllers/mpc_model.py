@@ -16,7 +16,7 @@ enters)::
     o'        = (v / U_fs - o) / tau                              (the spool's lag)
 
 with ``p_0`` the pressure the compression term acts on at rest (the valve: its static
-charge, so ``n p_0 A^2 / z_as0`` is the chamber's gas stiffness; the paper's ideal
+charge, so ``n p_0 A / z_as0`` is the chamber's gas stiffness; the paper's ideal
 actuator: 0) and, for the ISO 6358 valve, ``k_v`` its flow gain at the static charge
 (:meth:`~..actuators.valve.ValveActuator.equivalent_valve_gain`, the mean of filling
 and venting), ``o`` the port opening (-1..1) and ``v`` the command *past the spool's
