@@ -237,8 +237,8 @@ def test_the_preview_lowers_a_bumps_body_acceleration_and_acts_before_it() -> No
     sc = real_valve(road=bump, **{"simulation.duration": 3.0, "metrics.steady_start": 0.3})
     ahead = ps.simulate(sc, controller="mpc")
     blind = ps.simulate(sc, controller={"name": "mpc", "preview": False})
-    acc_ahead = ahead.metrics((0.3, 2.9))["rms_acc_weighted"]
-    acc_blind = blind.metrics((0.3, 2.9))["rms_acc_weighted"]
+    acc_ahead = ahead.online_metrics["steady"]["rms_acc_weighted"]  # t >= 0.3 s
+    acc_blind = blind.online_metrics["steady"]["rms_acc_weighted"]
     assert acc_ahead < 0.9 * acc_blind
     before = (ahead.t > 0.3) & (ahead.t < 0.5)  # the wheel is still on the flat road
     assert np.max(np.abs(ahead["u"][before])) > 3.0 * np.max(np.abs(blind["u"][before]))
