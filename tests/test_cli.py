@@ -57,6 +57,14 @@ def csv_header(path: Path) -> list[str]:
         return f.readline().strip().split(",")
 
 
+def read_series(out: Path) -> tuple[list[str], np.ndarray]:
+    """The columns and the data (one row per sample) of ``out/timeseries.parquet``."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "timeseries.parquet")
+    return table.column_names, np.column_stack([c.to_numpy() for c in table.columns])
+
+
 @pytest.fixture
 def scenario_file(tmp_path: Path) -> Path:
     return write_scenario(tmp_path / "paper.toml")
@@ -67,16 +75,16 @@ def test_simulate_writes_every_file(
     scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out)
+    code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out, "--report")
     assert code == 0, err
-    for name in ("timeseries.csv", "metrics.json", "scenario.toml", "response.png",
-                 "controller.png"):  # fmt: skip
+    for name in ("timeseries.parquet", "metrics.json", "scenario.toml", "response.png",
+                 "controller.png", "report.html"):  # fmt: skip
         assert (out / name).is_file(), name
+    assert not (out / "timeseries.csv").exists()
     assert (out / "response.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    header = csv_header(out / "timeseries.csv")
+    header, data = read_series(out)
     assert set(REQUIRED_COLUMNS) <= set(header)
     assert {"e1", "ppf_lower", "ppf_upper", "xhat2", "W_norm"} <= set(header)
-    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
     assert data.shape == (801, len(header))
     assert data[-1, 0] == pytest.approx(0.4)
 
@@ -91,6 +99,7 @@ def test_simulate_writes_every_file(
     assert isinstance(full["rsd_within_limit"], bool)
     assert "rms_acc" in stdout and "max |RSD|" in stdout and "max |RTF|" in stdout
     assert "ok" in stdout and str(out / "metrics.json") in stdout
+    assert str(out / "report.html") in stdout
     # a 0.4 s run: both windows are shorter than one period of the weightings' 0.4 Hz
     # band limit, and say so (their numbers are still written)
     # (on a cold cache the first run also says what it compiles: those lines are left out)
@@ -103,6 +112,36 @@ def test_simulate_writes_every_file(
     ]
 
 
+def test_simulate_writes_the_series_metrics_and_scenario_only_by_default(
+    scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, text = tmp_path / "run", tmp_path / "csv"
+    code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out)
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.json", "scenario.toml", "timeseries.parquet"
+    ]  # fmt: skip
+    header, data = read_series(out)
+    # --csv: the same numbers as text (10 significant digits), instead of the Parquet file
+    code, _, err = run(capsys, "simulate", scenario_file, "--out", text, "--csv", "--no-plots")
+    assert code == 0, err
+    assert sorted(p.name for p in text.iterdir()) == [
+        "metrics.json", "scenario.toml", "timeseries.csv"
+    ]  # fmt: skip
+    assert csv_header(text / "timeseries.csv") == header
+    np.testing.assert_allclose(
+        np.loadtxt(text / "timeseries.csv", delimiter=",", skiprows=1), data, rtol=1e-9, atol=0
+    )
+    assert (out / "metrics.json").read_text() == (text / "metrics.json").read_text()
+    # the Parquet file carries the run's scenario and status
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(out / "timeseries.parquet").metadata
+    assert meta[b"pneumatic_suspension.status"] == b"ok"
+    toml_text = meta[b"pneumatic_suspension.scenario_toml"].decode()
+    assert toml_text == (out / "scenario.toml").read_text()
+
+
 def test_scenario_toml_round_trip_repeats_the_run(
     scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -112,7 +151,8 @@ def test_scenario_toml_round_trip_repeats_the_run(
     # every default filled in
     assert load_scenario(saved).to_dict() == tomllib.loads(saved.read_text(encoding="utf-8"))
     assert run(capsys, "simulate", saved, "--out", second, "--no-plots")[0] == 0
-    assert (second / "timeseries.csv").read_bytes() == (first / "timeseries.csv").read_bytes()
+    (names, data), (names2, data2) = read_series(first), read_series(second)
+    assert names == names2 and np.array_equal(data, data2)
     assert saved.read_text() == (second / "scenario.toml").read_text()
     assert not (first / "response.png").exists()
 
@@ -130,9 +170,9 @@ def test_overrides(scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFi
     assert saved.controller.name == "eso_backstepping"
     assert (saved.simulation.duration, saved.simulation.dt) == (0.3, 1e-4)
     assert saved.simulation.record_every == 5
-    header = csv_header(out / "timeseries.csv")
+    header, data = read_series(out)
     assert "W_norm" not in header and "xhat2" in header
-    t = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)[:, 0]
+    t = data[:, 0]
     assert t.size == 601 and t[1] == pytest.approx(5e-4)
 
 
@@ -140,7 +180,9 @@ def test_record_every_zero_writes_online_metrics_only(
     scenario_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "run"
-    code, stdout, err = run(capsys, "simulate", scenario_file, "--out", out, "--record-every", "0")
+    code, stdout, err = run(
+        capsys, "simulate", scenario_file, "--out", out, "--record-every", "0", "--report"
+    )
     assert code == 0, err
     doc = strict_json(out / "metrics.json")
     assert doc["metrics"] == {"full": None, "steady": None}  # no signals: no offline metrics
@@ -188,10 +230,50 @@ def test_bad_scenario_exit_2(
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        (["--dt", "0"], ["simulation.dt", "0.0", "greater than 0"]),
-        (["--duration", "-1"], ["simulation.duration", "-1.0", "greater than 0"]),
-        (["--record-every", "-1"], ["simulation.record_every", "greater than or equal to 0"]),
-        (["--controller", "nope"], ["'nope'", "not a known controller"]),
+        # the option as written, what is wrong, its valid range and the field it sets
+        (
+            ["--dt", "0"],
+            [
+                "error: --dt 0: Input should be greater than 0 (valid: 0 < --dt < "
+                "0.0025; RK4 step (s)",
+                "sets simulation.dt)",
+            ],
+        ),
+        (["--dt", "0.01"], ["error: --dt 0.01: Input should be less than 0.0025"]),
+        (
+            ["--duration", "-1"],
+            [
+                "error: --duration -1: Input should be greater than 0 "
+                "(valid: 0 < --duration <= 36000; simulated time (s)"
+            ],
+        ),
+        (
+            ["--record-every", "-1"],
+            [
+                "error: --record-every -1: Input should be greater than "
+                "or equal to 0 (valid: 0 <= --record-every <= 1000000"
+            ],
+        ),
+        (
+            ["--controller", "nope"],
+            [
+                "error: --controller nope: not a known controller; valid: ",
+                "proposed",
+                "--plugin FILE",
+            ],
+        ),
+        # a window that starts at or after the end of the run: refused before the run
+        (
+            ["--window", "0.5", "0.6"],
+            [
+                "error: --window 0.5 0.6: starts at 0.5 s, not before "
+                "the run ends (simulation.duration = 0.4 s in "
+            ],
+        ),
+        (
+            ["--duration", "0.2", "--window", "steady"],
+            ["error: --window steady: starts at 0.2 s, not before the run ends (--duration 0.2)"],
+        ),
     ],
 )
 def test_bad_override_exit_2(
@@ -205,9 +287,45 @@ def test_bad_override_exit_2(
     code, _, err = run(capsys, "simulate", scenario_file, "--out", out, *argv)
     assert code == 2
     for text in expected:
-        assert text in err
-    assert "Traceback" not in err
-    assert not out.exists()
+        assert text in err, err
+    assert "simulation.dt" not in err.split("sets ")[0] and "Traceback" not in err
+    assert "running" not in err and not out.exists()  # refused before the run
+
+
+def test_a_check_across_fields_that_an_option_upsets_names_the_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write_scenario(tmp_path / "sampled.toml", {"simulation.sample_period": 1e-3})
+    code, _, err = run(capsys, "simulate", path, "--out", tmp_path / "o", "--dt", "3e-4")
+    assert code == 2 and not (tmp_path / "o").exists()
+    assert err == (
+        f"error: {path}: simulation: sample_period = 0.001 must be a whole multiple (>= 1) of "
+        "dt = 0.0003 (with --dt 0.0003)\n"
+    )
+
+
+def test_a_steady_window_after_the_end_of_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    # the scenario sets metrics.steady_start and runs shorter: refused before the run
+    late = write_scenario(tmp_path / "late.toml", {"metrics.steady_start": 0.4})
+    code, _, err = run(capsys, "simulate", late, "--out", out)
+    assert code == 2 and not out.exists()
+    assert err == (
+        f"error: {late}: metrics.steady_start = 0.4 s: the steady window starts at or after "
+        f"the end of the run (simulation.duration = 0.4 s in {late}); valid: 0 <= "
+        "metrics.steady_start < 0.4 s\n"
+    )
+    # a short run asked for on the command line: runs, its steady metrics left out
+    code, _, err = run(capsys, "simulate", late, "--out", out, "--duration", "0.2")
+    assert code == 0 and "metrics[steady] not computed" in err
+    assert strict_json(out / "metrics.json")["metrics"]["steady"] is None
+    # a scenario that leaves the steady window at its default (2 s): runs, as before
+    default = tmp_path / "default.toml"
+    default.write_text("[simulation]\nduration = 0.3\ndt = 5e-4\n", encoding="utf-8")
+    code, _, err = run(capsys, "simulate", default, "--out", tmp_path / "d")
+    assert code == 0 and "metrics[steady] not computed" in err
 
 
 def test_missing_and_invalid_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -241,21 +359,21 @@ def test_run_stopping_midway_exit_1(tmp_path: Path, capsys: pytest.CaptureFixtur
         tmp_path / "sat.toml", {"actuator.voltage_limit": 10.0, "simulation.duration": 1.0}
     )
     out = tmp_path / "out"
-    code, stdout, err = run(capsys, "simulate", path, "--out", out)
+    code, stdout, err = run(capsys, "simulate", path, "--out", out, "--report")
     assert code == 1
     match = re.search(r"simulation stopped at t = ([0-9.]+) s: ppf", err)
     assert match, err
     t_stop = float(match.group(1))
     assert 0.0 < t_stop < 1.0
     assert "Traceback" not in err and "ppf" in stdout
-    for name in ("timeseries.csv", "metrics.json", "scenario.toml", "response.png",
-                 "controller.png"):  # fmt: skip
+    for name in ("timeseries.parquet", "metrics.json", "scenario.toml", "response.png",
+                 "controller.png", "report.html"):  # fmt: skip
         assert (out / name).is_file(), name
     doc = strict_json(out / "metrics.json")
     assert doc["status"] == "ppf" and doc["stop_time"] == pytest.approx(t_stop)
     assert f"t = {match.group(1)} s" in doc["message"]
     assert doc["metrics"]["full"]["ppf_violated"] is True
-    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    _, data = read_series(out)
     assert data[-1, 0] == pytest.approx(t_stop, abs=1e-9)  # the crossing sample is kept
 
 
@@ -399,10 +517,14 @@ def script(*argv: str | Path) -> subprocess.CompletedProcess[str]:
 def test_console_script(scenario_file: Path, tmp_path: Path) -> None:
     assert SCRIPT.is_file(), f"console script not installed at {SCRIPT}"
     out = tmp_path / "run"
-    proc = script("simulate", scenario_file, "--out", out, "--duration", "0.5")
+    proc = script("simulate", scenario_file, "--out", out, "--duration", "0.5", "--csv",
+                  "--report")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert (out / "timeseries.csv").is_file() and (out / "response.png").is_file()
+    assert (out / "report.html").is_file() and not (out / "timeseries.parquet").exists()
     assert strict_json(out / "metrics.json")["stop_time"] == pytest.approx(0.5)
+    # it ends without the interpreter's teardown (cli.run): everything printed is there
+    assert proc.stdout.rstrip().endswith(str(out / "report.html")), proc.stdout
 
     bad = write_scenario(tmp_path / "bad.toml", {"plant.sprung_mass": -5})
     proc = script("simulate", bad, "--out", tmp_path / "bad_out")
@@ -495,14 +617,14 @@ def test_ctrl_c_stops_a_long_simulate_at_once_and_writes_nothing(tmp_path: Path)
     assert not out.exists()  # nothing half-written
 
 
-def test_record_signals_in_a_scenario_still_gives_the_csv_columns(
+def test_record_signals_in_a_scenario_still_gives_the_series_columns(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = write_scenario(tmp_path / "sel.toml", {"simulation.record_signals": ["W_norm"]})
     out = tmp_path / "out"
     code, _, err = run(capsys, "simulate", path, "--out", out, "--no-plots")
     assert code == 0, err
-    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    header, _ = read_series(out)
     assert set(REQUIRED_COLUMNS) <= set(header) and "W_norm" in header
     assert "xhat2" not in header  # not chosen, not recorded
     bad = write_scenario(tmp_path / "bad.toml", {"simulation.record_signals": ["nope"]})

@@ -62,3 +62,72 @@ def test_a_read_only_tree_falls_back_to_the_user_cache_with_the_same_digest(
     assert fallback.get_source_stamp() == ("pneumatic_suspension", _numba_cache.package_digest())
     order = caching.CacheImpl._locator_classes
     assert order[:2] == [_numba_cache.PackageSourceLocator, _numba_cache.PackageUserWideLocator]
+
+
+# Imports each module of the package first thing in a process of its own (a fork of one
+# that has imported numba, not the package) and lists the package's cached functions
+# that do not use the package's locators there: ``import pneumatic_suspension`` loads
+# nothing (its names are imported on first use), so whichever module comes first must
+# install them (every module with compiled code imports ``_compiling``, which does).
+_FIRST_IMPORT_CHECK = r"""
+import importlib, os, sys
+from pathlib import Path
+import numba  # noqa: F401  (in the parent: the children only import the package)
+from numba.core.dispatcher import Dispatcher
+
+root = Path(sys.argv[1])  # the package's folder: its modules listed without importing any
+names = sorted(
+    ".".join(("pneumatic_suspension", *p.relative_to(root).with_suffix("").parts)).removesuffix(
+        ".__init__"
+    )
+    for p in root.rglob("*.py")
+)
+assert "pneumatic_suspension" not in sys.modules
+optional = ("pneumatic_suspension.adapters.",)  # their extras may not be installed
+# observer imports controllers._law, whose package imports eso_backstepping, which imports
+# observer: it works only after the controllers (which every public name imports first)
+known_cycle = {"pneumatic_suspension.observer"}
+names = [n for n in names if n not in known_cycle]
+bad = 0
+for name in names:
+    pid = os.fork()
+    if pid == 0:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            print(name, "does not import") if not name.startswith(optional) else None
+            sys.stdout.flush()
+            os._exit(0 if name.startswith(optional) else 3)
+        from pneumatic_suspension import _numba_cache
+        wrong = [
+            f"{mod_name}.{attr}"
+            for mod_name, mod in list(sys.modules.items())
+            if mod_name.startswith("pneumatic_suspension")
+            for attr, value in vars(mod).items()
+            if isinstance(value, Dispatcher) and getattr(value, "_cache", None) is not None
+            and hasattr(value._cache, "_impl")
+            and not isinstance(value._cache._impl.locator, (
+                _numba_cache.PackageSourceLocator, _numba_cache.PackageUserWideLocator))
+        ]
+        print(name, *wrong) if wrong else None
+        sys.stdout.flush()
+        os._exit(1 if wrong else 0)
+    _, status = os.waitpid(pid, 0)
+    bad += status != 0
+print("modules", len(names), "bad", bad)
+sys.exit(1 if bad else 0)
+"""
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs os.fork")
+def test_every_module_imported_first_keys_the_cache_on_the_package_digest() -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _FIRST_IMPORT_CHECK, str(_numba_cache.PACKAGE_DIR)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr

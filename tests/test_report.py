@@ -208,7 +208,7 @@ base = "paper:proposed"
         encoding="utf-8",
     )
     runs = {
-        "simulate": ["simulate", sc, "--out", root / "simulate"],
+        "simulate": ["simulate", sc, "--out", root / "simulate", "--report"],
         "reproduce": ["reproduce", "--out", root / "reproduce", "--duration", "2.2",
                       "--dt", "2e-4"],
         "sweep": ["sweep", sweep, "--out", root / "sweep", "--report"],

@@ -99,12 +99,12 @@ def test_units_legend_groups_by_unit_in_order() -> None:
 
 
 # -- save -------------------------------------------------------------------------------
-SAVED = ("scenario.toml", "timeseries.csv", "metrics.json", "response.png", "controller.png")
+SAVED = ("scenario.toml", "timeseries.parquet", "metrics.json", "response.png", "controller.png")
 
 
 def test_save_writes_what_simulate_writes(proposed_run: SimulationResult, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    saved = proposed_run.save(out, windows=[(0.1, 0.2)])
+    saved = proposed_run.save(out, windows=[(0.1, 0.2)], plots=True)
     assert [p.name for p in saved.files] == list(SAVED)
     assert all(p.parent == out and p.is_file() for p in saved.files)
     assert sorted(os.listdir(out)) == sorted(SAVED)  # no staging folder left
@@ -116,8 +116,18 @@ def test_save_writes_what_simulate_writes(proposed_run: SimulationResult, tmp_pa
         proposed_run.metrics()["rms_acc"], rel=1e-12
     )
     assert doc["metrics"]["0.1-0.2"]["window_start"] == pytest.approx(0.1)
-    header = (out / "timeseries.csv").read_text(encoding="utf-8").splitlines()[0].split(",")
-    assert header == list(proposed_run.signals)
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "timeseries.parquet")
+    assert table.column_names == list(proposed_run.signals)
+    for name, column in zip(table.column_names, table.columns, strict=True):
+        assert np.array_equal(column.to_numpy(), proposed_run.signals[name])  # to the bit
+    # without plots (the default) no figures; as CSV on request
+    bare = proposed_run.save(tmp_path / "bare", timeseries="csv")
+    assert [p.name for p in bare.files] == ["scenario.toml", "timeseries.csv", "metrics.json"]
+    with pytest.raises(ValueError, match="timeseries = 'xlsx': valid: 'parquet', 'csv'"):
+        proposed_run.save(tmp_path / "bad", timeseries="xlsx")  # type: ignore[arg-type]
+    assert not (tmp_path / "bad").exists()
     assert ps.load_scenario(out / "scenario.toml") == proposed_run.scenario
     # a 2.2 s run: every window is shorter than one period of the 0.4 Hz band limit
     assert [n.split(" spans ")[0] for n in saved.notes] == [
@@ -130,8 +140,8 @@ def test_save_writes_what_simulate_writes(proposed_run: SimulationResult, tmp_pa
 
 def test_save_notes_what_it_left_out(tmp_path: Path) -> None:
     r = ps.simulate(scenario(), duration=0.05, dt=1e-3, record_every=0)
-    saved = r.save(tmp_path / "o", windows=[(0.01, 0.02)])
-    assert [p.name for p in saved.files] == ["scenario.toml", "timeseries.csv", "metrics.json"]
+    saved = r.save(tmp_path / "o", windows=[(0.01, 0.02)], plots=True)
+    assert [p.name for p in saved.files] == ["scenario.toml", "timeseries.parquet", "metrics.json"]
     assert any("no plots" in n for n in saved.notes)
     assert "no plots" in saved.notes[-1]
     assert saved.notes[:-1] == tuple(
@@ -161,12 +171,12 @@ def test_a_failing_save_leaves_the_folder_as_it_was(
     # the last file (controller.png) fails: none of the earlier ones may appear
     monkeypatch.setattr(plotting, "controller_figure", broken)
     with pytest.raises(RuntimeError, match="disk full"):
-        proposed_run.save(out)
+        proposed_run.save(out, plots=True)
     assert sorted(os.listdir(out)) == ["metrics.json", "notes.txt"]
     assert (out / "metrics.json").read_text(encoding="utf-8") == "old"
     fresh = tmp_path / "new" / "run"
     with pytest.raises(RuntimeError, match="disk full"):
-        proposed_run.save(fresh)
+        proposed_run.save(fresh, plots=True)
     assert not fresh.exists()  # the folder made for the files goes too
     monkeypatch.undo()
     proposed_run.save(out)  # and a good save replaces the old file

@@ -292,3 +292,60 @@ def test_apply_weighting_zero_state() -> None:
     h = apply_weighting(impulse, 1000.0, "paper")
     sos = weighting_sos("paper", 1000.0)
     assert h[0] == pytest.approx(np.prod(sos[:, 0]), rel=1e-12)
+
+
+# The design and the filter are scipy's arithmetic written out (importing scipy.signal
+# costs more than a warm run): equal to scipy.signal's to the bit, at any rate.
+_RATES = [100.5, 123.4, 401.0, 500.0, 1000.0, 1250.0, 2000.0, 2500.0, 3333.3333333, 4000.0,
+          5000.0, 1e4, 2e4, 5e4, 1e5, 1e6]  # fmt: skip
+
+
+@pytest.mark.parametrize("fs", _RATES)
+def test_the_design_is_scipys_to_the_bit(fs: float) -> None:
+    from pneumatic_suspension import weighting
+
+    num, den = paper_weighting()
+    ours, theirs = paper_weighting_zpk(), signal.tf2zpk(num, den)
+    for a, b in zip(ours, theirs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    for name in ("paper", "wk"):
+        if fs <= weighting.min_sample_rate(name):  # type: ignore[arg-type]
+            continue
+        sections = (
+            weighting._paper_sections_zpk() if name == "paper" else weighting._wk_sections_zpk()
+        )
+        expected = np.vstack(
+            [signal.zpk2sos(*signal.bilinear_zpk(z, p, k, fs)) for z, p, k in sections]
+        )
+        np.testing.assert_array_equal(weighting_sos(name, fs), expected)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", ["paper", "wk"])
+def test_the_filter_is_scipys_sosfilt_to_the_bit(name: str) -> None:
+    from pneumatic_suspension.weighting import sosfilt
+
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.standard_normal((3, 20_000)), axis=-1)  # a rough, drifting signal
+    sos = weighting_sos(name, 1e4)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(sosfilt(sos, x), signal.sosfilt(sos, x, axis=-1))
+    np.testing.assert_array_equal(sosfilt(sos, x[0]), signal.sosfilt(sos, x[0]))
+    assert sosfilt(sos, np.empty(0)).shape == (0,)
+    with pytest.raises(ValueError, match="sos"):
+        sosfilt(sos[:, :5], x[0])
+
+
+def test_computing_weighted_metrics_does_not_import_scipys_subpackages() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np; from pneumatic_suspension import metrics, weighting; "
+        "t = np.arange(30_000) * 1e-4; "
+        "metrics.compute_metrics(t, body_acceleration=np.sin(t), rsd=t, rtf=t, "
+        "valve_voltage=t, sprung_displacement=t, window=(0.0, 3.0)); "
+        "print(sorted({m.split('.')[1] for m in sys.modules if m.startswith('scipy.')}))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    # numba imports scipy and scipy.linalg itself (its LAPACK bindings), nothing else here
+    loaded = set(eval(done.stdout))  # noqa: S307  (a list of names printed above)
+    assert not loaded & {"signal", "stats", "interpolate", "fft", "special"}, loaded

@@ -2,33 +2,47 @@
 
 Compiled (numba) plant, roads, observer and controllers; one entry function,
 :func:`simulate`; validated scenarios; comfort and safety metrics.
+
+Importing the package loads nothing heavy: each public name (``__all__``) and each
+submodule (``pneumatic_suspension.metrics``, ...) is imported when it is first used
+(PEP 562 ``__getattr__``), so ``import pneumatic_suspension`` takes milliseconds and
+numba, pydantic, scipy, pandas, matplotlib and pyarrow are loaded by the code that
+needs them. numba's cache locators (:mod:`._numba_cache`) are installed by
+:mod:`._compiling`, which every module with compiled code imports first.
 """
 
-from . import _numba_cache  # noqa: F401  (first: keys numba's cache on all the sources)
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from typing import TYPE_CHECKING, Any
+
 from ._version import __version__ as __version__
-from .controllers import (
-    MEASUREMENTS,
-    STEP_SIGNATURE,
-    BacksteppingConfig,
-    ControllerConfig,
-    ControllerContractError,
-    EsoBacksteppingConfig,
-    PassiveConfig,
-    PrescribedPerformance,
-    ProposedConfig,
-    Y,
-    controller_names,
-    layout,
-    load_plugin,
-    register_controller,
-)
-from .controllers.contract import check_controller
-from .metric_registry import MetricWindowWarning
-from .parameters import QuarterCarParameters, paper_parameters
-from .plotting import plot_comparison
-from .result import SimulationResult
-from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
-from .simulator import SimulationError, check_scenario, run_scenario, simulate
+
+if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ imports them
+    from .controllers import (
+        MEASUREMENTS,
+        STEP_SIGNATURE,
+        BacksteppingConfig,
+        ControllerConfig,
+        ControllerContractError,
+        EsoBacksteppingConfig,
+        PassiveConfig,
+        PrescribedPerformance,
+        ProposedConfig,
+        Y,
+        controller_names,
+        layout,
+        load_plugin,
+        register_controller,
+    )
+    from .controllers.contract import check_controller
+    from .metric_registry import MetricWindowWarning
+    from .parameters import QuarterCarParameters, paper_parameters
+    from .plotting import plot_comparison
+    from .result import SimulationResult
+    from .scenario import Scenario, ScenarioError, load_scenario, paper_scenario
+    from .simulator import SimulationError, check_scenario, run_scenario, simulate
 
 __all__ = [
     "MEASUREMENTS",
@@ -60,3 +74,38 @@ __all__ = [
     "run_scenario",
     "simulate",
 ]
+
+#: The module (relative to the package) of each public name not of ``.controllers``.
+_MODULES = {
+    "check_controller": ".controllers.contract",
+    "MetricWindowWarning": ".metric_registry",
+    "QuarterCarParameters": ".parameters",
+    "paper_parameters": ".parameters",
+    "plot_comparison": ".plotting",
+    "SimulationResult": ".result",
+    "Scenario": ".scenario",
+    "ScenarioError": ".scenario",
+    "load_scenario": ".scenario",
+    "paper_scenario": ".scenario",
+    "SimulationError": ".simulator",
+    "check_scenario": ".simulator",
+    "run_scenario": ".simulator",
+    "simulate": ".simulator",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module on first use (then kept in the package's
+    namespace), or a submodule (``ps.metrics``, ``ps.weighting``)."""
+    if name in __all__:
+        module = importlib.import_module(_MODULES.get(name, ".controllers"), __name__)
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -27,6 +27,8 @@ from typing import Any, TextIO, TypeVar
 from numba import njit
 from numba.core.dispatcher import Dispatcher
 
+from . import _numba_cache  # noqa: F401  (before any compiled function: keys numba's cache)
+
 LOG = logging.getLogger("pneumatic_suspension")
 
 _F = TypeVar("_F", bound=Callable[..., Any])

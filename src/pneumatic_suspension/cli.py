@@ -17,7 +17,10 @@ package) is shown on stderr while it lasts (:func:`~._compiling.stderr_progress`
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -115,5 +118,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     return EXIT_USAGE
 
 
+def run() -> None:
+    """The ``pneumatic-suspension`` console script: :func:`main`, then the exit.
+
+    What a normal exit runs is run (the ``atexit`` functions: logging flushed, compile
+    helpers stopped, temporary folders removed; stdout and stderr flushed), then the
+    process ends with ``os._exit``: without the interpreter's teardown of every module
+    and of numba's compiled code, which takes longer (0.3-0.4 s of CPU) than a warm
+    run's simulation. Every file a command writes is complete and closed before it
+    returns (:mod:`._io`), so nothing is lost."""
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe (| head) or stream
+            stream.flush()
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -30,7 +30,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import solve_continuous_lyapunov
 
 from .controllers.eso_backstepping import FunnelConfig
 from .controllers.saturation_aware import (
@@ -98,6 +97,8 @@ def stability_condition(
         kappa * v_b * w0**2 / h_min,
         kappa * plant.gas_constant * plant.gas_temperature * plant.valve_gain / (m * h_min**2),
     )
+    from scipy.linalg import solve_continuous_lyapunov  # here: not with the command line
+
     p = solve_continuous_lyapunov(ESO_A.T, -np.eye(4))  # A' P + P A = -I
     phi = tuple(float(np.linalg.norm(p @ v)) for v in (ESO_M, ESO_N, ESO_K))
     xi = (

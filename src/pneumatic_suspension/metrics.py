@@ -23,11 +23,10 @@ from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal as _sig
 
 from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
 from pneumatic_suspension.paper_preset import PAPER_RHO_INF
-from pneumatic_suspension.weighting import weighting_sos
+from pneumatic_suspension.weighting import sosfilt, weighting_sos
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -220,8 +219,8 @@ def compute_metrics(
     # Weightings over the whole record from zero state (eq. 98 and ISO 2631-1 Wk), THEN
     # the window.
     fs = 1.0 / dt
-    aw_paper = _sig.sosfilt(weighting_sos("paper", fs), a)
-    aw_wk = _sig.sosfilt(weighting_sos("wk", fs), a)
+    aw_paper = sosfilt(weighting_sos("paper", fs), a)
+    aw_wk = sosfilt(weighting_sos("wk", fs), a)
 
     mask = (tt >= w0) & (tt <= w1)
     idx = np.flatnonzero(mask)

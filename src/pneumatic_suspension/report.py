@@ -274,7 +274,7 @@ def simulate_report(out: Path, figures: Sequence[Path]) -> Report:
     computed = {w: m for w, m in offline.items() if isinstance(m, Mapping)}
     missing = [w for w, m in offline.items() if not isinstance(m, Mapping)]
     if computed:
-        note = "Computed from the recorded signals (timeseries.csv); a window runs from "
+        note = "Computed from the recorded signals (the saved time series); a window runs from "
         note += "window_start to window_end."
         if missing:
             note += f" Not computed from the recording: {', '.join(missing)}."

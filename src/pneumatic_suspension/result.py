@@ -8,7 +8,7 @@ import os
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +24,10 @@ from .metric_registry import (
     window_label,
 )
 from .plotting import PLOT_SIGNALS, plot_signals, write_plots
+
+#: How :meth:`SimulationResult.save` writes the time series, and the file it writes.
+TimeSeriesFormat = Literal["parquet", "csv"]
+TIMESERIES_FILES: dict[str, str] = {"parquet": "timeseries.parquet", "csv": "timeseries.csv"}
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -214,16 +218,29 @@ class SimulationResult:
         The file's schema metadata holds ``pneumatic_suspension.scenario`` (the full
         scenario as TOML), ``.status``, ``.message``, ``.stop_time`` and ``.version``
         (the package's); ``pandas.read_parquet`` / ``polars.read_parquet`` read it.
+        Plain encoding, snappy-compressed: no dictionary pages (they rarely pay off on
+        float signals and made writing a 10 s run at dt = 1e-4 s four times slower).
         """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in self.signals.items()})
-        table = table.replace_schema_metadata(
-            {f"pneumatic_suspension.{k}": str(v) for k, v in self._metadata().items()}
+        # each column from the array's own buffer (pa.array and pa.table would import
+        # pandas, a second, to check whether they were given a pandas object)
+        columns = [np.ascontiguousarray(v, dtype=np.float64) for v in self.signals.values()]
+        arrays = [
+            pa.Array.from_buffers(pa.float64(), c.size, [None, pa.py_buffer(c)]) for c in columns
+        ]
+        table = pa.Table.from_arrays(
+            arrays,
+            names=list(self.signals),
+            metadata={f"pneumatic_suspension.{k}": str(v) for k, v in self._metadata().items()},
         )
         path = Path(path)
-        atomic_write(path, lambda f: pq.write_table(table, f), mode="wb")
+        atomic_write(
+            path,
+            lambda f: pq.write_table(table, f, compression="snappy", use_dictionary=False),
+            mode="wb",
+        )
         return path
 
     def to_mat(self, path: str | os.PathLike[str]) -> Path:
@@ -310,23 +327,31 @@ class SimulationResult:
         self,
         folder: str | os.PathLike[str],
         *,
-        plots: bool = True,
+        plots: bool = False,
         windows: Sequence[Window] = (),
+        timeseries: TimeSeriesFormat = "parquet",
     ) -> SavedRun:
         """Write the run into ``folder`` (created): ``scenario.toml`` (the full
-        scenario: running it repeats the run), ``timeseries.csv`` (every recorded
-        signal), ``metrics.json`` (:meth:`metrics_document`) and, with ``plots``,
+        scenario: running it repeats the run), the recorded signals as
+        ``timeseries.parquet`` (:meth:`to_parquet`; ``timeseries="csv"``:
+        ``timeseries.csv``, :meth:`to_csv`, several times slower to write and read),
+        ``metrics.json`` (:meth:`metrics_document`) and, with ``plots``,
         ``response.png`` and (if the controller recorded internals) ``controller.png``.
 
         The files are written into a staging folder and moved into ``folder`` only when
         all of them are complete: a failure leaves ``folder`` as it was.
         """
+        if timeseries not in TIMESERIES_FILES:
+            raise ValueError(
+                f"timeseries = {timeseries!r}: valid: {', '.join(map(repr, TIMESERIES_FILES))}"
+            )
         target = Path(folder)
         doc, notes = self.metrics_document(windows)
         with staged_folder(target) as stage:
+            series = stage / TIMESERIES_FILES[timeseries]
             staged = [
                 write_text(stage / "scenario.toml", self.scenario.to_toml()),
-                self.to_csv(stage / "timeseries.csv"),
+                self.to_csv(series) if timeseries == "csv" else self.to_parquet(series),
                 write_json(stage / "metrics.json", doc),
             ]
             if plots:

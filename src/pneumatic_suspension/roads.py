@@ -41,7 +41,6 @@ import numpy as np
 import numpy.typing as npt
 from numpy.fft import irfft
 from pydantic import Field, ValidationInfo, field_validator, model_validator
-from scipy.fft import next_fast_len
 
 from pneumatic_suspension._signals import (
     Signal,
@@ -203,6 +202,8 @@ def _spectral_grid(
     ``M``, the indices ``k`` of the generated frequencies, all frequencies ``k/length``
     (cycles/m, ``k = 0..M/2``) and the slope factor ``2 pi i k/length`` (the x-derivative
     of ``e^{2 pi i n x}``). Read-only arrays, shared by the roads of that grid."""
+    from scipy.fft import next_fast_len  # here: scipy.fft takes 0.3 s to import
+
     m = int(next_fast_len(math.ceil(8.0 * n_max * length), real=True))
     k = np.arange(m // 2 + 1)
     n = k / length

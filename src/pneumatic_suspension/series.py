@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict
-from scipy.interpolate import CubicSpline
 
 from pneumatic_suspension._signals import Signal, table_signal
 
@@ -244,6 +243,8 @@ def spline_signal(
     data_end = axis[-1] / scale
     if data_end < t[-1]:
         t = t[: max(2, math.ceil(data_end / h) + 2)]
+    from scipy.interpolate import CubicSpline  # here: scipy.interpolate takes 0.5 s to import
+
     spline = CubicSpline(axis, values, bc_type="not-a-knot", extrapolate=False)
     s = scale * t
     inside = (s >= axis[0]) & (s <= axis[-1])

@@ -18,8 +18,13 @@ acceleration in m/s^2 and return a weighted acceleration in m/s^2:
     rounded to three significant digits).
 
 Continuous filters are converted to discrete second-order sections with the bilinear
-(Tustin) transform, without pre-warping, section-wise from poles and zeros
-(:func:`scipy.signal.bilinear_zpk` then :func:`scipy.signal.zpk2sos`). The discrete gain
+(Tustin) transform, without pre-warping, section-wise from poles and zeros (the
+arithmetic of :func:`scipy.signal.bilinear_zpk` then :func:`scipy.signal.zpk2sos`,
+written out here for one section at a time, and filtered by :func:`sosfilt`, the
+recursion of :func:`scipy.signal.sosfilt` compiled; ``tests/test_weighting.py`` holds
+both equal to scipy's to the bit). Not scipy itself because every run designs these
+filters and computes its metrics with them, and importing ``scipy.signal`` (it imports
+``scipy.stats``) takes longer than a whole warm run. The discrete gain
 therefore matches the analog gain closely only well below the Nyquist frequency ``fs/2``:
 the bilinear transform maps the analog frequency ``w_a`` to the digital frequency
 ``w_d = (2 fs) arctan(w_a / (2 fs))``, so a feature at analog frequency ``f`` appears at a
@@ -30,11 +35,13 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal as _sig
+from numba import njit
+
+from . import _compiling  # noqa: F401  (numba's cache keyed on the package's sources)
 
 __all__ = [
     "WeightingName",
@@ -48,6 +55,7 @@ __all__ = [
     "min_sample_rate",
     "weighting_sos",
     "apply_weighting",
+    "sosfilt",
 ]
 
 WeightingName = Literal["paper", "wk"]
@@ -96,7 +104,7 @@ def paper_weighting() -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]
 def paper_weighting_zpk() -> tuple[npt.NDArray[np.complex128], npt.NDArray[np.complex128], float]:
     """Zeros, poles (rad/s) and gain of the eq. (98) weighting (see :func:`paper_weighting`)."""
     num, den = paper_weighting()
-    z, p, k = _sig.tf2zpk(num, den)
+    z, p, k = _tf2zpk(num, den)
     return (
         np.asarray(z, dtype=np.complex128),
         np.asarray(p, dtype=np.complex128),
@@ -239,8 +247,7 @@ def _discrete_sos(name: str, fs: float) -> npt.NDArray[np.float64]:
     for z, p, k in sections:
         # Bilinear (Tustin) transform of this section's poles/zeros (no pre-warping); the
         # zeros missing for a proper section (degree difference) are placed at z = -1.
-        zd, pd, kd = _sig.bilinear_zpk(z, p, k, fs)
-        rows.append(_sig.zpk2sos(zd, pd, kd))
+        rows.append(_section_sos(*_bilinear_zpk(z, p, k, fs)))
     out = np.ascontiguousarray(np.vstack(rows), dtype=np.float64)
     out.setflags(write=False)
     return out
@@ -293,10 +300,106 @@ def apply_weighting(
     -------
     numpy.ndarray
         Weighted acceleration in m/s^2, same shape as ``signal``, computed by
-        :func:`scipy.signal.sosfilt` from zero initial state.
+        :func:`sosfilt` from zero initial state.
     """
     x = np.asarray(signal, dtype=np.float64)
     if x.ndim == 0:
         raise ValueError("signal must be at least 1-D")
-    sos = weighting_sos(name, fs)
-    return np.asarray(_sig.sosfilt(sos, x, axis=-1), dtype=np.float64)
+    return sosfilt(weighting_sos(name, fs), x)
+
+
+def sosfilt(sos: npt.ArrayLike, signal: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """``signal`` filtered along its last axis by the cascade of second-order sections
+    ``sos`` (rows ``[b0, b1, b2, 1, a1, a2]``) from zero initial state: the direct form
+    II transposed recursion of :func:`scipy.signal.sosfilt`, compiled, with the same
+    result to the bit (float64)."""
+    sections = np.ascontiguousarray(sos, dtype=np.float64)
+    if sections.ndim != 2 or sections.shape[1] != 6 or not np.all(sections[:, 3] == 1.0):
+        raise ValueError(f"sos must be an (n, 6) array with a0 = 1, got shape {sections.shape}")
+    x = np.ascontiguousarray(signal, dtype=np.float64)
+    if x.size == 0:
+        return x.copy()
+    rows = x.reshape(-1, x.shape[-1]) if x.ndim else x.reshape(1, 1)
+    out = np.empty_like(rows)
+    for row, y in zip(rows, out, strict=True):
+        _sosfilt_row(sections, row, y)
+    return out.reshape(x.shape)
+
+
+@njit(cache=True, nogil=True)
+def _sosfilt_row(
+    sos: npt.NDArray[np.float64], x: npt.NDArray[np.float64], y: npt.NDArray[np.float64]
+) -> None:
+    # scipy.signal._sosfilt's loop, operation for operation (no fastmath: no contraction
+    # into fused multiply-adds, which would change the last bits)
+    n_sections = sos.shape[0]
+    state = np.zeros((n_sections, 2))
+    for n in range(x.shape[0]):
+        x_cur = x[n]
+        for s in range(n_sections):
+            x_new = sos[s, 0] * x_cur + state[s, 0]
+            state[s, 0] = sos[s, 1] * x_cur - sos[s, 4] * x_new + state[s, 1]
+            state[s, 1] = sos[s, 2] * x_cur - sos[s, 5] * x_new
+            x_cur = x_new
+        y[n] = x_cur
+
+
+# -- the design's arithmetic (scipy.signal's, for one section; see the module docstring) --
+def _tf2zpk(b: npt.ArrayLike, a: npt.ArrayLike) -> tuple[npt.NDArray[Any], npt.NDArray[Any], float]:
+    # scipy.signal.tf2zpk: normalised by a[0], numerator's leading zeros (|c| <= 1e-14)
+    # dropped, the gain its first coefficient
+    num = np.asarray(b, dtype=np.float64)
+    den = np.trim_zeros(np.asarray(a, dtype=np.float64), "f")
+    num, den = num / den[0], den / den[0]
+    lead = 0
+    while lead < num.size - 1 and abs(num[lead]) <= 1e-14:
+        lead += 1
+    num = num[lead:]
+    k = float(num[0])
+    num = num / num[0]
+    return np.roots(num), np.roots(den), k
+
+
+def _bilinear_zpk(
+    z: npt.NDArray[Any], p: npt.NDArray[Any], k: float, fs: float
+) -> tuple[npt.NDArray[Any], npt.NDArray[Any], float]:
+    # scipy.signal.bilinear_zpk: the zeros at infinity go to z = -1 (Nyquist)
+    fs2 = 2.0 * fs
+    z_d = np.concatenate(((fs2 + z) / (fs2 - z), -np.ones(len(p) - len(z))))
+    p_d = (fs2 + p) / (fs2 - p)
+    return z_d, p_d, float(k * np.real(np.prod(fs2 - z) / np.prod(fs2 - p)))
+
+
+def _conjugate_and_real(
+    r: npt.NDArray[Any],
+) -> tuple[npt.NDArray[np.complex128], npt.NDArray[np.float64]]:
+    # scipy.signal's _cplxreal for at most one conjugate pair: (the pair's upper member,
+    # averaged with its partner's conjugate; the real roots by increasing value)
+    r = np.asarray(r)
+    r = r[np.lexsort((abs(r.imag), r.real))]
+    real = abs(r.imag) <= 100 * np.finfo(np.float64).eps * abs(r)
+    upper, lower = r[~real & (r.imag > 0)], r[~real & (r.imag < 0)]
+    return (upper + lower.conj()) / 2, r[real].real
+
+
+def _section_sos(z: npt.NDArray[Any], p: npt.NDArray[Any], k: float) -> npt.NDArray[np.float64]:
+    # scipy.signal.zpk2sos (pairing "nearest") for at most two zeros and two poles: one row
+    if len(z) > 2 or len(p) > 2:  # pragma: no cover - the sections here are biquads
+        raise ValueError("a section has at most two zeros and two poles")
+    zeros, poles = np.zeros(2, dtype=np.complex128), np.zeros(2, dtype=np.complex128)
+    zeros[: len(z)], poles[: len(p)] = z, p
+    z_pair, z_real = _conjugate_and_real(zeros)
+    p_pair, p_real = _conjugate_and_real(poles)
+    if p_pair.size:
+        p1, p2 = p_pair[0], p_pair[0].conj()
+    else:  # the pole nearest the unit circle first
+        i = int(np.argmin(np.abs(1.0 - np.abs(p_real))))
+        p1, p2 = p_real[i], np.delete(p_real, i)[0]
+    if z_pair.size:
+        pair = [z_pair[0], z_pair[0].conj()]
+    else:  # the zero nearest that pole first
+        i = int(np.argmin(np.abs(z_real - p1)))
+        pair = [z_real[i], np.delete(z_real, i)[0]]
+    sos = np.concatenate((np.poly(pair), np.poly([p1, p2]))).astype(np.float64, copy=False)
+    sos[:3] *= k
+    return sos

@@ -13,9 +13,10 @@ from ..controllers.interface import ControllerConfig
 from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend, window_label
 from ..report import write_simulate_report
 from ..result import SimulationResult
-from ..scenario import Scenario, load_scenario, paper_scenario
+from ..scenario import Scenario, load_scenario, paper_scenario, read_toml
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
 from . import (
+    PLOT_MODULES,
     WINDOW_HELP,
     add_commands,
     add_out_option,
@@ -29,6 +30,7 @@ from . import (
     prefetch,
     with_plugins,
 )
+from ._options import FieldOption, apply_options, check_windows
 
 __all__ = ["register"]
 
@@ -56,7 +58,18 @@ def _simulate_arguments(p: argparse.ArgumentParser) -> None:
         help=f"also report the metrics over WINDOW: {WINDOW_HELP} (repeatable); 'full' "
         "and 'steady' are always reported",
     )
-    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    p.add_argument(
+        "--report", action="store_true",
+        help="also draw the figures (response.png, controller.png) and write report.html, "
+        "the page that shows them with the metrics (matplotlib: a few seconds more)",
+    )  # fmt: skip
+    p.add_argument(
+        "--csv", action="store_true",
+        help="write the time series as timeseries.csv (text, several times slower to "
+        "write and read) instead of timeseries.parquet",
+    )  # fmt: skip
+    # the default since figures became opt-in; kept so that older scripts still run
+    p.add_argument("--no-plots", action="store_true", help=argparse.SUPPRESS)
     add_plugin_option(p)
 
 
@@ -85,51 +98,76 @@ def _show_scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 
 # -- simulate ----------------------------------------------------------------------------
-#: Signals ``simulate`` always records (the columns of timeseries.csv the metrics and the
+#: Signals ``simulate`` always records (the columns of the time series the metrics and the
 #: plots use), whatever ``simulation.record_signals`` selects besides.
 OUTPUT_SIGNALS = ("t", "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_r", "z_r_dot",
                   "z_s_ddot", "u", "F_t", "RSD", "RTF")  # fmt: skip
 
+#: What the simulate command writes while it runs (pyarrow, for the time series).
+SAVE_MODULES = ("pyarrow", "pyarrow.parquet")
+
 
 @command("simulate", _simulate_arguments)
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """run one scenario and write its time series, metrics, scenario and plots
+    """run one scenario and write its time series, metrics and scenario
 
-    Run SCENARIO.toml and write DIR/timeseries.csv, DIR/metrics.json, DIR/scenario.toml (the full
-    scenario: running it repeats the run), PNG plots and DIR/report.html (all of it on one
-    self-contained page). The scenario and the overrides are validated before DIR is touched.
-    Exit code 1 if the run stopped early (the files of the partial run are written).
+    Run SCENARIO.toml and write DIR/timeseries.parquet (every recorded signal, one column each;
+    --csv: DIR/timeseries.csv), DIR/metrics.json and DIR/scenario.toml (the full scenario: running
+    it repeats the run). Figures are drawn only when asked: --report adds DIR/response.png,
+    DIR/controller.png and DIR/report.html (all of it on one self-contained page). The scenario, the
+    options and the metric windows are checked before DIR is touched. Exit code 1 if the run
+    stopped early (the files of the partial run are written).
 
     Examples:
       pneumatic-suspension simulate examples/scenarios/paper.toml --out out/paper
       pneumatic-suspension simulate examples/scenarios/paper.toml --out out/bs \
-        --controller backstepping --window 2 10
+        --controller backstepping --window 2 10 --report
     """
     out: Path = args.out
-    windows = [parse_window(tokens) for tokens in args.window]
+    windows = [(" ".join(tokens), parse_window(tokens)) for tokens in args.window]
     check_output_folder(out)
     plugins = load_cli_plugins(args)
-    scenario = with_plugins(load_scenario(args.scenario), plugins)
-    # Validates the overrides and the initial state before anything is written.
+    source = str(args.scenario)
+    loaded = with_plugins(load_scenario(args.scenario), plugins)
+    # the options that set scenario fields, validated (errors name them as typed)
+    scenario = apply_options(
+        loaded,
+        source,
+        [
+            FieldOption("--controller", "controller", args.controller),
+            FieldOption("--duration", "simulation.duration", args.duration),
+            FieldOption("--dt", "simulation.dt", args.dt),
+            FieldOption("--record-every", "simulation.record_every", args.record_every),
+        ],
+    )
+    check_windows(
+        scenario,
+        windows,
+        source=source,
+        duration_option="--duration" if args.duration is not None else None,
+        steady_given="steady_start" in (read_toml(args.scenario).get("metrics") or {}),
+    )
     wanted = scenario.simulation.record_signals
-    if not args.no_plots:
-        prefetch()  # the plots' and the report's modules, while the run compiles and runs
+    prefetch((*SAVE_MODULES, *(PLOT_MODULES if args.report else ())))  # while it runs
     print(f"running {scenario.name} ...", file=sys.stderr, flush=True)
     result = interruptible(
         lambda abort: simulate(
             scenario,
-            # a selection still gets the columns timeseries.csv, metrics.json, plots need
+            # a selection still gets the columns the time series, metrics.json, plots need
             record_signals=None if wanted is None else (*OUTPUT_SIGNALS, *wanted),
-            controller=args.controller,
-            duration=args.duration,
-            dt=args.dt,
-            record_every=args.record_every,
             on_error="return",
             abort=abort,
         )
     )
-    saved = result.save(out, plots=not args.no_plots, windows=windows)
-    written = [*saved.files, write_simulate_report(out, saved.files)]  # report.html
+    saved = result.save(
+        out,
+        plots=args.report,
+        windows=[w for _, w in windows],
+        timeseries="csv" if args.csv else "parquet",
+    )
+    written = list(saved.files)
+    if args.report:
+        written.append(write_simulate_report(out, saved.files))  # report.html
     print_summary(result, written)
     for note in saved.notes:
         print(f"warning: {note}", file=sys.stderr)
