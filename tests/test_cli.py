@@ -317,6 +317,7 @@ def test_a_steady_window_after_the_end_of_the_run(
         f"the end of the run (simulation.duration = 0.4 s in {late}); valid: 0 <= "
         "metrics.steady_start < 0.4 s\n"
     )
+    assert run(capsys, "validate", late) == (2, "", err)  # validate says the same
     # a short run asked for on the command line: runs, its steady metrics left out
     code, _, err = run(capsys, "simulate", late, "--out", out, "--duration", "0.2")
     assert code == 0 and "metrics[steady] not computed" in err

@@ -56,9 +56,9 @@ def _command_modules() -> list[Any]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand registered."""
-    from .commands import ExampleHelpFormatter, examples
+    from .commands import CommandParser, ExampleHelpFormatter, examples
 
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="pneumatic-suspension",
         description="Quarter-car pneumatic active suspension: simulate scenarios, "
         "reproduce the paper's study, sweep parameters. COMMAND --help shows a command's "
@@ -71,7 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=ExampleHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(
+        dest="command", metavar="COMMAND", parser_class=CommandParser
+    )
     for module in _command_modules():
         module.register(subparsers)
     for sub in subparsers.choices.values():  # keep the lines of each "Example:" epilog

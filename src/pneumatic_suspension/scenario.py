@@ -89,7 +89,12 @@ class SimulationSettings(_Frozen):
         description="RK4 step (s); below 2.5 ms so the ISO 2631 Wk filter (fs > 400 Hz) runs",
     )
     sample_period: float | None = Field(
-        None, gt=0.0, le=1.0, description="controller sample period (s), a multiple of dt"
+        None,
+        gt=0.0,
+        le=1.0,
+        description="controller sample period (s): the controller runs every sample_period "
+        "and holds its voltage in between (zero-order hold); a whole multiple of dt; none: "
+        "every RK4 step",
     )
     record_every: int = Field(
         1, ge=0, le=1_000_000, description="record every n-th step (0: metrics only)"
@@ -155,25 +160,45 @@ class MetricSettings(_Frozen):
 class Scenario(_Frozen):
     """One run: plant, road, disturbances, controller, initial state and settings."""
 
-    name: str = Field("scenario", max_length=200)
-    description: str = ""
+    name: str = Field(
+        "scenario", max_length=200, description="the scenario's name (results and reports show it)"
+    )
+    description: str = Field("", description="free text about the scenario")
     plugins: tuple[str, ...] = Field(
         (),
         description="files (relative to the scenario file) or modules to import first: "
         "they register the controllers of your own",
     )
-    plant: QuarterCarParameters = Field(default_factory=QuarterCarParameters)
-    road: Road = Field(default_factory=SineRoad)
-    disturbances: Disturbances = Field(default_factory=Disturbances)
-    controller: SerializeAsAny[ControllerConfig] = Field(
-        default_factory=lambda: controller_from_dict("passive")
+    plant: QuarterCarParameters = Field(
+        default_factory=QuarterCarParameters, description="the quarter car (paper Table 1)"
     )
-    initial_state: InitialState = Field(default_factory=InitialState)
-    simulation: SimulationSettings = Field(default_factory=SimulationSettings)
-    actuator: Actuator = Field(default_factory=Actuator)
-    sensors: Sensors = Field(default_factory=Sensors)
-    faults: tuple[Fault, ...] = Field((), description="timed faults ([[faults]], faults.py)")
-    metrics: MetricSettings = Field(default_factory=MetricSettings)
+    road: Road = Field(default_factory=SineRoad, description="the road under the wheel")
+    disturbances: Disturbances = Field(
+        default_factory=Disturbances, description="the lumped disturbances and the mass variation"
+    )
+    controller: SerializeAsAny[ControllerConfig] = Field(
+        default_factory=lambda: controller_from_dict("passive"),
+        description="the controller, chosen by its name, and its settings",
+    )
+    initial_state: InitialState = Field(
+        default_factory=InitialState, description="the plant's state at t = 0"
+    )
+    simulation: SimulationSettings = Field(
+        default_factory=SimulationSettings,
+        description="the run: duration, steps, controller sampling, recording",
+    )
+    actuator: Actuator = Field(
+        default_factory=Actuator, description="the valve: the paper's ideal one or a real one"
+    )
+    sensors: Sensors = Field(
+        default_factory=Sensors, description="noise, bias, resolution and delay of the sensors"
+    )
+    faults: tuple[Fault, ...] = Field(
+        (), description="timed faults of the valve, the supply and the sensors ([[faults]])"
+    )
+    metrics: MetricSettings = Field(
+        default_factory=MetricSettings, description="the steady window and the settling band"
+    )
 
     @model_validator(mode="before")
     @classmethod

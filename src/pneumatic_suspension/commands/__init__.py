@@ -33,6 +33,7 @@ from ..scenario import Scenario
 __all__ = [
     "WINDOW_HELP",
     "Command",
+    "CommandParser",
     "ExampleHelpFormatter",
     "add_commands",
     "add_seconds_option",
@@ -134,12 +135,15 @@ class Command:
     ``Example:`` / ``Examples:`` with one ``pneumatic-suspension ...`` command line each
     (``--help`` ends with them, kept line by line; a line ending in a backslash goes on
     on the next). ``arguments(p)`` adds the command's arguments to its subparser ``p``;
-    ``func(args)`` runs it and returns the exit code.
+    ``func(args)`` runs it and returns the exit code. ``facts()``, if given, fills the
+    ``{name}`` fields of the description (figures the code computes, e.g. from the files
+    a command runs), only when ``--help`` shows it.
     """
 
     name: str
     arguments: Callable[[argparse.ArgumentParser], None]
     func: Callable[[argparse.Namespace], int]
+    facts: Callable[[], Mapping[str, Any]] | None = None
 
     def _paragraphs(self) -> list[str]:
         paragraphs = inspect.cleandoc(self.func.__doc__ or "").split("\n\n")
@@ -157,8 +161,9 @@ class Command:
 
     @property
     def description(self) -> str:
-        """The description of ``--help`` (argparse re-wraps it)."""
-        return "\n\n".join(self._paragraphs()[1:-1])
+        """The description of ``--help`` (argparse re-wraps it), its fields filled."""
+        text = "\n\n".join(self._paragraphs()[1:-1])
+        return text.format(**self.facts()) if self.facts is not None else text
 
     @property
     def examples(self) -> tuple[str, ...]:
@@ -168,15 +173,30 @@ class Command:
 
 
 def command(
-    name: str, arguments: Callable[[argparse.ArgumentParser], None]
+    name: str,
+    arguments: Callable[[argparse.ArgumentParser], None],
+    facts: Callable[[], Mapping[str, Any]] | None = None,
 ) -> Callable[[Callable[[argparse.Namespace], int]], Command]:
     """Decorator: the function ``func(args) -> int`` (its docstring documenting it, see
-    :class:`Command`) as the subcommand ``name`` whose arguments ``arguments(p)`` adds."""
+    :class:`Command`) as the subcommand ``name`` whose arguments ``arguments(p)`` adds
+    (``facts``: see :class:`Command`)."""
 
     def declare(func: Callable[[argparse.Namespace], int]) -> Command:
-        return Command(name, arguments, func)
+        return Command(name, arguments, func, facts)
 
     return declare
+
+
+class CommandParser(argparse.ArgumentParser):
+    """argparse's parser, but a command's description may be computed when ``--help``
+    asks for it (:attr:`describe`), not each time the command line starts."""
+
+    describe: Callable[[], str] | None = None
+
+    def format_help(self) -> str:
+        if self.describe is not None:
+            self.description = self.describe()
+        return super().format_help()
 
 
 def add_commands(subparsers: Any, *commands: Command) -> None:
@@ -186,10 +206,14 @@ def add_commands(subparsers: Any, *commands: Command) -> None:
         p = subparsers.add_parser(
             command.name,
             help=command.help,
-            description=command.description,
+            description=None if command.facts else command.description,
             epilog=examples(*command.examples),
             formatter_class=ExampleHelpFormatter,
         )
+        if command.facts is not None:
+            if not isinstance(p, CommandParser):  # pragma: no cover - a parser of another kind
+                raise TypeError(f"{command.name}: needs CommandParser subparsers")
+            p.describe = lambda command=command: command.description
         command.arguments(p)
         p.set_defaults(func=command.func)
 

@@ -145,7 +145,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         windows,
         source=source,
         duration_option="--duration" if args.duration is not None else None,
-        steady_given="steady_start" in (read_toml(args.scenario).get("metrics") or {}),
+        steady_given=_sets_steady_start(args.scenario),
     )
     wanted = scenario.simulation.record_signals
     prefetch((*SAVE_MODULES, *(PLOT_MODULES if args.report else ())))  # while it runs
@@ -174,6 +174,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not result.completed:
         raise SimulationError(result.message, result)
     return 0
+
+
+def _sets_steady_start(path: Path) -> bool:
+    """Whether the scenario file itself (not its base) sets ``metrics.steady_start``."""
+    metrics = read_toml(path).get("metrics")
+    return isinstance(metrics, dict) and "steady_start" in metrics
 
 
 def _fmt(value: Any, unit: str = "") -> str:
@@ -215,6 +221,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """
     plugins = load_cli_plugins(args)
     scenario = with_plugins(load_scenario(args.scenario), plugins)
+    check_windows(scenario, [], source=str(args.scenario), duration_option=None,
+                  steady_given=_sets_steady_start(args.scenario))  # fmt: skip
     check_scenario(scenario)
     print(f"ok: {scenario.name} (controller {scenario.controller.name})")
     return 0

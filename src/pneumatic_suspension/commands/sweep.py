@@ -60,6 +60,72 @@ def robustness_sweep_path(realistic: bool = False) -> Path:
     return Path(__file__).resolve().parents[1] / "data" / name
 
 
+def _values(values: list[Any], unit: str = "") -> str:
+    """``450-650 kg`` (a range of numbers), ``A-C`` (of letters) or the one value."""
+    tail = f" {unit}" if unit else ""
+    if len(values) == 1:
+        return f"{values[0]:g}{tail}" if isinstance(values[0], float) else f"{values[0]}{tail}"
+    low, high = values[0], values[-1]
+    if all(isinstance(v, int | float) for v in values):
+        return f"{min(values):g}-{max(values):g}{tail}"
+    return f"{low}-{high}{tail}"
+
+
+#: How :func:`describe_sweep` names a varied field: (one, several, unit).
+_FIELD_WORDS = {
+    "controller": ("controller", "controllers", ""),
+    "plant.sprung_mass": ("constant sprung mass", "constant sprung masses", "kg"),
+    "road.road_class": ("ISO 8608 class", "ISO 8608 classes", ""),
+    "road.speed": ("speed", "speeds", "m/s"),
+}
+
+
+def describe_sweep(spec: SweepSpec) -> str:
+    """What a sweep runs, from its file: ``7 controllers (passive, ...) x 5 constant
+    sprung masses 400-700 kg x 4 ISO 8608 classes A-D x 3 speeds 10-30 m/s: 420 runs of
+    10 s`` (a random field: its samples and its range)."""
+    parts = []
+    for field, values in spec.grid.items():
+        one, several, unit = _FIELD_WORDS.get(
+            field, (f"value of {field}", f"values of {field}", "")
+        )
+        n = len(values)
+        if field == "controller":
+            parts.append(f"{n} {several if n > 1 else one} ({', '.join(map(str, values))})")
+        else:
+            parts.append(f"{n} {several if n > 1 else one} {_values(list(values), unit)}")
+    if spec.random is not None:
+        for field, dist in spec.random.fields.items():
+            _, several, unit = _FIELD_WORDS.get(field, ("", f"values of {field}", ""))
+            spread = dist.uniform or dist.integers or dist.choice or dist.normal or []
+            how = "Latin hypercube" if spec.random.method == "latin_hypercube" else "random"
+            parts.append(f"{spec.random.samples} {several} {_values(list(spread), unit)} ({how})")
+    duration = spec.fixed.get("simulation.duration", spec.base_dict()["simulation"]["duration"])
+    return f"{' x '.join(parts)}: {spec.n_scenarios()} runs of {float(duration):g} s"
+
+
+def _robustness_facts() -> dict[str, str]:
+    """The figures of ``robustness --help``, from the shipped sweep files."""
+    from ..sweeps import load_sweep
+
+    return {
+        "plain": describe_sweep(load_sweep(robustness_sweep_path(False))),
+        "realistic": describe_sweep(load_sweep(robustness_sweep_path(True))),
+    }
+
+
+def sweep_files() -> dict[str, str]:
+    """The files a sweep writes into DIR, as ``sweep --help`` names them."""
+    from ..sweeps.store import MANIFEST, RESULTS, chunk_path
+
+    chunk = chunk_path(Path("DIR"), 0)
+    return {
+        "manifest": f"DIR/{MANIFEST}",
+        "chunks": f"{chunk.parent}/*{chunk.suffix}",
+        "results": f"DIR/{RESULTS}",
+    }
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -170,13 +236,14 @@ def _report(df: Any, out: Path) -> None:
     print(f"{len(df)} scenarios ({n_failed} failed) -> {out / 'results.parquet'}")
 
 
-@command("sweep", _sweep_arguments)
+@command("sweep", _sweep_arguments, sweep_files)
 def cmd_sweep(args: argparse.Namespace) -> int:
     """run a sweep file (grid x random samples) into a results table
 
     Expand SWEEP.toml, validate every scenario, then run them in chunks and write
-    DIR/sweep.json, DIR/chunks/*.parquet and DIR/results.parquet (one row per scenario: varied
-    fields, road seed, metrics, status). Running it again resumes: finished chunks are kept.
+    {manifest}, {chunks} (Arrow IPC, one per chunk) and {results} (one row per scenario:
+    varied fields, road seed, metrics, status). Running it again resumes: finished chunks are
+    kept.
 
     Example:
       pneumatic-suspension sweep examples/sweeps/robustness.toml --out out/robustness --workers 2 \
@@ -273,21 +340,19 @@ def _print_relative(out: Path, window: str) -> None:
         )
 
 
-@command("robustness", _robustness_arguments)
+@command("robustness", _robustness_arguments, _robustness_facts)
 def cmd_robustness(args: argparse.Namespace) -> int:
     """the paper's controllers under varying passenger loads (sweep + plots)
 
-    Run examples/sweeps/robustness.toml (4 controllers x 5 constant sprung masses 450-650 kg x ISO
-    8608 classes A-C x 4 speeds 10-30 m/s) and plot it: per controller the distribution of the
-    weighted RMS acceleration, max|RSD|, max|RTF| and the rate of PPF violations, and each
+    Run examples/sweeps/robustness.toml ({plain}) and plot it: per controller the distribution
+    of the weighted RMS acceleration, max|RSD|, max|RTF| and the rate of PPF violations, and each
     controller relative to passive on the same load, road and speed; DIR/report.html shows it all
     on one page.
 
-    --realistic runs examples/sweeps/robustness_real.toml instead: passive, skyhook, groundhook,
-    hybrid, lqr and proposed on the real valve (ISO 6358, +-10 V, spool dynamics, absolute chamber
-    pressure) with noisy, quantised sensors, over 400-700 kg x classes A-D x 10/20/30 m/s (360 runs
-    of 10 s), and prints per controller the failed runs, the mean and worst ratio of the steady
-    weighted RMS acceleration to passive, max|RSD|, max|RTF| and the RMS valve voltage.
+    --realistic runs examples/sweeps/robustness_real.toml instead ({realistic}), on the real valve
+    (ISO 6358, +-10 V, spool dynamics, absolute chamber pressure) with noisy, quantised sensors,
+    and prints per controller the failed runs, the mean and worst ratio of the steady weighted RMS
+    acceleration to passive, max|RSD|, max|RTF| and the RMS valve voltage.
 
     Examples:
       pneumatic-suspension robustness --out out/robustness --duration 5

@@ -77,10 +77,16 @@ class Distribution(Strict):
     ``integers = [lo, hi]`` (inclusive, lo <= hi), ``normal = [mu, sd]`` (sd > 0) or
     ``choice = [v1, v2, ...]`` (equally likely), in the field's unit."""
 
-    uniform: tuple[float, float] | None = None
-    integers: tuple[int, int] | None = None
-    normal: tuple[float, float] | None = None
-    choice: list[Any] | None = Field(None, min_length=1)
+    uniform: tuple[float, float] | None = Field(
+        None, description="[lo, hi]: lo + U (hi - lo), U uniform in [0, 1)"
+    )
+    integers: tuple[int, int] | None = Field(
+        None, description="[lo, hi], inclusive: each whole value equally likely"
+    )
+    normal: tuple[float, float] | None = Field(None, description="[mu, sd]: mu + sd Phi^-1(U)")
+    choice: list[Any] | None = Field(
+        None, min_length=1, description="[v1, v2, ...]: each value equally likely"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> Distribution:
@@ -176,7 +182,7 @@ class SweepSpec(Strict):
         "sweep", min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.\-]+$",
         description="sweep name (also the prefix of the scenario names)",
     )  # fmt: skip
-    description: str = ""
+    description: str = Field("", description="free text (not part of the sweep's hash)")
     base: str | None = Field(
         None, min_length=1, description="'paper:NAME' or a scenario file relative to this file"
     )
@@ -187,9 +193,19 @@ class SweepSpec(Strict):
         "derive",
         description="derive road seeds from (seed, road) or (seed, scenario), or keep them",
     )
-    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
-    random: RandomSpec | None = None
-    fixed: dict[str, Any] = Field(default_factory=dict)
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
+        default_factory=dict,
+        description="the cartesian product: a quoted dotted scenario field -> its values "
+        "(the last key varies fastest)",
+    )
+    random: RandomSpec | None = Field(
+        None, description="random or Latin-hypercube draws of dotted scenario fields"
+    )
+    fixed: dict[str, Any] = Field(
+        default_factory=dict,
+        description='a quoted dotted scenario field, or a whole table ("road"), -> the value '
+        "every scenario gets",
+    )
 
     _root: Path | None = PrivateAttr(None)
 

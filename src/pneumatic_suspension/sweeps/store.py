@@ -204,8 +204,17 @@ class SweepProgress:
     elapsed_s: float
 
 
-def _chunk_path(out_dir: Path, k: int) -> Path:
+#: The files of a sweep's folder: its manifest, its results table (chunk_path: a chunk).
+MANIFEST = "sweep.json"
+RESULTS = "results.parquet"
+
+
+def chunk_path(out_dir: Path, k: int) -> Path:
+    """Where chunk ``k`` of the sweep in ``out_dir`` is written (Arrow IPC)."""
     return out_dir / "chunks" / f"chunk-{k:06d}.arrow"
+
+
+_chunk_path = chunk_path
 
 
 def _parquet_chunk_path(out_dir: Path, k: int) -> Path:

@@ -28,8 +28,8 @@ __all__ = ["CostSpec", "OptimizerSpec", "ParameterRange", "TuneSpec", "load_tune
 class ParameterRange(Strict):
     """A tuned parameter: ``bounds = [lo, hi]`` (its unit), ``integer`` for whole values."""
 
-    bounds: tuple[float, float]
-    integer: bool = False
+    bounds: tuple[float, float] = Field(description="[lo, hi] of the parameter, in its unit")
+    integer: bool = Field(False, description="whole values only (rounded)")
 
     @model_validator(mode="after")
     def _check(self) -> ParameterRange:
@@ -47,8 +47,14 @@ class CostSpec(Strict):
     with ``reference`` (a controller name) of each run's metric over that controller's on
     the same scenario (the same road and noise: it runs the sweep once first)."""
 
-    metric: str = "steady.rms_acc_weighted"
-    aggregate: Literal["mean", "max"] = "mean"
+    metric: str = Field(
+        "steady.rms_acc_weighted",
+        description="the metric column minimised: WINDOW.METRIC (window full or steady, a "
+        "metric of metric_registry.METRICS)",
+    )
+    aggregate: Literal["mean", "max"] = Field(
+        "mean", description="over the sweep's scenarios: their mean or their max"
+    )
     reference: str | None = Field(
         None,
         min_length=1,
@@ -68,15 +74,19 @@ class OptimizerSpec(Strict):
     maxiter: int = Field(5, ge=1, le=10_000, description="generations")
     popsize: int = Field(5, ge=1, le=1000, description="population = popsize x parameters")
     tol: float = Field(0.01, ge=0.0, description="relative convergence tolerance")
-    mutation: float | tuple[float, float] = (0.5, 1.0)
-    recombination: float = Field(0.7, ge=0.0, le=1.0)
+    mutation: float | tuple[float, float] = Field(
+        (0.5, 1.0), description="mutation constant, or [min, max] for dithering"
+    )
+    recombination: float = Field(0.7, ge=0.0, le=1.0, description="crossover probability")
     strategy: Literal[
         "best1bin", "best1exp", "rand1bin", "rand1exp", "rand2bin", "rand2exp",
         "randtobest1bin", "randtobest1exp", "currenttobest1bin", "currenttobest1exp",
         "best2bin", "best2exp",
     ] = Field("best1bin", description="scipy differential_evolution strategy")  # fmt: skip
-    init: Literal["latinhypercube", "sobol", "halton", "random"] = "latinhypercube"
-    polish: bool = False
+    init: Literal["latinhypercube", "sobol", "halton", "random"] = Field(
+        "latinhypercube", description="how the first population is drawn"
+    )
+    polish: bool = Field(False, description="refine the best candidate with L-BFGS-B at the end")
     start: Literal["none", "base"] = Field(
         "none",
         description="base: one member of the first population is the base scenario's own "
@@ -116,16 +126,37 @@ class TuneSpec(Strict):
     ``J = failure_cost * (1 + failed fraction)``.
     """
 
-    name: str = Field("tune", min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.\-]+$")
-    description: str = ""
-    seed: int = Field(0, ge=0, le=2**32 - 1)
-    sweep: SweepSpec
-    parameters: dict[str, tuple[float, float] | ParameterRange] = Field(min_length=1)
-    cost: CostSpec = Field(default_factory=CostSpec)
-    constraints: dict[str, Annotated[float, Field(gt=0.0)]] = Field(default_factory=dict)
-    penalty: float = Field(10.0, ge=0.0)
-    failure_cost: float = Field(1.0e6, gt=0.0)
-    optimizer: OptimizerSpec = Field(default_factory=OptimizerSpec)
+    name: str = Field(
+        "tune", min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.\-]+$",
+        description="the tuning's name",
+    )  # fmt: skip
+    description: str = Field("", description="free text")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="differential evolution's seed")
+    sweep: SweepSpec = Field(
+        description="the scenarios each candidate runs: a sweep (the keys of a sweep file)"
+    )
+    parameters: dict[str, tuple[float, float] | ParameterRange] = Field(
+        min_length=1,
+        description="what is tuned: a quoted dotted scenario field -> [lo, hi] or "
+        "{bounds = [lo, hi], integer = true}",
+    )
+    cost: CostSpec = Field(default_factory=CostSpec, description="what is minimised")
+    constraints: dict[str, Annotated[float, Field(gt=0.0)]] = Field(
+        default_factory=dict,
+        description="a metric column -> the limit on its max over the runs",
+    )
+    penalty: float = Field(
+        10.0, ge=0.0, description="cost units per unit of relative excess over a limit"
+    )
+    failure_cost: float = Field(
+        1.0e6,
+        gt=0.0,
+        description="the cost of a candidate with a failed run or an invalid scenario "
+        "(times 1 + the failed fraction)",
+    )
+    optimizer: OptimizerSpec = Field(
+        default_factory=OptimizerSpec, description="differential evolution's settings"
+    )
 
     @model_validator(mode="before")
     @classmethod
