@@ -738,3 +738,20 @@ def test_a_command_documents_its_example() -> None:
     shown = command("shown", lambda p: None)(cmd_shown)
     assert (shown.help, shown.description) == ("the %% help line", "The description.")
     assert shown.examples == ("shown --fast --twice",)
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["reproduce", "--dt", "0.01"], "error: --dt 0.01: Input should be less than 0.0025"),
+        (["robustness", "--duration", "1e6"],
+         "error: --duration 1e+06: Input should be less than or equal to 36000"),
+    ],
+)  # fmt: skip
+def test_the_study_commands_name_their_options_in_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], expected: str
+) -> None:
+    out = tmp_path / "out"
+    code, _, err = run(capsys, *argv, "--out", out)
+    assert code == 2 and err.startswith(expected) and len(err.splitlines()) == 1, err
+    assert not out.exists()

@@ -55,6 +55,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print("error: reproduce is not available in this version", file=sys.stderr)
         return 1
     out: Path = args.out
+    # the options as the study sets them (errors name --duration and --dt, not the fields)
+    from ..scenario import paper_scenario
+    from ._options import FieldOption, apply_options
+
+    apply_options(
+        paper_scenario("proposed"),
+        "the paper's set-up",
+        [
+            FieldOption("--duration", "simulation.duration", args.duration),
+            FieldOption("--dt", "simulation.dt", args.dt),
+        ],
+    )
     check_output_folder(out)
     prefetch()  # the figures' and the report's modules, while the runs compile and run
     reproduce(out, duration=args.duration, dt=args.dt, log=_progress)

@@ -362,9 +362,16 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
     if args.out is None:
         args.out = Path("robustness_real" if args.realistic else "robustness")
-    spec = load_sweep(robustness_sweep_path(args.realistic))
+    path = robustness_sweep_path(args.realistic)
+    spec = load_sweep(path)
     window = "steady"
     if args.duration is not None:
+        from ..scenario import load_scenario
+        from ._options import FieldOption, apply_options
+
+        # its base scenario with the option: an error names --duration, not the field
+        option = FieldOption("--duration", "simulation.duration", args.duration)
+        apply_options(load_scenario(spec.base_dict()), str(path), [option])
         spec = spec.with_fixed({"simulation.duration": args.duration})
         steady_start = float(spec.base_dict()["metrics"]["steady_start"])
         if args.duration <= steady_start:
