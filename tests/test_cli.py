@@ -272,7 +272,10 @@ def test_bad_scenario_exit_2(
         ),
         (
             ["--duration", "0.2", "--window", "steady"],
-            ["error: --window steady: starts at 0.2 s, not before the run ends (--duration 0.2)"],
+            [
+                "error: --window steady: starts at metrics.steady_start = 0.2 s, not before the "
+                "run ends (--duration 0.2)"
+            ],
         ),
     ],
 )
@@ -308,25 +311,35 @@ def test_a_steady_window_after_the_end_of_the_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    # the scenario sets metrics.steady_start and runs shorter: refused before the run
     late = write_scenario(tmp_path / "late.toml", {"metrics.steady_start": 0.4})
-    code, _, err = run(capsys, "simulate", late, "--out", out)
+    # asked for on the command line: refused before the run, naming the option and field
+    code, _, err = run(capsys, "simulate", late, "--out", out, "--window", "steady")
     assert code == 2 and not out.exists()
     assert err == (
-        f"error: {late}: metrics.steady_start = 0.4 s: the steady window starts at or after "
-        f"the end of the run (simulation.duration = 0.4 s in {late}); valid: 0 <= "
-        "metrics.steady_start < 0.4 s\n"
+        "error: --window steady: starts at metrics.steady_start = 0.4 s, not before the run "
+        f"ends (simulation.duration = 0.4 s in {late}); valid: a window starting before 0.4 s\n"
     )
-    assert run(capsys, "validate", late) == (2, "", err)  # validate says the same
-    # a short run asked for on the command line: runs, its steady metrics left out
-    code, _, err = run(capsys, "simulate", late, "--out", out, "--duration", "0.2")
-    assert code == 0 and "metrics[steady] not computed" in err
+    # the scenario's own steady window (always computed, not asked for): said before the
+    # run, once; the run goes on without steady metrics
+    code, _, err = run(capsys, "simulate", late, "--out", out)
+    warning = (
+        f"warning: the steady window starts at metrics.steady_start = 0.4 s ({late}), not "
+        f"before the run ends (simulation.duration = 0.4 s in {late}): it has no metrics "
+        "(valid: metrics.steady_start < 0.4 s)"
+    )
+    assert code == 0 and err.splitlines()[:2] == [warning, "running paper ..."], err
+    assert "metrics[steady]" not in err
     assert strict_json(out / "metrics.json")["metrics"]["steady"] is None
-    # a scenario that leaves the steady window at its default (2 s): runs, as before
-    default = tmp_path / "default.toml"
-    default.write_text("[simulation]\nduration = 0.3\ndt = 5e-4\n", encoding="utf-8")
-    code, _, err = run(capsys, "simulate", default, "--out", tmp_path / "d")
-    assert code == 0 and "metrics[steady] not computed" in err
+    code, stdout, err = run(capsys, "validate", late)
+    assert code == 0 and err == warning + "\n" and stdout.startswith("ok: ")
+    # a short run asked for: the warning names the option
+    code, _, err = run(capsys, "simulate", late, "--out", tmp_path / "short", "--duration", "0.2")
+    assert code == 0 and "not before the run ends (--duration 0.2)" in err
+    # the scenario.toml a shortened run wrote runs again as it ran
+    again = tmp_path / "again"
+    code, _, err = run(capsys, "simulate", tmp_path / "short" / "scenario.toml", "--out", again)
+    assert code == 0, err
+    assert (again / "metrics.json").read_text() == (tmp_path / "short" / "metrics.json").read_text()
 
 
 def test_missing_and_invalid_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

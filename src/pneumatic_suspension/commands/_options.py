@@ -1,9 +1,9 @@
 """Command-line options that set scenario fields, with their errors named as typed.
 
 ``simulate --dt 0`` is refused as ``--dt 0: ...`` (the option the user wrote, its valid
-range and what it sets), not as the ``simulation.dt`` the option stands for; a metric
-window that starts at or after the end of the run is refused before the run, naming
-``--window`` or ``metrics.steady_start`` (:func:`check_windows`).
+range and what it sets), not as the ``simulation.dt`` the option stands for; a
+``--window`` that starts at or after the end of the run is refused before the run, and
+a scenario's steady window that does is said before it (:func:`check_windows`).
 """
 
 from __future__ import annotations
@@ -96,15 +96,16 @@ def check_windows(
     *,
     source: str,
     duration_option: str | None,
-    steady_given: bool,
-) -> None:
-    """Refuse (``ValueError``) a metric window that starts at or after the end of the
-    run, before the run: each of ``windows`` (the ``--window`` text as given and the
-    window) and the scenario's ``steady`` window when ``source`` itself sets
-    ``metrics.steady_start`` (``steady_given``) and the run's end (``duration_option``:
-    the option that set it, e.g. ``"--duration"``; ``None``: the scenario's). A short run
-    to look at (``--duration``) or a scenario that leaves the steady window at its
-    default is not refused: its ``steady`` metrics are left out with a warning."""
+) -> list[str]:
+    """Before the run: refuse (``ValueError``) each of ``windows`` (the ``--window`` text
+    as given and the window) that starts at or after the end of the run, and return the
+    warning to show when the scenario's own ``steady`` window does (``metrics.steady_start``
+    in ``source``; ``duration_option``: the option that set the run's end, e.g.
+    ``"--duration"``, else ``None``).
+
+    The steady window is always computed, not asked for: a short run to look at, or the
+    ``scenario.toml`` a shortened run wrote (running it again repeats the run), runs, and
+    its ``steady`` metrics are left out."""
     end = scenario.simulation.duration
     ends = (
         f"{duration_option} {shown(end)}"
@@ -115,13 +116,15 @@ def check_windows(
     for given, window in windows:
         _, (start, _) = resolve_window(window, steady_start)
         if start >= end:
+            what = f"metrics.steady_start = {shown(start)} s" if window == "steady" else ""
             raise ValueError(
-                f"--window {given}: starts at {shown(start)} s, not before the run ends "
-                f"({ends}); valid: a window starting before {shown(end)} s"
+                f"--window {given}: starts at {what or f'{shown(start)} s'}, not before the "
+                f"run ends ({ends}); valid: a window starting before {shown(end)} s"
             )
-    if steady_start >= end and steady_given and duration_option is None:
-        raise ValueError(
-            f"{source}: metrics.steady_start = {shown(steady_start)} s: the steady window "
-            f"starts at or after the end of the run ({ends}); valid: 0 <= "
-            f"metrics.steady_start < {shown(end)} s"
-        )
+    if steady_start < end:
+        return []
+    return [
+        f"the steady window starts at metrics.steady_start = {shown(steady_start)} s "
+        f"({source}), not before the run ends ({ends}): it has no metrics (valid: "
+        f"metrics.steady_start < {shown(end)} s)"
+    ]

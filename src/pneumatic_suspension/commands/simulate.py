@@ -13,7 +13,7 @@ from ..controllers.interface import ControllerConfig
 from ..metric_registry import TABLE_METRIC_KEYS, metric, units_legend, window_label
 from ..report import write_simulate_report
 from ..result import SimulationResult
-from ..scenario import Scenario, load_scenario, paper_scenario, read_toml
+from ..scenario import Scenario, load_scenario, paper_scenario
 from ..simulator import SimulationError, check_scenario, interruptible, simulate
 from . import (
     PLOT_MODULES,
@@ -140,13 +140,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             FieldOption("--record-every", "simulation.record_every", args.record_every),
         ],
     )
-    check_windows(
+    early = check_windows(
         scenario,
         windows,
         source=source,
         duration_option="--duration" if args.duration is not None else None,
-        steady_given=_sets_steady_start(args.scenario),
     )
+    for note in early:  # said before the run, not after it again
+        print(f"warning: {note}", file=sys.stderr)
     wanted = scenario.simulation.record_signals
     prefetch((*SAVE_MODULES, *(PLOT_MODULES if args.report else ())))  # while it runs
     print(f"running {scenario.name} ...", file=sys.stderr, flush=True)
@@ -170,16 +171,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         written.append(write_simulate_report(out, saved.files))  # report.html
     print_summary(result, written)
     for note in saved.notes:
-        print(f"warning: {note}", file=sys.stderr)
+        if not (early and note.startswith("metrics[steady] ")):
+            print(f"warning: {note}", file=sys.stderr)
     if not result.completed:
         raise SimulationError(result.message, result)
     return 0
-
-
-def _sets_steady_start(path: Path) -> bool:
-    """Whether the scenario file itself (not its base) sets ``metrics.steady_start``."""
-    metrics = read_toml(path).get("metrics")
-    return isinstance(metrics, dict) and "steady_start" in metrics
 
 
 def _fmt(value: Any, unit: str = "") -> str:
@@ -221,8 +217,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """
     plugins = load_cli_plugins(args)
     scenario = with_plugins(load_scenario(args.scenario), plugins)
-    check_windows(scenario, [], source=str(args.scenario), duration_option=None,
-                  steady_given=_sets_steady_start(args.scenario))  # fmt: skip
+    for note in check_windows(scenario, [], source=str(args.scenario), duration_option=None):
+        print(f"warning: {note}", file=sys.stderr)
     check_scenario(scenario)
     print(f"ok: {scenario.name} (controller {scenario.controller.name})")
     return 0
