@@ -228,7 +228,7 @@ base = "paper:proposed"
         encoding="utf-8",
     )
     runs = {
-        "simulate": ["simulate", sc, "--out", root / "simulate"],
+        "simulate": ["simulate", sc, "--out", root / "simulate", "--report"],
         "passive": ["simulate", scenario_file(root / "p.toml"), "--out", root / "passive",
                     "--controller", "passive"],
         "compare": ["compare", root / "passive", root / "simulate", "--window", "steady",

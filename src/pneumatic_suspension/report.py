@@ -280,7 +280,7 @@ def simulate_report(out: Path, figures: Sequence[Path]) -> Report:
     windows = {**computed, **{f"{w} (online)": m for w, m in fallback.items()}}
     tables = []
     if windows:
-        note = "Computed from the recorded signals (timeseries); a window runs from "
+        note = "Computed from the recorded signals (the saved time series); a window runs from "
         note += "window_start to window_end."
         if fallback:
             note += (
