@@ -115,6 +115,11 @@ def outputs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, set[str]]:
     """What each command wrote (file names, relative to its folder, chunks as a glob)."""
     root = tmp_path_factory.mktemp("stated")
     (root / "tiny.toml").write_text(SWEEP, encoding="utf-8")
+    # varying one field besides the controller (lines), then two (heat maps)
+    one = SWEEP.replace("[fixed]", '"road.speed" = [10.0, 20.0]\n[fixed]')
+    (root / "one.toml").write_text(one, encoding="utf-8")
+    two = one.replace("[fixed]", '"plant.sprung_mass" = [500.0, 550.0]\n[fixed]')
+    (root / "two.toml").write_text(two, encoding="utf-8")
     (root / "tune.toml").write_text(TUNE, encoding="utf-8")
     scenario = root / "short.toml"
     scenario.write_text(
@@ -124,7 +129,8 @@ def outputs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, set[str]]:
     )
     full_car = root / "full_car.toml"
     full_car.write_text(
-        '[vehicle]\nmodel = "full_car"\n[simulation]\nduration = 0.1\ndt = 5e-4\n'
+        '[vehicle]\nmodel = "full_car"\n[road]\ntype = "iso8608"\n'
+        "[simulation]\nduration = 0.1\ndt = 5e-4\n"
         "[metrics]\nsteady_start = 0.05\n",
         encoding="utf-8",
     )
@@ -135,7 +141,11 @@ def outputs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, set[str]]:
             ["simulate", scenario, "--out", root / "simulate_report", "--report"],
             ["simulate", scenario, "--out", root / "simulate_csv", "--csv"],
         ],
-        "sweep": [["sweep", root / "tiny.toml", "--out", root / "sweep", "--report"]],
+        "sweep": [
+            ["sweep", root / "tiny.toml", "--out", root / "sweep", "--report"],
+            ["sweep", root / "one.toml", "--out", root / "sweep_one", "--report"],
+            ["sweep", root / "two.toml", "--out", root / "sweep_two", "--report"],
+        ],
         "reproduce": [["reproduce", "--out", root / "reproduce", "--duration", "0.3"]],
         "tune": [["tune", root / "tune.toml", "--out", root / "tune"]],
     }
@@ -185,7 +195,8 @@ def test_the_readme_names_every_built_in_controller() -> None:
         "passive": "passive", "traditional backstepping": "backstepping",
         "ESO backstepping": "eso_backstepping", "the proposed adaptive-NN": "proposed",
         "skyhook": "skyhook", "groundhook": "groundhook", "hybrid": "hybrid",
-        "LQR with a Kalman filter": "lqr", "`saturation_aware`": "saturation_aware",
+        "LQR with a Kalman filter": "lqr", "a preview MPC on OSQP": "mpc",
+        "`saturation_aware`": "saturation_aware",
     }  # fmt: skip
     listed = README.split("## What is in it", 1)[1].split("### ", 1)[0]
     assert all(w in listed for w in words), [w for w in words if w not in listed]

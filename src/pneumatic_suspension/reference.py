@@ -34,8 +34,8 @@ from pydantic import TypeAdapter
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
+from ._registry import family_of
 from ._schema import fields_of, models_in, tag_of, valid_range
-from .controllers.interface import ControllerConfig
 
 __all__ = [
     "EXAMPLES",
@@ -65,7 +65,6 @@ MEANINGS: dict[str, str] = {
     "inertia only",
     "controller.ppf.on_violation": "'stop' the run when e1 leaves the funnel, or 'continue' "
     "(recorded as ppf_violated, the transformation saturated just inside the bound)",
-    "faults.channel": "the measurement channel the fault acts on",
     "sweep.random.FIELD": "a quoted dotted scenario field -> its distribution (a table, "
     "below): the field's value in each draw",
 }
@@ -88,12 +87,26 @@ EXAMPLES: dict[str, Any] = {
     "controller.dead_band@saturation_aware": 0.03,
     "controller.full_scale_voltage@saturation_aware": 10.0,
     "simulation.record_signals": ["u", "e1"],
-    "actuator.sonic_conductance": 2.0e-8,
-    "actuator.exhaust_conductance": 2.0e-8,
+    "actuator.sonic_conductance@valve": 2.0e-8,
+    "actuator.exhaust_conductance@valve": 2.0e-8,
     "sensors.channels": ["z_s_ddot", "deflection", "p_as"],
     "faults.time@valve_stuck": 4.0,
     "faults.time@sensor_dropout": 2.0,
     "faults.channel@sensor_dropout": "p_as",
+    "road.speed@sine": 20.0,
+    "road.vehicle_speed@profile": 20.0,
+    "road.left_heights@profile": [0.0, 0.002, 0.001, -0.001],
+    "road.right_heights@profile": [0.0, 0.001, 0.002, 0.0],
+    "manoeuvres.times@table": [0.0, 1.0, 2.0, 3.0],
+    "manoeuvres.a_x@table": [0.0, -4.0, -4.0, 0.0],
+    "manoeuvres.a_y@table": [0.0, 0.0, 3.0, 3.0],
+    # the same field of every kind (a controller's, an actuator's)
+    "controller.nominal_sprung_mass": 1400.0,
+    "controller.voltage_limit": 10.0,
+    "controller.command_rate_limit": 2000.0,
+    "controller.dead_band": 0.03,
+    "actuator.voltage_limit": 10.0,
+    "road.speed@step": 20.0,
     "faults.duration@sensor_dropout": 0.5,
     "sweep.base_scenario": {"road": {"type": "iso8608", "road_class": "C"}},
     "sweep.random.FIELD.uniform": [10.0, 30.0],
@@ -286,28 +299,53 @@ class _Walker:
         self.used: set[str] = set()  # the MEANINGS and EXAMPLES keys that were needed
 
     def table(
-        self, title: str, key: str, cls: Any, prefix: str, tag: str = "", unit_of: str = ""
+        self,
+        title: str,
+        key: str,
+        cls: Any,
+        prefix: str,
+        tag: str = "",
+        unit_of: str = "",
+        preset: Mapping[str, Any] | None = None,
     ) -> Section:
+        """``preset``: what the table's default preset fills in (a vehicle's fields)."""
         fields = fields_of(cls) or {}
         doc = _clean(inspect.getdoc(cls) or "") if cls.__doc__ else ""
         section = Section(title, doc, key, [])
         self.sections.append(section)
         self.shown.setdefault(cls, key)
+        if preset is None:
+            presets = getattr(cls, "presets", None)
+            field = fields.get("preset")
+            if isinstance(presets, Mapping) and field is not None:
+                preset = presets.get(field.default)
+        preset = preset or {}
         for name, info in fields.items():
-            section.rows.append(self.row(f"{prefix}{name}", key, name, info, tag, unit_of))
+            row = self.row(f"{prefix}{name}", key, name, info, tag, unit_of)
+            if row.default == "required" and name in preset:
+                value = _toml(preset[name])
+                row = row._replace(default=f"the preset's: {value}", example=value)
+            section.rows.append(row)
         for name, info in fields.items():
-            self.nested(f"{prefix}{name}", info, fields)
+            self.nested(f"{prefix}{name}", info, fields, preset.get(name))
         return section
 
-    def nested(self, dotted: str, info: FieldInfo, siblings: Mapping[str, FieldInfo]) -> None:
+    def nested(
+        self,
+        dotted: str,
+        info: FieldInfo,
+        siblings: Mapping[str, FieldInfo],
+        preset: Mapping[str, Any] | None = None,
+    ) -> None:
         models, _ = _models(info.annotation)
-        if models == [ControllerConfig]:
-            for name, cls in sorted(ControllerConfig.registry.items()):
+        family = family_of(models[0]) if len(models) == 1 else None
+        if family is not None:  # a controller by its name, a vehicle, an actuator by model
+            for name, cls in sorted(family.registry.items()):
                 if cls.__module__.startswith(__package__ + "."):  # the built-in ones
-                    self.table(f'[{dotted}] name = "{name}"', f"{dotted}.{name}", cls,
-                               f"{dotted}.", name)  # fmt: skip
+                    self.table(f'[{dotted}] {family.tag} = "{name}"', f"{dotted}.{name}",
+                               cls, f"{dotted}.", name)  # fmt: skip
         elif len(models) == 1 and models[0] not in self.shown:
-            self.table(f"[{dotted}]", dotted, models[0], f"{dotted}.")
+            self.table(f"[{dotted}]", dotted, models[0], f"{dotted}.", preset=preset)
         elif len(models) > 1 and models[0] not in self.shown:
             sharing = [n for n, i in siblings.items() if i.annotation == info.annotation]
             unit_of = "; ".join(
@@ -340,9 +378,11 @@ class _Walker:
         if many:
             return Row(dotted, table, meaning, unit, "none",
                        f"a list of the `[[{dotted}]]` tables below", "", info)  # fmt: skip
-        if len(models) > 1 or models == [ControllerConfig]:
-            label = "name" if models == [ControllerConfig] else "type"
-            shown = f"{label} = {_toml(tag_of(default))}"
+        family = family_of(models[0]) if len(models) == 1 else None
+        if len(models) > 1 or family is not None:
+            label = "type" if family is None else family.tag
+            value = tag_of(default) if family is None else getattr(default, family.tag)
+            shown = f"{label} = {_toml(value)}"
             first = self.shown.get(models[0])
             where = f"the `[{first.rsplit('.', 1)[0]}]` tables" if first else "the tables below"
             return Row(dotted, table, meaning, unit, shown, f"one of {where}", "", info)
@@ -354,9 +394,10 @@ class _Walker:
         """A value the shipped examples give the field (other than its default), else
         the default."""
         key = f"{dotted}@{tag}" if tag else dotted
-        if key in EXAMPLES:
-            self.used.add(key)
-            return _toml(EXAMPLES[key])
+        for k in (key, dotted):  # a kind's own example, else one for every kind
+            if k in EXAMPLES:
+                self.used.add(k)
+                return _toml(EXAMPLES[k])
         for value in self.examples.get(key, []):
             if value != default and not (isinstance(value, Mapping) and not value):
                 if isinstance(value, Mapping):  # a sweep's [grid]: its first entry
@@ -407,6 +448,10 @@ def _clean(doc: str) -> str:
 _FIELD_TABLES = frozenset({"grid", "fixed", "parameters", "constraints"})
 
 
+#: The field naming the kind of a table that is not chosen by its ``type``.
+_TAGS = {"controller.": "name", "vehicle.": "model", "actuator.": "model"}
+
+
 def example_values(root: Path = _REPO) -> dict[str, list[Any]]:
     """Every value the example scenario, sweep and tuning files (``root/examples``) give
     a field, by dotted name (``name@tag`` inside a table of a kind: ``road.path@profile``,
@@ -414,8 +459,9 @@ def example_values(root: Path = _REPO) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = {}
 
     def walk(data: Mapping[str, Any], prefix: str, tag: str) -> None:
-        # a table of several kinds: its type (a controller: its name)
-        tag = str(data.get("name" if prefix == "controller." else "type", tag))
+        # a table of several kinds: its type (a controller: its name; a vehicle, an
+        # actuator: its model)
+        tag = str(data.get(_TAGS.get(prefix, "type"), tag))
         for key, value in data.items():
             dotted = f"{prefix}{key}"
             if isinstance(value, Mapping) and key not in _FIELD_TABLES:
@@ -449,7 +495,7 @@ def supplements_used(root: Path = _REPO) -> set[str]:
 
 
 def _walk(root: Path) -> _Walker:
-    from . import controllers  # noqa: F401  (registers the built-in controllers)
+    from . import actuators, controllers, vehicles  # noqa: F401  (register the built-in ones)
     from .scenario import Scenario
     from .sweeps.spec import Distribution, SweepSpec
     from .sweeps.tune import ParameterRange, TuneSpec
@@ -493,8 +539,10 @@ _INTRO = (
     "`[grid]`, `[random]` and `[fixed]`, a tuning's `[parameters]` and "
     '`Scenario.with_updates` write it (quoted in TOML: `"plant.sprung_mass"`); in a '
     "scenario file it is the key `sprung_mass` of the table `[plant]`. A table of several "
-    "kinds (`[road]`, the disturbances, `[controller]`, `[[faults]]`) is chosen by its "
-    "`type` (the controller's by its `name`), each kind with its own fields. "
+    "kinds (`[road]`, the disturbances, `[controller]`, `[vehicle]`, `[actuator]`, "
+    "`[[faults]]`, `[[manoeuvres]]`) is chosen by its `type` (the controller's by its "
+    "`name`, the vehicle's and the actuator's by their `model`), each kind with its own "
+    "fields. "
     "`pneumatic-suspension show-scenario FILE` prints a file with every default filled "
     "in; `pneumatic-suspension validate FILE` checks it."
 )

@@ -440,6 +440,9 @@ def _resolve_paths(data: Any, base: Path) -> None:
     dist = data.get("disturbances")
     if isinstance(dist, dict):
         tables += list(dist.values())
+    manoeuvres = data.get("manoeuvres")
+    if isinstance(manoeuvres, list):
+        tables += manoeuvres  # a recorded history's file
     for table in tables:
         if isinstance(table, dict) and isinstance(table.get("path"), str):
             p = Path(table["path"]).expanduser()

@@ -104,18 +104,12 @@ def _show_scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 # -- simulate ----------------------------------------------------------------------------
 def output_signals(scenario: Scenario) -> tuple[str, ...]:
-    """The signals ``simulate`` always records (what the metrics and the plots read, as
-    the vehicle declares them), whatever ``simulation.record_signals`` selects besides."""
-    vehicle = scenario.vehicle
-    layout = vehicle.metric_layout()
-    corners = [
-        vehicle.corner_name(c, q)
-        for c in range(len(vehicle.corners))
-        for q in vehicle.corner_quantities()
-    ]
-    names = ["t", *(c for c, _ in layout.accelerations), *layout.ratios, *layout.commands,
-             *layout.settle, *vehicle.plot_signals(), *corners]  # fmt: skip
-    return tuple(dict.fromkeys(names))
+    """The signals ``simulate`` always records: ``t`` and the vehicle's own columns (its
+    states, roads, forces and ratios at every corner, what the metrics and the plots
+    read), whatever ``simulation.record_signals`` selects besides (of a controller's
+    diagnostics)."""
+    columns = scenario.vehicle.record_columns(scenario.actuator)
+    return ("t", *dict.fromkeys(c.name for c in columns))
 
 
 #: What the simulate command writes while it runs (pyarrow, for the time series).

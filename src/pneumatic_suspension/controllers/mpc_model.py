@@ -63,7 +63,6 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy import linalg, signal
 
 from ..actuators.ideal import IdealActuator
 from ..actuators.valve import ValveActuator
@@ -155,6 +154,8 @@ def corner_linear_model(plant: CornerParameters) -> CornerModel:
 def comfort_filter(weighting: Weighting) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """``(A_w, B_w, C_w, D_w)``: the comfort weighting of the body acceleration as a
     continuous state space (input and output in m/s^2; module docstring)."""
+    from scipy import signal  # here, not at the top: importing it takes 0.5 s
+
     if weighting == "paper":
         num, den = paper_weighting()
         aw, bw, cw, dw = signal.tf2ss(num, den)
@@ -238,6 +239,8 @@ def discrete_design(
     """The design model (module docstring) at the sample period ``h`` (s) with ``delay``
     samples of computation delay; ``weights`` = ``(q_acc, q_travel, q_tire, r_u, r_du)``
     (s^4/m^2, -, -, -, s^2); ``command_scale`` (V) the command's full range ``U_max``."""
+    from scipy import linalg  # here, not at the top: the package imports quickly
+
     corner = corner_linear_model(plant)
     aw, bw, cw, dw = comfort_filter(weighting)
     nc, nf = corner.a.shape[0], aw.shape[0]
@@ -293,6 +296,8 @@ def solve_dare(design: DiscreteDesign) -> tuple[FloatArray, FloatArray]:
     """``(P, K)``: the cost-to-go ``xi' P xi`` of the unconstrained infinite-horizon problem
     (road at rest) and its gain ``v = -K xi`` (the discrete algebraic Riccati equation with
     the cross term, :func:`scipy.linalg.solve_discrete_are`)."""
+    from scipy import linalg  # here, not at the top: the package imports quickly
+
     q, r, s = design.lq_matrices()
     a, b = design.a, design.b[:, None]
     p = linalg.solve_discrete_are(a, b, q, r, s=s)

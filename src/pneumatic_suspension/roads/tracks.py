@@ -47,8 +47,6 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 import numpy.typing as npt
 from pydantic import SerializerFunctionWrapHandler, model_serializer
-from scipy.special import gamma as gamma_function
-from scipy.special import kve
 
 from .._signals import Signal
 from ..series import SignalSpec
@@ -168,6 +166,9 @@ def coherence(
         raise ValueError(f"coherence model must be 'isotropic' or 'bogsjo', got {model!r}")
     nu = 0.5 * waviness
     x = 2.0 * math.pi * track_width * n_arr
+    from scipy.special import gamma as gamma_function  # here: importing it takes 0.3 s
+    from scipy.special import kve
+
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         # x^v K_v(x) with the scaled Bessel function kve = K_v e^x (no underflow)
         g = 2.0 ** (1.0 - nu) / gamma_function(nu) * x**nu * kve(nu, x) * np.exp(-x)
