@@ -28,6 +28,8 @@ from numba import njit
 from numba.core.dispatcher import Dispatcher
 from numba.extending import overload
 
+from . import _numba_cache  # noqa: F401  (before any compiled function: keys numba's cache)
+
 LOG = logging.getLogger("pneumatic_suspension")
 
 _F = TypeVar("_F", bound=Callable[..., Any])

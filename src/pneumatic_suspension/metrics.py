@@ -23,14 +23,13 @@ from typing import TYPE_CHECKING, Any, TypeGuard
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal as _sig
 
 from pneumatic_suspension.metric_registry import OFFLINE_METRIC_KEYS
 from pneumatic_suspension.online_metrics import per_g
 from pneumatic_suspension.paper_preset import PAPER_RHO_INF
 from pneumatic_suspension.vehicles.interface import MetricLayout
 from pneumatic_suspension.vehicles.quarter_car import LAYOUT
-from pneumatic_suspension.weighting import weighting_sos
+from pneumatic_suspension.weighting import sosfilt, weighting_sos
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -262,7 +261,7 @@ def layout_metrics(
     # the window.
     fs = 1.0 / dt
     weighted = [
-        (_sig.sosfilt(weighting_sos("paper", fs), a), _sig.sosfilt(weighting_sos(rot, fs), a))  # type: ignore[arg-type]
+        (sosfilt(weighting_sos("paper", fs), a), sosfilt(weighting_sos(rot, fs), a))  # type: ignore[arg-type]
         for a, rot in accs
     ]
 

@@ -198,10 +198,8 @@ def passive_decay_rate(scenario: Scenario) -> float:
     ``k_air = n A_as p_abs / z_as0``, the closed chamber's spring on the valve model,
     0 on the ideal one)."""
     p = scenario.plant
-    k_air = 0.0
-    if scenario.actuator.model == "valve":
-        p_abs = scenario.actuator.static_pressure
-        k_air = p.polytropic_index * p.effective_area * p_abs / p.air_spring_height
+    p_abs = scenario.actuator.static_pressure_offset()  # 0 on the ideal actuator
+    k_air = p.polytropic_index * p.effective_area * p_abs / p.air_spring_height
     k = np.array([p.damper_coefficient, p.spring_stiffness + p.bellow_stiffness + k_air])
     tire = np.array([p.tire_damping, p.tire_stiffness])
     body = np.polyadd([p.sprung_mass, 0.0, 0.0], k)
