@@ -300,13 +300,52 @@ def test_the_road_ahead_averages_the_readings_of_a_patch() -> None:
     assert math.isfinite(errors[True])
 
 
-def test_on_a_car_with_several_wheels_it_runs_without_preview_and_says_why_not_with() -> None:
-    """Per corner on the half car: each corner's own model; its preview would need the
-    corner's wheel, which a per-corner controller is not told yet."""
-    sc = ps.load_scenario(HALF_CAR_BUMP).with_updates(
-        {"simulation.duration": 0.3, "simulation.sample_period": 1e-3}
+def test_on_the_full_car_each_corner_previews_its_own_wheel() -> None:
+    """Each corner's controller reads the road ahead of its own wheel (its
+    ``CornerParameters.index``); with a bump under the left track only, the front-left
+    corner acts before its wheel gets there, and far more than the front-right one does
+    (whose wheel never meets it: it moves only with the body)."""
+    sc = ps.Scenario.model_validate(
+        {
+            "vehicle": {"model": "full_car"},
+            "road": {
+                "type": "bump",
+                "height": 0.03,
+                "length": 1.0,
+                "speed": 10.0,
+                "start_time": 0.3,
+                "track": "left",
+            },  # fmt: skip
+            "simulation": {"duration": 0.5, "dt": 1e-4, "sample_period": 1e-3},
+            "metrics": {"steady_start": 0.1},
+        }
     )
-    run = ps.simulate(sc, controller={"name": "mpc", "preview": False})
-    assert run.status == "ok" and run.online_metrics["full"]["rms_u"] > 0.0
-    with pytest.raises(ValueError, match="controller.preview = false"):
-        ps.simulate(sc, controller="mpc")
+
+    class Reader:
+        """A preview sensor that records whose road is read."""
+
+        roads = (None,) * 4
+        speed = 10.0
+
+        def __init__(self) -> None:
+            self.wheels: set[int] = set()
+
+        def at_times(self, times: Any, wheel: int = 0) -> Any:
+            self.wheels.add(wheel)
+            return np.zeros(np.shape(times))
+
+    cfg = ps.controllers.MpcConfig()
+    y0 = np.zeros(len(ps.controllers.MEASUREMENTS))
+    for c in range(4):
+        plant = sc.vehicle.corner(sc, c, sc.vehicle.nominal_mass(sc))
+        reader = Reader()
+        cfg.controller(plant, 1e-3, y0).step(0.0, y0, reader)
+        assert plant.index == c and reader.wheels == {c}
+
+    seen = ps.simulate(sc, controller={"name": "mpc", "preview": True})
+    blind = ps.simulate(sc, controller={"name": "mpc", "preview": False})
+    assert seen.status == "ok" and blind.status == "ok"
+    before = seen.t < 0.3  # the front wheels reach the bump at 0.3 s
+    du = {c: np.abs(seen[f"{c}.u"] - blind[f"{c}.u"])[before].max() for c in ("FL", "FR")}
+    assert du["FL"] > 1.0, du  # V: it acts on what it sees coming
+    assert du["FR"] < 0.5 * du["FL"], du

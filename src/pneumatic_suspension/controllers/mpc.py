@@ -30,8 +30,9 @@ matrix factorised once when the run is built; only ``q``, ``l`` and ``u`` change
 * **output**: the spool's overlap inverted (``v`` past the dead band, the sent voltage
   ``sign(v) d U_fs + (1 - d) v``), clipped to the voltage limit.
 
-Per corner: each corner's own model and its own wheel's preview. Whole-vehicle preview
-(the rear axle reusing what the front wheels felt) needs the half car: :class:`RoadAhead`
+Per corner: each corner's own model and its own wheel's preview (``CornerParameters.index``
+names the wheel). Whole-vehicle preview (the rear axle reusing what the front wheels
+felt) needs a whole-vehicle controller: :class:`RoadAhead`
 is the road a corner's QP reads, which a whole-vehicle variant feeds from the front
 wheel's estimated road (``z_u - delta``) delayed by the wheelbase over the speed.
 """
@@ -436,19 +437,14 @@ class MpcController:
         if preview is None:
             return np.zeros(qp.knot_times.size)
         if self.road is None:
-            if len(getattr(preview, "roads", ())) > 1:
-                raise ValueError(
-                    "controller 'mpc': preview = true reads the road under its own wheel, "
-                    "which a per-corner controller of a car with several wheels cannot tell "
-                    "yet; set controller.preview = false"
-                )
             horizon = self.design.steps * self.design.h
             speed = getattr(preview, "speed", None)
             window = horizon if not speed else min(self.cfg.preview_distance / speed, horizon)
             self.road = RoadAhead(
                 self.design.knot_steps * self.design.h, window, self.cfg.preview_averaging
             )
-        self.road.observe(t, lambda times: preview.at_times(times))
+        wheel = self.plant.index  # the corner's own wheel
+        self.road.observe(t, lambda times: preview.at_times(times, wheel))
         return self.road.knots(t, qp.knot_times)
 
     def _voltage(self, v: float) -> float:

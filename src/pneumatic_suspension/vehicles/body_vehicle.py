@@ -266,6 +266,7 @@ class RigidBodyVehicle(BodyVehicle, VehicleModel):
             static_pressure=scenario.actuator.static_pressure_offset(charge),
             static_load=(share + a.unsprung_mass) * self.gravity,
             actuator=scenario.actuator,
+            index=c,
         )
 
     def corner_gas(self, scenario: Scenario, c: int) -> CornerGas:

@@ -118,7 +118,9 @@ class CornerParameters:
     is 0 (eq. 10's k_ap is unknown to every design); ``static_pressure`` (Pa) is what the
     compression term of eq. 8 adds to ``p_as`` (0 for the paper's air spring, the static
     charge for the valve: ``ActuatorConfig.static_pressure_offset``); ``static_load`` (N)
-    the tyre's static load at the corner.
+    the tyre's static load at the corner; ``index`` the corner's position in the
+    vehicle's ``corners`` (and its wheel's in ``wheels(scenario)``: a preview reads the
+    road ahead of it), 0 on the quarter car.
     """
 
     name: str
@@ -142,6 +144,7 @@ class CornerParameters:
     static_pressure: float
     static_load: float
     actuator: ActuatorConfig
+    index: int = 0
 
     def replace(self, **changes: Any) -> CornerParameters:
         """A copy with fields changed."""

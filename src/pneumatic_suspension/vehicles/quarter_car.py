@@ -167,6 +167,7 @@ class QuarterCar(VehicleModel):
             static_pressure=scenario.actuator.static_pressure_offset(),
             static_load=(nominal_mass + p.unsprung_mass) * p.gravity,
             actuator=scenario.actuator,
+            index=c,
         )
 
     def corner_gas(self, scenario: Scenario, c: int) -> CornerGas:
