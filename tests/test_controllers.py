@@ -41,7 +41,7 @@ from pneumatic_suspension.controllers.ppf import (
 from pneumatic_suspension.controllers.runtime import compile_controller
 from pneumatic_suspension.experiments.paper import PAPER_CONTROLLERS
 from pneumatic_suspension.result import SimulationResult
-from pneumatic_suspension.scenario import Scenario
+from pneumatic_suspension.scenario import Scenario, load_scenario
 from pneumatic_suspension.simulator import build_model, initial_measurement
 
 AREA = 0.0047  # A_as (m^2), Table 1
@@ -465,29 +465,45 @@ FUNNEL_COLUMNS = ("rho", "ppf_lower", "ppf_upper", "ppf_margin")
 load_plugin(str(Path(__file__).resolve().parents[1] / "examples" / "controllers" / "pd.py"))
 
 
+def _contract_scenario(cfg: ControllerConfig) -> Scenario:
+    """Where a controller's contract is checked: the paper's quarter car (passive set-up),
+    or, for a whole-vehicle controller, the full car on a road under each of its wheels."""
+    if type(cfg).scope == "vehicle":
+        road = {"type": "iso8608", "road_class": "C", "speed": 20.0}
+        base = load_scenario({"vehicle": {"model": "full_car"}, "road": road})
+    else:
+        base = paper_scenario("passive")
+    return base.with_updates({"controller": cfg.model_dump()})
+
+
 @pytest.mark.parametrize("name", controller_names())
 def test_controller_contract(name: str, guarded_buffers: GuardedNumpy) -> None:
-    check_controller(_config_for(name))  # the user-callable contract test
-    sc = paper_scenario("passive").with_updates({"controller": _config_for(name).model_dump()})
+    cfg = _config_for(name)
+    sc = _contract_scenario(cfg)
+    if type(cfg).scope == "vehicle":
+        check_controller(cfg, scenario=sc)  # the user-callable contract test
+    else:
+        check_controller(cfg)  # the user-callable contract test, on its default set-up
     runs = [simulate(sc, duration=0.2) for _ in range(2)]
     assert guarded_buffers.overwritten() == [0] * len(guarded_buffers.buffers), (
         "the loop wrote past a buffer's end"
     )
-    ctrl = corner_controller(sc)
-    names = ctrl.diagnostic_names
+    run = compile_controller(sc, initial_measurement(sc, build_model(sc)))
+    names = run.diagnostic_names
     assert all(isinstance(n, str) and n for n in names)
     columns = ("t", *(c.name for c in sc.vehicle.record_columns(sc.actuator)))
-    assert columns == RECORD_COLUMNS
-    assert len(set(names)) == len(names) and not set(names) & set(RECORD_COLUMNS)
+    if sc.vehicle.model == "quarter_car":
+        assert columns == RECORD_COLUMNS
+    assert len(set(names)) == len(names) and not set(names) & set(columns)
     first, second = runs
     assert first.completed, first.message
-    assert tuple(first.signals) == RECORD_COLUMNS + tuple(names)
+    assert tuple(first.signals) == columns + tuple(names)
     n = round(0.2 / sc.simulation.dt) + 1
     for key, values in first.signals.items():
         assert values.shape == (n,), key
         # bit-identical on a rerun
         np.testing.assert_array_equal(values, second[key], err_msg=key)
-        if ctrl.margin_index < 0 and key in FUNNEL_COLUMNS:
+        if run.compiled[0].margin_index < 0 and key in FUNNEL_COLUMNS:
             assert not np.any(np.isnan(values)), key  # +-inf: no funnel
         else:
             assert np.all(np.isfinite(values)), key
