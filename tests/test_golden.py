@@ -169,15 +169,34 @@ def test_sweep_subset(baseline: dict[str, Any], name: str) -> None:
         assert set(got[column]) == set(full[column]), column
 
 
+def baseline_columns(expected: dict[str, Any], actual: dict[str, Any]) -> dict[str, Any]:
+    """``actual``'s analysis frames cut to the columns the baseline's had, in its order
+    (the summary gained columns since: the flagged runs' counts, tested in
+    tests/test_sweep_report.py); a baseline column that is missing stays missing."""
+    out: dict[str, Any] = {}
+    for key, frame in actual.items():
+        want = expected.get(key, {}).get("columns")
+        if not want:
+            out[key] = frame
+            continue
+        have = frame["columns"]
+        keep = [have.index(c) for c in want if c in have]
+        out[key] = {
+            **frame,
+            "columns": [have[i] for i in keep],
+            "data": [[row[i] for i in keep] for row in frame["data"]],
+            "dtypes": [frame["dtypes"][i] for i in keep],
+        }
+    return out
+
+
 @pytest.mark.parametrize("name", cases.SWEEPS)
 def test_sweep_analysis(baseline: dict[str, Any], name: str) -> None:
     """``summarize_sweep`` and ``relative_to_reference`` of the saved full table (what
-    ``plot-sweep`` and ``robustness`` write): exact."""
-    check(
-        baseline["sweeps"][name]["analysis"],
-        cases.analysis_tables(saved_table(name)),
-        f"sweep {name} analysis",
-    )
+    ``plot-sweep`` and ``robustness`` write): exact on the baseline's columns."""
+    expected = baseline["sweeps"][name]["analysis"]
+    got = cases.analysis_tables(saved_table(name))
+    check(expected, baseline_columns(expected, got), f"sweep {name} analysis")
 
 
 @pytest.mark.slow
@@ -189,9 +208,10 @@ def test_sweep_full(baseline: dict[str, Any], name: str) -> None:
     got = cases.full_sweep_table(name)
     diffs = table_differences(saved_table(name), got)
     assert not diffs, report(diffs, f"sweep {name}")
+    expected = baseline["sweeps"][name]["analysis"]
     check(
-        baseline["sweeps"][name]["analysis"],
-        cases.analysis_tables(got),
+        expected,
+        baseline_columns(expected, cases.analysis_tables(got)),
         f"sweep {name} analysis of the recomputed table",
     )
 
