@@ -75,7 +75,7 @@ from pydantic import ConfigDict, Field
 
 from .._registry import RegisteredConfig
 from ..actuators.interface import ActuatorConfig
-from ..vehicles.interface import CORNER_KINDS, CornerParameters
+from ..vehicles.interface import CORNER_KINDS, CornerParameters, VehicleModel
 from .plugins import ENTRY_POINT_GROUP, load_plugin
 
 #: The channels of a per-corner controller's ``y``, in order (a corner's channels:
@@ -190,7 +190,8 @@ class ControllerConfig(RegisteredConfig):
     reads and writes, and is registered with :func:`register_controller`:
 
     * ``measures``: the channels of :data:`MEASUREMENTS` the step reads (the others are
-      NaN); override :meth:`measurements` when it depends on the settings;
+      NaN); override :meth:`measurements` when it depends on the settings (a
+      whole-vehicle controller: :meth:`vehicle_measurements`, given the vehicle);
     * ``diagnostics``: the names of the internals the step writes (``D`` is their
       generated layout);
     * ``status_messages``: ``{code: "short: text"}`` of every non-zero status the step
@@ -251,6 +252,14 @@ class ControllerConfig(RegisteredConfig):
     def measurements(self) -> tuple[str, ...]:
         """The channels the step reads (default: the class's ``measures``)."""
         return tuple(type(self).measures or ())
+
+    def vehicle_measurements(self, vehicle: VehicleModel) -> tuple[str, ...]:
+        """The channels a whole-vehicle step reads on ``vehicle`` (the scenario's
+        ``[vehicle]``; its channel names: ``vehicle.channels()``), within the class's
+        ``measures``; default :meth:`measurements`. Override it when they depend on the
+        vehicle (its corners' names, a body that rolls); raise ValueError for a vehicle
+        the controller cannot run on. A per-corner controller's are :meth:`measurements`."""
+        return self.measurements()
 
     def parameters(
         self, plant: CornerParameters | Any, sample_period: float, voltage_limit: float
@@ -364,7 +373,11 @@ class ControllerConfig(RegisteredConfig):
             diagnostic_names=diag,
             status_messages=dict(cls.status_messages),
             margin_index=margin,
-            measures=self.measurements(),
+            measures=(
+                self.vehicle_measurements(plant.vehicle)
+                if cls.scope == "vehicle" and isinstance(plant, VehicleDesign)
+                else self.measurements()
+            ),
             scope=cls.scope,
             status_diagnostics=tuple(cls.status_diagnostics),
             python=python,

@@ -170,12 +170,17 @@ def jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
     return (step, False) if compiled is None else (compiled, True)
 
 
-def _declared(cfg: ControllerConfig, valid: Sequence[str]) -> tuple[str, ...]:
+def _declared(cfg: ControllerConfig, valid: Sequence[str], vehicle: Any = None) -> tuple[str, ...]:
+    """The channels ``cfg`` reads (a whole-vehicle controller's on ``vehicle``), checked
+    against its declared ``measures`` and the ``valid`` channel names."""
     declared = type(cfg).measures or ()
-    measures = cfg.measurements()
+    if vehicle is None:
+        measures, what = cfg.measurements(), "measurements()"
+    else:
+        measures, what = cfg.vehicle_measurements(vehicle), "vehicle_measurements()"
     if not set(measures) <= set(declared):
         raise ControllerContractError(
-            f"controller {cfg.name!r}: measurements() {measures} is not within its "
+            f"controller {cfg.name!r}: {what} {measures} is not within its "
             f"declared measures {tuple(declared)}"
         )
     unknown = [m for m in measures if m not in valid]
@@ -218,7 +223,7 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
     nominal = vehicle.nominal_mass(scenario, cfg.nominal_sprung_mass)
     names = [ch.name for ch in channels]
     if type(cfg).scope == "vehicle":
-        measures = _declared(cfg, names)
+        measures = _declared(cfg, names, vehicle)
         have = scenario.sensors.channels
         _check_sensors(cfg, [channels[names.index(m)].kind for m in measures], have)
         y = np.where([n in measures for n in names], y0, math.nan)
