@@ -7,10 +7,12 @@ backstepping law ``_law``, the observer :mod:`.observer`, the RBF network
 from . import interface
 from .backstepping import BacksteppingConfig
 from .eso_backstepping import EsoBacksteppingConfig
+from .full_lqr import FullLqrConfig
 from .groundhook import GroundhookConfig
 from .hybrid import HybridConfig
 from .interface import *  # noqa: F403  (the public interface, as listed in its __all__)
 from .lqr import LqrConfig
+from .modal_skyhook import ModalSkyhookConfig
 from .mpc import MpcConfig
 from .passive import PassiveConfig
 from .ppf import PrescribedPerformance
@@ -22,9 +24,11 @@ __all__ = [
     *interface.__all__,
     "BacksteppingConfig",
     "EsoBacksteppingConfig",
+    "FullLqrConfig",
     "GroundhookConfig",
     "HybridConfig",
     "LqrConfig",
+    "ModalSkyhookConfig",
     "MpcConfig",
     "PassiveConfig",
     "PrescribedPerformance",
