@@ -265,9 +265,7 @@ def _reads_the_wheel(t, y, state, p, ts, diag):
     return -100.0 * (y[Y.z_s] - y[Y.z_u]), 0
 
 
-def test_check_controller_names_what_is_wrong(
-    registered: list[str], caplog: pytest.LogCaptureFixture
-) -> None:
+def test_check_controller_names_what_is_wrong(registered: list[str]) -> None:
     _register(registered, "diag", _writes_past_diagnostics, diagnostics=("e",))
     with pytest.raises(ControllerContractError, match="wrote diagnostics past its 1 declared"):
         check_controller("test_diag")
@@ -293,13 +291,12 @@ def test_check_controller_names_what_is_wrong(
         return calls[0] * 1e-3, 0
 
     _register(registered, "drift", drifting)
+    # numba cannot compile it: it runs as plain Python at each sample, and says so
     with (
-        caplog.at_level("INFO", logger="pneumatic_suspension"),
+        pytest.warns(RuntimeWarning, match="runs as plain Python"),
         pytest.raises(ControllerContractError, match="not deterministic"),
     ):
         check_controller("test_drift")
-    # numba cannot compile it: it runs as plain Python at each sample, and says so
-    assert any("plain Python" in rec.getMessage() for rec in caplog.records), caplog.text
 
 
 def test_declarations_are_checked_at_registration(registered: list[str]) -> None:

@@ -75,7 +75,11 @@ def test_a_step_function_and_an_uncompilable_step_run_as_plain_python() -> None:
     sc = scenario()
     compiled = ps.simulate(sc, controller="pd")
     for name in ("pd_function", "pd_full_python"):
-        run = ps.simulate(sc, controller=name)
+        if name == "pd_full_python":  # warned once: the step runs as plain Python
+            with pytest.warns(RuntimeWarning, match="does not compile with numba"):
+                run = ps.simulate(sc, controller=name)
+        else:
+            run = ps.simulate(sc, controller=name)
         np.testing.assert_array_equal(run["u"], compiled["u"], err_msg=name)
         np.testing.assert_array_equal(run["z_s"], compiled["z_s"], err_msg=name)
     full = ps.simulate(sc, controller="pd_full_python")

@@ -168,6 +168,15 @@ class CompiledController:
         return np.where(self.measured_mask(channels) != 0.0, y, math.nan)
 
 
+def designed_sprung_mass(plant: CornerParameters | Any) -> float:
+    """The sprung mass a controller built for ``plant`` is designed for (kg): a corner's
+    share (``CornerParameters.sprung_mass``), or for a :class:`VehicleDesign` the sum of
+    its corners' shares."""
+    if isinstance(plant, VehicleDesign):
+        return float(sum(c.sprung_mass for c in plant.corners))
+    return float(plant.sprung_mass)
+
+
 @dataclasses.dataclass(frozen=True)
 class VehicleDesign:
     """What a whole-vehicle controller may know of the vehicle it is built for: its
@@ -243,7 +252,8 @@ class ControllerConfig(RegisteredConfig):
             cls.parameter_names = tuple(
                 n
                 for n, f in cls.model_fields.items()
-                if n != "name" and f.annotation in (float, int, bool)
+                if n != "name"
+                and (f.annotation in (float, int, bool) or n == "nominal_sprung_mass")
             )
         cls.P = layout(cls.parameter_names, f"{cls.__name__}Params")
         cls.D = layout(cls.diagnostics, f"{cls.__name__}Diagnostics")
@@ -269,8 +279,15 @@ class ControllerConfig(RegisteredConfig):
 
         ``plant``: for a per-corner controller the corner's nominal quarter car
         (:class:`~..vehicles.CornerParameters`); for a whole-vehicle one the
-        :class:`VehicleDesign` (the vehicle and each corner's)."""
-        return {n: float(getattr(self, n)) for n in self.parameter_names}
+        :class:`VehicleDesign` (the vehicle and each corner's). ``nominal_sprung_mass``
+        is packed resolved: the mass the step is designed for, ``plant``'s (kg; a
+        corner's share, or the whole vehicle's), whether the field is set or not."""
+        return {
+            n: designed_sprung_mass(plant)
+            if n == "nominal_sprung_mass"
+            else float(getattr(self, n))
+            for n in self.parameter_names
+        }
 
     def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """The step's state at t = 0 from the first measurement ``y0`` (undeclared

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -21,7 +22,7 @@ import numpy.typing as npt
 from numba import njit
 from numba.core.errors import NumbaError
 
-from .._compiling import LOG, ensure_compiled
+from .._compiling import ensure_compiled
 from ..vehicles.interface import ChannelSpec, corner_channel_index
 from .interface import (
     MEASUREMENTS,
@@ -142,7 +143,7 @@ def jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
     """``(step, compiled)``: the controller's step as a compiled function of its
     signature, or (``compiled`` False) as it is, a step in plain Python the simulator
     calls at each sample (:mod:`.plain`): a controller object, a ``step(t, y)``
-    function, or a step numba cannot compile (said once on the package's logger)."""
+    function, or a step numba cannot compile (warned once, RuntimeWarning)."""
     if ctrl.python is not None:
         return None, False
     signature = VEHICLE_STEP_SIGNATURE if ctrl.scope == "vehicle" else STEP_SIGNATURE
@@ -159,11 +160,11 @@ def jit_step(ctrl: CompiledController) -> tuple[Any, bool]:
         try:
             _COMPILED[step] = njit(signature)(step)
         except NumbaError as exc:
-            LOG.info(
-                "controller %r: its step does not compile with numba (%.200s); it runs as "
-                "plain Python at each sample",
-                ctrl.name,
-                exc,
+            warnings.warn(  # once per step: a compiled step is ~100x faster
+                f"controller {ctrl.name!r}: its step does not compile with numba "
+                f"({str(exc)[:200]}); it runs as plain Python at each sample (slow)",
+                RuntimeWarning,
+                stacklevel=2,
             )
             _COMPILED[step] = None
     compiled = _COMPILED[step]
