@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from pneumatic_suspension import design_check
 from pneumatic_suspension.controllers.runtime import compile_controller
-from pneumatic_suspension.scenario import load_scenario, paper_scenario
+from pneumatic_suspension.scenario import Scenario, load_scenario, paper_scenario
 from pneumatic_suspension.simulator import build_model, initial_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -123,3 +124,77 @@ def test_check_design_of_the_saturation_aware_controller() -> None:
     assert "compensated errors" in text and "design: ok" in text
     p = _cli("examples/scenarios/real_valve_saturation_aware.toml", "--velocity-bound", "-1")
     assert p.returncode == 2 and "--velocity-bound" in p.stderr and not p.stdout
+
+
+# -- per corner: the half and the full car ------------------------------------------------
+
+
+def _body_car(model: str, controller: str, **fields: Any) -> Scenario:
+    return load_scenario({
+        "vehicle": {"model": model},
+        "road": {"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": 1},
+        "controller": controller,
+        "simulation": {"duration": 1.0, "dt": 1.0e-4},
+        **fields,
+    })  # fmt: skip
+
+
+def test_check_design_runs_at_each_corner_of_the_full_car() -> None:
+    """saturation_aware at each corner of the full car on real valves: a report per
+    corner, each from that corner's nominal quarter car (its jerk authority g u_max with
+    the corner's share of the mass: front m b / 2L, rear m a / 2L)."""
+    valve = {"model": "valve", "voltage_limit": 10.0, "supply_pressure": 1.0e6}
+    sc = _body_car("full_car", "saturation_aware", actuator=valve)
+    r = design_check.check_design(sc)
+    v = sc.vehicle
+    assert [c["corner"] for c in r["corners"]] == ["FL", "FR", "RL", "RR"]
+    assert r["vehicle"] == "full_car" and r["ok"] == all(c["ok"] for c in r["corners"])
+    m, a, b = v.sprung_mass, v.cg_to_front, v.cg_to_rear
+    for c, share in zip(r["corners"], (b, b, a, a), strict=True):
+        axle = v.front if c["corner"].startswith("F") else v.rear
+        mass = m * share / (2 * (a + b))
+        g = 1.4 * 287.5 * 293.15 * axle.valve_gain / (mass * axle.air_spring_height)
+        assert c["funnel"]["jerk_authority"] == pytest.approx(10.0 * g, rel=1e-9)
+        assert c["startup"]["u0"] == 0.0  # at rest
+    # the front corners carry more: less jerk authority than the rear
+    assert r["corners"][0]["funnel"]["jerk_authority"] < r["corners"][2]["funnel"]["jerk_authority"]
+    text = design_check.format_check(r)
+    assert text.splitlines()[0].startswith("check-design") and "full_car" in text.splitlines()[0]
+    for name in ("FL", "FR", "RL", "RR"):
+        assert f"corner {name}\n" in text and f"corner {name}: ok" in text
+    assert "summary" in text and text.splitlines()[-1] == "design: ok"
+
+
+def test_check_design_gamma_per_corner_of_the_half_car() -> None:
+    """eso_backstepping at each corner of the half car: eq. 56's Lipschitz constants from
+    that corner's quarter car (c1 = k_s / m_i, the rattle space its bound), the start-up
+    demand each corner's, e1(0) the body's initial height above it."""
+    sc = _body_car("half_car", "eso_backstepping", initial_state={"z_s": 0.01},
+                   actuator={"voltage_limit": 10.0})  # fmt: skip
+    r = design_check.check_design(sc)
+    v = sc.vehicle
+    m, a, b = v.sprung_mass, v.cg_to_front, v.cg_to_rear
+    front, rear = r["corners"]
+    assert front["stability"]["lipschitz"]["c1"] == pytest.approx(
+        v.front.spring_stiffness / (m * b / (a + b)), rel=1e-12
+    )
+    assert rear["stability"]["lipschitz"]["c1"] == pytest.approx(
+        v.rear.spring_stiffness / (m * a / (a + b)), rel=1e-12
+    )
+    assert front["stability"]["bounds"]["deflection"] == v.front.rattle_space
+    assert front["funnel"]["e1_0"] == pytest.approx(0.01) == rear["funnel"]["e1_0"]
+    assert front["startup"]["u0"] != rear["startup"]["u0"]  # each corner's own law
+    # the quarter car's own report is unchanged by the per-corner path: no corner table
+    quarter = design_check.check_design(paper_scenario("eso_backstepping"))
+    assert "corners" not in quarter and "corner" not in design_check.format_check(quarter)
+    with pytest.raises(ValueError, match="corner front: --deflection-bound 0.5"):
+        design_check.check_design(sc, deflection_bound=0.5)
+
+
+def test_check_design_command_per_corner() -> None:
+    p = _cli("examples/scenarios/full_car_iso_c.toml", "--json")
+    assert p.returncode == 0, p.stderr
+    data = json.loads(p.stdout)
+    assert [c["corner"] for c in data["corners"]] == ["FL", "FR", "RL", "RR"] and data["ok"]
+    p = _cli("examples/scenarios/full_car_iso_c.toml")
+    assert "summary" in p.stdout and p.stdout.rstrip().endswith("design: ok")

@@ -10,6 +10,12 @@ its start-up asks of the valve, for one scenario, before it is run.
 * **Funnel feasibility**: the initial error inside the funnel (Remark 3) and the start-up
   demand within the limit.
 
+On a car with several corners (the half and the full car) the per-corner controller runs
+at each corner on that corner's nominal quarter car (its share of the nominal mass, its
+springs, air spring and valve): every check is made per corner, on that quarter car,
+its first measurement and its rattle space, and the design holds if it holds at every
+corner (``corners``: a report per corner, :func:`format_check` a table per corner).
+
 The Lipschitz constants of eq. 27 in the scaled errors ``eps1 = x1~``, ``eps2 = x2~/w0``,
 ``eps5 = x5~/w0^2`` (``x~ = x - xhat``), on the region ``|z_s - z_u| <= deflection_bound``
 (the bellow height ``h >= h_min = z_as0 - deflection_bound``), ``|z_s_dot - z_u_dot| <=
@@ -32,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .controllers.eso_backstepping import FunnelConfig
+from .controllers.interface import Y
 from .controllers.runtime import compile_controller
 from .controllers.saturation_aware import (
     SaturationAwareConfig,
@@ -75,10 +82,11 @@ def gamma_matrix(
 
 
 def stability_condition(
-    cfg: FunnelConfig, scenario: Scenario, bounds: DesignBounds
+    cfg: FunnelConfig, scenario: Scenario, bounds: DesignBounds, corner: int = 0
 ) -> dict[str, Any]:
-    """Gamma of eq. (56) for the scenario's gains, bandwidth and nominal plant."""
-    plant = nominal_corner(scenario)
+    """Gamma of eq. (56) for the scenario's gains, bandwidth and nominal plant (of
+    ``corner``)."""
+    plant = nominal_corner(scenario, corner)
     k1, k2, k3 = cfg.k1, cfg.k2, cfg.k3
     w0 = cfg.observer.observer_bandwidth
     m = plant.sprung_mass
@@ -125,21 +133,33 @@ def stability_condition(
     }
 
 
-def startup_demand(scenario: Scenario) -> float:
-    """The voltage (V) the controller asks at t = 0: its step called once on the initial
-    measurement, the controller built without a voltage limit."""
+def startup_demands(scenario: Scenario) -> tuple[list[float], list[float]]:
+    """``(u0, z_s0)``: at each corner the voltage (V) the controller asks at t = 0 (its
+    step called once on that corner's initial measurement, the controller built without
+    a voltage limit) and the body's initial displacement there (m: the funnel's e1(0))."""
     free = scenario.with_updates({"actuator.voltage_limit": None})
     model = build_model(free)
     y_all = initial_measurement(free, model)
     run = compile_controller(free, y_all)
-    ctrl = run.compiled[0]  # the first corner's (the quarter car's one)
-    y0 = ctrl.mask(y_all[run.control.channel_index[0]])
-    state = ctrl.initial_state.copy()
-    diag = np.zeros(len(ctrl.diagnostic_names))
     dt = free.simulation.dt * free.simulation.steps_per_sample
-    assert ctrl.step is not None  # a funnel controller: a compiled step
-    u, _ = ctrl.step(0.0, np.ascontiguousarray(y0), state, ctrl.params, dt, diag)
-    return float(u)
+    demands, heights = [], []
+    for c, ctrl in enumerate(run.compiled):
+        y_c = y_all[run.control.channel_index[c]]
+        y0 = ctrl.mask(y_c)
+        state = ctrl.initial_state.copy()
+        diag = np.zeros(len(ctrl.diagnostic_names))
+        assert ctrl.step is not None  # a funnel controller: a compiled step
+        u, _ = ctrl.step(0.0, np.ascontiguousarray(y0), state, ctrl.params, dt, diag)
+        demands.append(float(u))
+        heights.append(float(y_c[Y.z_s]))
+    return demands, heights
+
+
+def startup_demand(scenario: Scenario, corner: int = 0) -> float:
+    """The voltage (V) the controller asks at t = 0 at ``corner`` (the quarter car's
+    one): its step called once on the initial measurement, the controller built without
+    a voltage limit."""
+    return startup_demands(scenario)[0][corner]
 
 
 def check_design(
@@ -162,18 +182,54 @@ def check_design(
     for label, v in (("--velocity-bound", velocity_bound), ("--x5-bound", x5_bound)):
         if not (math.isfinite(v) and v > 0.0):
             raise ValueError(f"{label} {v:g}: must be a positive number")
-    bound = scenario.plant.rattle_space if deflection_bound is None else deflection_bound
-    if not (math.isfinite(bound) and bound > 0.0):
-        raise ValueError(f"--deflection-bound {bound:g}: must be a positive number (m)")
+    if deflection_bound is not None and not (
+        math.isfinite(deflection_bound) and deflection_bound > 0.0
+    ):
+        raise ValueError(f"--deflection-bound {deflection_bound:g}: must be a positive number (m)")
+    vehicle = scenario.vehicle
+    if len(vehicle.corners) == 1:  # the quarter car: its [plant], one report
+        bound = scenario.plant.rattle_space if deflection_bound is None else deflection_bound
+        u0, e1 = startup_demand(scenario), float(scenario.initial_state.z_s)
+        return _check_corner(scenario, cfg, 0, bound, velocity_bound, x5_bound, u0, e1)
+    demands, heights = startup_demands(scenario)
+    reports = []
+    for c, name in enumerate(vehicle.corners):
+        rattle = nominal_corner(scenario, c).rattle_space
+        bound = rattle if deflection_bound is None else deflection_bound
+        try:
+            one = _check_corner(scenario, cfg, c, bound, velocity_bound, x5_bound,
+                                demands[c], heights[c])  # fmt: skip
+        except ValueError as exc:
+            raise ValueError(f"corner {name}: {exc}") from None
+        reports.append({"corner": name, **one})
+    return {
+        "scenario": scenario.name,
+        "controller": cfg.name,
+        "vehicle": vehicle.model,
+        "corners": reports,
+        "ok": all(r["ok"] for r in reports),
+    }
+
+
+def _check_corner(
+    scenario: Scenario,
+    cfg: FunnelConfig,
+    corner: int,
+    bound: float,
+    velocity_bound: float,
+    x5_bound: float,
+    u0: float,
+    e1: float,
+) -> dict[str, Any]:
+    """The checks at one corner (its nominal quarter car; ``u0`` its start-up demand,
+    ``e1`` its initial body displacement, ``bound`` its deflection bound)."""
     if isinstance(cfg, SaturationAwareConfig):  # the bounds serve eq. 56 only
-        return _check_saturation_aware(scenario, cfg)
+        return _check_saturation_aware(scenario, cfg, corner, u0)
     limit = scenario.actuator.voltage_limit
-    u0 = startup_demand(scenario)
     u_max = float(limit) if limit is not None else abs(u0)
     stability = stability_condition(
-        cfg, scenario, DesignBounds(bound, velocity_bound, x5_bound, u_max)
+        cfg, scenario, DesignBounds(bound, velocity_bound, x5_bound, u_max), corner
     )
-    e1 = float(scenario.initial_state.z_s)
     ppf = cfg.ppf
     lower, upper = -ppf.kappa_lower * ppf.rho_0, ppf.kappa_upper * ppf.rho_0
     inside = bool(lower < e1 < upper)
@@ -198,16 +254,17 @@ def check_design(
     }
 
 
-def _check_saturation_aware(scenario: Scenario, cfg: SaturationAwareConfig) -> dict[str, Any]:
+def _check_saturation_aware(
+    scenario: Scenario, cfg: SaturationAwareConfig, corner: int, u0: float
+) -> dict[str, Any]:
     """saturation_aware measures x2 and x5, so eq. 56's observer condition does not
     apply: its compensated errors (z1, z2 - xi2, z3 - xi3) obey the unsaturated closed
     loop, ``V' = -l1 k1 z1^2 - k2 zbar2^2 - k3 zbar3^2 + l1 z1 zeta xi2`` on the nominal
     model, whatever the valve does (docs/controllers.md); what remains to check is the
     start-up and the funnel's rate against the valve's jerk authority."""
     limit = scenario.actuator.voltage_limit
-    u0 = startup_demand(scenario)
     lim = math.inf if limit is None else float(limit)
-    plant = nominal_corner(scenario)
+    plant = nominal_corner(scenario, corner)
     jerk = valve_jerk_authority(plant, lim)
     cap = phi_limit(cfg.ppf, jerk, cfg.jerk_share)
     within = bool(limit is None or abs(u0) <= lim)
@@ -262,7 +319,38 @@ def _format_saturation_aware(report: dict[str, Any]) -> str:
 
 
 def format_check(report: dict[str, Any]) -> str:
-    """The report of :func:`check_design` as text."""
+    """The report of :func:`check_design` as text (a car with several corners: a table
+    per corner and a summary)."""
+    if "corners" in report:
+        return _format_corners(report)
+    return _format_one(report)
+
+
+def _format_corners(report: dict[str, Any]) -> str:
+    ok = {True: "ok", False: "FAILS"}
+    lines = [
+        f"check-design {report['scenario']} (controller {report['controller']} at each corner "
+        f"of the {report['vehicle']}, on the corner's nominal quarter car)"
+    ]
+    for r in report["corners"]:
+        lines.append(f"corner {r['corner']}")
+        lines += [f"  {line}" for line in _format_one(r).splitlines()[1:-1]]
+        lines.append(f"  corner {r['corner']}: {ok[r['ok']]}")
+    width = max(6, *(len(r["corner"]) for r in report["corners"]))
+    lines.append("summary")
+    lines.append(f"  {'corner':<{width}}  stability  u(0) V      within limit  funnel  design")
+    for r in report["corners"]:
+        st, f = r["startup"], r["funnel"]
+        lines.append(
+            f"  {r['corner']:<{width}}  {ok[r['stability']['holds']]:<9}  {st['u0']:<10.4g}  "
+            f"{ok[st['within_limit']]:<12}  {ok[f['feasible']]:<6}  {ok[r['ok']]}"
+        )
+    failing = [r["corner"] for r in report["corners"] if not r["ok"]]
+    lines.append("design: ok" if report["ok"] else f"design: FAILS (corner {', '.join(failing)})")
+    return "\n".join(lines)
+
+
+def _format_one(report: dict[str, Any]) -> str:
     if report["stability"].get("kind") == "compensated errors":
         return _format_saturation_aware(report)
     s, st, f = report["stability"], report["startup"], report["funnel"]

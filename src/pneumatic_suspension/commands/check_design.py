@@ -31,7 +31,8 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         "--deflection-bound",
         metavar="M",
         type=positive_float,
-        help="|z_s - z_u| bound of the Lipschitz region (m; default the rattle space z_R)",
+        help="|z_s - z_u| bound of the Lipschitz region (m; default the rattle space z_R, each "
+        "corner's on a car with several)",
     )
     p.add_argument(
         "--velocity-bound",
@@ -58,10 +59,14 @@ def cmd_check_design(args: argparse.Namespace) -> int:
     For the scenario's funnel controller (eso_backstepping, proposed): the paper's stability
     condition (Gamma of eq. 56 from the gains, the observer bandwidth, the nominal model and the
     stated bounds; its smallest eigenvalue), the voltage the law asks at t = 0 against the valve
-    limit, and whether the funnel is feasible for the actuator. Exit code 1 if a condition fails.
+    limit, and whether the funnel is feasible for the actuator. On the half and the full car the
+    checks run at each corner, on that corner's nominal quarter car (its share of the nominal mass,
+    its springs and valve): a table per corner and a summary. Exit code 1 if a condition fails (at
+    any corner).
 
-    Example:
+    Examples:
       pneumatic-suspension check-design examples/scenarios/paper.toml
+      pneumatic-suspension check-design examples/scenarios/full_car_iso_c.toml
     """
     plugins = load_cli_plugins(args)
     scenario = with_plugins(load_scenario(args.scenario), plugins)

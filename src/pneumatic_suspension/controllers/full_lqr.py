@@ -356,7 +356,7 @@ class FullLqrConfig(ControllerConfig):
         weights = [self.q_heave, self.q_pitch, self.q_roll][:nb]
         weights += [self.q_travel] * n + [self.q_tire] * n
         q = cz.T @ np.diag(weights) @ cz
-        return a, b, q, self.r_u * np.eye(n)
+        return a, b, 0.5 * (q + q.T), self.r_u * np.eye(n)
 
     def gain(self, plant: Any) -> FloatArray:
         """The LQR gain ``K`` (n_corners, n_xi + n_w) on ``[xi; w]`` (``control.lqr``)."""

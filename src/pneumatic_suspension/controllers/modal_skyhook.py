@@ -130,19 +130,19 @@ class ModalSkyhookConfig(ControllerConfig):
     name: Literal["modal_skyhook"] = "modal_skyhook"
     # defaults tuned on the full car's passenger preset, real valves (docs/controllers.md)
     c_heave: float = Field(
-        12000.0, ge=0.0, le=1.0e7, description="heave skyhook damping c_heave (N s/m)"
+        20000.0, ge=0.0, le=1.0e7, description="heave skyhook damping c_heave (N s/m)"
     )
     c_pitch: float = Field(
-        12000.0, ge=0.0, le=1.0e7, description="pitch skyhook damping c_pitch (N m s/rad)"
+        20000.0, ge=0.0, le=1.0e7, description="pitch skyhook damping c_pitch (N m s/rad)"
     )
     c_roll: float = Field(
-        3000.0,
+        15000.0,
         ge=0.0,
         le=1.0e7,
         description="roll skyhook damping c_roll (N m s/rad; unused on the half car)",
     )
-    damper_cancellation: float = damper_cancellation_field(0.9)
-    pressure_gain: float = pressure_gain_field(175.0)
+    damper_cancellation: float = damper_cancellation_field(0.83)
+    pressure_gain: float = pressure_gain_field(85.0)
     rate_feedforward: bool = Field(
         True,
         description="feed the rate p_des' forward (from the body's and the corners' "
