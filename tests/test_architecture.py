@@ -1,4 +1,5 @@
-"""The package's layering: no import cycle among its modules, no oversized source file.
+"""The package's layering: no import cycle among its modules, no oversized source file,
+no module using another package's private modules or names (``_x``).
 
 The import graph is read from the sources with ``ast`` (nothing is imported): every
 ``import x`` and ``from x import y`` anywhere in a module counts, at the top or inside a
@@ -204,3 +205,67 @@ def test_no_source_file_is_over_600_lines() -> None:
         for p in SRC.rglob("*.py")
     }
     assert {p: n for p, n in sizes.items() if n > MAX_LINES} == {}
+
+
+def _owner(module: str) -> str:
+    """The package whose private parts ``module``'s are: its parent for a module
+    (``pkg.sub._x`` -> ``pkg.sub``), itself for a package's ``__init__``."""
+    return module if (SRC / Path(*module.split("."))).is_dir() else module.rpartition(".")[0]
+
+
+def _inside(importer: str, package: str) -> bool:
+    return importer == package or importer.startswith(package + ".")
+
+
+def private_imports(src: Path = SRC) -> list[str]:
+    """``importer -> target`` for every import of another package's private module
+    (``_name``) or private name (``from mod import _name``): private parts are used only
+    inside the package that holds them (and its subpackages)."""
+    files = module_files(src)
+    names = set(files)
+    found = []
+    for name, path in files.items():
+        for target in imports_of(name, path, names):
+            last = target.rpartition(".")[2]
+            if last.startswith("_") and not _inside(name, target.rpartition(".")[0]):
+                found.append(f"{name} -> {target}")
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+        for node in _runtime_nodes(tree):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                origin = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                origin = node.module or ""
+            if origin.split(".")[0] != PACKAGE or origin not in names:
+                continue
+            for alias in node.names:
+                private = alias.name.startswith("_") and not alias.name.startswith("__")
+                module = f"{origin}.{alias.name}" in names
+                if private and not module and not _inside(name, _owner(origin)):
+                    found.append(f"{name} -> {origin}.{alias.name}")
+    return sorted(found)
+
+
+def test_no_module_uses_another_packages_private_parts() -> None:
+    assert private_imports() == []
+
+
+def test_the_private_part_finder_sees_modules_and_names(tmp_path: Path) -> None:
+    root = tmp_path / PACKAGE
+    for sub in ("a", "b"):
+        (root / sub).mkdir(parents=True)
+        (root / sub / "__init__.py").write_text("")
+    (root / "__init__.py").write_text("")
+    (root / "_core.py").write_text("_x = 1\n")
+    (root / "a" / "_law.py").write_text("_k = 1\n")
+    (root / "a" / "law.py").write_text("from ._law import _k\nfrom .. import _core\n")
+    (root / "b" / "user.py").write_text(
+        "from ..a import _law\nfrom ..a._law import _k\nfrom .._core import _x\n"
+    )
+    assert private_imports(tmp_path) == [
+        f"{PACKAGE}.b.user -> {PACKAGE}.a._law",
+        f"{PACKAGE}.b.user -> {PACKAGE}.a._law._k",
+    ]
