@@ -173,3 +173,30 @@ def test_apply_dotted_deep_copies_plain_data_of_any_type() -> None:
     same["box"].v.append(2)
     assert base["a"]["b"][2] == {"c": None} and base["a"]["t"] == (1, [2])
     assert base["o"]["x"] == [3] and box.v == [1] and same["box"] is not box
+
+
+def test_switching_a_tables_kind_starts_it_at_the_new_kinds_defaults() -> None:
+    """``actuator.model``, ``controller.name``, ``road.type``, ``vehicle.model`` set to
+    another kind on a loaded scenario (whose dump holds every field of the old kind): the
+    table starts afresh at the new kind's defaults, with the fields set in the same update;
+    a field the new kind lacks, set explicitly, is still refused."""
+    here = Path(__file__).resolve().parents[1]
+    valve = load_scenario(here / "examples/scenarios/real_valve.toml")
+    assert valve.actuator.model == "valve" and valve.actuator.voltage_limit == 10.0
+    ideal = valve.with_updates({"actuator.model": "ideal", "actuator.voltage_limit": 7.0})
+    assert ideal.actuator.model == "ideal" and ideal.actuator.voltage_limit == 7.0
+    assert "supply_pressure" not in ideal.actuator.model_dump()
+    back = ideal.with_updates({"actuator.model": "valve", "actuator.supply_pressure": 9.0e5})
+    assert back.actuator.supply_pressure == 9.0e5
+    assert back.actuator.dead_band == type(back.actuator)().dead_band != valve.actuator.dead_band
+    with pytest.raises(ScenarioError, match="actuator.supply_pressure"):
+        valve.with_updates({"actuator.model": "ideal", "actuator.supply_pressure": 5.0e5})
+    sky = paper_scenario("proposed").with_updates({"controller.name": "skyhook"})
+    assert sky.controller == load_scenario({"controller": "skyhook"}).controller
+    # an ISO road's length (2 km) is not a bump's (at most 100 m): not carried over
+    bump = valve.with_updates({"road.type": "bump", "road.height": 0.02})
+    assert bump.road.type == "bump" and bump.road.height == 0.02
+    car = valve.with_updates({"vehicle.model": "half_car"})
+    assert car.vehicle.model == "half_car" and car.actuator == valve.actuator
+    # the same kind again changes nothing
+    assert valve.with_updates({"actuator.model": "valve"}) == valve

@@ -275,8 +275,38 @@ class Scenario(_Frozen):
 
     def with_updates(self, updates: Mapping[str, Any]) -> Scenario:
         """A copy with dotted fields set, e.g. ``{"plant.sprung_mass": 600}`` (validated;
-        a bad value raises :class:`ScenarioError` naming the field and its range)."""
-        return load_scenario(apply_dotted(self.model_dump(), updates.items()))
+        a bad value raises :class:`ScenarioError` naming the field and its range).
+
+        Setting a table's kind (``actuator.model``, ``vehicle.model``, ``controller.name``,
+        ``road.type``) to another one starts that table afresh, at the new kind's defaults
+        (a field of the same name may mean another thing there: a bump's ``length`` is not
+        an ISO road's); set its fields in the same update: :meth:`updated_data`."""
+        return load_scenario(self.updated_data(updates.items()))
+
+    def updated_data(self, updates: Iterable[tuple[str, Any]]) -> dict[str, Any]:
+        """This scenario's data (``model_dump``) with the dotted ``updates`` set in order;
+        an update of a table's tag to another kind replaces the table by ``{tag: kind}``
+        first (the old kind's values are this scenario's, not the update's)."""
+        data = self.model_dump()
+        changes = list(updates)
+        for dotted, value in changes:
+            section, _, tag = dotted.partition(".")
+            table = data.get(section)
+            if not isinstance(table, dict) or tag not in table or table[tag] == value:
+                continue
+            if _is_tag(section, tag):
+                data[section] = {tag: table[tag]}
+        return apply_dotted(data, changes)
+
+
+def _is_tag(section: str, field: str) -> bool:
+    """Whether ``field`` names the kind of the scenario's table ``section`` (a registered
+    family's tag, or a road's ``type``)."""
+    if section == "road":
+        return field == "type"
+    info = Scenario.model_fields.get(section)
+    family = family_of(info.annotation) if info is not None else None
+    return family is not None and family.tag == field
 
 
 def apply_dotted(data: Mapping[str, Any], updates: Iterable[tuple[str, Any]]) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from pydantic import ValidationError
 from .._schema import locate, valid_range
 from ..controllers.interface import ControllerConfig, controller_names
 from ..metric_registry import Window, resolve_window
-from ..scenario import Scenario, apply_dotted
+from ..scenario import Scenario
 
 __all__ = ["FieldOption", "apply_options", "check_windows", "shown"]
 
@@ -64,7 +64,7 @@ def apply_options(scenario: Scenario, source: str, options: Sequence[FieldOption
                 f"{', '.join(sorted(ControllerConfig.registry))} (a controller of your "
                 "own: --plugin FILE, or name its file in the scenario's plugins = [...])"
             )
-    data = apply_dotted(scenario.model_dump(), [(o.field, o.value) for o in given])
+    data = scenario.updated_data([(o.field, o.value) for o in given])
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
