@@ -269,3 +269,19 @@ def test_the_private_part_finder_sees_modules_and_names(tmp_path: Path) -> None:
         f"{PACKAGE}.b.user -> {PACKAGE}.a._law",
         f"{PACKAGE}.b.user -> {PACKAGE}.a._law._k",
     ]
+
+
+def test_every_built_in_controllers_config_is_public() -> None:
+    """Each registered built-in controller's config class is a public name of the
+    package and of ``pneumatic_suspension.controllers`` (the same object)."""
+    import pneumatic_suspension as ps
+    from pneumatic_suspension import controllers
+    from pneumatic_suspension.controllers.interface import ControllerConfig
+
+    built_in = {
+        n: c for n, c in ControllerConfig.registry.items() if c.__module__.startswith(PACKAGE)
+    }
+    assert {"passive", "proposed", "saturation_aware", "mpc", "modal_skyhook"} <= set(built_in)
+    for name, cls in built_in.items():
+        assert cls.__name__ in ps.__all__ and cls.__name__ in controllers.__all__, name
+        assert getattr(ps, cls.__name__) is cls is getattr(controllers, cls.__name__)
