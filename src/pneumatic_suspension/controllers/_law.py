@@ -43,7 +43,7 @@ from ._jets import Jet, jdiv, jmul, jscale, jsub
 from .interface import ControllerConfig, layout
 from .ppf import PrescribedPerformance, rho, rho_dot, transform
 
-# -- parameter layout shared by the three controllers (offsets generated) ---------------
+# -- parameter layout shared by the backstepping laws (offsets generated) --------------
 LAW_PARAMETERS = (
     "k1", "k2", "k3",  # gains (1/s)
     # the funnel (use_ppf 1/0, then eq. 16-17's parameters, on_violation continue 1/0)
@@ -59,7 +59,7 @@ LAW_PARAMETERS = (
 P = layout(LAW_PARAMETERS, "LawParams")
 """Offsets of the law's parameters; every law controller's layout starts with them."""
 
-# -- diagnostics layout shared by the three controllers -------------------------------
+# -- diagnostics layout shared by the backstepping laws ------------------------------
 DIAGNOSTICS = (
     "e1",
     "rho",
