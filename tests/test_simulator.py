@@ -272,14 +272,13 @@ def test_plain_python_controller_is_compiled_by_the_simulator(skyhook: type[Skyh
 
 
 def test_python_only_controller_falls_back_to_the_python_loop(
-    skyhook: type[SkyhookConfig], caplog: pytest.LogCaptureFixture
+    skyhook: type[SkyhookConfig],
 ) -> None:
-    """A step numba cannot compile runs as plain Python at each sample (said on the
-    package's logger), with the same result."""
+    """A step numba cannot compile runs as plain Python at each sample (with a
+    RuntimeWarning), with the same result."""
     sc = paper_scenario("passive")
-    with caplog.at_level("INFO", logger="pneumatic_suspension"):
+    with pytest.warns(RuntimeWarning, match="runs as plain Python"):
         slow = simulate(sc, controller=skyhook(python_only=True), duration=0.02)
-    assert any("plain Python" in rec.getMessage() for rec in caplog.records), caplog.text
     _check_skyhook(slow, 40.0)
     fast = simulate(sc, controller=skyhook(), duration=0.02)
     for name, values in fast.signals.items():
