@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+from pneumatic_suspension.plant import N_MEASUREMENTS, PlantModel, advance, exogenous
 
 import pneumatic_suspension as ps
 from pneumatic_suspension import _core
@@ -60,7 +61,6 @@ from pneumatic_suspension.adapters.scipy_ivp import passive_rhs, proposed_closed
 from pneumatic_suspension.controllers import CompiledController, controller_from_dict
 from pneumatic_suspension.controllers.interface import controller_names
 from pneumatic_suspension.controllers.proposed import proposed_step
-from pneumatic_suspension.plant import N_MEASUREMENTS, PlantModel, advance, exogenous
 from pneumatic_suspension.simulator import (
     build_model,
     compile_controller,
