@@ -6,12 +6,15 @@
 * ``plot-sweep DIR [--window steady|full]`` writes ``DIR/summary.md``,
   ``DIR/boxplots.png`` and, by the sweep's axes, ``DIR/lines_rms_acc_weighted.png`` or
   ``DIR/heatmap_rms_acc_weighted.png`` (and the plots relative to passive);
-* ``robustness [--realistic] [--out DIR] [--workers N] [--scheduler ADDRESS] [--duration S]``
-  runs the shipped ``examples/sweeps/robustness.toml`` (the paper's four controllers over
-  constant sprung masses 450-650 kg on ISO 8608 roads A-C at 10-30 m/s) or, with
-  ``--realistic``, ``examples/sweeps/robustness_real.toml`` (passive, the baselines and
-  the paper's controller on the real valve with noisy sensors, 400-700 kg, classes A-D)
-  and plots it, with the table of every controller relative to passive;
+* ``robustness [--realistic] [--vehicle quarter_car|full_car] [--out DIR] [--workers N]
+  [--scheduler ADDRESS] [--duration S]`` runs the shipped ``examples/sweeps/robustness.toml``
+  (the paper's four controllers over constant sprung masses 450-650 kg on ISO 8608 roads
+  A-C at 10-30 m/s) or, with ``--realistic``, ``examples/sweeps/robustness_real.toml``
+  (passive, the baselines and the paper's controller on the real valve with noisy
+  sensors, 400-700 kg, classes A-D), or with ``--realistic --vehicle full_car``
+  ``examples/sweeps/robustness_real_full_car.toml`` (the whole car on four valves, loads,
+  braking in a turn), and plots it, with the table of every controller relative to
+  passive (on the full car also on the vibration total value, roll and pitch per g);
 * ``tune TUNE.toml --out DIR [--workers N] [--scheduler ADDRESS]`` tunes gains with
   differential evolution and writes ``DIR/best_scenario.toml`` and ``DIR/tuning.json``.
 """
@@ -51,12 +54,31 @@ __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 ROBUSTNESS_SWEEP = Path("examples") / "sweeps" / "robustness.toml"
 
 
-def robustness_sweep_path(realistic: bool = False) -> Path:
+#: ``robustness --vehicle``: the vehicles a shipped study exists for, and its file
+#: (package data, realistic studies only for the half and the full car).
+ROBUSTNESS_VEHICLES = ("quarter_car", "half_car", "full_car")
+_STUDY_FILES = {
+    (False, "quarter_car"): "robustness.toml",
+    (True, "quarter_car"): "robustness_real.toml",
+    (True, "full_car"): "robustness_real_full_car.toml",
+}
+
+
+def robustness_sweep_path(realistic: bool = False, vehicle: str = "quarter_car") -> Path:
     """The shipped robustness sweep: package data ``pneumatic_suspension/data/
-    robustness.toml`` (``realistic``: ``robustness_real.toml``; the files of the same
+    robustness.toml`` (``realistic``: ``robustness_real.toml``; ``realistic`` on
+    ``vehicle = "full_car"``: ``robustness_real_full_car.toml``; the files of the same
     name in ``examples/sweeps/`` of the source tree link to them), so ``robustness``
-    works from any installation and folder."""
-    name = "robustness_real.toml" if realistic else "robustness.toml"
+    works from any installation and folder. A study that is not shipped (the plain one on
+    a whole car, any on the half car) is a ValueError naming ``--vehicle`` and what is."""
+    name = _STUDY_FILES.get((realistic, vehicle))
+    if name is None:
+        shipped = ", ".join(f"{'--realistic ' if r else ''}--vehicle {v}" for r, v in _STUDY_FILES)
+        raise ValueError(
+            f"--vehicle {vehicle}{' with --realistic' if realistic else ''}: no study is "
+            f"shipped for it (valid: {shipped}; --vehicle one of "
+            f"{', '.join(ROBUSTNESS_VEHICLES)})"
+        )
     return Path(__file__).resolve().parents[1] / "data" / name
 
 
@@ -77,7 +99,25 @@ _FIELD_WORDS = {
     "plant.sprung_mass": ("constant sprung mass", "constant sprung masses", "kg"),
     "road.road_class": ("ISO 8608 class", "ISO 8608 classes", ""),
     "road.speed": ("speed", "speeds", "m/s"),
+    "vehicle": ("load", "loads", ""),
+    "manoeuvres": ("manoeuvre set", "manoeuvre sets", ""),
 }
+
+
+def _table_values(field: str, values: list[Any]) -> str | None:
+    """A whole table varied by the grid, in words: ``vehicle`` tables by their model and
+    the range of their sprung masses, ``manoeuvres`` lists by their types (``none`` for
+    an empty one); None for another field."""
+    if field == "vehicle" and all(isinstance(v, dict) for v in values):
+        models = sorted({str(v.get("model", "quarter_car")) for v in values})
+        masses = [float(v["sprung_mass"]) for v in values if "sprung_mass" in v]
+        mass = f" {_values(masses, 'kg')}" if masses else ""
+        return f"{'/'.join(models)}{mass}"
+    if field == "manoeuvres" and all(isinstance(v, list) for v in values):
+        return ", ".join(
+            "+".join(str(m.get("type", "?")) for m in v) if v else "none" for v in values
+        )
+    return None
 
 
 def describe_sweep(spec: SweepSpec) -> str:
@@ -90,8 +130,11 @@ def describe_sweep(spec: SweepSpec) -> str:
             field, (f"value of {field}", f"values of {field}", "")
         )
         n = len(values)
+        tables = _table_values(field, list(values))
         if field == "controller":
             parts.append(f"{n} {several if n > 1 else one} ({', '.join(map(str, values))})")
+        elif tables is not None:
+            parts.append(f"{n} {several if n > 1 else one} ({tables})")
         else:
             parts.append(f"{n} {several if n > 1 else one} {_values(list(values), unit)}")
     if spec.random is not None:
@@ -111,6 +154,7 @@ def _robustness_facts() -> dict[str, str]:
     return {
         "plain": describe_sweep(load_sweep(robustness_sweep_path(False))),
         "realistic": describe_sweep(load_sweep(robustness_sweep_path(True))),
+        "full_car": describe_sweep(load_sweep(robustness_sweep_path(True, "full_car"))),
     }
 
 
@@ -177,8 +221,16 @@ def _robustness_arguments(p: argparse.ArgumentParser) -> None:
         "(default --out robustness_real)",
     )  # fmt: skip
     p.add_argument(
+        "--vehicle", choices=ROBUSTNESS_VEHICLES, default="quarter_car",
+        help="the car of the study (default quarter_car); --realistic --vehicle full_car: "
+        "examples/sweeps/robustness_real_full_car.toml, the whole car with a valve at each "
+        "corner (default --out robustness_real_full_car); no study is shipped for the "
+        "half car, nor a plain one for the full car",
+    )  # fmt: skip
+    p.add_argument(
         "--out", metavar="DIR", type=Path, default=None,
-        help="output folder (default: robustness, or robustness_real with --realistic)",
+        help="output folder (default: robustness, or robustness_real with --realistic, "
+        "robustness_real_full_car with --realistic --vehicle full_car)",
     )  # fmt: skip
     _add_execution(p)
     add_seconds_option(p, "--duration", "simulated time per run (s)", type=positive_float)
@@ -346,6 +398,117 @@ def _print_relative(out: Path, window: str) -> None:
         )
 
 
+#: The whole-vehicle table's columns: (key, heading, unit).
+BODY_RELATIVE_COLUMNS = (
+    ("controller", "controller", ""), ("runs", "runs", ""), ("failed", "failed", ""),
+    ("failures", "failures", ""), ("pairs", "pairs", ""),
+    ("vtv_ratio_mean", "VTV ratio mean", "-"), ("vtv_ratio_max", "worst", "-"),
+    ("vtv_ratio_below_1", "better", "-"), ("roll_per_g_max", "max roll/g", "deg/g"),
+    ("pitch_per_g_max", "max pitch/g", "deg/g"), ("max_abs_rsd", "max travel |RSD|", "-"),
+    ("max_abs_rtf", "worst tyre |RTF|", "-"), ("rms_u", "RMS u", "V"),
+)  # fmt: skip
+
+
+def body_relative(df: Any, window: str, reference: str = "passive") -> Any:
+    """Per controller of a sweep on a car with a body (its table has ``WINDOW.vtv``):
+    runs, failed runs (status != ok) and their statuses, the pairs with the
+    ``reference`` run on the same load, road, speed and manoeuvre (both finished), the
+    mean and worst ratio of the vibration total value (ISO 2631-1, heave, pitch and
+    roll) to the reference's and the share below 1, and over the finished runs the
+    largest roll and pitch per g (deg/g; NaN without a manoeuvre), max|RSD| (the worst
+    corner's travel over its rattle space), max|RTF| (the worst corner's dynamic tyre load
+    over its static load) and the pooled RMS valve voltage (V)."""
+    import pandas as pd
+
+    from ..sweeps.relative import controller_order, controllers, ratios
+
+    ratio = ratios(df, reference, window, metric="vtv")
+    ctrl = controllers(df)
+    rows = []
+    for name in controller_order(ctrl.unique().tolist()):
+        mine = ctrl == name
+        sub = df[mine]
+        failed = sub["failed"].astype(bool)
+        ok = sub[~failed]
+        r = ratio[mine].to_numpy(float)
+        r = r[np.isfinite(r)]
+
+        def largest(metric: str, ok: Any = ok) -> float:
+            v = np.abs(ok[f"{window}.{metric}"].to_numpy(float))
+            v = v[np.isfinite(v)]
+            return float(v.max()) if v.size else math.nan
+
+        u = ok[f"{window}.rms_u"].to_numpy(float)
+        u = u[np.isfinite(u)]
+        counts = sub.loc[failed, "status"].astype(str).value_counts()
+        rows.append({
+            "controller": name, "runs": len(sub), "failed": int(failed.sum()),
+            "failures": "; ".join(f"{k}: {int(n)}" for k, n in counts.items()),
+            "pairs": int(r.size),
+            "vtv_ratio_mean": float(r.mean()) if r.size else math.nan,
+            "vtv_ratio_max": float(r.max()) if r.size else math.nan,
+            "vtv_ratio_below_1": float((r < 1.0).mean()) if r.size else math.nan,
+            "roll_per_g_max": largest("roll_per_g"), "pitch_per_g_max": largest("pitch_per_g"),
+            "max_abs_rsd": largest("max_abs_rsd"), "max_abs_rtf": largest("max_abs_rtf"),
+            "rms_u": float(np.sqrt(np.mean(u**2))) if u.size else math.nan,
+        })  # fmt: skip
+    return pd.DataFrame(rows, columns=[c for c, _, _ in BODY_RELATIVE_COLUMNS])
+
+
+def _num(v: Any, spec: str) -> str:
+    return (
+        "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+    )
+
+
+def _print_body_relative(out: Path, window: str) -> list[Path]:
+    """On a car with a body: :func:`body_relative` printed and written as
+    ``DIR/relative_to_passive_body.{json,md}``; nothing (``[]``) otherwise."""
+    import json
+
+    import pandas as pd
+
+    from ..sweeps.analysis import DEFAULT_REFERENCE
+
+    df = pd.read_parquet(out / "results.parquet")
+    if f"{window}.vtv" not in df.columns or not (controllers_of(df) == DEFAULT_REFERENCE).any():
+        return []
+    table = body_relative(df, window, DEFAULT_REFERENCE)
+    head = (f"{'controller':<18}{'runs':>5}{'failed':>7}{'VTV mean':>9}{'worst':>7}"
+            f"{'roll/g':>8}{'pitch/g':>8}{'max|RSD|':>9}{'max|RTF|':>9}{'RMS u V':>8}"
+            "  failures")  # fmt: skip
+    lines = [head]
+    for r in table.to_dict("records"):
+        lines.append(
+            f"{r['controller']:<18}{r['runs']:>5}{r['failed']:>7}"
+            f"{_num(r['vtv_ratio_mean'], '.3f'):>9}{_num(r['vtv_ratio_max'], '.3f'):>7}"
+            f"{_num(r['roll_per_g_max'], '.2f'):>8}{_num(r['pitch_per_g_max'], '.2f'):>8}"
+            f"{_num(r['max_abs_rsd'], '.3f'):>9}{_num(r['max_abs_rtf'], '.3f'):>9}"
+            f"{_num(r['rms_u'], '.2f'):>8}  {r['failures'] or '-'}"
+        )
+    title = (f"whole car relative to {DEFAULT_REFERENCE} on the same load, road, speed and "
+             f"manoeuvre ({window}; VTV: ISO 2631-1 vibration total value; roll/g, pitch/g "
+             "deg/g, the largest over the runs with a manoeuvre):")  # fmt: skip
+    print(f"\n{title}")
+    print("\n".join(lines))
+    json_path = out / f"relative_to_{DEFAULT_REFERENCE}_body.json"
+    records = json.loads(table.to_json(orient="records"))  # NaN -> null
+    units = {c: u for c, _, u in BODY_RELATIVE_COLUMNS if u}
+    doc = {"reference": DEFAULT_REFERENCE, "window": window, "units": units,
+           "controllers": records}  # fmt: skip
+    json_path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    md_path = out / f"relative_to_{DEFAULT_REFERENCE}_body.md"
+    md_path.write_text(f"{title}\n\n```\n" + "\n".join(lines) + "\n```\n", encoding="utf-8")
+    return [json_path, md_path]
+
+
+def controllers_of(df: Any) -> Any:
+    """The controller name of every row of a sweep's table."""
+    from ..sweeps.relative import controllers
+
+    return controllers(df)
+
+
 @command("robustness", _robustness_arguments, _robustness_facts)
 def cmd_robustness(args: argparse.Namespace) -> int:
     """the paper's controllers under varying passenger loads (sweep + plots)
@@ -360,15 +523,23 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     and prints per controller the failed runs, the mean and worst ratio of the steady weighted RMS
     acceleration to passive, max|RSD|, max|RTF| and the RMS valve voltage.
 
+    --realistic --vehicle full_car runs examples/sweeps/robustness_real_full_car.toml
+    ({full_car}): the whole car on four real valves, noisy sensors and its body IMU, loads that
+    move the mass and the centre of gravity, with and without braking in a turn; it also prints
+    (and writes DIR/relative_to_passive_body.json) per controller the mean and worst ratio of the
+    vibration total value to passive, the largest roll and pitch per g, the largest travel and
+    the worst corner's tyre load.
+
     Examples:
       pneumatic-suspension robustness --out out/robustness --duration 5
       pneumatic-suspension robustness --realistic --out out/robustness_real
+      pneumatic-suspension robustness --realistic --vehicle full_car --out out/rr_full --duration 6
     """
     from ..sweeps import load_sweep, plot_sweep
 
+    path = robustness_sweep_path(args.realistic, args.vehicle)
     if args.out is None:
-        args.out = Path("robustness_real" if args.realistic else "robustness")
-    path = robustness_sweep_path(args.realistic)
+        args.out = Path(path.stem if args.realistic else "robustness")
     spec = load_sweep(path)
     window = "steady"
     if args.duration is not None:
@@ -395,6 +566,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
     _print_relative(args.out, window)
+    for extra in _print_body_relative(args.out, window):
+        written[extra.name] = extra
     written["report.html"] = write_sweep_report(args.out, spec, window, list(written.values()))
     for path in written.values():
         print(f"wrote {path}")
