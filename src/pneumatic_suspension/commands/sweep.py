@@ -42,6 +42,7 @@ from . import (
     parse_window,
     positive_float,
 )
+from ._study import print_body_relative, subset_sweep, table_values, value_range
 
 if TYPE_CHECKING:
     from ..sweeps import SweepProgress, SweepSpec
@@ -82,17 +83,6 @@ def robustness_sweep_path(realistic: bool = False, vehicle: str = "quarter_car")
     return Path(__file__).resolve().parents[1] / "data" / name
 
 
-def _values(values: list[Any], unit: str = "") -> str:
-    """``450-650 kg`` (a range of numbers), ``A-C`` (of letters) or the one value."""
-    tail = f" {unit}" if unit else ""
-    if len(values) == 1:
-        return f"{values[0]:g}{tail}" if isinstance(values[0], float) else f"{values[0]}{tail}"
-    low, high = values[0], values[-1]
-    if all(isinstance(v, int | float) for v in values):
-        return f"{min(values):g}-{max(values):g}{tail}"
-    return f"{low}-{high}{tail}"
-
-
 #: How :func:`describe_sweep` names a varied field: (one, several, unit).
 _FIELD_WORDS = {
     "controller": ("controller", "controllers", ""),
@@ -102,22 +92,6 @@ _FIELD_WORDS = {
     "vehicle": ("load", "loads", ""),
     "manoeuvres": ("manoeuvre set", "manoeuvre sets", ""),
 }
-
-
-def _table_values(field: str, values: list[Any]) -> str | None:
-    """A whole table varied by the grid, in words: ``vehicle`` tables by their model and
-    the range of their sprung masses, ``manoeuvres`` lists by their types (``none`` for
-    an empty one); None for another field."""
-    if field == "vehicle" and all(isinstance(v, dict) for v in values):
-        models = sorted({str(v.get("model", "quarter_car")) for v in values})
-        masses = [float(v["sprung_mass"]) for v in values if "sprung_mass" in v]
-        mass = f" {_values(masses, 'kg')}" if masses else ""
-        return f"{'/'.join(models)}{mass}"
-    if field == "manoeuvres" and all(isinstance(v, list) for v in values):
-        return ", ".join(
-            "+".join(str(m.get("type", "?")) for m in v) if v else "none" for v in values
-        )
-    return None
 
 
 def describe_sweep(spec: SweepSpec) -> str:
@@ -130,19 +104,21 @@ def describe_sweep(spec: SweepSpec) -> str:
             field, (f"value of {field}", f"values of {field}", "")
         )
         n = len(values)
-        tables = _table_values(field, list(values))
+        tables = table_values(field, list(values))
         if field == "controller":
             parts.append(f"{n} {several if n > 1 else one} ({', '.join(map(str, values))})")
         elif tables is not None:
             parts.append(f"{n} {several if n > 1 else one} ({tables})")
         else:
-            parts.append(f"{n} {several if n > 1 else one} {_values(list(values), unit)}")
+            parts.append(f"{n} {several if n > 1 else one} {value_range(list(values), unit)}")
     if spec.random is not None:
         for field, dist in spec.random.fields.items():
             _, several, unit = _FIELD_WORDS.get(field, ("", f"values of {field}", ""))
             spread = dist.uniform or dist.integers or dist.choice or dist.normal or []
             how = "Latin hypercube" if spec.random.method == "latin_hypercube" else "random"
-            parts.append(f"{spec.random.samples} {several} {_values(list(spread), unit)} ({how})")
+            parts.append(
+                f"{spec.random.samples} {several} {value_range(list(spread), unit)} ({how})"
+            )
     duration = spec.fixed.get("simulation.duration", spec.base_dict()["simulation"]["duration"])
     return f"{' x '.join(parts)}: {spec.n_scenarios()} runs of {float(duration):g} s"
 
@@ -231,6 +207,12 @@ def _robustness_arguments(p: argparse.ArgumentParser) -> None:
         "--out", metavar="DIR", type=Path, default=None,
         help="output folder (default: robustness, or robustness_real with --realistic, "
         "robustness_real_full_car with --realistic --vehicle full_car)",
+    )  # fmt: skip
+    p.add_argument(
+        "--subset", metavar="FIELD=VALUES", action="append", default=[],
+        help="run only these values of one of the study's grid fields (comma-separated; "
+        "a value by its text, or #N for the grid's N-th value, 1-based: tables such as "
+        "the loads), e.g. --subset road.road_class=A,D --subset vehicle=#1,#3; repeatable",
     )  # fmt: skip
     _add_execution(p)
     add_seconds_option(p, "--duration", "simulated time per run (s)", type=positive_float)
@@ -398,117 +380,6 @@ def _print_relative(out: Path, window: str) -> None:
         )
 
 
-#: The whole-vehicle table's columns: (key, heading, unit).
-BODY_RELATIVE_COLUMNS = (
-    ("controller", "controller", ""), ("runs", "runs", ""), ("failed", "failed", ""),
-    ("failures", "failures", ""), ("pairs", "pairs", ""),
-    ("vtv_ratio_mean", "VTV ratio mean", "-"), ("vtv_ratio_max", "worst", "-"),
-    ("vtv_ratio_below_1", "better", "-"), ("roll_per_g_max", "max roll/g", "deg/g"),
-    ("pitch_per_g_max", "max pitch/g", "deg/g"), ("max_abs_rsd", "max travel |RSD|", "-"),
-    ("max_abs_rtf", "worst tyre |RTF|", "-"), ("rms_u", "RMS u", "V"),
-)  # fmt: skip
-
-
-def body_relative(df: Any, window: str, reference: str = "passive") -> Any:
-    """Per controller of a sweep on a car with a body (its table has ``WINDOW.vtv``):
-    runs, failed runs (status != ok) and their statuses, the pairs with the
-    ``reference`` run on the same load, road, speed and manoeuvre (both finished), the
-    mean and worst ratio of the vibration total value (ISO 2631-1, heave, pitch and
-    roll) to the reference's and the share below 1, and over the finished runs the
-    largest roll and pitch per g (deg/g; NaN without a manoeuvre), max|RSD| (the worst
-    corner's travel over its rattle space), max|RTF| (the worst corner's dynamic tyre load
-    over its static load) and the pooled RMS valve voltage (V)."""
-    import pandas as pd
-
-    from ..sweeps.relative import controller_order, controllers, ratios
-
-    ratio = ratios(df, reference, window, metric="vtv")
-    ctrl = controllers(df)
-    rows = []
-    for name in controller_order(ctrl.unique().tolist()):
-        mine = ctrl == name
-        sub = df[mine]
-        failed = sub["failed"].astype(bool)
-        ok = sub[~failed]
-        r = ratio[mine].to_numpy(float)
-        r = r[np.isfinite(r)]
-
-        def largest(metric: str, ok: Any = ok) -> float:
-            v = np.abs(ok[f"{window}.{metric}"].to_numpy(float))
-            v = v[np.isfinite(v)]
-            return float(v.max()) if v.size else math.nan
-
-        u = ok[f"{window}.rms_u"].to_numpy(float)
-        u = u[np.isfinite(u)]
-        counts = sub.loc[failed, "status"].astype(str).value_counts()
-        rows.append({
-            "controller": name, "runs": len(sub), "failed": int(failed.sum()),
-            "failures": "; ".join(f"{k}: {int(n)}" for k, n in counts.items()),
-            "pairs": int(r.size),
-            "vtv_ratio_mean": float(r.mean()) if r.size else math.nan,
-            "vtv_ratio_max": float(r.max()) if r.size else math.nan,
-            "vtv_ratio_below_1": float((r < 1.0).mean()) if r.size else math.nan,
-            "roll_per_g_max": largest("roll_per_g"), "pitch_per_g_max": largest("pitch_per_g"),
-            "max_abs_rsd": largest("max_abs_rsd"), "max_abs_rtf": largest("max_abs_rtf"),
-            "rms_u": float(np.sqrt(np.mean(u**2))) if u.size else math.nan,
-        })  # fmt: skip
-    return pd.DataFrame(rows, columns=[c for c, _, _ in BODY_RELATIVE_COLUMNS])
-
-
-def _num(v: Any, spec: str) -> str:
-    return (
-        "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
-    )
-
-
-def _print_body_relative(out: Path, window: str) -> list[Path]:
-    """On a car with a body: :func:`body_relative` printed and written as
-    ``DIR/relative_to_passive_body.{json,md}``; nothing (``[]``) otherwise."""
-    import json
-
-    import pandas as pd
-
-    from ..sweeps.analysis import DEFAULT_REFERENCE
-
-    df = pd.read_parquet(out / "results.parquet")
-    if f"{window}.vtv" not in df.columns or not (controllers_of(df) == DEFAULT_REFERENCE).any():
-        return []
-    table = body_relative(df, window, DEFAULT_REFERENCE)
-    head = (f"{'controller':<18}{'runs':>5}{'failed':>7}{'VTV mean':>9}{'worst':>7}"
-            f"{'roll/g':>8}{'pitch/g':>8}{'max|RSD|':>9}{'max|RTF|':>9}{'RMS u V':>8}"
-            "  failures")  # fmt: skip
-    lines = [head]
-    for r in table.to_dict("records"):
-        lines.append(
-            f"{r['controller']:<18}{r['runs']:>5}{r['failed']:>7}"
-            f"{_num(r['vtv_ratio_mean'], '.3f'):>9}{_num(r['vtv_ratio_max'], '.3f'):>7}"
-            f"{_num(r['roll_per_g_max'], '.2f'):>8}{_num(r['pitch_per_g_max'], '.2f'):>8}"
-            f"{_num(r['max_abs_rsd'], '.3f'):>9}{_num(r['max_abs_rtf'], '.3f'):>9}"
-            f"{_num(r['rms_u'], '.2f'):>8}  {r['failures'] or '-'}"
-        )
-    title = (f"whole car relative to {DEFAULT_REFERENCE} on the same load, road, speed and "
-             f"manoeuvre ({window}; VTV: ISO 2631-1 vibration total value; roll/g, pitch/g "
-             "deg/g, the largest over the runs with a manoeuvre):")  # fmt: skip
-    print(f"\n{title}")
-    print("\n".join(lines))
-    json_path = out / f"relative_to_{DEFAULT_REFERENCE}_body.json"
-    records = json.loads(table.to_json(orient="records"))  # NaN -> null
-    units = {c: u for c, _, u in BODY_RELATIVE_COLUMNS if u}
-    doc = {"reference": DEFAULT_REFERENCE, "window": window, "units": units,
-           "controllers": records}  # fmt: skip
-    json_path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    md_path = out / f"relative_to_{DEFAULT_REFERENCE}_body.md"
-    md_path.write_text(f"{title}\n\n```\n" + "\n".join(lines) + "\n```\n", encoding="utf-8")
-    return [json_path, md_path]
-
-
-def controllers_of(df: Any) -> Any:
-    """The controller name of every row of a sweep's table."""
-    from ..sweeps.relative import controllers
-
-    return controllers(df)
-
-
 @command("robustness", _robustness_arguments, _robustness_facts)
 def cmd_robustness(args: argparse.Namespace) -> int:
     """the paper's controllers under varying passenger loads (sweep + plots)
@@ -540,7 +411,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     path = robustness_sweep_path(args.realistic, args.vehicle)
     if args.out is None:
         args.out = Path(path.stem if args.realistic else "robustness")
-    spec = load_sweep(path)
+    spec = subset_sweep(load_sweep(path), args.subset)
     window = "steady"
     if args.duration is not None:
         from ..scenario import load_scenario
@@ -566,7 +437,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
     _print_relative(args.out, window)
-    for extra in _print_body_relative(args.out, window):
+    for extra in print_body_relative(args.out, window):
         written[extra.name] = extra
     written["report.html"] = write_sweep_report(args.out, spec, window, list(written.values()))
     for path in written.values():
