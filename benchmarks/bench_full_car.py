@@ -56,11 +56,14 @@ def scenarios(duration: float) -> tuple[ps.Scenario, ps.Scenario]:
     return out[0], out[1]
 
 
-def timed(sc: ps.Scenario, controller: str) -> tuple[float, float]:
-    """(wall s, thread CPU s) of one run."""
+def timed(sc: ps.Scenario, controller: str) -> tuple[float, float, str]:
+    """(wall s, thread CPU s, how it ended) of one run: ``ok``, or the stop reason and
+    time of a run that stopped early (then its time is not a whole run's)."""
     w0, c0 = time.perf_counter(), time.thread_time()
-    ps.simulate(sc, controller=controller)
-    return time.perf_counter() - w0, time.thread_time() - c0
+    run = ps.simulate(sc, controller=controller, on_error="return")
+    wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
+    status = "ok" if run.status == "ok" else f"{run.status} at {run.stop_time:.3g} s"
+    return wall, cpu, status
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,12 +93,14 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(args.repeat):
             q_runs.append(timed(quarter, q_name))
             f_runs.append(timed(full, name))
-        entry = {
+        entry: dict[str, Any] = {
             "quarter_controller": q_name,
-            "quarter_wall_s": statistics.median(w for w, _ in q_runs),
-            "quarter_cpu_s": statistics.median(c for _, c in q_runs),
-            "full_wall_s": statistics.median(w for w, _ in f_runs),
-            "full_cpu_s": statistics.median(c for _, c in f_runs),
+            "quarter_wall_s": statistics.median(r[0] for r in q_runs),
+            "quarter_cpu_s": statistics.median(r[1] for r in q_runs),
+            "full_wall_s": statistics.median(r[0] for r in f_runs),
+            "full_cpu_s": statistics.median(r[1] for r in f_runs),
+            "quarter_status": q_runs[-1][2],
+            "full_status": f_runs[-1][2],
         }
         entry["ratio_wall"] = entry["full_wall_s"] / entry["quarter_wall_s"]
         entry["ratio_cpu"] = entry["full_cpu_s"] / entry["quarter_cpu_s"]
@@ -115,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{e['quarter_cpu_s']:>7.3f}s{e['full_wall_s']:>10.3f}s{e['full_cpu_s']:>7.3f}s"
             f"{e['ratio_wall']:>11.2f}x{e['ratio_cpu']:>6.2f}x"
         )
+        for car in ("quarter", "full"):
+            if e[f"{car}_status"] != "ok":
+                print(f"  warning: the {car} car's run stopped early ({e[f'{car}_status']}): "
+                      "not a whole run's cost")  # fmt: skip
     if "saturation_aware" in out:
         r = out["saturation_aware"]["ratio_cpu"]
         verdict = "met" if r <= TARGET else "NOT met"
