@@ -277,8 +277,8 @@ def test_the_lqr_gain_is_the_riccati_solution(weighting: bool) -> None:
     got = sc.controller.gain(design)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-8 * np.max(np.abs(want)))
     assert np.max(np.linalg.eigvals(a - b @ got).real) < 0.0
-    # the weighting's filters (4 states Wk, 2 each We) or none
-    assert a.shape[0] == lin_size(sc) + (8 if weighting else 0)
+    # the body's three disturbances, the weighting's filters (4 states Wk, 2 each We) or none
+    assert a.shape[0] == lin_size(sc) + 3 + (8 if weighting else 0)
 
 
 def lin_size(sc: ps.Scenario) -> int:
@@ -315,3 +315,56 @@ def test_they_ride_better_than_passive_on_class_c(name: str, most: float) -> Non
     ratio = active["vtv"] / passive["vtv"]
     assert ratio < most, ratio
     assert active["max_abs_rsd"] < 1.0
+
+
+def test_modal_skyhook_keeps_the_passive_cars_roll_in_a_steady_turn() -> None:
+    """A steady 0.4 g turn on a flat road, full car, real valves: holding p_des takes the
+    air springs' gas stiffness away, so without its attitude term the modal skyhook rolls
+    far more than the passive car; with it (the default, the gas springs' stiffness added
+    back in pitch and roll) it rolls as much as the passive car (the same springs), and a
+    term of the wrong sign would roll it more still."""
+    fields = {
+        "road": {"type": "zero"},
+        "manoeuvres": [{"type": "steady_cornering", "lateral_acceleration": 3.924,
+                        "onset": 0.5}],
+        "simulation": {"duration": 3.5, "dt": 1.0e-4},
+        "metrics": {"steady_start": 2.5},
+    }  # fmt: skip
+
+    def roll_per_g(controller: Any) -> float:
+        with pytest.warns(ps.MetricWindowWarning):  # a 1 s window: the weighted RMS warns
+            run = ps.run_scenario(scenario("full_car", controller, **fields))
+        return float(run.metrics("steady")["roll_per_g"])
+
+    passive = roll_per_g("passive")
+    held = roll_per_g({"name": "modal_skyhook"})
+    soft = roll_per_g({"name": "modal_skyhook", "attitude_stiffness": 0.0})
+    assert 2.0 < passive < 8.0, passive  # deg/g: anti-roll bars, air and coil springs
+    assert abs(held / passive - 1.0) < 0.1, (held, passive)
+    assert soft > 1.25 * passive, (soft, passive)
+
+
+def test_full_lqr_leans_against_a_steady_turn() -> None:
+    """The steady 0.4 g turn on a flat road: the full-vehicle LQR with the body's
+    disturbances in its model (the default) estimates the turn's roll moment and rolls
+    the car less than the passive car; without them (``body_disturbance = 0``) its filter
+    takes the roll for a tilted road and the loop rolls the car further than passive."""
+    fields = {
+        "road": {"type": "zero"},
+        "manoeuvres": [{"type": "steady_cornering", "lateral_acceleration": 3.924,
+                        "onset": 0.5}],
+        "simulation": {"duration": 3.5, "dt": 1.0e-4},
+        "metrics": {"steady_start": 2.5},
+    }  # fmt: skip
+
+    def roll_per_g(controller: Any) -> float:
+        with pytest.warns(ps.MetricWindowWarning):  # a 1 s window: the weighted RMS warns
+            run = ps.run_scenario(scenario("full_car", controller, **fields), on_error="return")
+        assert run.status == "ok", run.status
+        return float(run.metrics("steady")["roll_per_g"])
+
+    passive = roll_per_g("passive")
+    leaning = roll_per_g({"name": "full_lqr"})
+    plain = roll_per_g({"name": "full_lqr", "body_disturbance": 0.0})
+    assert leaning < 0.8 * passive, (leaning, passive)
+    assert plain > passive, (plain, passive)

@@ -54,6 +54,20 @@ weighting filters on the estimated accelerations, applies ``u`` clipped to the v
 limit and predicts with the applied voltages (so saturation does not wind the estimate
 up), as :mod:`.lqr` does for one corner. :mod:`.lqr` is the quarter car's (a per-corner
 design); this one couples the corners through the body.
+
+**Disturbances** (``body_disturbance`` > 0, the default): the model above knows no
+braking, turning or load: a manoeuvre's inertial moments (``m h a_x``, ``m h a_y``) and a
+load away from the design's are, to it, unexplained heave, pitch and roll accelerations
+``delta``. Without them in the model the filter explained a steady turn's roll by the
+tyres and the road's tilt and the loop rolled the car further, to a valve's limit and an
+empty chamber (the whole-car study: every run braking in a turn stopped, docs/paper-notes.md
+"The realistic study on a whole car"). ``delta`` is appended to the state, ``delta' =
+-DISTURBANCE_DECAY delta + noise`` (intensity ``body_disturbance`` per mode), acting on
+the body's accelerations: the filter estimates it from the measured accelerations and
+deflections, and the LQR, solved on the extended model (the weights unchanged, the body's
+accelerations including ``delta``), acts on it too: the car leans against the turn and the
+braking as far as the cost on travel and tyre load wants. ``body_disturbance = 0``: the
+design without it.
 """
 
 from __future__ import annotations
@@ -84,6 +98,11 @@ FloatArray = npt.NDArray[np.float64]
 # the design block's header: corners, body DOFs, xi's size, the filters', the measured
 H_N, H_NB, H_NX, H_NW, H_NY, N_HEAD = range(6)
 MEASURED_KINDS = ("deflection", "p_as", "z_s_ddot", "z_u_ddot")
+DISTURBANCE_DECAY = 0.2
+"""The rate (1/s) the body's unmodelled accelerations decay at in the design (module
+docstring, "Disturbances"): slow against the body's modes (a braking or a turn holds for
+seconds), not an integrator, so that the LQR's Riccati equation on the uncontrollable
+disturbance is well posed."""
 WARP_DECAY = 0.5
 """The rate (1/s) the road's warp under the wheels decays at in the design model (module
 docstring): a road component no valve can move must not be a pure integrator for the
@@ -296,6 +315,14 @@ class FullLqrConfig(ControllerConfig):
     body_noise: float = Field(
         1.0, ge=0.0, le=1.0e6, description="process noise per corner on the body (m^2/s^3)"
     )
+    body_disturbance: float = Field(
+        1.0,
+        ge=0.0,
+        le=1.0e6,
+        description="intensity of the body's unmodelled heave, pitch and roll accelerations "
+        "(manoeuvres, loads) the filter estimates and the LQR acts on ((m/s^2)^2/s, "
+        "(rad/s^2)^2/s; 0: none, the plain design)",
+    )
     pressure_noise: float = Field(
         1.0e10, ge=0.0, le=1.0e15, description="process noise on each p_as' (Pa^2/s)"
     )
@@ -333,25 +360,43 @@ class FullLqrConfig(ControllerConfig):
         vehicle, design = vehicle_design(plant, self.name, "lqr")
         return linear_model(vehicle, design.corners)
 
+    def extended(self, lin: LinearModel) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(A, B, acc)`` of the design model with the body's disturbances ``delta``
+        appended to ``xi`` (module docstring, "Disturbances"; none with
+        ``body_disturbance = 0``): ``acc`` the body's accelerations, ``delta`` included."""
+        nx, nb = lin.a.shape[0], lin.n_body
+        nd = nb if self.body_disturbance > 0.0 else 0
+        a = np.zeros((nx + nd, nx + nd))
+        a[:nx, :nx] = lin.a
+        for j in range(nd):
+            a[lin.v + j, nx + j] = 1.0
+            a[nx + j, nx + j] = -DISTURBANCE_DECAY
+        b = np.vstack([lin.b, np.zeros((nd, lin.n_corners))])
+        acc = np.hstack([lin.acc, np.eye(nb)[:, :nd]])
+        return a, b, acc
+
     def cost(self, plant: Any) -> tuple[FloatArray, ...]:
-        """``(A, B, Q, R)`` of the LQ problem on ``[xi; w]`` (``w`` the weighting
-        filters' states; none without ``frequency_weighting``)."""
+        """``(A, B, Q, R)`` of the LQ problem on ``[xi; delta; w]`` (``delta`` the body's
+        disturbances, ``w`` the weighting filters' states; none without
+        ``frequency_weighting``)."""
         lin = self.model(plant)
         corners = plant.corners
-        n, nb, nx = lin.n_corners, lin.n_body, lin.a.shape[0]
+        n, nb = lin.n_corners, lin.n_body
+        a_e, b_e, acc_e = self.extended(lin)
+        nx = a_e.shape[0]
         if self.frequency_weighting:
             fa, fb, fc, fd = comfort_filters(nb)
         else:
             fa, fb, fc, fd = np.zeros((0, 0)), np.zeros((0, nb)), np.zeros((nb, 0)), np.eye(nb)
         nw = fa.shape[0]
-        a = np.block([[lin.a, np.zeros((nx, nw))], [fb @ lin.acc, fa]])
-        b = np.vstack([lin.b, np.zeros((nw, n))])
+        a = np.block([[a_e, np.zeros((nx, nw))], [fb @ acc_e, fa]])
+        b = np.vstack([b_e, np.zeros((nw, n))])
         travel = np.zeros((n, nx + nw))
         tyre = np.zeros((n, nx + nw))
         for i, c in enumerate(corners):
             travel[i, lin.d + i] = 1.0 / c.rattle_space
             tyre[i, lin.tyre + i] = c.tire_stiffness / c.static_load
-        comfort = np.hstack([fd @ lin.acc, fc])
+        comfort = np.hstack([fd @ acc_e, fc])
         cz = np.vstack([comfort, travel, tyre])
         weights = [self.q_heave, self.q_pitch, self.q_roll][:nb]
         weights += [self.q_travel] * n + [self.q_tire] * n
@@ -366,27 +411,32 @@ class FullLqrConfig(ControllerConfig):
         return np.asarray(k, dtype=np.float64)
 
     def estimator(self, plant: Any, sample_period: float) -> tuple[FloatArray, ...]:
-        """``(Ad, Bd, C, M)`` of the discrete Kalman filter on ``xi`` (module docstring);
-        ``C``'s rows: every corner's deflection, then its pressure, its body acceleration,
-        its wheel acceleration."""
+        """``(Ad, Bd, C, M)`` of the discrete Kalman filter on ``[xi; delta]`` (module
+        docstring); ``C``'s rows: every corner's deflection, then its pressure, its body
+        acceleration, its wheel acceleration."""
         from scipy.signal import cont2discrete
 
         control = _control()
         lin = self.model(plant)
         corners = plant.corners
-        n, nx = lin.n_corners, lin.a.shape[0]
+        n, n_xi = lin.n_corners, lin.a.shape[0]
+        a_e, b_e, acc_e = self.extended(lin)
+        nx = a_e.shape[0]
+        nd = nx - n_xi
         t = modal_matrix(plant.vehicle)
         force = np.zeros((nx, n))  # a force at each corner on the body, per its mass share
         force[lin.v : lin.w] = lin.a[lin.v : lin.w, lin.p : lin.p + n] / np.array(
             [c.effective_area for c in corners]
         )
         force[lin.v : lin.w] *= np.array([c.sprung_mass for c in corners])
-        g = np.hstack([lin.e, force, np.eye(nx)[:, lin.p : lin.p + n]])
+        e_e = np.vstack([lin.e, np.zeros((nd, n))])
+        g = np.hstack([e_e, force, np.eye(nx)[:, lin.p : lin.p + n], np.eye(nx)[:, n_xi:]])
         c = np.vstack([np.eye(nx)[lin.d : lin.d + n], np.eye(nx)[lin.p : lin.p + n],
-                       t.T @ lin.acc, lin.a[lin.w : lin.p]])  # fmt: skip
-        ad, bgd, *_ = cont2discrete((lin.a, np.hstack([lin.b, g]), c, 0.0), sample_period)
+                       t.T @ acc_e, a_e[lin.w : lin.p]])  # fmt: skip
+        ad, bgd, *_ = cont2discrete((a_e, np.hstack([b_e, g]), c, 0.0), sample_period)
         bd, gd = bgd[:, :n], bgd[:, n:]
         intensity = [self.road_intensity] * n + [self.body_noise] * n + [self.pressure_noise] * n
+        intensity += [self.body_disturbance] * nd
         qn = np.diag(intensity) / sample_period
         std = [self.deflection_noise] * n + [self.pressure_noise_std] * n + [self.acc_noise] * n
         std += [self.wheel_acc_noise] * n
@@ -400,7 +450,9 @@ class FullLqrConfig(ControllerConfig):
         from scipy.signal import cont2discrete
 
         lin = self.model(plant)
-        n, nb, nx = lin.n_corners, lin.n_body, lin.a.shape[0]
+        n, nb = lin.n_corners, lin.n_body
+        _, _, acc_e = self.extended(lin)
+        nx = acc_e.shape[1]  # xi and the body's disturbances: the filter's state
         k = self.gain(plant)
         ad, bd, c, m = self.estimator(plant, sample_period)
         if self.frequency_weighting:
@@ -412,7 +464,7 @@ class FullLqrConfig(ControllerConfig):
         measured = [channel_index(plant.channels, i, kind) for kind in MEASURED_KINDS
                     for i in range(n)]  # fmt: skip
         head = [n, nb, nx, nw, len(measured), *measured]
-        blocks = [k, ad, bd, c, m, lin.acc, awd, bwd]
+        blocks = [k, ad, bd, c, m, acc_e, awd, bwd]
         design = np.concatenate([np.asarray(head, dtype=np.float64)]
                                 + [np.ravel(x) for x in blocks])  # fmt: skip
         return {"voltage_limit": voltage_limit, "design": design}

@@ -29,9 +29,22 @@ also gives the roll moment to the axles by their tracks, the load-weighted one b
 loads they carry, like this car's anti-roll bars). With equal corner loads (the paper car)
 both are the Moore-Penrose inverse.
 
-Each corner then makes its force ``F_i + beta c_i (z_s_dot - z_u_dot)`` (``beta`` the
-damper cancellation of :mod:`._force_law`, ``c_i`` the corner's damper) with the inner
-pressure loop of :mod:`._force_law` (:func:`~._force_law.pressure_loop_voltage`) from
+**Attitude stiffness.** The inner pressure loop holds each chamber at ``p_des``, so the
+absolute-pressure air spring no longer springs: its gas stiffness ``k_g,i = kappa p_0,i
+A_i / z_as0`` (eq. 8 at the corner's charge ``p_0,i``; about 43 kN/m at the passenger
+car's front corners, twice the coil spring) is gone, and the car rolls in a turn and
+pitches in braking more than the passive car (measured: 5.7 against 4.1 deg/g of roll on
+class A, docs/paper-notes.md "The realistic study on a whole car"). Each corner adds back
+``-s k_g,i (d_i - sum_j w_j d_j)``, ``d`` the deflections, ``w_j = k_g,j / sum k_g``,
+``s`` the ``attitude_stiffness`` share (default 1): no net heave force (the skyhook keeps
+the soft heave), the gas springs' own stiffness in roll (a roll pattern ``d_i = y_i phi``
+on a car symmetric left to right) and in pitch about the gas springs' stiffness centre.
+With the ideal actuator (no gas stiffness, ``p_0 = 0``) it is 0.
+
+Each corner then makes its force ``F_i + beta c_i (z_s_dot - z_u_dot)`` plus its attitude
+term (``beta`` the damper cancellation of :mod:`._force_law`, ``c_i`` the corner's
+damper) with the inner pressure loop of :mod:`._force_law`
+(:func:`~._force_law.pressure_loop_voltage`) from
 its own channels (``p_as``, ``deflection``, ``z_s_dot - z_u_dot``), its own air spring,
 valve and static charge; ``p_des' = F_i'/A_i`` from the body's angular and heave
 accelerations and the corner's with ``rate_feedforward``. Measured: the body's rates
@@ -68,8 +81,8 @@ BODY_VEHICLE_CHANNELS: tuple[str, ...] = (
 H_N, H_NB, H_HEAVE, H_HEAVE_ACC, H_PITCH, H_PITCH_ACC, H_ROLL, H_ROLL_ACC, N_HEAD = range(9)
 (
     R_MAP_Z, R_MAP_P, R_MAP_R, R_CANCEL, R_P0, R_KAPPA, R_RT, R_KV, R_H0, R_AREA,
-    R_ZS_DOT, R_ZU_DOT, R_PAS, R_DEFL, R_ZS_ACC, R_ZU_ACC, N_ROW,
-) = range(17)  # fmt: skip
+    R_ZS_DOT, R_ZU_DOT, R_PAS, R_DEFL, R_ZS_ACC, R_ZU_ACC, R_K_ATT, R_W_ATT, N_ROW,
+) = range(19)  # fmt: skip
 
 
 def rigid_body(vehicle: Any, name: str, alternative: str) -> RigidBodyVehicle:
@@ -113,6 +126,16 @@ def corner_map(vehicle: RigidBodyVehicle, masses: Sequence[float]) -> npt.NDArra
     return np.asarray(w @ t.T @ np.linalg.inv(t @ w @ t.T), dtype=np.float64)
 
 
+def gas_stiffness(corner: Any) -> float:
+    """``kappa p_0 A / z_as0`` (N/m): the corner's air spring's own stiffness at its
+    absolute charge ``p_0`` (eq. 8 with the valve shut; 0 for the ideal actuator, whose
+    chamber works on the pressure from its charge)."""
+    return float(
+        corner.polytropic_index * corner.static_pressure * corner.effective_area
+        / corner.air_spring_height
+    )  # fmt: skip
+
+
 def channel_index(channels: Sequence[ChannelSpec], corner: int, kind: str) -> int:
     """Where in ``y`` the channel of ``kind`` at ``corner`` (-1: the body's) is; -1 if
     the vehicle has none."""
@@ -143,6 +166,14 @@ class ModalSkyhookConfig(ControllerConfig):
     )
     damper_cancellation: float = damper_cancellation_field(0.83)
     pressure_gain: float = pressure_gain_field(85.0)
+    attitude_stiffness: float = Field(
+        1.0,
+        ge=0.0,
+        le=10.0,
+        description="share of the air springs' gas stiffness in pitch and roll the loop "
+        "adds back (-; 1: the passive car's attitude stiffness, which holding p_des takes "
+        "away; 0: none)",
+    )
     rate_feedforward: bool = Field(
         True,
         description="feed the rate p_des' forward (from the body's and the corners' "
@@ -182,7 +213,10 @@ class ModalSkyhookConfig(ControllerConfig):
                          (H_ROLL, "roll_dot"), (H_ROLL_ACC, "roll_ddot")):  # fmt: skip
             head[at] = channel_index(chans, -1, kind)
         share = corner_map(vehicle, [c.sprung_mass for c in corners])
+        k_gas = np.array([gas_stiffness(c) for c in corners])
         rows = np.zeros((len(corners), N_ROW))
+        rows[:, R_K_ATT] = self.attitude_stiffness * k_gas
+        rows[:, R_W_ATT] = k_gas / k_gas.sum() if k_gas.sum() > 0.0 else 0.0
         for i, c in enumerate(corners):
             row = rows[i]
             row[R_MAP_Z : R_MAP_Z + nb] = share[i]
@@ -231,15 +265,22 @@ def modal_skyhook_step(t, y, state, p, sample_period, diag, u):
             m_r_dot = -p[P.c_roll] * y[int(g[H_ROLL_ACC])]
     lim = p[P.voltage_limit]
     largest = 0.0
+    d_mean = 0.0  # the gas-stiffness-weighted mean deflection and its rate
+    d_mean_dot = 0.0
+    for i in range(n):
+        r = g[N_HEAD + i * N_ROW : N_HEAD + (i + 1) * N_ROW]
+        d_mean += r[R_W_ATT] * y[int(r[R_DEFL])]
+        d_mean_dot += r[R_W_ATT] * (y[int(r[R_ZS_DOT])] - y[int(r[R_ZU_DOT])])
     for i in range(n):
         r = g[N_HEAD + i * N_ROW : N_HEAD + (i + 1) * N_ROW]
         rate = y[int(r[R_ZS_DOT])] - y[int(r[R_ZU_DOT])]
         f = r[R_MAP_Z] * f_z + r[R_MAP_P] * m_p + r[R_MAP_R] * m_r + r[R_CANCEL] * rate
+        f -= r[R_K_ATT] * (y[int(r[R_DEFL])] - d_mean)  # the gas springs' attitude stiffness
         f_dot = 0.0
         if ff:
             acc = y[int(r[R_ZS_ACC])] - y[int(r[R_ZU_ACC])]
             f_dot = r[R_MAP_Z] * f_z_dot + r[R_MAP_P] * m_p_dot + r[R_MAP_R] * m_r_dot
-            f_dot += r[R_CANCEL] * acc
+            f_dot += r[R_CANCEL] * acc - r[R_K_ATT] * (rate - d_mean_dot)
         area = r[R_AREA]
         v = pressure_loop_voltage(
             f / area, f_dot / area, y[int(r[R_PAS])], y[int(r[R_DEFL])], rate,
