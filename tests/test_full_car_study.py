@@ -185,7 +185,8 @@ def test_cli_robustness_realistic_full_car(
     by_hand = mine["full.vtv"].to_numpy() / ref["full.vtv"].to_numpy()
     assert rows["modal_skyhook"]["vtv_ratio_mean"] == pytest.approx(by_hand.mean())
     assert rows["modal_skyhook"]["rms_u"] > 0.0
-    line = next(x for x in printed.splitlines() if x.startswith("modal_skyhook "))
+    body = printed.split("whole car relative to passive")[1]
+    line = next(x for x in body.splitlines() if x.startswith("modal_skyhook "))
     assert f"{by_hand.mean():.3f}" in line
     # the turn's roll per g only where there is a manoeuvre
     turning = df["manoeuvres"] != "[]"
