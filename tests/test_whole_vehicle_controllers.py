@@ -342,9 +342,9 @@ def test_modal_skyhook_keeps_the_passive_cars_roll_in_a_steady_turn() -> None:
     held = roll_per_g({"name": "modal_skyhook"})
     soft = roll_per_g({"name": "modal_skyhook", "attitude_stiffness": 0.0})
     assert 2.0 < passive < 8.0, passive  # deg/g: anti-roll bars, air and coil springs
-    print(f"roll per g: passive {passive:.3f}, held {held:.3f}, soft {soft:.3f}")
-    assert abs(held / passive - 1.0) < 0.1, (held, passive)
-    assert soft > 1.25 * passive, (soft, passive)
+    # measured: passive 3.38 deg/g, with the term 3.37, without it 5.12
+    assert abs(held / passive - 1.0) < 0.05, (held, passive)
+    assert soft > 1.3 * passive, (soft, passive)
 
 
 def test_full_lqr_leans_against_a_steady_turn() -> None:
@@ -370,6 +370,6 @@ def test_full_lqr_leans_against_a_steady_turn() -> None:
     passive = roll_per_g("passive")
     leaning = roll_per_g({"name": "full_lqr"})
     plain = roll_per_g({"name": "full_lqr", "body_disturbance": 0.0})
-    print(f"roll per g: passive {passive:.3f}, leaning {leaning:.3f}, plain {plain:.3f}")
-    assert leaning < 0.8 * passive, (leaning, passive)
-    assert plain > passive, (plain, passive)
+    # measured: passive 3.38 deg/g, full_lqr 0.60, without the disturbances 22.6
+    assert leaning < 0.5 * passive, (leaning, passive)
+    assert plain > 2.0 * passive, (plain, passive)
