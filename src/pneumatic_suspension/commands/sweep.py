@@ -6,12 +6,15 @@
 * ``plot-sweep DIR [--window steady|full]`` writes ``DIR/summary.md``,
   ``DIR/boxplots.png`` and, by the sweep's axes, ``DIR/lines_rms_acc_weighted.png`` or
   ``DIR/heatmap_rms_acc_weighted.png`` (and the plots relative to passive);
-* ``robustness [--realistic] [--out DIR] [--workers N] [--scheduler ADDRESS] [--duration S]``
-  runs the shipped ``examples/sweeps/robustness.toml`` (the paper's four controllers over
-  constant sprung masses 450-650 kg on ISO 8608 roads A-C at 10-30 m/s) or, with
-  ``--realistic``, ``examples/sweeps/robustness_real.toml`` (passive, the baselines and
-  the paper's controller on the real valve with noisy sensors, 400-700 kg, classes A-D)
-  and plots it, with the table of every controller relative to passive;
+* ``robustness [--realistic] [--vehicle quarter_car|full_car] [--out DIR] [--workers N]
+  [--scheduler ADDRESS] [--duration S]`` runs the shipped ``examples/sweeps/robustness.toml``
+  (the paper's four controllers over constant sprung masses 450-650 kg on ISO 8608 roads
+  A-C at 10-30 m/s) or, with ``--realistic``, ``examples/sweeps/robustness_real.toml``
+  (passive, the baselines and the paper's controller on the real valve with noisy
+  sensors, 400-700 kg, classes A-D), or with ``--realistic --vehicle full_car``
+  ``examples/sweeps/robustness_real_full_car.toml`` (the whole car on four valves, loads,
+  braking in a turn), and plots it, with the table of every controller relative to
+  passive (on the full car also on the vibration total value, roll and pitch per g);
 * ``tune TUNE.toml --out DIR [--workers N] [--scheduler ADDRESS]`` tunes gains with
   differential evolution and writes ``DIR/best_scenario.toml`` and ``DIR/tuning.json``.
 """
@@ -39,6 +42,7 @@ from . import (
     parse_window,
     positive_float,
 )
+from ._study import print_body_relative, subset_sweep, table_values, value_range
 
 if TYPE_CHECKING:
     from ..sweeps import SweepProgress, SweepSpec
@@ -51,24 +55,32 @@ __all__ = ["ROBUSTNESS_SWEEP", "register", "robustness_sweep_path"]
 ROBUSTNESS_SWEEP = Path("examples") / "sweeps" / "robustness.toml"
 
 
-def robustness_sweep_path(realistic: bool = False) -> Path:
+#: ``robustness --vehicle``: the vehicles a shipped study exists for, and its file
+#: (package data, realistic studies only for the half and the full car).
+ROBUSTNESS_VEHICLES = ("quarter_car", "half_car", "full_car")
+_STUDY_FILES = {
+    (False, "quarter_car"): "robustness.toml",
+    (True, "quarter_car"): "robustness_real.toml",
+    (True, "full_car"): "robustness_real_full_car.toml",
+}
+
+
+def robustness_sweep_path(realistic: bool = False, vehicle: str = "quarter_car") -> Path:
     """The shipped robustness sweep: package data ``pneumatic_suspension/data/
-    robustness.toml`` (``realistic``: ``robustness_real.toml``; the files of the same
+    robustness.toml`` (``realistic``: ``robustness_real.toml``; ``realistic`` on
+    ``vehicle = "full_car"``: ``robustness_real_full_car.toml``; the files of the same
     name in ``examples/sweeps/`` of the source tree link to them), so ``robustness``
-    works from any installation and folder."""
-    name = "robustness_real.toml" if realistic else "robustness.toml"
+    works from any installation and folder. A study that is not shipped (the plain one on
+    a whole car, any on the half car) is a ValueError naming ``--vehicle`` and what is."""
+    name = _STUDY_FILES.get((realistic, vehicle))
+    if name is None:
+        shipped = ", ".join(f"{'--realistic ' if r else ''}--vehicle {v}" for r, v in _STUDY_FILES)
+        raise ValueError(
+            f"--vehicle {vehicle}{' with --realistic' if realistic else ''}: no study is "
+            f"shipped for it (valid: {shipped}; --vehicle one of "
+            f"{', '.join(ROBUSTNESS_VEHICLES)})"
+        )
     return Path(__file__).resolve().parents[1] / "data" / name
-
-
-def _values(values: list[Any], unit: str = "") -> str:
-    """``450-650 kg`` (a range of numbers), ``A-C`` (of letters) or the one value."""
-    tail = f" {unit}" if unit else ""
-    if len(values) == 1:
-        return f"{values[0]:g}{tail}" if isinstance(values[0], float) else f"{values[0]}{tail}"
-    low, high = values[0], values[-1]
-    if all(isinstance(v, int | float) for v in values):
-        return f"{min(values):g}-{max(values):g}{tail}"
-    return f"{low}-{high}{tail}"
 
 
 #: How :func:`describe_sweep` names a varied field: (one, several, unit).
@@ -77,6 +89,8 @@ _FIELD_WORDS = {
     "plant.sprung_mass": ("constant sprung mass", "constant sprung masses", "kg"),
     "road.road_class": ("ISO 8608 class", "ISO 8608 classes", ""),
     "road.speed": ("speed", "speeds", "m/s"),
+    "vehicle": ("load", "loads", ""),
+    "manoeuvres": ("manoeuvre set", "manoeuvre sets", ""),
 }
 
 
@@ -90,16 +104,21 @@ def describe_sweep(spec: SweepSpec) -> str:
             field, (f"value of {field}", f"values of {field}", "")
         )
         n = len(values)
+        tables = table_values(field, list(values))
         if field == "controller":
             parts.append(f"{n} {several if n > 1 else one} ({', '.join(map(str, values))})")
+        elif tables is not None:
+            parts.append(f"{n} {several if n > 1 else one} ({tables})")
         else:
-            parts.append(f"{n} {several if n > 1 else one} {_values(list(values), unit)}")
+            parts.append(f"{n} {several if n > 1 else one} {value_range(list(values), unit)}")
     if spec.random is not None:
         for field, dist in spec.random.fields.items():
             _, several, unit = _FIELD_WORDS.get(field, ("", f"values of {field}", ""))
             spread = dist.uniform or dist.integers or dist.choice or dist.normal or []
             how = "Latin hypercube" if spec.random.method == "latin_hypercube" else "random"
-            parts.append(f"{spec.random.samples} {several} {_values(list(spread), unit)} ({how})")
+            parts.append(
+                f"{spec.random.samples} {several} {value_range(list(spread), unit)} ({how})"
+            )
     duration = spec.fixed.get("simulation.duration", spec.base_dict()["simulation"]["duration"])
     return f"{' x '.join(parts)}: {spec.n_scenarios()} runs of {float(duration):g} s"
 
@@ -111,6 +130,7 @@ def _robustness_facts() -> dict[str, str]:
     return {
         "plain": describe_sweep(load_sweep(robustness_sweep_path(False))),
         "realistic": describe_sweep(load_sweep(robustness_sweep_path(True))),
+        "full_car": describe_sweep(load_sweep(robustness_sweep_path(True, "full_car"))),
     }
 
 
@@ -177,8 +197,22 @@ def _robustness_arguments(p: argparse.ArgumentParser) -> None:
         "(default --out robustness_real)",
     )  # fmt: skip
     p.add_argument(
+        "--vehicle", choices=ROBUSTNESS_VEHICLES, default="quarter_car",
+        help="the car of the study (default quarter_car); --realistic --vehicle full_car: "
+        "examples/sweeps/robustness_real_full_car.toml, the whole car with a valve at each "
+        "corner (default --out robustness_real_full_car); no study is shipped for the "
+        "half car, nor a plain one for the full car",
+    )  # fmt: skip
+    p.add_argument(
         "--out", metavar="DIR", type=Path, default=None,
-        help="output folder (default: robustness, or robustness_real with --realistic)",
+        help="output folder (default: robustness, or robustness_real with --realistic, "
+        "robustness_real_full_car with --realistic --vehicle full_car)",
+    )  # fmt: skip
+    p.add_argument(
+        "--subset", metavar="FIELD=VALUES", action="append", default=[],
+        help="run only these values of one of the study's grid fields (comma-separated; "
+        "a value by its text, or #N for the grid's N-th value, 1-based: tables such as "
+        "the loads), e.g. --subset road.road_class=A,D --subset vehicle=#1,#3; repeatable",
     )  # fmt: skip
     _add_execution(p)
     add_seconds_option(p, "--duration", "simulated time per run (s)", type=positive_float)
@@ -360,16 +394,24 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     and prints per controller the failed runs, the mean and worst ratio of the steady weighted RMS
     acceleration to passive, max|RSD|, max|RTF| and the RMS valve voltage.
 
+    --realistic --vehicle full_car runs examples/sweeps/robustness_real_full_car.toml
+    ({full_car}): the whole car on four real valves, noisy sensors and its body IMU, loads that
+    move the mass and the centre of gravity, with and without braking in a turn; it also prints
+    (and writes DIR/relative_to_passive_body.json) per controller the mean and worst ratio of the
+    vibration total value to passive, the largest roll and pitch per g, the largest travel and
+    the worst corner's tyre load.
+
     Examples:
       pneumatic-suspension robustness --out out/robustness --duration 5
       pneumatic-suspension robustness --realistic --out out/robustness_real
+      pneumatic-suspension robustness --realistic --vehicle full_car --out out/rr_full --duration 6
     """
     from ..sweeps import load_sweep, plot_sweep
 
+    path = robustness_sweep_path(args.realistic, args.vehicle)
     if args.out is None:
-        args.out = Path("robustness_real" if args.realistic else "robustness")
-    path = robustness_sweep_path(args.realistic)
-    spec = load_sweep(path)
+        args.out = Path(path.stem if args.realistic else "robustness")
+    spec = subset_sweep(load_sweep(path), args.subset)
     window = "steady"
     if args.duration is not None:
         from ..scenario import load_scenario
@@ -395,6 +437,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     written = plot_sweep(args.out, window=window)
     _print_summary(args.out, window)
     _print_relative(args.out, window)
+    for extra in print_body_relative(args.out, window):
+        written[extra.name] = extra
     written["report.html"] = write_sweep_report(args.out, spec, window, list(written.values()))
     for path in written.values():
         print(f"wrote {path}")
