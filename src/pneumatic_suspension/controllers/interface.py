@@ -66,7 +66,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from importlib import metadata
-from typing import Any, ClassVar, Literal, overload
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -77,6 +77,9 @@ from .._registry import RegisteredConfig
 from ..actuators.interface import ActuatorConfig
 from ..vehicles.interface import CORNER_KINDS, CornerParameters, VehicleModel
 from .plugins import ENTRY_POINT_GROUP, load_plugin
+
+if TYPE_CHECKING:
+    from ..scenario import SimulationSettings
 
 #: The channels of a per-corner controller's ``y``, in order (a corner's channels:
 #: ``vehicles.CORNER_CHANNELS``).
@@ -316,6 +319,14 @@ class ControllerConfig(RegisteredConfig):
         filled in (the simulator calls it before :meth:`build`); default: itself. (The
         built-in controllers read the actuator from their corner,
         ``CornerParameters.actuator``, instead.)"""
+        return self
+
+    def for_simulation(self, simulation: SimulationSettings) -> ControllerConfig:
+        """This configuration with what it takes from the scenario's ``[simulation]``
+        filled in (the simulator calls it after :meth:`for_actuator`, before
+        :meth:`build`): e.g. ``mpc`` designs for ``simulation.command_delay`` (the ECU's
+        computation delay, in samples). The sample period needs no hook: :meth:`build`
+        is given it. Default: itself."""
         return self
 
     # -- the default packing -------------------------------------------------------------

@@ -9,9 +9,9 @@ matrix factorised once when the run is built; only ``q``, ``l`` and ``u`` change
 * **model** (:mod:`.mpc_model`): the corner's quarter car linearised at the static
   state with its actuator (the valve's spool lag, its ISO 6358 flow gain at the static
   charge and the chamber's gas stiffness at the absolute pressure; the ideal actuator
-  of eq. 8), the comfort filter, the command delay (``command_delay`` samples: the
-  ECU's, ``simulation.command_delay``), discretised by the zero-order hold at the
-  sample period;
+  of eq. 8), the comfort filter, the command delay (``command_delay`` samples; unset:
+  the ECU's, ``simulation.command_delay``, read by :meth:`MpcConfig.for_simulation`),
+  discretised by the zero-order hold at the sample period;
 * **cost**: the weighted body acceleration, the travel, the dynamic tyre load, the
   command and its rate over ``horizon`` s (blocked into ``moves`` commands), then the
   infinite-horizon cost-to-go of the unconstrained problem (``terminal_cost``);
@@ -42,7 +42,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -58,6 +58,9 @@ from .mpc_model import (
     discrete_design,
     solve_dare,
 )
+
+if TYPE_CHECKING:
+    from ..scenario import SimulationSettings
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -141,10 +144,11 @@ class MpcConfig(ControllerConfig):
     terminal_cost: bool = Field(
         True, description="the unconstrained infinite-horizon cost-to-go at the horizon"
     )
-    command_delay: int = Field(
-        1, ge=0, le=100,
-        description="samples between a command and its application the design assumes "
-        "(set it to simulation.command_delay)",
+    command_delay: int | None = Field(
+        None, ge=0, le=100,
+        description="samples between a command and its application the design assumes; "
+        "unset: the scenario's simulation.command_delay (a design for a delay the loop "
+        "does not have: set it)",
     )  # fmt: skip
     dead_band: float | None = Field(
         None, ge=0.0, lt=1.0,
@@ -165,6 +169,18 @@ class MpcConfig(ControllerConfig):
         "v_demand", "osqp_iterations", "travel_slack", "pressure_slack",
         "tire_deflection_hat", "spool_hat", "road_rate_ahead",
     )  # fmt: skip
+
+    @property
+    def design_delay(self) -> int:
+        """The command delay the design assumes (samples): ``command_delay``, unset 0 (the
+        simulator fills it from ``simulation.command_delay``: :meth:`for_simulation`)."""
+        return 0 if self.command_delay is None else self.command_delay
+
+    def for_simulation(self, simulation: SimulationSettings) -> MpcConfig:
+        """With ``command_delay`` unset: the scenario's ``simulation.command_delay``."""
+        if self.command_delay is not None:
+            return self
+        return self.model_copy(update={"command_delay": int(simulation.command_delay)})
 
     def controller(self, plant: CornerParameters, sample_period: float, y0: FloatArray) -> Any:
         """The running MPC of this corner (:class:`MpcController`); with ``preview`` its
@@ -205,7 +221,7 @@ class MpcDesign:
         self.knot_steps = max(1, int(round(cfg.road_knot_period / h)))
         weights = (cfg.q_acc, cfg.q_travel, cfg.q_tire, cfg.r_u, cfg.r_du)
         self.model: DiscreteDesign = discrete_design(
-            plant, h, delay=cfg.command_delay, weighting=cfg.comfort_weighting,
+            plant, h, delay=cfg.design_delay, weighting=cfg.comfort_weighting,
             weights=weights, command_scale=self.u_limit,
         )  # fmt: skip
         self.terminal, self.gain = solve_dare(self.model)
@@ -323,7 +339,7 @@ class MpcController:
         m = design.model
         self.xi = np.zeros(m.n)  # the filter's states and the registers are kept here
         self.spool = 0.0
-        self.sent: list[float] = [0.0] * (cfg.command_delay + 1)  # newest last
+        self.sent: list[float] = [0.0] * (cfg.design_delay + 1)  # newest last
         self.delta = math.nan
         self.tire_force = 0.0
         self.road: RoadAhead | None = None

@@ -217,8 +217,8 @@ def compile_controller(scenario: Scenario, y0: FloatArray) -> ControllerRun:
     sees its first measurement with the undeclared channels NaN, as at every sample."""
     vehicle = scenario.vehicle
     channels = vehicle.channels()
-    cfg = scenario.controller.for_actuator(scenario.actuator)
     sim = scenario.simulation
+    cfg = scenario.controller.for_actuator(scenario.actuator).for_simulation(sim)
     ts = sim.dt * sim.steps_per_sample
     limit = scenario.actuator.limit
     nominal = vehicle.nominal_mass(scenario, cfg.nominal_sprung_mass)

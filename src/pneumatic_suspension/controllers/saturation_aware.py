@@ -173,12 +173,30 @@ class SaturationAwareConfig(FunnelConfig):
         description="voltage of the full spool stroke (V); unset: the actuator's (10 V for "
         "the ideal one)",
     )
+    # the ablations (docs/paper-notes.md, "What the paper's parts add"): each part of the
+    # paper's design can be switched off; the defaults are the full design
+    use_eso: bool = Field(
+        True,
+        description="the ESO (eq. 24) runs and its lumped disturbance x6 enters eq. 46 with "
+        "x6_weight; false: the design without it (x6 = 0, the observer not run)",
+    )
+    use_network: bool = Field(
+        True,
+        description="the RBF network (eqs. 64-67) adds its estimate to f1; false: the design "
+        "without it (f1 nominal, the weights held)",
+    )
+    use_funnel: bool = Field(
+        True,
+        description="the prescribed-performance funnel (eqs. 16-21, 28, 33) and its "
+        "widening; false: the identity transform z1 = e1, alpha1 = -k1 e1 (no funnel to "
+        "leave)",
+    )
 
     parameter_names: ClassVar[tuple[str, ...]] = (
         *FunnelConfig.parameter_names,
         "k_ref", "c_sky", "c_ref", "w_c", "x6_weight", "z1_weight", "gamma_w", "lambda_w", "guard",
         "dead_band",
-        "full_scale_voltage",
+        "full_scale_voltage", "use_eso", "use_network",
         "network",
     )  # fmt: skip
     diagnostics: ClassVar[tuple[str, ...]] = (
@@ -199,6 +217,8 @@ class SaturationAwareConfig(FunnelConfig):
         base = FunnelConfig.parameters(cfg, plant, sample_period, voltage_limit)
         p0 = static_pressure_for(self.static_pressure, plant)
         base["static_pressure"] = p0
+        if not self.use_funnel:
+            base["use_ppf"] = 0.0
         dead_band, full_scale = plant.actuator.spool_overlap()
         springs = plant.spring_stiffness + gas_stiffness(plant, p0)
         return {
@@ -216,6 +236,8 @@ class SaturationAwareConfig(FunnelConfig):
             "full_scale_voltage": (
                 full_scale if self.full_scale_voltage is None else self.full_scale_voltage
             ),
+            "use_eso": float(self.use_eso),
+            "use_network": float(self.use_network),
             "network": self.network.pack(),
         }
 
@@ -265,7 +287,8 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     x4 = y[Y.z_u_dot]
     m = p[P.nominal_mass]
     x5 = p[P.effective_area] * y[Y.p_as] / m  # eq. (9), the nominal mass
-    x6 = p[P.x6_weight] * state[3]  # the ESO's lumped disturbance (eq. 24)
+    use_eso = p[P.use_eso] != 0.0
+    x6 = p[P.x6_weight] * state[3] if use_eso else 0.0  # the ESO's lumped disturbance (eq. 24)
     f1 = nominal_f1(p, x1, x2, x3, x4)  # eq. (23)
     a = x5 + f1  # x2' of the nominal model
     # the reference car on the measured wheel (x4' = 0 over a sample), pulled towards
@@ -275,27 +298,39 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     zrdd = reference_acceleration(zr, zrd, x1, x2, x3, x4, kr, cs, cr, wc, m)
     zrddd = -(kr * (zrd - x4) + (cs + cr) * zrdd) / m + wc * wc * (x2 - zrd) + 2.0 * wc * (a - zrdd)
     e = (x1 - zr, x2 - zrd, a - zrdd)
-    # the funnel: prescribed (eq. 16) plus the widening, reset outward at the guard
-    r0 = rho(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
-    rd0 = rho_dot(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
-    rw = state[RW]
-    kap = p[P.kappa_upper] if e[0] > 0.0 else p[P.kappa_lower]
-    guard = p[P.guard]
-    if abs(e[0]) > guard * kap * (r0[0] + rw):
-        rw = abs(e[0]) / (guard * kap) - r0[0]
-    lam = p[P.lambda_w]
     xi2, xi3 = state[XI2], state[XI3]
-    rw_dot = -lam * rw + p[P.gamma_w] * abs(xi2)
-    r = (r0[0] + rw, r0[1] + rw_dot, r0[2] - lam * rw_dot)
-    rd = (rd0[0] + rw_dot, rd0[1] - lam * rw_dot, rd0[2] + lam * lam * rw_dot)
-    alpha1, z1zeta, status = funnel_virtual_control(e, r, rd, p, diag)  # eq. (33)
-    if status != 0:
-        return math.nan, status
+    rw = state[RW]
+    rw_dot = 0.0
+    if p[P.use_ppf] != 0.0:
+        # the funnel: prescribed (eq. 16) plus the widening, reset outward at the guard
+        r0 = rho(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
+        rd0 = rho_dot(t, p[P.rho_0], p[P.rho_inf], p[P.phi])
+        kap = p[P.kappa_upper] if e[0] > 0.0 else p[P.kappa_lower]
+        guard = p[P.guard]
+        if abs(e[0]) > guard * kap * (r0[0] + rw):
+            rw = abs(e[0]) / (guard * kap) - r0[0]
+        lam = p[P.lambda_w]
+        rw_dot = -lam * rw + p[P.gamma_w] * abs(xi2)
+        r = (r0[0] + rw, r0[1] + rw_dot, r0[2] - lam * rw_dot)
+        rd = (rd0[0] + rw_dot, rd0[1] - lam * rw_dot, rd0[2] + lam * lam * rw_dot)
+        alpha1, z1zeta, status = funnel_virtual_control(e, r, rd, p, diag)  # eq. (33)
+        if status != 0:
+            return math.nan, status
+    else:  # no funnel: z1 = e1, alpha1 = -k1 e1 (the transform's slope at e1 = 0)
+        alpha1, z1zeta = jscale(-p[P.k1], e), e
+        diag[D.e1] = e[0]
+        diag[D.rho] = math.inf
+        diag[D.ppf_lower] = -math.inf
+        diag[D.ppf_upper] = math.inf
+        diag[D.ppf_margin] = math.inf
+        diag[D.z1] = e[0]
     z2 = e[1] - alpha1[0]  # eq. (29)
     # eq. (66)-(67): the network on X = [x1, x2, x3, x4] adds to the nominal f1
-    net, net_dot, w_norm = rbf_step(
-        p[P.network :], state[N_HEAD + N_OWN :], (x1, x2, x3, x4), (x2, a, x4, 0.0), z2, h
-    )
+    net, net_dot, w_norm = 0.0, 0.0, 0.0
+    if p[P.use_network] != 0.0:
+        net, net_dot, w_norm = rbf_step(
+            p[P.network :], state[N_HEAD + N_OWN :], (x1, x2, x3, x4), (x2, a, x4, 0.0), z2, h
+        )
     f1_dot = nominal_f1_rate(p, x2, a, x4, 0.0)
     comp = f1 + net - zrdd
     comp_dot = f1_dot + net_dot - zrddd
@@ -323,7 +358,10 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     k4b = reference_acceleration(zr + h * k3a, k4a, x1e, x2e, x3e, x4, kr, cs, cr, wc, m)
     state[ZR] = zr + h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
     state[ZRD] = zrd + h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
-    observer_step(state, x1, x3, x4, u_sat, p[P.observer_bandwidth], p[P.first_order_hold], p, h)
+    if use_eso:
+        observer_step(
+            state, x1, x3, x4, u_sat, p[P.observer_bandwidth], p[P.first_order_hold], p, h
+        )
     # the spool overlap inverted: the opening is u_sat / full scale outside the overlap
     db = p[P.dead_band]
     u_out = u_sat
