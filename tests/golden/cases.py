@@ -332,9 +332,17 @@ SWEEP_SUBSETS: dict[str, list[dict[str, list[Any]]]] = {
 SWEEP_WORKERS = 2
 
 
+#: The shipped file that runs each baseline sweep today: the realistic study runs at the
+#: ECU's 1 kHz with a one-sample delay and has mpc since issue 18 (a new study, not in the
+#: baseline); the baseline's 10 kHz study is robustness_real_10khz.toml, the same runs.
+SWEEP_FILES = {"robustness": "robustness", "robustness_real": "robustness_real_10khz"}
+
+
 def sweep_data(sweep: str) -> dict[str, Any]:
-    """The shipped sweep file ``examples/sweeps/SWEEP.toml`` as a dict."""
-    return tomllib.loads((SWEEP_DIR / f"{sweep}.toml").read_text(encoding="utf-8"))
+    """The shipped sweep file that runs the baseline's sweep ``sweep`` (``SWEEP_FILES``)
+    as a dict."""
+    path = SWEEP_DIR / f"{SWEEP_FILES[sweep]}.toml"
+    return tomllib.loads(path.read_text(encoding="utf-8"))
 
 
 def run_sweep_table(data: Mapping[str, Any], workers: int = SWEEP_WORKERS) -> pd.DataFrame:

@@ -9,6 +9,7 @@ nominal model term f1 is compensated with the observer's estimates (eq. 40).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, ClassVar, Literal
 
@@ -51,6 +52,22 @@ class FunnelConfig(LawConfig):
         "observer absorbs the wheel's effect",
     )
 
+    nominal_damper_coefficient: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0e6,
+        description="damper coefficient the design assumes (N s/m; a worn damper the "
+        "design does not know: the car's plant.damper_coefficient below it); unset: the "
+        "car's",
+    )
+
+    def designed_corner(self, plant: CornerParameters) -> CornerParameters:
+        """The corner as the design knows it: with ``nominal_damper_coefficient``, that
+        damper instead of the car's."""
+        if self.nominal_damper_coefficient is None:
+            return plant
+        return dataclasses.replace(plant, damper_coefficient=self.nominal_damper_coefficient)
+
     def measurements(self) -> tuple[str, ...]:
         """x1; x3, x4 if the wheel states are measured (and x4' with
         ``use_wheel_acceleration``)."""
@@ -67,7 +84,7 @@ class FunnelConfig(LawConfig):
         """The law's, then the observer's bandwidth, hold and wheel-measurement flags."""
         w0, first_order = self.observer.pack()
         return {
-            **super().parameters(plant, sample_period, voltage_limit),
+            **super().parameters(self.designed_corner(plant), sample_period, voltage_limit),
             "observer_bandwidth": w0,
             "first_order_hold": first_order,
             "wheels_measured": 1.0 if self.wheel_states == "measured" else 0.0,

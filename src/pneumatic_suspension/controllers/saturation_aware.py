@@ -212,6 +212,7 @@ class SaturationAwareConfig(FunnelConfig):
     ) -> dict[str, Any]:
         """The law's (with the static pressure and the feasible phi), the observer's,
         the reference car's, the anti-windup and widening settings, the network."""
+        plant = self.designed_corner(plant)
         phi = feasible_phi(self.ppf, valve_jerk_authority(plant, voltage_limit), self.jerk_share)
         cfg = self.model_copy(update={"ppf": self.ppf.model_copy(update={"phi": phi})})
         base = FunnelConfig.parameters(cfg, plant, sample_period, voltage_limit)
