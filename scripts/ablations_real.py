@@ -48,7 +48,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "sa no network": {"name": "saturation_aware", "use_network": False},
     "sa no funnel": {"name": "saturation_aware", "use_funnel": False},
     "sa ESO weighted, no funnel": {
-        "name": "saturation_aware", "x6_weight": 1.0, "use_funnel": False,
+        "name": "saturation_aware",
+        "x6_weight": 1.0,
+        "use_funnel": False,
     },  # fmt: skip
     "proposed": {"name": "proposed"},
     "eso_backstepping": {"name": "eso_backstepping"},
@@ -56,11 +58,11 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # inside it), so that their rides compare where the stop mode ends the runs
     "proposed, continue": {"name": "proposed", "ppf": {"on_violation": "continue"}},
     "eso_backstepping, continue": {
-        "name": "eso_backstepping", "ppf": {"on_violation": "continue"},
+        "name": "eso_backstepping",
+        "ppf": {"on_violation": "continue"},
     },  # fmt: skip
 }
 FUNNEL = ("saturation_aware", "proposed", "eso_backstepping")
-
 
 
 def ramp(t: float, start: float, length: float) -> float:
@@ -92,13 +94,19 @@ def conditions(damper: float) -> dict[str, tuple[dict[str, Any], dict[str, Any]]
         "heavy load": ({"plant.sprung_mass": 700.0}, {}),
         "light load": ({"plant.sprung_mass": 400.0}, {}),
         "load moving": (
-            {"disturbances.mass_variation": {"type": "sine", "amplitude": 120.0,
-                                             "frequency": 0.25}},
+            {
+                "disturbances.mass_variation": {
+                    "type": "sine",
+                    "amplitude": 120.0,
+                    "frequency": 0.25,
+                }
+            },
             {},
         ),  # fmt: skip
         "load transfer": ({"disturbances.body": LOAD_TRANSFER}, {}),
         "supply drift": (
-            {"faults": [{"type": "supply_lost", "time": 2.0, "decay_time": 10.0}]}, {}
+            {"faults": [{"type": "supply_lost", "time": 2.0, "decay_time": 10.0}]},
+            {},
         ),
         "worn damper": (
             {"plant.damper_coefficient": 0.5 * damper},
