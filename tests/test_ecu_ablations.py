@@ -209,3 +209,34 @@ def test_lqrs_kalman_gain_solves_the_filter_riccati_equation(h: float) -> None:
     expected = p @ c.T @ np.linalg.inv(c @ p @ c.T + rn)
     assert np.allclose(m, expected, rtol=1e-6, atol=1e-9 * np.abs(expected).max())
     assert np.abs(m).max() > 1e-3
+
+
+def test_lqr_applies_its_law_to_the_state_when_the_command_acts() -> None:
+    """At 1 kHz with a one-sample delay: each command is ``-K xi_(k+1|k)``, the corrected
+    estimate carried one sample by ``Ad, Bd`` under the command applied over it (the
+    previous sample's); without the delay, ``-K xi_k`` (the law before the ECU timing)."""
+    from pneumatic_suspension.controllers import lqr
+
+    for delay in (1, 0):
+        sc = ps.load_scenario(REAL).with_updates({
+            "controller": {"name": "lqr"}, "simulation.duration": 0.3,
+            "simulation.sample_period": 1e-3, "simulation.command_delay": delay,
+        })  # fmt: skip
+        run = compile_controller(sc, initial_measurement(sc, build_model(sc)))
+        assert run.config.command_delay == delay
+        g = run.compiled[0].params[lqr.LqrConfig.P.design :]
+        k = g[lqr.K_AT : lqr.K_AT + lqr.N_X]
+        ad = g[lqr.AD_AT : lqr.BD_AT].reshape(lqr.N_X, lqr.N_X)
+        bd = g[lqr.BD_AT : lqr.C_AT]
+        r = ps.simulate(sc, record_every=10)  # one row per sample
+        names = ("deflection_hat", "z_s_dot_hat", "tire_deflection_hat", "z_u_dot_hat",
+                 "p_as_hat")  # fmt: skip
+        xi = np.column_stack([r[n] for n in names])[1:]
+        demand = r["u_demand"][1:]
+        sent = np.clip(demand, -10.0, 10.0)
+        assert np.abs(sent).max() > 0.5
+        ahead = xi[1:] @ ad.T + np.outer(sent[:-1], bd) if delay else xi[1:]
+        expected = -(ahead @ k)
+        assert np.allclose(demand[1:], expected, rtol=1e-9, atol=1e-9)
+        other = -((xi[1:] @ ad.T + np.outer(sent[:-1], bd)) @ k) if not delay else -(xi[1:] @ k)
+        assert not np.allclose(demand[1:], other, rtol=1e-3, atol=1e-3)

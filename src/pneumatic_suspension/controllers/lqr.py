@@ -24,11 +24,18 @@ Discretised at the sample period (ZOH), the steady-state gain comes from
 ``control.dlqe``; each step corrects the prior with the measurement
 (``xi = xi^- + M (y - C xi^-)``, ``M = P C' (C P C' + R)^-1``), applies
 ``u = -K T^-1 xi`` clipped to the valve limit, and predicts with the applied voltage.
+
+The computation delay (``command_delay`` samples, unset: the scenario's
+``simulation.command_delay``): a command computed now acts ``d`` samples later, so the
+law is applied to the state the filter predicts for then, ``u = -K T^-1 xi_(k+d|k)``
+(``xi`` carried ``d`` samples by ``Ad, Bd`` under the ``d`` commands still pending), and
+the prior one sample on is predicted with the command applied over this sample (the
+oldest pending one). Without a delay the law and the prediction are those above.
 """
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +47,9 @@ from ..vehicles.interface import CornerParameters
 from ..vehicles.quarter_car import corner_model
 from ._force_law import static_pressure_field, static_pressure_for
 from .interface import ControllerConfig, Y, register_controller
+
+if TYPE_CHECKING:
+    from ..scenario import SimulationSettings
 
 N_X = 5
 N_Y = 3
@@ -129,12 +139,33 @@ class LqrConfig(ControllerConfig):
         50.0, gt=0.0, le=1.0e6, description="std of the p_as measurement (Pa)"
     )
 
+    command_delay: int | None = Field(
+        None,
+        ge=0,
+        le=100,
+        description="samples between a command and its application the law compensates "
+        "(the filter predicts the state at the sample the command acts); unset: the "
+        "scenario's simulation.command_delay",
+    )
+
     measures: ClassVar[tuple[str, ...]] = ("z_s", "z_u", "p_as", "z_s_ddot")
-    parameter_names: ClassVar[tuple[str, ...]] = ("voltage_limit", "design")
+    parameter_names: ClassVar[tuple[str, ...]] = ("voltage_limit", "command_delay", "design")
     diagnostics: ClassVar[tuple[str, ...]] = (
         "deflection_hat", "z_s_dot_hat", "tire_deflection_hat", "z_u_dot_hat", "p_as_hat",
         "u_demand",
     )  # fmt: skip
+
+    @property
+    def design_delay(self) -> int:
+        """The delay the law compensates (samples): ``command_delay``, unset 0 (the
+        simulator fills it from ``simulation.command_delay``: :meth:`for_simulation`)."""
+        return 0 if self.command_delay is None else self.command_delay
+
+    def for_simulation(self, simulation: SimulationSettings) -> LqrConfig:
+        """With ``command_delay`` unset: the scenario's ``simulation.command_delay``."""
+        if self.command_delay is not None:
+            return self
+        return self.model_copy(update={"command_delay": int(simulation.command_delay)})
 
     # -- the design ------------------------------------------------------------------
     def design_model(
@@ -196,11 +227,16 @@ class LqrConfig(ControllerConfig):
         k_xi = self.gain(plant) @ np.linalg.inv(RELATIVE)
         ad, bd, c, m = self.estimator(plant, sample_period)
         design = np.concatenate([k_xi.ravel(), ad.ravel(), bd.ravel(), c.ravel(), m.ravel()])
-        return {"voltage_limit": voltage_limit, "design": design}
+        return {
+            "voltage_limit": voltage_limit,
+            "command_delay": float(self.design_delay),
+            "design": design,
+        }
 
     def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """The prior at t = 0: the measured deflection and pressure, the rest 0."""
-        xi = np.zeros(N_X)
+        """The prior at t = 0: the measured deflection and pressure, the rest 0; then
+        the ``command_delay`` commands pending (0 V: none sent yet), the oldest first."""
+        xi = np.zeros(N_X + self.design_delay)
         xi[0] = y0[Y.z_s] - y0[Y.z_u]
         xi[4] = y0[Y.p_as]
         return xi
@@ -226,9 +262,19 @@ def lqr_step(t, y, state, p, sample_period, diag):
         for i in range(N_Y):
             s += g[M_AT + j * N_Y + i] * innov[i]
         xi[j] = s
+    delay = int(p[P.command_delay])
+    ahead = xi  # the state when the command acts: d samples on under the pending ones
+    for k in range(delay):
+        nxt = np.empty(N_X)
+        for j in range(N_X):
+            s = g[BD_AT + j] * state[N_X + k]
+            for i in range(N_X):
+                s += g[AD_AT + j * N_X + i] * ahead[i]
+            nxt[j] = s
+        ahead = nxt
     u = 0.0
     for j in range(N_X):
-        u -= g[K_AT + j] * xi[j]
+        u -= g[K_AT + j] * ahead[j]
     diag[D.deflection_hat] = xi[0]
     diag[D.z_s_dot_hat] = xi[1]
     diag[D.tire_deflection_hat] = xi[2]
@@ -237,11 +283,16 @@ def lqr_step(t, y, state, p, sample_period, diag):
     diag[D.u_demand] = u
     lim = p[P.voltage_limit]
     u = min(max(u, -lim), lim)
+    applied = u if delay == 0 else state[N_X]  # the voltage over this sample
     for j in range(N_X):  # the prior one sample later, with the voltage applied
-        s = g[BD_AT + j] * u
+        s = g[BD_AT + j] * applied
         for i in range(N_X):
             s += g[AD_AT + j * N_X + i] * xi[i]
         state[j] = s
+    for k in range(delay - 1):  # the pending commands move up; this one joins them
+        state[N_X + k] = state[N_X + k + 1]
+    if delay > 0:
+        state[N_X + delay - 1] = u
     return u, 0
 
 
