@@ -20,7 +20,7 @@ Conditions (the designs are always for the nominal 550 kg car with a new damper)
   to 4.3 s then -1 m/s^2 from 4.6 to 5.9 s (the corner's share of the pitch and roll
   load transfer, ``disturbances.body``);
 * ``supply drift``: the supply decaying from 8 bar towards the atmosphere from 2 s with
-  a 10 s time constant (5.6 bar abs at 6 s; ``faults`` ``supply_lost``);
+  a 10 s time constant (5.7 bar abs at 6 s; ``faults`` ``supply_lost``);
 * ``worn damper``: the car's damper at half its coefficient, the designs not told
   (``nominal_damper_coefficient``).
 """

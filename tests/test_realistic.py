@@ -30,7 +30,9 @@ from pneumatic_suspension.sweeps import (
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT / "examples" / "sweeps" / "robustness_real.toml"
-CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed", "saturation_aware"]
+REAL_10KHZ = ROOT / "examples" / "sweeps" / "robustness_real_10khz.toml"
+CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed", "saturation_aware",
+               "mpc"]  # fmt: skip
 
 
 # -- the sweep file ------------------------------------------------------------------------
@@ -43,7 +45,7 @@ def test_the_examples_copy_is_the_packaged_sweep() -> None:
 
 def test_the_realistic_sweep_runs_every_controller_over_the_same_roads() -> None:
     plan = expand_sweep(load_sweep(REAL))
-    assert plan.n_scenarios == 420 >= 250
+    assert plan.n_scenarios == 480 >= 250
     rows = [plan.scenario_dict(i) for i in range(plan.n_scenarios)]
     assert sorted({r["controller"]["name"] for r in rows}) == sorted(CONTROLLERS)
     assert sorted({r["plant"]["sprung_mass"] for r in rows}) == [400.0, 475.0, 550.0, 625.0,
@@ -56,6 +58,9 @@ def test_the_realistic_sweep_runs_every_controller_over_the_same_roads() -> None
     for r in rows:
         assert r["actuator"]["model"] == "valve" and r["actuator"]["voltage_limit"] == 10.0
         assert r["simulation"]["duration"] == 10.0 and r["simulation"]["dt"] == 1.0e-4
+        # the ECU's timing: 1 kHz, each command applied one sample late
+        assert r["simulation"]["sample_period"] == 1.0e-3
+        assert r["simulation"]["command_delay"] == 1
         assert r["metrics"]["steady_start"] == 2.0
         seeds.setdefault(r["road"]["road_class"], set()).add(r["road"]["seed"])
     assert len(seeds) == 4 and all(len(s) == 1 for s in seeds.values())
@@ -195,10 +200,10 @@ def test_cli_robustness_realistic(tmp_path: Path, capsys: pytest.CaptureFixture[
                      "--workers", "2"])  # fmt: skip
     printed, err = capsys.readouterr()
     assert code == 0, err
-    assert "summarising the 'full' window" in err and "420/420 scenarios" in err
+    assert "summarising the 'full' window" in err and "480/480 scenarios" in err
     assert "relative to passive on the same load, road and speed (full):" in printed
     df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 420
+    assert len(df) == 480
     table = json.loads((out / "relative_to_passive.json").read_text())["controllers"]
     assert [r["controller"] for r in table] == CONTROLLERS
     relative = printed.split("relative to passive on the same load, road and speed")[1]
@@ -317,7 +322,8 @@ def test_the_real_valve_tune_files(name: str) -> None:
     assert spec.cost.reference == "passive"
     plan = expand_sweep(spec.sweep)
     assert plan.n_scenarios == 8
-    real = load_scenario(expand_sweep(load_sweep(REAL)).scenario_dict(0))
+    # tuned on the study before the ECU timing: its 10 kHz twin's car and sensors
+    real = load_scenario(expand_sweep(load_sweep(REAL_10KHZ)).scenario_dict(0))
     for i in range(plan.n_scenarios):
         sc = load_scenario(plan.scenario_dict(i))
         assert sc.controller.name == name

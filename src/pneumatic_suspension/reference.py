@@ -105,6 +105,8 @@ EXAMPLES: dict[str, Any] = {
     "controller.voltage_limit": 10.0,
     "controller.command_rate_limit": 2000.0,
     "controller.dead_band": 0.03,
+    "controller.nominal_damper_coefficient": 2300.0,
+    "controller.command_delay": 1,
     "actuator.voltage_limit": 10.0,
     "road.speed@step": 20.0,
     "faults.duration@sensor_dropout": 0.5,
