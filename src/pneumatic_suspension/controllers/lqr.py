@@ -213,11 +213,13 @@ class LqrConfig(ControllerConfig):
         bd, gd = bgd[:, :1], bgd[:, 1:]
         qn = np.diag([self.road_intensity, self.body_noise, self.pressure_noise]) / sample_period
         rn = np.diag([self.acc_noise, self.deflection_noise, self.pressure_noise_std]) ** 2
-        # G QN G' formed here and symmetrised: python-control's own product is not
-        # exactly symmetric at some sample periods (1 ms) and it then refuses it; a
-        # product that is symmetric is unchanged to the bit ((w + w') / 2 = w)
-        w = gd @ qn @ gd.T
-        _, p_prior, _ = control.dlqe(ad, np.eye(N_X), c, 0.5 * (w + w.T), rn)
+        try:
+            _, p_prior, _ = control.dlqe(ad, gd, c, qn, rn)
+        except control.ControlArgument:
+            # python-control refuses its own G QN G' when it is not symmetric within its
+            # tolerance (at 1 ms): the same product, symmetrised
+            w = gd @ qn @ gd.T
+            _, p_prior, _ = control.dlqe(ad, np.eye(N_X), c, 0.5 * (w + w.T), rn)
         m = p_prior @ c.T @ np.linalg.inv(c @ p_prior @ c.T + rn)
         return ad, bd, c, m
 
