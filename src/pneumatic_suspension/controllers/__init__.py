@@ -11,6 +11,7 @@ from .full_lqr import FullLqrConfig
 from .groundhook import GroundhookConfig
 from .hybrid import HybridConfig
 from .interface import *  # noqa: F403  (the public interface, as listed in its __all__)
+from .learned import LearnedConfig
 from .lqr import LqrConfig
 from .modal_skyhook import ModalSkyhookConfig
 from .mpc import MpcConfig
@@ -27,6 +28,7 @@ __all__ = [
     "FullLqrConfig",
     "GroundhookConfig",
     "HybridConfig",
+    "LearnedConfig",
     "LqrConfig",
     "ModalSkyhookConfig",
     "MpcConfig",
