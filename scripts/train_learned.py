@@ -4,17 +4,24 @@ the real valve of ``examples/scenarios/real_valve.toml`` with the realistic stud
 noise, over ISO 8608 roads of a random class, load, speed and seed per episode; then export
 the policy to the ``.npz`` the controller reads and check the export against SB3.
 
+Two phases (docs/controllers.md, "learned"): the policy network is first fitted to
+skyhook's commands (behaviour cloning: ``BC_RUNS`` simulated skyhook runs on the same valve
+and sensors, MSE, a warm start), then trained by PPO on the reward below. PPO from a random
+network did not learn to hold the suspension's travel within the budget (500k steps: the
+policy rode to the bump stop beyond the 2 s episodes; passive-level comfort otherwise).
+
 Needs the ``learn`` extra (``pip install -e '.[learn]'``: stable-baselines3, torch 2.13.0
 CPU, gymnasium). Run from the repository root::
 
     python scripts/train_learned.py --out runs/learned            # the shipped policy
-    python scripts/train_learned.py --out runs/smoke --timesteps 512 --no-plot  # smoke
+    python scripts/train_learned.py --out runs/smoke --timesteps 256 --n-steps 64 --envs 2 \
+        --bc-runs 2 --check-steps 300 --no-plot                     # a smoke run
 
 It writes ``policy.npz`` (copy it to src/pneumatic_suspension/data/learned_policy.npz to
-ship it), ``learning_curve.csv`` (per episode: timesteps, wall time, road, load, speed,
-return, RMS body acceleration), ``learning_curve.png`` and ``training.json``
-(hyperparameters, seeds, versions, training time, the export check), and prints the
-training time and the export check as a JSON line.
+ship it), ``learning_curve.csv`` (per PPO episode: timesteps, wall time, road, load, speed,
+seed, return, RMS body acceleration, the passive car's on that road, steps),
+``learning_curve.png`` and ``training.json`` (hyperparameters, seeds, versions, training
+time, the export check), and prints the training time and the export check as a JSON line.
 
 Environment (per step = one 1 ms ECU sample, the valve command held over it):
 
@@ -335,6 +342,31 @@ def behaviour_clone(model: Any, vecnorm: Any, scale: np.ndarray, seed: int,
     return {"samples": len(x), "mse": mse, "target_variance": float(np.var(y))}
 
 
+def plot_curve(curve: list[dict[str, Any]], path: Path) -> None:
+    """The learning curve: per PPO episode (exploration on) its return and its RMS body
+    acceleration over the passive car's on the same road, by ISO class."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    steps = np.array([float(r["timesteps"]) for r in curve])
+    ratio = [float(r["rms_acc"]) / float(r["passive_rms_acc"]) for r in curve]
+    for cls in ROAD_CLASSES:
+        sel = [i for i, r in enumerate(curve) if r["road_class"] == cls]
+        axes[0].plot(steps[sel], [float(curve[i]["return"]) for i in sel], ".", ms=4, label=cls)
+        axes[1].plot(steps[sel], [ratio[i] for i in sel], ".", ms=4, label=cls)
+    axes[0].set_ylabel("episode return")
+    axes[1].axhline(1.0, color="grey", lw=0.8)
+    axes[1].set_ylabel("RMS body acc. / passive")
+    axes[1].set_xlabel("PPO timesteps (1 ms each), after the behaviour cloning")
+    axes[0].legend(title="ISO class", ncol=4, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, required=True, help="output directory")
@@ -421,25 +453,7 @@ def main(argv: list[str] | None = None) -> int:
         writer.writeheader()
         writer.writerows(curve)
     if not args.no_plot and curve:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-        steps = np.array([r["timesteps"] for r in curve])
-        for ax, key, label in ((axes[0], "return", "episode return"),
-                               (axes[1], "rms_acc", "RMS body acc. (m/s^2)")):  # fmt: skip
-            for cls in ROAD_CLASSES:
-                sel = [i for i, r in enumerate(curve) if r["road_class"] == cls]
-                ax.plot(steps[sel], [curve[i][key] for i in sel], ".", ms=3, label=cls)
-            ax.set_ylabel(label)
-        axes[0].set_yscale("symlog")
-        axes[1].set_yscale("log")
-        axes[1].set_xlabel("timesteps (1 ms each)")
-        axes[0].legend(title="ISO class", ncol=4, fontsize=8)
-        fig.tight_layout()
-        fig.savefig(args.out / "learning_curve.png", dpi=120)
+        plot_curve(curve, args.out / "learning_curve.png")
     print(json.dumps({"training_time_s": round(train_time, 1), "timesteps": args.timesteps,
                       "episodes": len(curve), "export_max_abs_diff": max_diff,
                       "policy": str(path)}))  # fmt: skip
