@@ -196,8 +196,10 @@ def test_the_readme_names_every_built_in_controller() -> None:
         "ESO backstepping": "eso_backstepping", "the proposed adaptive-NN": "proposed",
         "skyhook": "skyhook", "groundhook": "groundhook", "hybrid": "hybrid",
         "LQR with a Kalman filter": "lqr", "a preview MPC on OSQP": "mpc",
-        "`saturation_aware`": "saturation_aware", "a learned policy (`learned`": "learned",
+        "`saturation_aware`": "saturation_aware", "`modal_skyhook`": "modal_skyhook",
+        "`full_lqr`": "full_lqr",
     }  # fmt: skip
+    words["a learned policy (`learned`"] = "learned"
     listed = README.split("## What is in it", 1)[1].split("### ", 1)[0]
     assert all(w in listed for w in words), [w for w in words if w not in listed]
     built_in = {
