@@ -238,7 +238,7 @@ def test_gym_env_contract() -> None:
         # what gymnasium.make returns: the registered id, with its TimeLimit
         check_env(gym.make("PneumaticSuspension-v0", max_time=1.0).unwrapped)
     obs, info = env.reset(seed=0)
-    assert obs.shape == (8,) and obs.dtype == np.float64
+    assert obs.shape == (8,) and obs.dtype == np.float32  # SB3 wants float32 spaces
     assert env.action_space.shape == (1,)
     assert env.action_space.low[0] == -1.0 and env.action_space.high[0] == 1.0
     assert env.voltage_limit == 10.0  # the paper scenario has no valve limit
@@ -264,8 +264,8 @@ def test_gym_action_is_normalised_and_observation_scaled() -> None:
     assert [n for n, _, _ in OBSERVATION_SCALES] == [
         "z_s", "z_s_dot", "z_u", "z_u_dot", "p_as", "z_u_ddot", "z_s_ddot", "deflection"
     ]  # fmt: skip
-    np.testing.assert_allclose(obs * scales, info["measurement"], rtol=1e-15)
-    assert obs[4] == pytest.approx(info["state"][4] / 1e5, rel=1e-15)  # p_as in 1e5 Pa
+    np.testing.assert_allclose(obs * scales, info["measurement"], rtol=1e-7)  # float32
+    assert obs[4] == pytest.approx(info["state"][4] / 1e5, rel=1e-7)  # p_as in 1e5 Pa
     for action, volts in ((0.5, 2.0), (-1.0, -4.0), (3.0, 4.0), (-7.0, -4.0)):
         env.reset(seed=0)
         *_, info = env.step(np.array([action]))
