@@ -116,7 +116,8 @@ def test_the_contract_on_every_vehicle(model: str) -> None:
     assert env.observation_space.shape == (len(channels),)
     n_corners = {"quarter_car": 1, "half_car": 2, "full_car": 4}[model]
     assert len(v.corners) == n_corners
-    body = {"quarter_car": (), "half_car": ("heave", "pitch"), "full_car": ("heave", "pitch", "roll")}
+    body = {"quarter_car": (), "half_car": ("heave", "pitch"),
+            "full_car": ("heave", "pitch", "roll")}  # fmt: skip
     for dof in body[model]:
         assert f"{dof}_ddot" in env.observation_names
     actions = np.random.default_rng(3).uniform(-1, 1, (30, n_corners)).astype(np.float32)

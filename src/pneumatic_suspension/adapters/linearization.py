@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Literal
 
 import control
@@ -208,15 +208,22 @@ def road_frequency_response(
     *,
     outputs: Sequence[str] | None = None,
     name: str | None = None,
+    wheels: Mapping[str, float] | None = None,
+    input_name: str | None = None,
 ) -> control.FrequencyResponseData:
-    """The response of ``outputs`` to the road height ``z_r``, at ``frequencies`` (Hz).
+    """The response of ``outputs`` to the road height, at ``frequencies`` (Hz).
 
-    ``linear`` has the inputs ``z_r`` and ``z_r_dot`` (:func:`linearize` of
-    :func:`closed_loop_system`); a road of height ``Z e^(j w t)`` has the velocity
-    ``j w Z e^(j w t)``, so ``H(j w) = H_z_r(j w) + j w H_z_r_dot(j w)`` (per metre of
-    road: the body acceleration in 1/s^2, the deflection in m/m, F_t in N/m). Returns a
-    ``FrequencyResponseData`` with one input ``z_r`` and the named outputs (for
-    :func:`control.bode_plot`); its ``omega`` is in rad/s.
+    One wheel (``wheels`` None: the quarter car's inputs ``z_r`` and ``z_r_dot``): a
+    road of height ``Z e^(j w t)`` has the velocity ``j w Z e^(j w t)``, so ``H(j w) =
+    H_z_r(j w) + j w H_z_r_dot(j w)`` (per metre of road: the body acceleration in
+    1/s^2, the deflection in m/m, F_t in N/m). Several wheels (``wheels``: wheel name ->
+    delay in s, the inputs ``WHEEL_z_r`` and ``WHEEL_z_r_dot`` of
+    :func:`.python_control.plant_inputs`): one road height ``Z e^(j w t)`` under each of
+    them, the wheel of delay ``d`` meeting it ``d`` s later, ``H = sum_wheels e^(-j w d)
+    (H_WHEEL_z_r + j w H_WHEEL_z_r_dot)`` (the other wheels on a flat road). Returns a
+    ``FrequencyResponseData`` with one input (``input_name``, default ``z_r`` for one
+    wheel, ``road`` for several) and the named outputs (for :func:`control.bode_plot`);
+    its ``omega`` is in rad/s.
     """
     f = np.asarray(frequencies, dtype=np.float64).ravel()
     if f.size == 0 or not np.all(np.isfinite(f) & (f > 0.0)):
@@ -228,29 +235,40 @@ def road_frequency_response(
                 f"road_frequency_response: output {out!r} is not one of "
                 f"{', '.join(linear.output_labels)}"
             )
-    for inp in ROAD_INPUTS:
-        if inp not in linear.input_labels:
-            raise ValueError(
-                f"road_frequency_response: the system has no input {inp!r} "
-                f"(inputs: {', '.join(linear.input_labels)})"
-            )
+    pairs = (
+        {"": 0.0} if wheels is None else {f"{w}_": float(d) for w, d in wheels.items()}
+    )
+    if not pairs:
+        raise ValueError("road_frequency_response: wheels is empty; name at least one wheel")
+    for prefix, delay in pairs.items():
+        if not (math.isfinite(delay) and delay >= 0.0):
+            raise ValueError(f"road_frequency_response: wheel {prefix[:-1]!r} delay {delay} s")
+        for inp in ROAD_INPUTS:
+            if prefix + inp not in linear.input_labels:
+                raise ValueError(
+                    f"road_frequency_response: the system has no input {prefix + inp!r} "
+                    f"(inputs: {', '.join(linear.input_labels)})"
+                )
     omega = 2.0 * np.pi * f
     rows = [linear.output_labels.index(o) for o in names]
-    cols = [linear.input_labels.index(i) for i in ROAD_INPUTS]
-    # G(j w) = C (j w I - A)^-1 B + D for the two road columns, solved per frequency
+    cols = [linear.input_labels.index(p + i) for p in pairs for i in ROAD_INPUTS]
+    delays = np.array(list(pairs.values()))
+    # G(j w) = C (j w I - A)^-1 B + D for the road columns, solved per frequency
     a, b, c, d = (np.asarray(m, dtype=np.float64) for m in (linear.A, linear.B, linear.C, linear.D))
     b = b[:, cols]
     c = c[rows, :]
     d = d[np.ix_(rows, cols)]
     eye = np.eye(a.shape[0])
-    h = np.empty((len(rows), f.size), dtype=np.complex128)
+    h = np.zeros((len(rows), f.size), dtype=np.complex128)
     for k, w in enumerate(omega):
         g = c @ np.linalg.solve(1j * w * eye - a, b.astype(np.complex128)) + d
-        h[:, k] = g[:, 0] + 1j * w * g[:, 1]
+        for j, delay in enumerate(delays):
+            h[:, k] += np.exp(-1j * w * delay) * (g[:, 2 * j] + 1j * w * g[:, 2 * j + 1])
+    label = input_name or ("z_r" if wheels is None else "road")
     return control.FrequencyResponseData(
         h[:, None, :],
         omega,
-        inputs=["z_r"],
+        inputs=[label],
         outputs=names,
         name=name or f"{linear.name}_road",
     )

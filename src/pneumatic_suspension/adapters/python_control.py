@@ -95,9 +95,18 @@ from .scipy_ivp import (
     proposed_closed_loop,
     proposed_controller_rhs,
 )
+from .vehicle_systems import (
+    BODY_OUTPUTS,
+    CORNER_OUTPUTS,
+    linear_vehicle,
+    passive_loop_system,
+    rest_equilibrium,
+)
 
 __all__ = [
+    "BODY_OUTPUTS",
     "CONTINUOUS_CONTROLLERS",
+    "CORNER_OUTPUTS",
     "PLANT_INPUTS",
     "PLANT_OUTPUTS",
     "ROAD_INPUTS",
@@ -107,10 +116,13 @@ __all__ = [
     "closed_loop_system",
     "controller_system",
     "equilibrium",
+    "linear_vehicle",
     "linearize",
+    "passive_loop_system",
     "passive_system",
     "plant_system",
     "proposed_closed_loop_system",
+    "rest_equilibrium",
     "road_frequency_response",
     "settled_time",
 ]
@@ -433,13 +445,25 @@ def closed_loop_system(
     """Plant and controller joined by :func:`control.interconnect`: ``(system, x0)``.
 
     Inputs :data:`ROAD_INPUTS`; outputs :data:`PLANT_OUTPUTS` and ``u`` (V); states the
-    plant's then the controller's (names as in :func:`plant_system` and
+    plant's then the controller's. A car with several corners (the passive controller
+    only): :func:`.vehicle_systems.passive_loop_system`, inputs the road under each wheel,
+    outputs :func:`plant_outputs` and the zero commands (names as in :func:`plant_system` and
     :func:`controller_system`); ``x0`` the plant's initial state
     (:func:`..simulator.initial_plant_state`) with the controller's initial state.
     ``disturbances`` as in :func:`plant_system`. Raises :class:`NoContinuousForm` for a
     sampled-only controller.
     """
     cfg = scenario.controller
+    if len(scenario.vehicle.corners) != 1:
+        if not isinstance(cfg, PassiveConfig):
+            raise NoContinuousForm(
+                f"controller {cfg.name!r} on the {scenario.vehicle.model} has no "
+                "continuous-time form here (only the passive car has one on a car with "
+                "several corners); run it with simulate"
+            )
+        return passive_loop_system(
+            scenario, disturbances=disturbances, name=name or f"{cfg.name}_closed_loop"
+        )
     plant = plant_system(scenario, disturbances=disturbances)
     ctrl, xc0 = controller_system(scenario)
     system = control.interconnect(
@@ -495,6 +519,13 @@ def equilibrium(
     t_eq = settled_time(scenario) if t is None else float(t)
     rest = scenario.model_copy(update={"initial_state": type(scenario.initial_state)()})
     system, x0 = closed_loop_system(rest, disturbances=disturbances)
+    if len(scenario.vehicle.corners) != 1:
+        if z_s is not None:
+            raise ValueError(
+                f"equilibrium: z_s = {z_s} is the quarter car's; the {scenario.vehicle.model} "
+                "rests at its static equilibrium"
+            )
+        return rest_equilibrium(scenario, system, t=t_eq)
     u0 = np.zeros(len(ROAD_INPUTS))
     n = system.nstates
     labels = system.state_labels
