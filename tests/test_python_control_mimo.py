@@ -44,8 +44,12 @@ def assembly(v: Any) -> dict[str, Any]:
         k[3 + i, 3 + i] += ax.tire_stiffness
         c[3 + i, 3 + i] += ax.tire_damping
         kr[3 + i, i], cr[3 + i, i] = ax.tire_stiffness, ax.tire_damping
-        gain = v.polytropic_index * v.gas_constant * v.gas_temperature * ax.valve_gain / (
-            ax.effective_area * ax.air_spring_height
+        gain = (
+            v.polytropic_index
+            * v.gas_constant
+            * v.gas_temperature
+            * ax.valve_gain
+            / (ax.effective_area * ax.air_spring_height)
         )
         valve[:, i] = ax.effective_area * gain * g  # force A p per V s of valve
     for kar, t, left, right in ((v.front.anti_roll_stiffness, v.track_front, 0, 1),
@@ -104,8 +108,9 @@ def test_road_and_valve_columns_are_the_assembly(preset: str) -> None:
             valve = oracle(asm, s, asm["valve"][:, i] / s)
             for q, col in ((road, None), (valve, f"{w}_u")):
                 if col is None:
-                    j0, j1 = lin.input_labels.index(f"{w}_z_r"), lin.input_labels.index(
-                        f"{w}_z_r_dot"
+                    j0, j1 = (
+                        lin.input_labels.index(f"{w}_z_r"),
+                        lin.input_labels.index(f"{w}_z_r_dot"),
                     )
                     ours = g[:, j0] + s * g[:, j1]
                 else:
@@ -141,7 +146,7 @@ def test_a_track_from_the_adapter_is_the_delayed_sum_of_its_wheels() -> None:
     h = np.asarray(left.complex).reshape(3, f.size)
     for k, fk in enumerate(f):
         s = 2j * math.pi * fk
-        col = (asm["kr"] + s * asm["cr"])
+        col = asm["kr"] + s * asm["cr"]
         q = oracle(asm, s, col[:, 0] + np.exp(-s * delay) * col[:, 2])
         np.testing.assert_allclose(h[:, k], s * s * q[:3], rtol=1e-6)
     both = pc.road_frequency_response(

@@ -339,8 +339,9 @@ class PneumaticSuspensionEnv(gym.Env[Float32Array, Float32Array]):
             "u": self._per_corner(self._ua),
             "rsd": self._per_corner(self._m[self._rsd_index]),
             "rtf": self._per_corner(self._m[self._rtf_index]),
-            "accelerations": dict(zip(self.acceleration_names, map(float, accelerations),
-                                      strict=True)),  # fmt: skip
+            "accelerations": dict(
+                zip(self.acceleration_names, map(float, accelerations), strict=True)
+            ),  # fmt: skip
             "state": self._x.copy(),
             "measurement": self._measurement.copy(),
             "clipped": self._clipped,

@@ -235,9 +235,7 @@ def road_frequency_response(
                 f"road_frequency_response: output {out!r} is not one of "
                 f"{', '.join(linear.output_labels)}"
             )
-    pairs = (
-        {"": 0.0} if wheels is None else {f"{w}_": float(d) for w, d in wheels.items()}
-    )
+    pairs = {"": 0.0} if wheels is None else {f"{w}_": float(d) for w, d in wheels.items()}
     if not pairs:
         raise ValueError("road_frequency_response: wheels is empty; name at least one wheel")
     for prefix, delay in pairs.items():

@@ -158,8 +158,8 @@ def linear_vehicle(
                 )
             if n not in chosen:
                 chosen.append(n)
-    out_names = list(outputs) if outputs is not None else _default_outputs(
-        scenario, plant.output_labels
+    out_names = (
+        list(outputs) if outputs is not None else _default_outputs(scenario, plant.output_labels)
     )
     for o in out_names:
         if o not in plant.output_labels:

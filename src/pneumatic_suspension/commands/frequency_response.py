@@ -68,6 +68,20 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         help="the simulated runs' sensors: ideal (default; as the linearised loop's) or the "
         "scenario's (noise, resolution, delay)",
     )  # fmt: skip
+    p.add_argument(
+        "--input", metavar="WHERE", default="road",
+        help="where the road enters a half or a full car: 'road' (default; every wheel, "
+        "a rear wheel d m behind the front ones d/speed s later, both tracks the same), "
+        "'track:left' or 'track:right' (the full car: that side's wheels on the road, the "
+        "other side's flat), 'wheel:NAME' (that wheel alone on a shaker, e.g. wheel:FL; "
+        "the half car's front, rear; the full car's FL, FR, RL, RR); the responses are "
+        "then the body's heave, pitch and roll accelerations. The quarter car: 'road' only",
+    )  # fmt: skip
+    p.add_argument(
+        "--speed", metavar="M/S", type=float, default=None,
+        help="the speed that delays the rear wheels behind the front ones (m/s; default: "
+        "the scenario road's speed, else 20)",
+    )  # fmt: skip
     p.add_argument("--fmin", metavar="HZ", type=float, default=0.1,
                    help="lowest frequency of the linearised curves (default 0.1)")  # fmt: skip
     p.add_argument("--fmax", metavar="HZ", type=float, default=100.0,
@@ -94,6 +108,8 @@ def _check_args(args: argparse.Namespace) -> None:
     tol = args.tolerance
     if not (math.isfinite(tol) and 0.0 < tol <= 10.0):
         raise ValueError(f"--tolerance {tol}: must be a relative discrepancy in (0, 10]")
+    if args.speed is not None and not (math.isfinite(args.speed) and 0.0 < args.speed <= 100.0):
+        raise ValueError(f"--speed {args.speed}: must be a vehicle speed in (0, 100] m/s")
     if args.settle is not None and not (math.isfinite(args.settle) and 0 <= args.settle <= 600):
         raise ValueError(f"--settle {args.settle}: must be in [0, 600] s")
 
@@ -117,8 +133,14 @@ def cmd_frequency_response(args: argparse.Namespace) -> int:
     frequencies for passive and a controller: 0.4-1.5 s of CPU, about 5-6 s with the import, the
     linearisation and the figure). Needs the 'control' extra for the linearised response.
 
+    On a half or a full car the road enters where --input says (the whole road, one
+    track, one wheel) and the responses are the body's heave, pitch and roll accelerations
+    (per metre of road; the linearised response is the passive car's only there).
+
     Examples:
       pneumatic-suspension frequency-response examples/scenarios/paper.toml --out out/fr
+      pneumatic-suspension frequency-response examples/scenarios/full_car_iso_c.toml \
+        --out out/fr_left --controller passive --input track:left
       pneumatic-suspension frequency-response examples/scenarios/real_valve.toml --out out/fr_sky \
         --controller skyhook --amplitude 0.005
     """
@@ -149,6 +171,8 @@ def cmd_frequency_response(args: argparse.Namespace) -> int:
         curve_frequencies=_log_grid(args.fmin, args.fmax, args.points),
         sensors=args.sensors,
         settle=args.settle,
+        input=args.input,
+        speed=args.speed,
     )
     written = write_study(study, out)
     for note in study.notes:
@@ -178,16 +202,17 @@ def _log_grid(fmin: float, fmax: float, points: int) -> Any:
 
 
 def _print_table(study: Any) -> None:
-    from ..frequency_response import OUTPUTS
-
-    heads = {"z_s_ddot": "|a/z_r| 1/s^2", "deflection": "|d/z_r| -", "F_t": "|F_t/z_r| N/m"}
-    print(f"{'system':<18}{'f Hz':>6}" + "".join(f"{heads[o]:>15}{'vs lin':>9}" for o in OUTPUTS)
+    heads = {"z_s_ddot": "|a/z_r| 1/s^2", "deflection": "|d/z_r| -", "F_t": "|F_t/z_r| N/m",
+             "heave_ddot": "|heave''/z_r|", "pitch_ddot": "|pitch''/z_r|",
+             "roll_ddot": "|roll''/z_r|"}  # fmt: skip
+    outputs = [o for o, _, _ in study.transmissibilities]
+    print(f"{'system':<18}{'f Hz':>6}" + "".join(f"{heads[o]:>15}{'vs lin':>9}" for o in outputs)
           + f"{'max|u| V':>10}{'max|RTF|':>10}  flags")  # fmt: skip
     for s in study.systems:
         by_key = {(d.frequency, d.output): d for d in s.discrepancies}
         for p in s.measured.points:
             cells = ""
-            for o in OUTPUTS:
+            for o in outputs:
                 d = by_key.get((p.frequency, o))
                 rel = "-" if d is None else f"{d.relative:.1e}"
                 cells += f"{abs(p.response[o]):>15.5g}{rel:>9}"

@@ -25,7 +25,9 @@ from .linearised import (
     discrepancies,
     linearised_response,
 )
+from .road_input import DEFAULT_SPEED, INPUT_FORMS, RigSineRoad, RoadInput, road_input
 from .stepped_sines import (
+    BODY_TRANSMISSIBILITIES,
     OUTPUTS,
     SETTLED_TOLERANCE,
     TRANSMISSIBILITIES,
@@ -37,6 +39,7 @@ from .stepped_sines import (
     settle_time,
     sine_point,
     stepped_sines,
+    transmissibilities,
 )
 from .study import (
     DEFAULT_AMPLITUDE,
@@ -47,10 +50,13 @@ from .study import (
 )
 
 __all__ = [
+    "BODY_TRANSMISSIBILITIES",
     "DEFAULT_AMPLITUDE",
     "DEFAULT_FREQUENCIES",
+    "DEFAULT_SPEED",
     "DEFAULT_TOLERANCE",
     "FILES",
+    "INPUT_FORMS",
     "NOTCH_FLOOR",
     "OUTPUTS",
     "SETTLED_TOLERANCE",
@@ -60,6 +66,8 @@ __all__ = [
     "LinearisedResponse",
     "MeasuredResponse",
     "NoContinuousForm",
+    "RigSineRoad",
+    "RoadInput",
     "SinePoint",
     "SystemResponse",
     "discrepancies",
@@ -68,8 +76,10 @@ __all__ = [
     "linearised_response",
     "passive_decay_rate",
     "quiet_scenario",
+    "road_input",
     "settle_time",
     "sine_point",
     "stepped_sines",
+    "transmissibilities",
     "write_study",
 ]

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .stepped_sines import SETTLED_TOLERANCE, TRANSMISSIBILITIES
+from .stepped_sines import SETTLED_TOLERANCE
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -39,14 +39,14 @@ def response_figure(study: FrequencyResponseStudy) -> Figure:
     from matplotlib.figure import Figure
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
-    rows = len(TRANSMISSIBILITIES) + 1
+    rows = len(study.transmissibilities) + 1
     # a fixed layout: the constrained one measures every tick of the eight log axes
     # again, most of the figure's cost
     fig = Figure(figsize=(11.0, 2.7 * rows))
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.06, top=0.95, hspace=0.12, wspace=0.22)
     axes = fig.subplots(rows, 2, sharex=True, squeeze=False)
     fc = study.curve_frequencies
-    for i, (o, label, unit) in enumerate(TRANSMISSIBILITIES):
+    for i, (o, label, unit) in enumerate(study.transmissibilities):
         mag, phase = axes[i]
         for k, s in enumerate(study.systems):
             color = f"C{k}"
@@ -101,6 +101,6 @@ def response_figure(study: FrequencyResponseStudy) -> Figure:
         ax.xaxis.set_minor_locator(NullLocator())
     fig.suptitle(
         f"road transmissibility: {study.scenario} ({study.controller}); stepped sines of "
-        f"{study.amplitude:g} m"
+        f"{study.amplitude:g} m" + ("" if study.input == "road" else f" under {study.input}")
     )
     return fig

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._io import staged_folder, write_json, write_text
-from .stepped_sines import OUTPUTS, SETTLED_TOLERANCE
+from .stepped_sines import SETTLED_TOLERANCE
 
 if TYPE_CHECKING:
     from .study import FrequencyResponseStudy
@@ -68,7 +68,7 @@ def simulated_csv(study: FrequencyResponseStudy) -> str:
     for s in study.systems:
         by_key = {(d.frequency, d.output): d for d in s.discrepancies}
         for p in s.measured.points:
-            for o in OUTPUTS:
+            for o in s.measured.outputs:
                 h = p.response[o]
                 d = by_key.get((p.frequency, o))
                 lin = d.linear if d is not None else complex(math.nan, math.nan)
@@ -109,7 +109,7 @@ def summary(study: FrequencyResponseStudy) -> dict[str, Any]:
                 "max_discrepancy_by_output": {
                     o: max((d.relative for d in s.discrepancies if d.output == o
                             and math.isfinite(d.relative)), default=math.nan)
-                    for o in OUTPUTS
+                    for o in m.outputs
                 },
             }  # fmt: skip
         systems[s.name] = entry
@@ -118,6 +118,8 @@ def summary(study: FrequencyResponseStudy) -> dict[str, Any]:
         "scenario": study.scenario,
         "controller": study.controller,
         "amplitude_m": study.amplitude,
+        "input": study.input,
+        "outputs": [o for o, _, _ in study.transmissibilities],
         "frequencies_Hz": [float(f) for f in study.systems[-1].measured.frequencies],
         "tolerance": study.tolerance,
         "settled_tolerance": SETTLED_TOLERANCE,

@@ -23,10 +23,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from .stepped_sines import OUTPUTS, MeasuredResponse
+from .stepped_sines import OUTPUTS, MeasuredResponse, transmissibilities
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
+    from .road_input import RoadInput
 
 __all__ = [
     "DEFAULT_TOLERANCE",
@@ -66,6 +67,9 @@ class LinearisedResponse:
     valve_voltage: float
     notes: tuple[str, ...]
     _lin: Any = dataclasses.field(repr=False, compare=False)
+    outputs: tuple[str, ...] = OUTPUTS
+    #: driven wheel -> delay (s) on a car with several wheels; None: the quarter car's road
+    wheels: dict[str, float] | None = None
 
     @property
     def stable(self) -> bool:
@@ -79,17 +83,26 @@ class LinearisedResponse:
         return float(decaying.min()) if self.stable and decaying.size else math.nan
 
     def response(self, frequencies: Sequence[float] | FloatArray) -> dict[str, ComplexArray]:
-        """``output / z_r`` at ``frequencies`` (Hz), per output of :data:`OUTPUTS`."""
+        """``output / z_r`` at ``frequencies`` (Hz), per output of ``outputs`` (the
+        road height under the driven ``wheels``, each delayed)."""
         from ..adapters import python_control as pc
 
         f = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
-        resp = pc.road_frequency_response(self._lin, f, outputs=list(OUTPUTS))
-        h = np.asarray(resp.complex).reshape(len(OUTPUTS), f.size)
-        return {o: h[i] for i, o in enumerate(OUTPUTS)}
+        resp = pc.road_frequency_response(
+            self._lin, f, outputs=list(self.outputs), wheels=self.wheels
+        )
+        h = np.asarray(resp.complex).reshape(len(self.outputs), f.size)
+        return {o: h[i] for i, o in enumerate(self.outputs)}
 
 
-def linearised_response(scenario: Scenario) -> LinearisedResponse:
+def linearised_response(
+    scenario: Scenario, road_input: RoadInput | None = None
+) -> LinearisedResponse:
     """Linearise ``scenario``'s closed loop (no disturbances) at its flat-road equilibrium.
+
+    On a car with several corners (the passive car only has a continuous form there) the
+    response is from the road under the wheels ``road_input`` drives (default: every
+    wheel, the rear ones delayed; :mod:`.road_input`) to the body motions.
 
     Raises :class:`NoContinuousForm` for a controller without a continuous-time form,
     ``ModuleNotFoundError`` (name ``control``) without python-control, and
@@ -107,8 +120,14 @@ def linearised_response(scenario: Scenario) -> LinearisedResponse:
     eq = pc.equilibrium(scenario, disturbances=False)
     lin = pc.linearize(system, eq)
     notes = []
-    spool = eq.plant_state[5] if eq.plant_state.size > 5 else math.nan
+    quarter = len(scenario.vehicle.corners) == 1
+    spool = eq.plant_state[5] if quarter and eq.plant_state.size > 5 else math.nan
     name = scenario.controller.name
+    wheels = None
+    if not quarter:
+        from .road_input import road_input as resolve
+
+        wheels = (road_input if road_input is not None else resolve(scenario)).wheel_delays
     if name != "passive" and eq.dead_band > 0.0 and abs(spool) <= eq.dead_band:
         notes.append(
             f"the valve's spool rests inside its dead band (|s| = {abs(spool):.3g} <= "
@@ -123,6 +142,8 @@ def linearised_response(scenario: Scenario) -> LinearisedResponse:
         valve_voltage=float(eq.valve_voltage),
         notes=tuple(notes),
         _lin=lin,
+        outputs=tuple(o for o, _, _ in transmissibilities(scenario)),
+        wheels=wheels,
     )
 
 
@@ -147,7 +168,7 @@ def discrepancies(measured: MeasuredResponse, linear: LinearisedResponse) -> lis
     f = measured.frequencies
     lin = linear.response(f)
     out = []
-    for o in OUTPUTS:
+    for o in measured.outputs:
         sim = measured.response(o)
         peak = float(np.max(np.abs(lin[o]))) if f.size else 0.0
         scale = np.maximum(np.abs(lin[o]), NOTCH_FLOOR * peak)

@@ -32,6 +32,7 @@ import numpy.typing as npt
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
+    from .road_input import RoadInput
 
 __all__ = [
     "MIN_WINDOW",
@@ -40,6 +41,7 @@ __all__ = [
     "SETTLED_TOLERANCE",
     "SETTLE_E_FOLDS",
     "TRANSMISSIBILITIES",
+    "BODY_TRANSMISSIBILITIES",
     "MeasuredResponse",
     "SinePoint",
     "fit_sine",
@@ -49,6 +51,7 @@ __all__ = [
     "settle_time",
     "sine_point",
     "stepped_sines",
+    "transmissibilities",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -60,6 +63,13 @@ TRANSMISSIBILITIES: tuple[tuple[str, str, str], ...] = (
     ("F_t", "dynamic tyre force", "N/m"),
 )
 OUTPUTS: tuple[str, ...] = tuple(o for o, _, _ in TRANSMISSIBILITIES)
+#: (output, label, unit of |output / z_r|) of a car with a body that heaves and pitches
+#: (and rolls): its body motions (those the vehicle has; the half car does not roll).
+BODY_TRANSMISSIBILITIES: tuple[tuple[str, str, str], ...] = (
+    ("heave_ddot", "heave acceleration", "1/s^2"),
+    ("pitch_ddot", "pitch acceleration", "rad/(m s^2)"),
+    ("roll_ddot", "roll acceleration", "rad/(m s^2)"),
+)
 
 #: The transient waited out: this many e-folds of the slowest mode (e^-9 ~ 1.2e-4).
 SETTLE_E_FOLDS = 9.0
@@ -74,6 +84,17 @@ SETTLED_TOLERANCE = 2.0e-3
 #: A run is at the voltage limit when max |u| >= (1 - this) * limit.
 _AT_LIMIT = 1.0e-9
 _RECORDED = ("z_s", "z_u", "z_s_ddot", "F_t")
+
+
+def transmissibilities(scenario: Scenario) -> tuple[tuple[str, str, str], ...]:
+    """The responses measured on ``scenario``'s vehicle: the quarter car's
+    :data:`TRANSMISSIBILITIES`, a car with several corners its body motions
+    (:data:`BODY_TRANSMISSIBILITIES` of its channels)."""
+    vehicle = scenario.vehicle
+    if len(vehicle.corners) == 1:
+        return TRANSMISSIBILITIES
+    names = {ch.name for ch in vehicle.channels()}
+    return tuple(t for t in BODY_TRANSMISSIBILITIES if t[0] in names)
 
 
 # -- the fit --------------------------------------------------------------------------------
@@ -127,12 +148,14 @@ class SinePoint:
 @dataclasses.dataclass(frozen=True)
 class MeasuredResponse:
     """The stepped-sine response of one closed loop (``system``: its controller's name)
-    at road amplitude ``amplitude`` (m); ``voltage_limit`` (V) the actuator's, if any."""
+    at road amplitude ``amplitude`` (m); ``voltage_limit`` (V) the actuator's, if any;
+    ``outputs`` the responses measured (:func:`transmissibilities`)."""
 
     system: str
     amplitude: float
     voltage_limit: float | None
     points: tuple[SinePoint, ...]
+    outputs: tuple[str, ...] = OUTPUTS
 
     @property
     def frequencies(self) -> FloatArray:
@@ -196,7 +219,10 @@ def passive_decay_rate(scenario: Scenario) -> float:
     of the linear two-mass quarter car's characteristic polynomial ``(m_u s^2 + T)(m_s
     s^2 + K) + m_s s^2 K`` (``K = k_s + k_ap + k_air + c_a s``, ``T = k_t + c_t s``;
     ``k_air = n A_as p_abs / z_as0``, the closed chamber's spring on the valve model,
-    0 on the ideal one)."""
+    0 on the ideal one). A car with several corners: the slowest decaying mode of its
+    compiled plant linearised at rest (:func:`_model_decay_rate`)."""
+    if len(scenario.vehicle.corners) != 1:
+        return _model_decay_rate(scenario)
     p = scenario.plant
     p_abs = scenario.actuator.static_pressure_offset()  # 0 on the ideal actuator
     k_air = p.polytropic_index * p.effective_area * p_abs / p.air_spring_height
@@ -206,6 +232,32 @@ def passive_decay_rate(scenario: Scenario) -> float:
     wheel = np.polyadd([p.unsprung_mass, 0.0, 0.0], tire)
     poly = np.polyadd(np.polymul(wheel, body), np.polymul([p.sprung_mass, 0.0, 0.0], k))
     return float(-np.max(np.roots(poly).real))
+
+
+def _model_decay_rate(scenario: Scenario) -> float:
+    """The slowest decay rate (1/s) of the compiled passive plant at rest on a flat road,
+    the valves shut: the eigenvalues of its Jacobian by central differences (modes at
+    rest, ``|Re| < 1e-9``, such as the ideal valve's closed chambers, left out)."""
+    from ..roads import ZeroRoad
+    from ..simulator import build_model, initial_plant_state
+    from ..vehicles import compiled as vehicle
+
+    flat = scenario.model_copy(update={"road": ZeroRoad()})
+    model = build_model(flat)
+    x0 = np.asarray(initial_plant_state(flat), dtype=np.float64) * 0.0
+    u = np.zeros(len(scenario.vehicle.corners))
+    n = x0.size
+    jac = np.empty((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(float(x0[j])))
+        e = np.zeros(n)
+        e[j] = h
+        hi = vehicle.dynamics(0.0, x0 + e, u, model)
+        lo = vehicle.dynamics(0.0, x0 - e, u, model)
+        jac[:, j] = (hi - lo) / (2.0 * h)
+    real = np.linalg.eigvals(jac).real
+    decaying = -real[real < -1e-9]
+    return float(decaying.min()) if decaying.size else math.nan
 
 
 def settle_time(scenario: Scenario, decay_rate: float | None = None) -> float:
@@ -225,34 +277,59 @@ def _window(frequency: float) -> float:
     return 2 * half / frequency
 
 
-def sine_point(scenario: Scenario, frequency: float, amplitude: float, settle: float) -> SinePoint:
+def sine_point(
+    scenario: Scenario,
+    frequency: float,
+    amplitude: float,
+    settle: float,
+    road_input: RoadInput | None = None,
+) -> SinePoint:
     """The run of :func:`stepped_sines` at one ``frequency`` (Hz): ``scenario`` (as
     :func:`quiet_scenario` gives it) on ``z_r = amplitude sin(2 pi f t)`` (m) for
-    ``settle`` s plus the fit window."""
+    ``settle`` s plus the fit window. On a car with several corners the sine is under
+    the wheels ``road_input`` drives (:mod:`.road_input`; default: every wheel, the
+    rear ones delayed), a flat road under the others; the responses are the body's
+    (:func:`transmissibilities`)."""
     from ..roads import SineRoad
-    from ..simulator import simulate
+    from ..simulator import run_scenario, simulate
 
     window = _window(frequency)
     dt = scenario.simulation.dt
     every = max(1, int(1.0 / (frequency * SAMPLES_PER_PERIOD * dt)))
-    sc = scenario.model_copy(
-        update={
-            "road": SineRoad(amplitude=amplitude, frequency=frequency, phase=0.0),
-            "metrics": scenario.metrics.model_copy(update={"steady_start": settle}),
-        }
-    )
-    res = simulate(
-        sc, duration=settle + window, record_every=every, record_signals=_RECORDED,
-        on_error="return",
-    )  # fmt: skip
+    outputs = tuple(o for o, _, _ in transmissibilities(scenario))
+    quarter = len(scenario.vehicle.corners) == 1
+    if quarter:
+        road: Any = SineRoad(amplitude=amplitude, frequency=frequency, phase=0.0)
+        recorded: tuple[str, ...] = _RECORDED
+    else:
+        from .road_input import RigSineRoad
+        from .road_input import road_input as resolve
+
+        spec = road_input if road_input is not None else resolve(scenario)
+        road = RigSineRoad(amplitude=amplitude, frequency=frequency, driven=spec.driven,
+                           delays=spec.delays)  # fmt: skip
+        recorded = outputs
+    metrics = scenario.metrics.model_copy(update={"steady_start": settle})
+    if quarter:
+        sc = scenario.model_copy(update={"road": road, "metrics": metrics})
+        res = simulate(sc, duration=settle + window, record_every=every,
+                       record_signals=recorded, on_error="return")  # fmt: skip
+    else:  # a rig road has no TOML form: set on the validated scenario, run from it
+        simulation = scenario.simulation.model_copy(
+            update={"duration": settle + window, "record_every": every,
+                    "record_signals": recorded}
+        )  # fmt: skip
+        sc = scenario.model_copy(update={"road": road, "simulation": simulation,
+                                         "metrics": metrics})  # fmt: skip
+        res = run_scenario(sc, on_error="return")
     steady = res.online_metrics.get("steady", {})
     max_u = float(steady.get("max_abs_u", math.nan))
     max_rtf = float(steady.get("max_abs_rtf", math.nan))
     limit = scenario.actuator.voltage_limit
     saturated = limit is not None and max_u >= (1.0 - _AT_LIMIT) * limit
-    nan = dict.fromkeys(OUTPUTS, complex(math.nan, math.nan))
+    nan = dict.fromkeys(outputs, complex(math.nan, math.nan))
     if not res.completed:
-        return SinePoint(frequency, nan, settle, window, math.nan, dict.fromkeys(OUTPUTS, math.nan),
+        return SinePoint(frequency, nan, settle, window, math.nan, dict.fromkeys(outputs, math.nan),
                          max_u, max_rtf, saturated, res.status, res.message)  # fmt: skip
     s = res.signals
     t = s["t"]
@@ -260,16 +337,21 @@ def sine_point(scenario: Scenario, frequency: float, amplitude: float, settle: f
     sel = t >= end - window * (1.0 - 1e-9)
     first = sel & (t < end - 0.5 * window)
     second = sel & ~first
-    series = {"z_s_ddot": s["z_s_ddot"], "deflection": s["z_s"] - s["z_u"], "F_t": s["F_t"]}
+    if quarter:
+        series = {"z_s_ddot": s["z_s_ddot"], "deflection": s["z_s"] - s["z_u"], "F_t": s["F_t"]}
+    else:
+        series = {o: s[o] for o in outputs}
     response, distortion = {}, {}
     change = 0.0
+    scale = max((float(np.max(np.abs(y[sel]))) for y in series.values()), default=0.0)
     for name, y in series.items():
         h, rest = fit_sine(t[sel], y[sel], frequency)
         h1, _ = fit_sine(t[first], y[first], frequency)
         h2, _ = fit_sine(t[second], y[second], frequency)
         response[name] = h / amplitude
         distortion[name] = rest / (abs(h) / math.sqrt(2.0)) if h != 0 else math.inf
-        change = max(change, abs(h2 - h1) / abs(h) if h != 0 else math.inf)
+        if quarter or abs(h) > 1e-9 * scale:  # a motion the input does not excite
+            change = max(change, abs(h2 - h1) / abs(h) if h != 0 else math.inf)
     return SinePoint(frequency, response, settle, window, change, distortion, max_u, max_rtf,
                      saturated)  # fmt: skip
 
@@ -281,6 +363,7 @@ def stepped_sines(
     *,
     settle: float | None = None,
     retry: bool = True,
+    road_input: RoadInput | None = None,
 ) -> MeasuredResponse:
     """The road transmissibility of ``scenario``'s closed loop at ``frequencies`` (Hz)
     and road amplitude ``amplitude`` (m), by one sine-road run each (:func:`sine_point`).
@@ -288,15 +371,18 @@ def stepped_sines(
     ``scenario`` is taken as given (use :func:`quiet_scenario` first for the response
     about rest); ``settle`` (s) defaults to :func:`settle_time`. With ``retry``, a run
     whose two half-window fits disagree by more than :data:`SETTLED_TOLERANCE` is run
-    again with twice the wait (once); it keeps ``settled`` to show it."""
+    again with twice the wait (once); it keeps ``settled`` to show it. ``road_input``:
+    where the road enters a car with several corners (:func:`sine_point`)."""
     wait = settle_time(scenario) if settle is None else float(settle)
     points = []
     for f in frequencies:
-        point = sine_point(scenario, float(f), amplitude, wait)
+        point = sine_point(scenario, float(f), amplitude, wait, road_input)
         if retry and point.ok and not point.settled <= SETTLED_TOLERANCE:
-            again = sine_point(scenario, float(f), amplitude, 2.0 * wait)
+            again = sine_point(scenario, float(f), amplitude, 2.0 * wait, road_input)
             if not again.ok or again.settled <= point.settled or not math.isfinite(point.settled):
                 point = again
         points.append(point)
     limit = scenario.actuator.voltage_limit
-    return MeasuredResponse(scenario.controller.name, float(amplitude), limit, tuple(points))
+    outputs = tuple(o for o, _, _ in transmissibilities(scenario))
+    return MeasuredResponse(scenario.controller.name, float(amplitude), limit, tuple(points),
+                            outputs)  # fmt: skip

@@ -27,7 +27,9 @@ from .linearised import (
     discrepancies,
     linearised_response,
 )
+from .road_input import RoadInput, road_input
 from .stepped_sines import (
+    BODY_TRANSMISSIBILITIES,
     SETTLE_E_FOLDS,
     TRANSMISSIBILITIES,
     MeasuredResponse,
@@ -35,6 +37,7 @@ from .stepped_sines import (
     quiet_scenario,
     settle_time,
     stepped_sines,
+    transmissibilities,
 )
 
 if TYPE_CHECKING:
@@ -59,7 +62,7 @@ DEFAULT_AMPLITUDE = 2.0e-4
 #: The longest transient waited out before a fit (s): a slower mode is left to the
 #: half-window check (``settled``).
 MAX_SETTLE = 60.0
-_LABEL = {o: label for o, label, _ in TRANSMISSIBILITIES}
+_LABEL = {o: label for o, label, _ in (*TRANSMISSIBILITIES, *BODY_TRANSMISSIBILITIES)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,7 +90,8 @@ class SystemResponse:
 class FrequencyResponseStudy:
     """What :func:`frequency_response` found (``notes``: what was switched off or
     assumed; ``curve_frequencies`` and ``curves`` the linearised responses on a fine
-    grid, per system and output)."""
+    grid, per system and output; ``input`` where the road entered and
+    ``transmissibilities`` the outputs)."""
 
     scenario: str
     controller: str
@@ -97,6 +101,10 @@ class FrequencyResponseStudy:
     systems: tuple[SystemResponse, ...]
     curve_frequencies: FloatArray
     curves: dict[str, dict[str, npt.NDArray[np.complex128]]]
+    #: where the road entered (``frequency-response --input``; :mod:`.road_input`)
+    input: str = "road"
+    #: (output, label, unit) of the responses (:func:`.stepped_sines.transmissibilities`)
+    transmissibilities: tuple[tuple[str, str, str], ...] = TRANSMISSIBILITIES
 
     def problems(self) -> list[str]:
         """One line per disagreement (``mismatch: ...``) or run that stopped (``stopped:
@@ -155,12 +163,13 @@ def _system(
     linearise: bool,
     settle: float | None,
     notes: list[str],
+    spec: RoadInput,
 ) -> SystemResponse:
     linear: LinearisedResponse | None = None
     why = "not asked for"
     if linearise:
         try:
-            linear = linearised_response(scenario)
+            linear = linearised_response(scenario, spec)
             why = ""
         except NoContinuousForm as exc:
             why = str(exc)
@@ -176,7 +185,7 @@ def _system(
     wait, note = _settle(measured_on, linear, settle)
     if note:
         notes.append(note)
-    measured = stepped_sines(measured_on, frequencies, amplitude, settle=wait)
+    measured = stepped_sines(measured_on, frequencies, amplitude, settle=wait, road_input=spec)
     found: tuple[Discrepancy, ...] = ()
     if linear is not None and linear.stable:
         found = tuple(discrepancies(measured, linear))
@@ -194,6 +203,8 @@ def frequency_response(
     linearise: bool = True,
     reference: str | None = "passive",
     settle: float | None = None,
+    input: str = "road",
+    speed: float | None = None,
 ) -> FrequencyResponseStudy:
     """The road transmissibility of ``scenario``'s controller (and of the ``reference``
     controller, passive by default, with its default settings, first), measured by
@@ -201,12 +212,20 @@ def frequency_response(
     at rest (:func:`.stepped_sines.quiet_scenario`; ``sensors="scenario"`` keeps the
     sensor models in the measured runs), with the linearised response beside it where
     the controller has a continuous-time form (``linearise``; evaluated at the measured
-    frequencies and on ``curve_frequencies``, default 300 from 0.1 to 100 Hz)."""
+    frequencies and on ``curve_frequencies``, default 300 from 0.1 to 100 Hz).
+
+    ``input`` (:mod:`.road_input`): where the road enters a car with several wheels
+    (``road``, ``track:left``, ``track:right``, ``wheel:NAME``), ``speed`` (m/s) the one
+    that delays its rear wheels (default: the scenario road's, else 20 m/s); the
+    responses are then the body's motions (heave, pitch and roll accelerations)."""
     from ..controllers import controller_from_dict
 
     if not (math.isfinite(tolerance) and tolerance > 0.0):
         raise ValueError(f"tolerance = {tolerance}: must be a positive relative discrepancy")
+    spec = road_input(scenario, input, speed)
     quiet, notes = quiet_scenario(scenario, sensors="ideal")
+    if spec.note:
+        notes.append(spec.note)
     measured_on, _ = quiet_scenario(scenario, sensors=sensors)
     if sensors == "scenario" and measured_on.sensors != quiet.sensors:
         notes = [n for n in notes if not n.startswith("sensor")]
@@ -229,7 +248,9 @@ def frequency_response(
     loops.append((quiet, measured_on))
     systems = []
     for lin_sc, sim_sc in loops:
-        systems.append(_system(lin_sc, sim_sc, frequencies, amplitude, linearise, settle, notes))
+        systems.append(
+            _system(lin_sc, sim_sc, frequencies, amplitude, linearise, settle, notes, spec)
+        )
     curves = {
         s.name: s.linear.response(curve_f)
         for s in systems
@@ -247,4 +268,6 @@ def frequency_response(
         systems=tuple(systems),
         curve_frequencies=curve_f,
         curves=curves,
+        input=spec.spec,
+        transmissibilities=transmissibilities(scenario),
     )
