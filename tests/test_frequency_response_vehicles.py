@@ -24,8 +24,8 @@ FREQUENCIES = (1.0, 3.0, 10.0)
 
 
 def car(model: str, **vehicle: Any) -> ps.Scenario:
-    return ps.load_scenario({"vehicle": {"model": model, **vehicle},
-                             "road": {"type": "iso8608", "road_class": "C", "speed": 15.0}})  # fmt: skip
+    road = {"type": "iso8608", "road_class": "C", "speed": 15.0}
+    return ps.load_scenario({"vehicle": {"model": model, **vehicle}, "road": road})
 
 
 def test_the_inputs_resolve_on_each_vehicle() -> None:

@@ -76,8 +76,8 @@ def test_the_mimo_system_names_its_signals() -> None:
         "heave_ddot", "pitch_ddot", "roll_ddot",
         *(f"{c}_{o}" for c in ("FL", "FR", "RL", "RR") for o in ("deflection", "F_t")),
     ]  # fmt: skip
-    half = pc.linear_vehicle(ps.load_scenario({"vehicle": {"model": "half_car"}, "road": {"type": "zero"}}),
-                             inputs=["commands"])  # fmt: skip
+    half_car = ps.load_scenario({"vehicle": {"model": "half_car"}, "road": {"type": "zero"}})
+    half = pc.linear_vehicle(half_car, inputs=["commands"])
     assert half.input_labels == ["front_u", "rear_u"]
     assert half.output_labels[:2] == ["heave_ddot", "pitch_ddot"] and "roll_ddot" not in (
         half.output_labels

@@ -352,7 +352,7 @@ class PneumaticSuspensionEnv(gym.Env[Float32Array, Float32Array]):
         return info
 
     def _advance(self, n: int) -> tuple[int, int]:
-        return _advance(  # type: ignore[no-any-return]
+        return _advance(
             self._model, self._x, self._ua, self._k, self.dt, n, self._y, self._m, self._w
         )
 
