@@ -112,3 +112,16 @@ def test_one_wheel_on_the_half_car_through_the_command(tmp_path: Path) -> None:
         capture_output=True, text=True, cwd=ROOT, timeout=600,
     )  # fmt: skip
     assert bad.returncode != 0 and "--input track:left" in bad.stderr
+
+
+def test_the_help_names_every_cars_wheels(capsys: pytest.CaptureFixture[str]) -> None:
+    from pneumatic_suspension import cli
+    from pneumatic_suspension.vehicles.interface import VehicleModel
+
+    with pytest.raises(SystemExit):
+        cli.build_parser().parse_args(["frequency-response", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--input WHERE" in text and "'track:left' or 'track:right'" in text
+    for name, cls in VehicleModel.registry.items():
+        if len(cls.corners) > 1:
+            assert f"the {name}'s {', '.join(cls.corners)}" in text

@@ -33,7 +33,12 @@ _MAX_AMPLITUDE = 0.1  # m
 
 
 def _arguments(p: argparse.ArgumentParser) -> None:
-    from ..frequency_response import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCIES, DEFAULT_TOLERANCE
+    from ..frequency_response import (
+        DEFAULT_AMPLITUDE,
+        DEFAULT_FREQUENCIES,
+        DEFAULT_SPEED,
+        DEFAULT_TOLERANCE,
+    )
 
     add_scenario_argument(p)
     add_out_option(p)
@@ -68,19 +73,26 @@ def _arguments(p: argparse.ArgumentParser) -> None:
         help="the simulated runs' sensors: ideal (default; as the linearised loop's) or the "
         "scenario's (noise, resolution, delay)",
     )  # fmt: skip
+    from ..vehicles.interface import VehicleModel
+
+    wheels = "; ".join(
+        f"the {name}'s {', '.join(cls.corners)}"
+        for name, cls in sorted(VehicleModel.registry.items())
+        if len(cls.corners) > 1
+    )
     p.add_argument(
         "--input", metavar="WHERE", default="road",
         help="where the road enters a half or a full car: 'road' (default; every wheel, "
         "a rear wheel d m behind the front ones d/speed s later, both tracks the same), "
         "'track:left' or 'track:right' (the full car: that side's wheels on the road, the "
         "other side's flat), 'wheel:NAME' (that wheel alone on a shaker, e.g. wheel:FL; "
-        "the half car's front, rear; the full car's FL, FR, RL, RR); the responses are "
-        "then the body's heave, pitch and roll accelerations. The quarter car: 'road' only",
+        f"{wheels}); the responses are then the body's heave, pitch and roll "
+        "accelerations. The quarter car: 'road' only",
     )  # fmt: skip
     p.add_argument(
         "--speed", metavar="M/S", type=float, default=None,
         help="the speed that delays the rear wheels behind the front ones (m/s; default: "
-        "the scenario road's speed, else 20)",
+        f"the scenario road's speed, else {DEFAULT_SPEED:g})",
     )  # fmt: skip
     p.add_argument("--fmin", metavar="HZ", type=float, default=0.1,
                    help="lowest frequency of the linearised curves (default 0.1)")  # fmt: skip
