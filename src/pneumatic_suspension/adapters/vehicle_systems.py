@@ -31,6 +31,7 @@ import numpy.typing as npt
 from ..scenario import Scenario
 from ..simulator import initial_plant_state, plant_state_names
 from .linearization import Equilibrium, linearize
+from .road_plant import plant_inputs, plant_system, signal_name
 
 __all__ = ["BODY_OUTPUTS", "CORNER_OUTPUTS", "linear_vehicle", "passive_loop_system",
            "rest_equilibrium"]  # fmt: skip
@@ -48,8 +49,6 @@ INPUT_GROUPS = ("road", "commands")
 
 
 def _plant(scenario: Scenario, disturbances: bool) -> tuple[Any, int, tuple[str, ...]]:
-    from .python_control import plant_inputs, plant_system
-
     plant = plant_system(scenario, disturbances=disturbances)
     names = plant_inputs(scenario)
     n_commands = len(scenario.vehicle.corners)
@@ -107,8 +106,6 @@ def rest_equilibrium(scenario: Scenario, system: Any, *, t: float = 0.0) -> Equi
 
 
 def _default_outputs(scenario: Scenario, available: Sequence[str]) -> list[str]:
-    from .python_control import signal_name
-
     vehicle = scenario.vehicle
     body = [o for o in BODY_OUTPUTS if o in available] or ["z_s_ddot"]
     corners = [
