@@ -56,7 +56,7 @@ def test_a_symmetric_road_gives_no_roll_and_one_track_agrees_with_the_linear_car
     """The passenger car, passive, 1 mm stepped sines at 1, 3 and 10 Hz. Both tracks the
     same (``road``): the simulated roll is zero to the bit and the linearised one to
     1e-9 of the pitch; the left track alone: every simulated body motion within 1 % of
-    the linearised car (the ZOH-free passive loop: measured about 1e-4), and the study
+    the linearised car (the passive loop: measured 8e-5 at most), and the study
     agrees (no mismatch line)."""
     pytest.importorskip("control")
     sc = car("full_car")
@@ -69,6 +69,7 @@ def test_a_symmetric_road_gives_no_roll_and_one_track_agrees_with_the_linear_car
     assert system.linear is not None
     lin = system.linear.response(np.array(FREQUENCIES))
     assert np.max(np.abs(lin["roll_ddot"])) <= 1e-9 * np.max(np.abs(lin["pitch_ddot"]))
+    assert both.problems() == []  # the unexcited roll is no mismatch
     left = frequency_response(sc, frequencies=FREQUENCIES, amplitude=1e-3, input="track:left")
     assert left.problems() == [] and left.input == "track:left"
     (system,) = left.systems

@@ -10,7 +10,9 @@ to the road height. A controller without a continuous-time form raises
 :func:`discrepancies` compares a :class:`~.stepped_sines.MeasuredResponse` with it, per
 frequency and output: ``|H_sim - H_lin| / max(|H_lin|, NOTCH_FLOOR * peak)``, ``peak``
 the largest ``|H_lin|`` of that output over the measured frequencies (so a notch, where
-the response itself is small, does not count relative to nearly nothing).
+the response itself is small, does not count relative to nearly nothing), and at least
+``UNEXCITED_FLOOR`` times the largest peak of all outputs (an output the input does not
+excite: the roll under a symmetric input).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_TOLERANCE",
     "NOTCH_FLOOR",
+    "UNEXCITED_FLOOR",
     "Discrepancy",
     "LinearisedResponse",
     "NoContinuousForm",
@@ -47,6 +50,11 @@ ComplexArray = npt.NDArray[np.complex128]
 DEFAULT_TOLERANCE = 0.05
 #: A discrepancy is relative to at least this share of the output's peak response.
 NOTCH_FLOOR = 0.01
+#: ... and to at least this share of the largest peak of all outputs: an output the
+#: input does not excite (the roll of a symmetric car under both tracks, 1e-13 of the
+#: pitch in the linearised response by round-off, exactly 0 simulated) is compared
+#: against the response the input does make, not against its own round-off.
+UNEXCITED_FLOOR = 1e-9
 
 
 class NoContinuousForm(ValueError):
@@ -168,10 +176,11 @@ def discrepancies(measured: MeasuredResponse, linear: LinearisedResponse) -> lis
     f = measured.frequencies
     lin = linear.response(f)
     out = []
+    peaks = {o: float(np.max(np.abs(lin[o]))) if f.size else 0.0 for o in measured.outputs}
+    largest = max(peaks.values(), default=0.0)
     for o in measured.outputs:
         sim = measured.response(o)
-        peak = float(np.max(np.abs(lin[o]))) if f.size else 0.0
-        scale = np.maximum(np.abs(lin[o]), NOTCH_FLOOR * peak)
+        scale = np.maximum(np.abs(lin[o]), max(NOTCH_FLOOR * peaks[o], UNEXCITED_FLOOR * largest))
         rel = np.abs(sim - lin[o]) / scale
         out += [
             Discrepancy(float(fi), o, complex(s), complex(h), float(r))
