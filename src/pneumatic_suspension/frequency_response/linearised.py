@@ -10,7 +10,9 @@ to the road height. A controller without a continuous-time form raises
 :func:`discrepancies` compares a :class:`~.stepped_sines.MeasuredResponse` with it, per
 frequency and output: ``|H_sim - H_lin| / max(|H_lin|, NOTCH_FLOOR * peak)``, ``peak``
 the largest ``|H_lin|`` of that output over the measured frequencies (so a notch, where
-the response itself is small, does not count relative to nearly nothing).
+the response itself is small, does not count relative to nearly nothing), and at least
+``UNEXCITED_FLOOR`` times the largest peak of all outputs (an output the input does not
+excite: the roll under a symmetric input).
 """
 
 from __future__ import annotations
@@ -23,14 +25,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from .stepped_sines import OUTPUTS, MeasuredResponse
+from .stepped_sines import OUTPUTS, MeasuredResponse, transmissibilities
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
+    from .road_input import RoadInput
 
 __all__ = [
     "DEFAULT_TOLERANCE",
     "NOTCH_FLOOR",
+    "UNEXCITED_FLOOR",
     "Discrepancy",
     "LinearisedResponse",
     "NoContinuousForm",
@@ -46,6 +50,11 @@ ComplexArray = npt.NDArray[np.complex128]
 DEFAULT_TOLERANCE = 0.05
 #: A discrepancy is relative to at least this share of the output's peak response.
 NOTCH_FLOOR = 0.01
+#: ... and to at least this share of the largest peak of all outputs: an output the
+#: input does not excite (the roll of a symmetric car under both tracks, 1e-13 of the
+#: pitch in the linearised response by round-off, exactly 0 simulated) is compared
+#: against the response the input does make, not against its own round-off.
+UNEXCITED_FLOOR = 1e-9
 
 
 class NoContinuousForm(ValueError):
@@ -66,6 +75,9 @@ class LinearisedResponse:
     valve_voltage: float
     notes: tuple[str, ...]
     _lin: Any = dataclasses.field(repr=False, compare=False)
+    outputs: tuple[str, ...] = OUTPUTS
+    #: driven wheel -> delay (s) on a car with several wheels; None: the quarter car's road
+    wheels: dict[str, float] | None = None
 
     @property
     def stable(self) -> bool:
@@ -79,17 +91,26 @@ class LinearisedResponse:
         return float(decaying.min()) if self.stable and decaying.size else math.nan
 
     def response(self, frequencies: Sequence[float] | FloatArray) -> dict[str, ComplexArray]:
-        """``output / z_r`` at ``frequencies`` (Hz), per output of :data:`OUTPUTS`."""
+        """``output / z_r`` at ``frequencies`` (Hz), per output of ``outputs`` (the
+        road height under the driven ``wheels``, each delayed)."""
         from ..adapters import python_control as pc
 
         f = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
-        resp = pc.road_frequency_response(self._lin, f, outputs=list(OUTPUTS))
-        h = np.asarray(resp.complex).reshape(len(OUTPUTS), f.size)
-        return {o: h[i] for i, o in enumerate(OUTPUTS)}
+        resp = pc.road_frequency_response(
+            self._lin, f, outputs=list(self.outputs), wheels=self.wheels
+        )
+        h = np.asarray(resp.complex).reshape(len(self.outputs), f.size)
+        return {o: h[i] for i, o in enumerate(self.outputs)}
 
 
-def linearised_response(scenario: Scenario) -> LinearisedResponse:
+def linearised_response(
+    scenario: Scenario, road_input: RoadInput | None = None
+) -> LinearisedResponse:
     """Linearise ``scenario``'s closed loop (no disturbances) at its flat-road equilibrium.
+
+    On a car with several corners (the passive car only has a continuous form there) the
+    response is from the road under the wheels ``road_input`` drives (default: every
+    wheel, the rear ones delayed; :mod:`.road_input`) to the body motions.
 
     Raises :class:`NoContinuousForm` for a controller without a continuous-time form,
     ``ModuleNotFoundError`` (name ``control``) without python-control, and
@@ -107,8 +128,14 @@ def linearised_response(scenario: Scenario) -> LinearisedResponse:
     eq = pc.equilibrium(scenario, disturbances=False)
     lin = pc.linearize(system, eq)
     notes = []
-    spool = eq.plant_state[5] if eq.plant_state.size > 5 else math.nan
+    quarter = len(scenario.vehicle.corners) == 1
+    spool = eq.plant_state[5] if quarter and eq.plant_state.size > 5 else math.nan
     name = scenario.controller.name
+    wheels = None
+    if not quarter:
+        from .road_input import road_input as resolve
+
+        wheels = (road_input if road_input is not None else resolve(scenario)).wheel_delays
     if name != "passive" and eq.dead_band > 0.0 and abs(spool) <= eq.dead_band:
         notes.append(
             f"the valve's spool rests inside its dead band (|s| = {abs(spool):.3g} <= "
@@ -123,6 +150,8 @@ def linearised_response(scenario: Scenario) -> LinearisedResponse:
         valve_voltage=float(eq.valve_voltage),
         notes=tuple(notes),
         _lin=lin,
+        outputs=tuple(o for o, _, _ in transmissibilities(scenario)),
+        wheels=wheels,
     )
 
 
@@ -147,10 +176,11 @@ def discrepancies(measured: MeasuredResponse, linear: LinearisedResponse) -> lis
     f = measured.frequencies
     lin = linear.response(f)
     out = []
-    for o in OUTPUTS:
+    peaks = {o: float(np.max(np.abs(lin[o]))) if f.size else 0.0 for o in measured.outputs}
+    largest = max(peaks.values(), default=0.0)
+    for o in measured.outputs:
         sim = measured.response(o)
-        peak = float(np.max(np.abs(lin[o]))) if f.size else 0.0
-        scale = np.maximum(np.abs(lin[o]), NOTCH_FLOOR * peak)
+        scale = np.maximum(np.abs(lin[o]), max(NOTCH_FLOOR * peaks[o], UNEXCITED_FLOOR * largest))
         rel = np.abs(sim - lin[o]) / scale
         out += [
             Discrepancy(float(fi), o, complex(s), complex(h), float(r))
