@@ -102,6 +102,7 @@ EXAMPLES: dict[str, Any] = {
     "manoeuvres.a_y@table": [0.0, 0.0, 3.0, 3.0],
     # the same field of every kind (a controller's, an actuator's)
     "controller.nominal_sprung_mass": 1400.0,
+    "controller.policy": "runs/learned/learned_policy.npz",
     "controller.voltage_limit": 10.0,
     "controller.command_rate_limit": 2000.0,
     "controller.dead_band": 0.03,
