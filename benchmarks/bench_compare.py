@@ -3,11 +3,17 @@
     .venv/bin/python benchmarks/bench_compare.py --baseline /path/to/other/checkout
         [--candidate PATH (default: this checkout)] [--rounds 6] [--repeat 10]
         [--record-repeat 5] [--workers 2] [--only single|batch]
+        [--candidate-python PY [--candidate-pythonpath SRC]] [--baseline-python PY]
 
 Each side is a checkout with its own ``.venv`` (``python3 -m venv CHECKOUT/.venv &&
 CHECKOUT/.venv/bin/pip install -e CHECKOUT``); every measurement runs in a fresh
 subprocess of that side's ``.venv/bin/python`` started in its checkout (``PYTHONPATH``
-cleared, so each side imports its own package), with a warm numba cache: one untimed
+cleared, so each side imports its own package). A side without its own ``.venv`` (a git
+worktree sharing another checkout's environment) names an interpreter with
+``--candidate-python`` / ``--baseline-python``; its ``PYTHONPATH`` is then set to
+``CHECKOUT/src`` (or ``--candidate-pythonpath`` / ``--baseline-pythonpath``), and the
+child checks that the package it imported is under that folder. Each side runs with a
+warm numba cache: one untimed
 process per side first fills it, and every timed process makes one untimed call of each
 workload before timing it (the cache load, the first call's dispatch). The two sides
 alternate, A B A B ..., for ``--rounds`` rounds, so a drift of the machine's speed (other
@@ -39,6 +45,7 @@ import statistics
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -148,22 +155,47 @@ METRICS = {
 }
 
 
-def python_of(checkout: Path) -> Path:
-    py = checkout / ".venv" / "bin" / "python"
-    if not py.is_file():
-        raise SystemExit(
-            f"{checkout}: no .venv/bin/python (python3 -m venv {checkout}/.venv && "
-            f"{checkout}/.venv/bin/pip install -e {checkout})"
-        )
-    return py
+@dataclass(frozen=True)
+class Side:
+    """One side of the comparison: its checkout, the interpreter that runs it and the
+    ``PYTHONPATH`` it gets (``None``: cleared, the interpreter's own install)."""
+
+    checkout: Path
+    python: Path
+    pythonpath: Path | None
 
 
-def run_child(checkout: Path, args: dict[str, Any], timeout: float) -> dict[str, Any]:
+def make_side(checkout: Path, python: Path | None, pythonpath: Path | None) -> Side:
+    """The side of ``checkout``: its own ``.venv/bin/python`` unless ``python`` is given
+    (then ``PYTHONPATH`` = ``pythonpath``, default ``checkout/src``)."""
+    checkout = checkout.resolve()
+    if python is None:
+        if pythonpath is not None:
+            raise SystemExit(f"{checkout}: a pythonpath ({pythonpath}) needs a python as well")
+        py = checkout / ".venv" / "bin" / "python"
+        if not py.is_file():
+            raise SystemExit(
+                f"{checkout}: no .venv/bin/python (python3 -m venv {checkout}/.venv && "
+                f"{checkout}/.venv/bin/pip install -e {checkout}), or name an interpreter "
+                "with --candidate-python / --baseline-python"
+            )
+        return Side(checkout, py, None)
+    if not python.is_file():
+        raise SystemExit(f"python = {python}: no such file (an interpreter path)")
+    src = (pythonpath or checkout / "src").resolve()
+    if not (src / "pneumatic_suspension").is_dir():
+        raise SystemExit(f"pythonpath = {src}: has no pneumatic_suspension package")
+    return Side(checkout, python, src)
+
+
+def run_child(side: Side, args: dict[str, Any], timeout: float) -> dict[str, Any]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONWARNINGS"] = "ignore"
+    if side.pythonpath is not None:
+        env["PYTHONPATH"] = str(side.pythonpath)
     proc = subprocess.run(
-        [str(python_of(checkout)), "-c", CHILD, json.dumps(args)],
-        cwd=checkout,
+        [str(side.python), "-c", CHILD, json.dumps(args)],
+        cwd=side.checkout,
         env=env,
         capture_output=True,
         text=True,
@@ -172,8 +204,15 @@ def run_child(checkout: Path, args: dict[str, Any], timeout: float) -> dict[str,
     )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     if proc.returncode != 0 or not lines:
-        raise SystemExit(f"{checkout}: the benchmark process failed:\n{proc.stderr[-3000:]}")
-    return dict(json.loads(lines[-1][len("RESULT ") :]))
+        raise SystemExit(f"{side.checkout}: the benchmark process failed:\n{proc.stderr[-3000:]}")
+    out = dict(json.loads(lines[-1][len("RESULT ") :]))
+    expected = side.pythonpath if side.pythonpath is not None else side.checkout
+    if not Path(out["package"]).is_relative_to(expected):
+        raise SystemExit(
+            f"{side.checkout}: the child imported {out['package']}, not the package under "
+            f"{expected} (an editable install of another checkout in {side.python}?)"
+        )
+    return out
 
 
 def load_average() -> float:
@@ -193,8 +232,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2, help="threads of the batch (default 2)")
     p.add_argument("--only", choices=["single", "batch"], help="one workload only")
     p.add_argument("--timeout", type=float, default=1800.0, help="per process (s)")
+    for name in ("candidate", "baseline"):
+        p.add_argument(
+            f"--{name}-python", type=Path,
+            help=f"interpreter of the {name} side (default: its checkout's .venv/bin/python)",
+        )  # fmt: skip
+        p.add_argument(
+            f"--{name}-pythonpath", type=Path,
+            help=f"PYTHONPATH of the {name} side with --{name}-python (default: CHECKOUT/src)",
+        )  # fmt: skip
     args = p.parse_args(argv)
-    sides = {"candidate": args.candidate.resolve(), "baseline": args.baseline.resolve()}
+    sides = {
+        "candidate": make_side(args.candidate, args.candidate_python, args.candidate_pythonpath),
+        "baseline": make_side(args.baseline, args.baseline_python, args.baseline_pythonpath),
+    }
     workloads = [args.only] if args.only else ["single", "batch"]
     child_args = {
         "workloads": workloads,
@@ -204,22 +255,22 @@ def main(argv: list[str] | None = None) -> int:
         "sweep": batch_sweep("bench-compare", 10.0, BATCH_GRID),
         "warm_sweep": batch_sweep("bench-compare-warm", 0.2, {"controller": CONTROLLERS}),
     }
-    for name, checkout in sides.items():
-        python_of(checkout)
-        print(f"{name}: {checkout}", file=sys.stderr)
+    for name, side in sides.items():
+        shown = f" with PYTHONPATH={side.pythonpath}" if side.pythonpath else ""
+        print(f"{name}: {side.checkout} ({side.python}{shown})", file=sys.stderr)
     # warm-up: fill each side's numba cache (a cold compile takes minutes), untimed
-    for name, checkout in sides.items():
+    for name, side in sides.items():
         t0 = time.perf_counter()
-        info = run_child(checkout, {**child_args, "repeat": 1, "record_repeat": 1}, 3600.0)
+        info = run_child(side, {**child_args, "repeat": 1, "record_repeat": 1}, 3600.0)
         print(
             f"warm-up {name} ({info['package']}): {time.perf_counter() - t0:.0f} s", file=sys.stderr
         )
     results: dict[str, list[dict[str, Any]]] = {name: [] for name in sides}
     loads = []
     for k in range(args.rounds):
-        for name, checkout in sides.items():  # A B A B ...
+        for name, side in sides.items():  # A B A B ...
             loads.append(load_average())
-            r = run_child(checkout, child_args, args.timeout)
+            r = run_child(side, child_args, args.timeout)
             results[name].append(r)
             shown = ", ".join(f"{m} {r[m]:.4g}" for m in METRICS if m in r)
             print(f"round {k + 1}/{args.rounds} {name}: {shown}", file=sys.stderr)
@@ -249,8 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     summary["rounds"] = args.rounds
     summary["load_average"] = [min(loads), max(loads)] if loads else []
-    summary["candidate_path"] = str(sides["candidate"])
-    summary["baseline_path"] = str(sides["baseline"])
+    for name, side in sides.items():
+        summary[f"{name}_path"] = str(side.checkout)
+        summary[f"{name}_package"] = results[name][0]["package"]
     print(json.dumps(summary))
     return 0
 
