@@ -1,10 +1,11 @@
 """Wall time per simulated second: this simulator vs scipy solve_ivp vs python-control.
 
     .venv/bin/python benchmarks/bench_simulate.py [--duration 10] [--dt 1e-4] [--repeat 3]
+    .venv/bin/python benchmarks/bench_simulate.py --quick     # no reproduce, fewer repeats
     .venv/bin/python benchmarks/bench_simulate.py --step-costs    # the controller steps only
 
 Runs, side by side, on the paper's section 4.1 scenario (sine road, mass variation,
-disturbances):
+disturbances; the quarter car):
 
 * passive: ``run_scenario(sc, record=False)`` (online metrics only) and with recording;
   ``solve_ivp`` (RK45, rtol 1e-6, atol 1e-9, ``max_step`` not limited) on
@@ -12,22 +13,36 @@ disturbances):
   ``adapters.python_control.passive_system`` (same tolerances, output grid 1 ms);
 * proposed: ours (the discrete controller sampled at dt, ZOH); ``solve_ivp`` and
   python-control on the continuous closed loop of ``adapters.scipy_ivp``;
-* a breakdown of our loop (plant RK4 alone, the controller step alone, metrics, the
-  recording and its Python post-processing);
-* every registered controller's step alone (skyhook, groundhook, hybrid, lqr, the
-  backstepping laws and any added since) against the proposed one's, ns per call: a new
-  controller's budget is 2x the proposed's (``--step-costs`` prints only this);
+* a breakdown of our loop (the plant's ``vehicles.compiled.advance`` alone, the
+  controller step alone as the loop calls it, the online metrics' ``_core.sos_step`` and
+  ``_core._accumulate``, the recording and its Python post-processing;
+  ``simulate_parts.py``);
+* every registered controller's step alone against the proposed one's, ns per call: the
+  per-corner ones (skyhook, groundhook, hybrid, lqr, the backstepping laws,
+  saturation_aware and any added since) on the quarter car, the whole-vehicle ones
+  (modal_skyhook, full_lqr) on the full car of ``examples/scenarios/full_car_iso_c.toml``
+  (one call commands its four corners, so their budget is 4 x 2x the proposed's); a
+  new per-corner controller's budget is 2x the proposed's (``--step-costs`` prints only
+  this); mpc, in plain Python, is timed by ``benchmarks/bench_mpc.py``;
 * the real valve (``actuator.model = "valve"``) against the ideal actuator on
   ``examples/scenarios/real_valve.toml`` (the ``"valve"`` entry of the JSON line: s/s of
   both and their ratio);
+* the half and the full car (``examples/scenarios/full_car_iso_c.toml``: the passenger
+  car, a real valve at each corner, noisy sensors, ISO 8608 class C; the half car is its
+  side view, ``vehicle.model = "half_car"``), passive and saturation_aware, record=False
+  (the ``"half_car"`` and ``"full_car"`` entries: s/s and the ratio to the quarter car on
+  the same valve and road);
 * JIT time: first call in a fresh process with an empty numba cache ("cold") and again
   with that cache filled ("warm"): import of the package through the first completed
   0.1 s simulation, minus the steady-state time of that same run;
 * the command line's first ``simulate examples/scenarios/paper.toml`` and first
-  ``reproduce``, each in a fresh process on an empty cache (then ``simulate`` warm):
-  wall and CPU seconds (user + sys of the child; less sensitive to other load) and the
-  load average (``scripts/compile_profile.py`` lists the compile per function).
+  ``reproduce`` (not with ``--quick``), each in a fresh process on an empty cache (then
+  ``simulate`` warm): wall and CPU seconds (user + sys of the child; less sensitive to
+  other load) and the load average (``scripts/compile_profile.py`` lists the compile per
+  function).
 
+Every in-process figure is the best of N wall times of one thread; on a shared machine
+compare them with ``benchmarks/bench_compare.py`` (CPU seconds, both sides alternated).
 The last line is one JSON object with the per-simulated-second times (s/s) and the
 cold times (``simulate_cold_s``, ``simulate_cold_cpu_s``, ``reproduce_cold_s``, ...).
 """
@@ -36,7 +51,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import resource
@@ -51,41 +65,16 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
 import pneumatic_suspension as ps
-from pneumatic_suspension import _core
-from pneumatic_suspension._signals import zero_signal
+import simulate_parts
 from pneumatic_suspension.adapters.scipy_ivp import passive_rhs, proposed_closed_loop
-from pneumatic_suspension.controllers import CompiledController, controller_from_dict
-from pneumatic_suspension.controllers.interface import controller_names
-from pneumatic_suspension.controllers.proposed import proposed_step
-from pneumatic_suspension.plant import N_MEASUREMENTS, PlantModel, advance, exogenous
-from pneumatic_suspension.simulator import (
-    build_model,
-    compile_controller,
-    metric_windows,
-    nominal_plant,
-    weighting_filters,
-)
+from simulate_parts import best_of, breakdown, step_costs
 
 C_LOOP_NS = 625.0  # "a hand-written C loop of this size: ~1.6 million RK4 steps/s"
 PC_MAX_SECONDS = 60.0  # python-control runs projected longer than this use a short horizon
 PC_SHORT_HORIZON = 0.5  # s
-
-
-def best_of(repeat: int, fn: Callable[[], Any], *, budget: float = 30.0) -> tuple[float, Any]:
-    """Fastest wall time of ``repeat`` calls (fewer if one call exceeds ``budget`` s)."""
-    best = math.inf
-    out = None
-    for _ in range(max(repeat, 1)):
-        t0 = time.perf_counter()
-        out = fn()
-        elapsed = time.perf_counter() - t0
-        best = min(best, elapsed)
-        if elapsed > budget:
-            break
-    return best, out
+SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 
 def scenario(controller: str, duration: float, dt: float) -> ps.Scenario:
@@ -162,158 +151,6 @@ def proposed_system_x0(sc: ps.Scenario) -> tuple[Any, npt.NDArray[np.float64]]:
     return system, x0
 
 
-# ---------------------------------------------------------------------- breakdown
-
-
-@njit(cache=True)
-def _plant_loop(model: Any, x: npt.NDArray[np.float64], dt: float, n: int) -> int:
-    """The plant part of ``_core._loop``: ``plant.advance`` (exogenous inputs, RK4,
-    finite/volume checks) over ``n`` steps. Returns the steps done."""
-    kbuf = np.empty((4, 5))
-    xs = np.empty(5)
-    _, done, _ = advance(x, 0.0, model, 0, dt, n, exogenous(0.0, model), kbuf, xs)
-    return done
-
-
-@njit(cache=True)
-def _metrics_loop(
-    a: npt.NDArray[np.float64],
-    windows: npt.NDArray[np.float64],
-    sos_paper: npt.NDArray[np.float64],
-    sos_wk: npt.NDArray[np.float64],
-    acc: npt.NDArray[np.float64],
-    dt: float,
-) -> None:
-    """The per-step metrics of ``_core._loop``: two SOS filters and two windows."""
-    zi_p = np.zeros((sos_paper.shape[0], 2))
-    zi_k = np.zeros((sos_wk.shape[0], 2))
-    for k in range(a.shape[0]):
-        t = k * dt
-        aw = _core.sos_step(sos_paper, zi_p, a[k])
-        awk = _core.sos_step(sos_wk, zi_k, a[k])
-        _core._accumulate(acc, windows, t, a[k], aw, awk, 0.1, 0.1, 1.0, a[k], 0.003, 1.0)
-
-
-@njit(cache=True)
-def _controller_loop(
-    step: Any,
-    p: npt.NDArray[np.float64],
-    state: npt.NDArray[np.float64],
-    diag: npt.NDArray[np.float64],
-    y: npt.NDArray[np.float64],
-    dt: float,
-    n: int,
-) -> float:
-    acc = 0.0
-    for k in range(n):
-        u, _ = step(k * dt, y, state, p, dt, diag)
-        acc += u
-    return acc
-
-
-def breakdown(sc: ps.Scenario, repeat: int, n_steps: int) -> list[tuple[str, float]]:
-    """ns per RK4 step of the pieces of our loop for one scenario (ms for fixed costs)."""
-    model = build_model(sc)
-    dt = sc.simulation.dt
-    per = 1e9 / n_steps
-    out: list[tuple[str, float]] = []
-
-    def plant(m: Any) -> Callable[[], None]:
-        return lambda: (_plant_loop(m, sc.initial_state.as_array(), dt, n_steps), None)[1]
-
-    z = zero_signal()
-    bare = PlantModel(model.params, model.road, z, z, z)
-    plant(model)()
-    plant(bare)()
-    t_plant, _ = best_of(repeat, plant(model))
-    t_bare, _ = best_of(repeat, plant(bare))
-
-    ctrl = compile_controller(sc, model)
-    p = np.ascontiguousarray(ctrl.params, dtype=np.float64)
-    diag = np.zeros(max(len(ctrl.diagnostic_names), 1))
-    y0 = np.zeros(N_MEASUREMENTS)  # the equilibrium: stays inside the funnel for the whole run
-    step = proposed_step if ctrl.name == "proposed" else ctrl.step
-
-    # the controller's initial state for a start at the equilibrium y0
-    state0 = sc.controller.build(nominal_plant(sc), dt, y0).initial_state
-
-    def controller() -> None:
-        state = np.ascontiguousarray(state0, dtype=np.float64).copy()
-        _controller_loop(step, p, state, diag, y0, dt, n_steps)
-
-    controller()
-    t_ctrl, _ = best_of(repeat, controller)
-    variants: list[tuple[str, float]] = []
-    if ctrl.name == "proposed":
-        for label, changes in (
-            ("      same with a 1-node network (n_nodes = 1)", {"controller.network.n_nodes": 1}),
-            ("      eso_backstepping step (same law, no network)", {"controller": "eso"}),
-        ):
-            if "controller" in changes:
-                var_sc = sc.replace(controller=ps.paper_scenario("eso_backstepping").controller)
-            else:
-                var_sc = sc.with_updates(changes)
-            var = compile_controller(var_sc, model)
-            var_p = np.ascontiguousarray(var.params, dtype=np.float64)
-            var_diag = np.zeros(max(len(var.diagnostic_names), 1))
-
-            var_state0 = var_sc.controller.build(nominal_plant(var_sc), dt, y0).initial_state
-
-            def run_var(
-                v: CompiledController = var,
-                vp: Any = var_p,
-                vd: Any = var_diag,
-                vs: Any = var_state0,
-            ) -> None:
-                state = np.ascontiguousarray(vs, dtype=np.float64).copy()
-                _controller_loop(v.step, vp, state, vd, y0, dt, n_steps)
-
-            run_var()
-            variants.append((label, best_of(repeat, run_var)[0] * per))
-
-    sos_paper, sos_wk = weighting_filters(dt)
-    windows = metric_windows(sc)
-    acc_a = np.random.default_rng(0).standard_normal(n_steps + 1)
-
-    def metrics() -> None:
-        acc = np.zeros((windows.shape[0], _core.N_ACC))
-        _metrics_loop(acc_a, windows, sos_paper, sos_wk, acc, dt)
-
-    metrics()
-    t_metrics, _ = best_of(repeat, metrics)
-
-    short = sc.with_updates({"simulation.duration": 10 * dt})
-    t_fixed, _ = best_of(repeat, lambda: ps.run_scenario(short, record=False))
-    t_loop, _ = best_of(repeat, lambda: ps.run_scenario(sc, record=False))
-    t_loop -= t_fixed
-    out.append(("whole loop, record=False (run_scenario minus its fixed cost)", t_loop * per))
-    out.append(("  plant RK4 + checks, paper exogenous signals (4 sines)", t_plant * per))
-    out.append(("    same with only the road signal (mass/disturbances zero)", t_bare * per))
-    out.append((f"  controller step '{ctrl.name}' alone (called as in the loop)", t_ctrl * per))
-    out.extend(variants)
-    out.append(("  online metrics: 2 SOS filters + 2 windows", t_metrics * per))
-    rest = t_loop - t_plant - t_ctrl - t_metrics
-    out.append(("  rest: forces/measurement each step, first-class call, misc", rest * per))
-
-    # recording: the loop writes one contiguous row per signal; run_scenario takes views
-    n_cols = _core.N_RECORD + len(ctrl.diagnostic_names)
-    n_rec = n_steps + 1
-
-    def allocate_only() -> None:
-        rec = np.zeros((n_cols, n_rec))
-        rec[:, ::512] = 1.0  # first touch of the pages, as the loop does
-
-    t_alloc, _ = best_of(repeat, allocate_only)
-    t_rec, _ = best_of(repeat, lambda: ps.run_scenario(sc, record=True))
-    t_norec = t_loop + t_fixed
-    out.append((f"recording every step ({n_cols} signals): record=True - record=False",
-                (t_rec - t_norec) * per))  # fmt: skip
-    out.append(("  of which np.zeros + first touch of its pages", t_alloc * per))
-    out.append(("  rest: the loop's writes, SimulationResult", (t_rec - t_norec - t_alloc) * per))
-    out.append(("fixed cost per run_scenario call (ms, not per step)", t_fixed * 1e3))
-    return out
-
-
 # ---------------------------------------------------------------------------- JIT
 
 _JIT_SCRIPT = textwrap.dedent(
@@ -354,10 +191,11 @@ def jit_times(dt: float) -> dict[str, dict[str, float]]:
     return out
 
 
-def cold_commands() -> dict[str, dict[str, float]]:
+def cold_commands(reproduce: bool = True) -> dict[str, dict[str, float]]:
     """Wall and CPU (user + sys of the child) seconds of the first ``simulate`` of the
-    paper scenario and the first ``reproduce``, each in a fresh process on an empty numba
-    cache (``NUMBA_CACHE_DIR`` a new temporary folder), then ``simulate`` again warm."""
+    paper scenario and the first ``reproduce`` (if ``reproduce``), each in a fresh process
+    on an empty numba cache (``NUMBA_CACHE_DIR`` a new temporary folder), then
+    ``simulate`` again warm."""
     root = Path(__file__).resolve().parents[1]
     paper = root / "examples" / "scenarios" / "paper.toml"
     cli = [sys.executable, "-m", "pneumatic_suspension.cli"]
@@ -366,6 +204,8 @@ def cold_commands() -> dict[str, dict[str, float]]:
         "simulate_warm": ("simulate", [*cli, "simulate", str(paper), "--out"]),
         "reproduce_cold": ("reproduce", [*cli, "reproduce", "--out"]),
     }
+    if not reproduce:
+        del runs["reproduce_cold"]
     out: dict[str, dict[str, float]] = {}
     caches: dict[str, str] = {}
     with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
@@ -388,6 +228,65 @@ def cold_commands() -> dict[str, dict[str, float]]:
     return out
 
 
+# ------------------------------------------------------------------- vehicles
+
+
+def valve_lines(duration: float, dt: float, repeat: int) -> dict[str, Any]:
+    """The real valve against the ideal actuator on the same scenario, and the half and
+    the full car on real valves (passive and saturation_aware), record=False: s/s."""
+    over = {"simulation.duration": duration, "simulation.dt": dt, "metrics.steady_start": 0.0}
+    # examples/scenarios/real_valve.toml: proposed, ISO 8608 class C, noisy sensors
+    sc_valve = ps.load_scenario(SCENARIOS / "real_valve.toml").with_updates(over)
+    limit = sc_valve.actuator.voltage_limit  # the ideal actuator has no valve fields
+    sc_ideal = sc_valve.replace(actuator=ps.load_scenario(
+        {"actuator": {"model": "ideal", "voltage_limit": limit}}).actuator)  # fmt: skip
+    out: dict[str, Any] = {
+        "valve": {
+            "simulator": run_ours(sc_valve, False, repeat) / duration,
+            "ideal_same_scenario": run_ours(sc_ideal, False, repeat) / duration,
+        }
+    }
+    out["valve"]["ratio"] = out["valve"]["simulator"] / out["valve"]["ideal_same_scenario"]
+    full = ps.load_scenario(SCENARIOS / "full_car_iso_c.toml").with_updates(over)
+    data = full.model_dump()
+    data["vehicle"] = {"model": "half_car", "preset": full.vehicle.preset}
+    half = ps.load_scenario(data)
+    quarter = {k: v for k, v in data.items() if k != "vehicle"}  # the same valve and road
+    cars = {"quarter_car": ps.load_scenario(quarter), "half_car": half, "full_car": full}
+    for label, car in cars.items():
+        row: dict[str, float] = {}
+        for ctrl in ("passive", "saturation_aware"):
+            row[ctrl] = run_ours(car.with_updates({"controller": {"name": ctrl}}), False,
+                                 repeat) / duration  # fmt: skip
+        out[label] = row
+    for label in ("half_car", "full_car"):
+        for ctrl in ("passive", "saturation_aware"):
+            out[label][f"{ctrl}_vs_quarter"] = out[label][ctrl] / out["quarter_car"][ctrl]
+    return out
+
+
+def print_valve_lines(lines: dict[str, Any], dt: float) -> None:
+    v = lines["valve"]
+    print(
+        f"\nreal valve (examples/scenarios/real_valve.toml, proposed, record=False): "
+        f"{v['simulator'] * dt * 1e9:.0f} ns/RK4 step; the same scenario on the ideal "
+        f"actuator {v['ideal_same_scenario'] * dt * 1e9:.0f} ns/step; ratio {v['ratio']:.2f}"
+    )
+    print(
+        "\nvehicles on real valves (examples/scenarios/full_car_iso_c.toml: passenger car,"
+        "\nISO 8608 C at 20 m/s, noisy sensors; the half car its side view, the quarter car"
+        "\nthe same valve, road and sensors on the paper's corner), record=False, s/sim-s:"
+    )
+    print(f"  {'vehicle':12s} {'passive':>10s} {'saturation_aware':>17s}   vs quarter car")
+    for label in ("quarter_car", "half_car", "full_car"):
+        row = lines[label]
+        rel = ""
+        if label != "quarter_car":
+            rel = (f"{row['passive_vs_quarter']:.2f}x / "
+                   f"{row['saturation_aware_vs_quarter']:.2f}x")  # fmt: skip
+        print(f"  {label:12s} {row['passive']:10.5f} {row['saturation_aware']:17.5f}   {rel}")
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -402,39 +301,30 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
-def step_costs(sc: ps.Scenario, repeat: int, n_steps: int) -> dict[str, float]:
-    """ns per call of each registered controller's step alone (the proposed one first,
-    then the others: the baselines, and any controller added since), in the same
-    compiled loop as the breakdown, at the equilibrium measurement."""
-    model = build_model(sc)
-    dt = sc.simulation.dt
-    y0 = np.zeros(N_MEASUREMENTS)
-    out: dict[str, float] = {}
-    others = [n for n in controller_names() if n not in ("proposed", "passive")]
-    for name in ("proposed", *others):
-        var_sc = sc.replace(controller=controller_from_dict(name))
-        ctrl = compile_controller(var_sc, model)
-        p = np.ascontiguousarray(ctrl.params, dtype=np.float64)
-        diag = np.zeros(max(len(ctrl.diagnostic_names), 1))
-        state0 = var_sc.controller.build(nominal_plant(var_sc), dt, y0).initial_state
-
-        def run(
-            c: CompiledController = ctrl, cp: Any = p, cd: Any = diag, s0: Any = state0
-        ) -> None:
-            state = np.ascontiguousarray(s0, dtype=np.float64).copy()
-            _controller_loop(c.step, cp, state, cd, y0, dt, n_steps)
-
-        run()
-        out[name] = best_of(repeat, run)[0] * 1e9 / n_steps
-    return out
+def all_step_costs(
+    duration: float, dt: float, repeat: int
+) -> tuple[dict[str, float], dict[str, str]]:
+    """Every registered controller's step (``simulate_parts.step_costs``): per-corner ones
+    on the paper's quarter car, whole-vehicle ones on the full car."""
+    full = ps.load_scenario(SCENARIOS / "full_car_iso_c.toml").with_updates(
+        {"simulation.duration": duration, "simulation.dt": dt}
+    )
+    n_steps = int(round(duration / dt))
+    return step_costs(scenario("proposed", duration, dt), full, repeat, n_steps)
 
 
-def print_step_costs(costs: dict[str, float]) -> None:
-    print("\ncontroller step alone (ns per call; budget for a new controller: 2x proposed):")
+def print_step_costs(costs: dict[str, float], notes: dict[str, str]) -> None:
+    print("\ncontroller step alone (ns per call; budget for a new controller: 2x proposed,")
+    print("a whole-vehicle one: 2x proposed per corner it commands):")
     for name, value in costs.items():
         ratio = value / costs["proposed"]
-        flag = "" if ratio <= 2.0 else "   OVER the 2x budget"
-        print(f"  {name:18s} {value:8.1f}   {ratio:.2f}x proposed{flag}")
+        corners = 4 if name in notes and notes[name].startswith("whole vehicle, 4") else 1
+        flag = "" if ratio <= 2.0 * corners else "   OVER the 2x budget"
+        note = f"   ({notes[name]})" if name in notes else ""
+        print(f"  {name:18s} {value:8.1f}   {ratio:.2f}x proposed{flag}{note}")
+    for name, note in notes.items():
+        if name not in costs:
+            print(f"  {name:18s} {'-':>8s}   {note}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -442,16 +332,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     ap.add_argument("--dt", type=float, default=1e-4, help="RK4 step = sample period (s)")
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs")
+    ap.add_argument(
+        "--clock", choices=sorted(simulate_parts.CLOCKS), default="cpu",
+        help="in-process timings: this thread's CPU time (default) or wall time",
+    )  # fmt: skip
     ap.add_argument("--skip-jit", action="store_true", help="skip the cold/warm JIT runs")
+    ap.add_argument(
+        "--quick", action="store_true",
+        help="best of --repeat everywhere (not >= 5 / 7) and no cold reproduce (minutes)",
+    )  # fmt: skip
     ap.add_argument(
         "--step-costs", action="store_true",
         help="only the controller step alone, every controller against the proposed one",
     )  # fmt: skip
     args = ap.parse_args(argv)
     duration, dt, repeat = args.duration, args.dt, args.repeat
+    if duration <= 0.0 or dt <= 0.0 or duration < 10 * dt:
+        ap.error(f"--duration {duration:g} and --dt {dt:g}: both > 0 and duration >= 10 dt")
+    if repeat < 1:
+        ap.error(f"--repeat {repeat}: at least 1")
     n_steps = int(round(duration / dt))
+    simulate_parts.clock[0] = simulate_parts.CLOCKS[args.clock]
+    many = repeat if args.quick else max(repeat, 5)  # the breakdown, the steps
+    most = repeat if args.quick else max(repeat, 7)  # ours: well under a second per run
     if args.step_costs:
-        print_step_costs(step_costs(scenario("proposed", duration, dt), max(repeat, 5), n_steps))
+        print_step_costs(*all_step_costs(duration, dt, many))
         return 0
     import control
     import numba
@@ -460,13 +365,17 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"pneumatic-suspension {ps.__version__} | numba {numba.__version__} | scipy "
         f"{scipy.__version__} | python-control {control.__version__} | Python "
-        f"{platform.python_version()} | {cpu_name()} ({os.cpu_count()} CPUs)"
+        f"{platform.python_version()} | {cpu_name()} ({os.cpu_count()} CPUs) | load "
+        f"average {os.getloadavg()[0]:.2f}"
     )
     print(
         f"paper scenario (sine road, mass variation, disturbances), {duration:g} s, "
-        f"dt = {dt:g} s ({n_steps} RK4 steps), best of {repeat} (ours: of {max(repeat, 7)})"
+        f"dt = {dt:g} s ({n_steps} RK4 steps), best of {repeat} (ours: of {most})"
     )
-    print("times are wall seconds per simulated second (s/s)\n")
+    print(
+        f"times are {'CPU' if args.clock == 'cpu' else 'wall'} seconds of this thread per "
+        "simulated second (s/s); JIT and command line: wall and CPU\n"
+    )
 
     notes: list[str] = []
     summary: dict[str, Any] = {}
@@ -475,8 +384,8 @@ def main(argv: list[str] | None = None) -> int:
         sc = scenario(ctrl, duration, dt)
         # ours costs well under a second per run: best of more runs, to see past the
         # noise of a shared machine (the slower tools keep --repeat)
-        t_norec = run_ours(sc, False, max(repeat, 7))
-        t_rec = run_ours(sc, True, max(repeat, 7))
+        t_norec = run_ours(sc, False, most)
+        t_rec = run_ours(sc, True, most)
         if ctrl == "passive":
             rhs = passive_rhs(sc)
             x0 = sc.initial_state.as_array()
@@ -499,9 +408,8 @@ def main(argv: list[str] | None = None) -> int:
             notes.append(note)
         ns_norec = t_norec / n_steps * 1e9
         ns_rec = t_rec / n_steps * 1e9
-        ratio = f"{ns_norec / C_LOOP_NS:.2f}x C"
         rows.append((ctrl, "simulator, record=False", t_norec / duration,
-                     f"{ns_norec:7.0f} ns/RK4 step = {ratio}"))  # fmt: skip
+                     f"{ns_norec:7.0f} ns/RK4 step = {ns_norec / C_LOOP_NS:.2f}x C"))  # fmt: skip
         rows.append((ctrl, "simulator, record=True", t_rec / duration,
                      f"{ns_rec:7.0f} ns/RK4 step = {ns_rec / C_LOOP_NS:.2f}x C"))  # fmt: skip
         rows.append((ctrl, "solve_ivp RK45 1e-6/1e-9", t_ivp / duration,
@@ -530,24 +438,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  - {note}")
 
     print(
-        "\nbreakdown (best of >= 5; each piece timed alone in its own compiled loop over the same"
-        "\nnumber of steps; inside the real loop they overlap in the CPU pipeline, so they do not"
-        "\nadd up exactly and 'rest' can be negative)"
+        f"\nbreakdown (best of {many}; each piece timed alone in its own compiled loop over the"
+        "\nsame number of steps; inside the real loop they overlap in the CPU pipeline, so they"
+        "\ndo not add up exactly and 'rest' can be negative)"
     )
     for ctrl in ("passive", "proposed"):
         sc = scenario(ctrl, duration, dt)
         print(f"\nbreakdown of our loop, {ctrl} (ns per RK4 step):")
-        for name, value in breakdown(sc, max(repeat, 5), n_steps):
+        for name, value in breakdown(sc, many, n_steps):
             print(f"  {name:68s} {value:8.0f}" if "ms" not in name else
                   f"  {name:68s} {value:8.2f}")  # fmt: skip
 
-    costs = step_costs(scenario("proposed", duration, dt), max(repeat, 5), n_steps)
-    print_step_costs(costs)
+    costs, cost_notes = all_step_costs(duration, dt, many)
+    print_step_costs(costs, cost_notes)
 
+    lines = valve_lines(duration, dt, most)
+    print_valve_lines(lines, dt)
+    summary["jit_cold_s"] = None
+    summary["jit_warm_s"] = None
     if not args.skip_jit:
         jt = jit_times(dt)
-        cold = jt["cold"]["first"] - jt["cold"]["steady"]
-        warm = jt["warm"]["first"] - jt["warm"]["steady"]
         print("\nJIT (fresh process; import through the first 0.1 s proposed run, minus its")
         print("steady-state time):")
         for label, v in jt.items():
@@ -556,9 +466,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"first run {v['first'] - v['import']:.2f} s, steady run {v['steady'] * 1e3:.1f} "
                 f"ms; then passive first call {v['passive_first']:.2f} s)"
             )
-        summary["jit_cold_s"] = cold
-        summary["jit_warm_s"] = warm
-        commands = cold_commands()
+        summary["jit_cold_s"] = jt["cold"]["first"] - jt["cold"]["steady"]
+        summary["jit_warm_s"] = jt["warm"]["first"] - jt["warm"]["steady"]
+        commands = cold_commands(reproduce=not args.quick)
         print("\ncommand line, fresh process (wall s / CPU s = user + sys of the child; load):")
         for label, v in commands.items():
             print(f"  {label:15s} {v['wall']:7.2f} s wall  {v['cpu']:7.2f} s CPU  "
@@ -566,38 +476,17 @@ def main(argv: list[str] | None = None) -> int:
         for label, v in commands.items():
             summary[f"{label}_s"] = v["wall"]
             summary[f"{label}_cpu_s"] = v["cpu"]
-    else:
-        summary["jit_cold_s"] = None
-        summary["jit_warm_s"] = None
-    # the real valve (actuator.model = "valve") against the ideal actuator on the same
-    # scenario: examples/scenarios/real_valve.toml (proposed, ISO 8608 class C, noisy
-    # sensors), ours with record=False
-    valve_file = os.path.join(os.path.dirname(__file__), "..", "examples", "scenarios",
-                              "real_valve.toml")  # fmt: skip
-    sc_valve = ps.load_scenario(valve_file).with_updates(
-        {"simulation.duration": duration, "simulation.dt": dt, "metrics.steady_start": 0.0}
-    )
-    sc_ideal = sc_valve.with_updates({"actuator.model": "ideal"})
-    t_valve = run_ours(sc_valve, False, max(repeat, 7))
-    t_ideal = run_ours(sc_ideal, False, max(repeat, 7))
-    print(
-        f"\nreal valve (examples/scenarios/real_valve.toml, proposed, record=False): "
-        f"{t_valve / n_steps * 1e9:.0f} ns/RK4 step; the same scenario on the ideal "
-        f"actuator {t_ideal / n_steps * 1e9:.0f} ns/step; ratio {t_valve / t_ideal:.2f}"
-    )
-    summary["valve"] = {
-        "simulator": t_valve / duration,
-        "ideal_same_scenario": t_ideal / duration,
-        "ratio": t_valve / t_ideal,
-    }
     final = {
         "passive": summary["passive"],
         "proposed": summary["proposed"],
-        "valve": summary["valve"],
+        "passive_recorded": summary["passive_recorded"],
+        "proposed_recorded": summary["proposed_recorded"],
+        **lines,
         "jit_cold_s": summary["jit_cold_s"],
         "jit_warm_s": summary["jit_warm_s"],
         "controller_step_ns": costs,
         **{k: v for k, v in summary.items() if k.startswith(("simulate_", "reproduce_"))},
+        "load_average": os.getloadavg()[0],
     }
     print(json.dumps(final))
     return 0
