@@ -97,7 +97,7 @@ def _metrics_loop(metrics: Any, m_rows: FloatArray, u: FloatArray, dt: float) ->
 
 
 @njit(types.float64(STEP_TYPE, _A1, _A1, _A1, _A1, types.float64, types.int64), cache=True)
-def _corner_step_loop(step, y, state, p, diag, dt, n):  # type: ignore[no-untyped-def]
+def _corner_step_loop(step, y, state, p, diag, dt, n):
     """``n`` calls of a per-corner step, called as the loop calls it (a first-class
     function of ``STEP_SIGNATURE``), on the measurement ``y``."""
     acc = 0.0
@@ -111,7 +111,7 @@ def _corner_step_loop(step, y, state, p, diag, dt, n):  # type: ignore[no-untype
     types.float64(VEHICLE_STEP_TYPE, _A1, _A1, _A1, _A1, types.float64, types.int64, _A1),
     cache=True,
 )
-def _vehicle_step_loop(step, y, state, p, diag, dt, n, u):  # type: ignore[no-untyped-def]
+def _vehicle_step_loop(step, y, state, p, diag, dt, n, u):
     """``n`` calls of a whole-vehicle step (``VEHICLE_STEP_SIGNATURE``), the commands in ``u``."""
     acc = 0.0
     for k in range(n):
