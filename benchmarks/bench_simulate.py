@@ -177,17 +177,25 @@ _JIT_SCRIPT = textwrap.dedent(
 
 
 def jit_times(dt: float) -> dict[str, dict[str, float]]:
+    """The JIT script's wall times in a fresh process, cold then warm, and ``cpu``: the
+    CPU seconds (user + sys) of that whole process and its children (a cold run's
+    compile helper)."""
     script = _JIT_SCRIPT.format(dt=dt)
     out: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("cold", "warm"):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             proc = subprocess.run(
                 [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=False
             )
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
             if proc.returncode != 0:
                 raise RuntimeError(f"JIT subprocess ({label}) failed:\n{proc.stderr[-2000:]}")
             out[label] = json.loads(proc.stdout.strip().splitlines()[-1])
+            out[label]["cpu"] = (after.ru_utime - before.ru_utime) + (
+                after.ru_stime - before.ru_stime
+            )
     return out
 
 
@@ -459,15 +467,17 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_jit:
         jt = jit_times(dt)
         print("\nJIT (fresh process; import through the first 0.1 s proposed run, minus its")
-        print("steady-state time):")
+        print("steady-state time; wall s, and the CPU s of the whole process and its helper):")
         for label, v in jt.items():
             print(
                 f"  {label}: {v['first'] - v['steady']:7.2f} s  (import {v['import']:.2f} s, "
                 f"first run {v['first'] - v['import']:.2f} s, steady run {v['steady'] * 1e3:.1f} "
-                f"ms; then passive first call {v['passive_first']:.2f} s)"
+                f"ms; then passive first call {v['passive_first']:.2f} s; {v['cpu']:.2f} s CPU)"
             )
         summary["jit_cold_s"] = jt["cold"]["first"] - jt["cold"]["steady"]
         summary["jit_warm_s"] = jt["warm"]["first"] - jt["warm"]["steady"]
+        summary["jit_cold_process_cpu_s"] = jt["cold"]["cpu"]
+        summary["jit_warm_process_cpu_s"] = jt["warm"]["cpu"]
         commands = cold_commands(reproduce=not args.quick)
         print("\ncommand line, fresh process (wall s / CPU s = user + sys of the child; load):")
         for label, v in commands.items():
@@ -484,6 +494,7 @@ def main(argv: list[str] | None = None) -> int:
         **lines,
         "jit_cold_s": summary["jit_cold_s"],
         "jit_warm_s": summary["jit_warm_s"],
+        **{k: v for k, v in summary.items() if k.startswith("jit_") and k.endswith("_cpu_s")},
         "controller_step_ns": costs,
         **{k: v for k, v in summary.items() if k.startswith(("simulate_", "reproduce_"))},
         "load_average": os.getloadavg()[0],
