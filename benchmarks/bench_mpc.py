@@ -136,6 +136,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cold-every", type=int, default=5, help="replay every n-th QP cold")
     args = ap.parse_args(argv)
     sc = scenario(args.road_class, args.speed, args.duration)
+    steady = sc.metrics.steady_start
+    if args.duration <= steady:  # the ride metric is of the steady window
+        ap.error(
+            f"--duration {args.duration:g}: must be > {steady:g} s (the ride metric is of "
+            f"the steady window, from metrics.steady_start = {steady:g} s)"
+        )
     ps.simulate(sc.with_updates({"simulation.duration": 0.05}), controller="passive")  # compile
     out: dict[str, Any] = {
         "scenario": f"real valve, ISO 8608 class {args.road_class}, {args.speed:g} m/s, "
