@@ -279,7 +279,7 @@ def test_every_built_in_controllers_config_is_public() -> None:
     from pneumatic_suspension.controllers.interface import ControllerConfig
 
     built_in = {
-        n: c for n, c in ControllerConfig.registry.items() if c.__module__.startswith(PACKAGE)
+        n: c for n, c in ControllerConfig.registry.items() if c.__module__.startswith(PACKAGE + ".")
     }
     assert {"passive", "proposed", "saturation_aware", "mpc", "modal_skyhook"} <= set(built_in)
     for name, cls in built_in.items():
