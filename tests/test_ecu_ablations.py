@@ -27,7 +27,7 @@ STUDY = robustness_sweep_path(realistic=True)
 STUDY_10KHZ = ROOT / "examples" / "sweeps" / "robustness_real_10khz.toml"
 REAL = ROOT / "examples" / "scenarios" / "real_valve.toml"
 CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed",
-               "saturation_aware", "mpc"]  # fmt: skip
+               "saturation_aware", "mpc", "learned"]  # fmt: skip
 
 
 # -- the shipped studies --------------------------------------------------------------------
@@ -35,7 +35,7 @@ CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed",
 
 def test_the_realistic_study_runs_every_controller_at_1_khz_with_a_one_sample_delay() -> None:
     plan = expand_sweep(load_sweep(STUDY))
-    assert plan.n_scenarios == 8 * 5 * 4 * 3 == 480
+    assert plan.n_scenarios == 9 * 5 * 4 * 3 == 540
     rows = [plan.scenario_dict(i) for i in range(plan.n_scenarios)]
     assert sorted({r["controller"]["name"] for r in rows}) == sorted(CONTROLLERS)
     for r in rows:
@@ -51,7 +51,8 @@ def test_the_10_khz_twin_is_the_study_without_the_ecu_timing_and_mpc() -> None:
     assert one["base_scenario"]["simulation"].pop("sample_period") == 1e-3
     assert one["base_scenario"]["simulation"].pop("command_delay") == 1
     assert one["base_scenario"]["sensors"].pop("preview_noise") == 2e-3  # mpc's sensor
-    assert one["grid"]["controller"].pop() == "mpc"
+    assert one["grid"]["controller"][-2:] == ["mpc", "learned"]
+    del one["grid"]["controller"][-2:]
     for key in ("name", "description"):
         assert one.pop(key) != ten.pop(key)
     assert one == ten

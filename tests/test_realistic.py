@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT / "examples" / "sweeps" / "robustness_real.toml"
 REAL_10KHZ = ROOT / "examples" / "sweeps" / "robustness_real_10khz.toml"
 CONTROLLERS = ["passive", "skyhook", "groundhook", "hybrid", "lqr", "proposed", "saturation_aware",
-               "mpc"]  # fmt: skip
+               "mpc", "learned"]  # fmt: skip
 
 
 # -- the sweep file ------------------------------------------------------------------------
@@ -45,7 +45,7 @@ def test_the_examples_copy_is_the_packaged_sweep() -> None:
 
 def test_the_realistic_sweep_runs_every_controller_over_the_same_roads() -> None:
     plan = expand_sweep(load_sweep(REAL))
-    assert plan.n_scenarios == 480 >= 250
+    assert plan.n_scenarios == 540 >= 250
     rows = [plan.scenario_dict(i) for i in range(plan.n_scenarios)]
     assert sorted({r["controller"]["name"] for r in rows}) == sorted(CONTROLLERS)
     assert sorted({r["plant"]["sprung_mass"] for r in rows}) == [400.0, 475.0, 550.0, 625.0,
@@ -200,10 +200,10 @@ def test_cli_robustness_realistic(tmp_path: Path, capsys: pytest.CaptureFixture[
                      "--workers", "2"])  # fmt: skip
     printed, err = capsys.readouterr()
     assert code == 0, err
-    assert "summarising the 'full' window" in err and "480/480 scenarios" in err
+    assert "summarising the 'full' window" in err and "540/540 scenarios" in err
     assert "relative to passive on the same load, road and speed (full):" in printed
     df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 480
+    assert len(df) == 540
     table = json.loads((out / "relative_to_passive.json").read_text())["controllers"]
     assert [r["controller"] for r in table] == CONTROLLERS
     relative = printed.split("relative to passive on the same load, road and speed")[1]
