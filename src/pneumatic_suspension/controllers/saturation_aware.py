@@ -33,7 +33,14 @@ with four changes:
   (``A p_as / m``, a pressure sensor) are measured: estimated by the ESO from x1 alone
   they carry its derivative noise into eq. 46 (measured: 12-100 Hz content worth
   ~400 V RMS of demand on a class A road; docs/paper-notes.md). The ESO still runs on x1
-  and its lumped disturbance x6 is used with weight ``x6_weight``.
+  and its lumped disturbance x6 is used with weight ``x6_weight``;
+* **the corner's load** (a vehicle of several corners only): a corner's quarter car
+  misses the body's coupling to the other corners and the load a manoeuvre moves onto
+  it (in a turn or under braking the springs hold a force that accelerates nothing), so
+  its model acceleration ``x5 + f1`` is biased and the loop drives the valve to a limit
+  and the body away. The bias ``d = xhat5 - x5`` (the ESO's acceleration state less the
+  measured pressure's) is low-passed at ``load_bandwidth`` and added to f1. Off
+  (``load_bandwidth`` = 0) on the quarter car, whose runs are unchanged.
 """
 
 from __future__ import annotations
@@ -67,9 +74,16 @@ from .observer import N_HELD, N_OBSERVER, ObserverSettings, observer_step
 from .ppf import PrescribedPerformance, rho, rho_dot
 
 N_HEAD = N_OBSERVER + N_HELD
-# own states after the observer's: z_ref, z_ref', xi2, xi3, rho_w; then the weights
-ZR, ZRD, XI2, XI3, RW = range(N_HEAD, N_HEAD + 5)
-N_OWN = 5
+# own states after the observer's: z_ref, z_ref', xi2, xi3, rho_w, the corner's load
+# acceleration d; then the weights
+ZR, ZRD, XI2, XI3, RW, LD = range(N_HEAD, N_HEAD + 6)
+N_OWN = 6
+
+LOAD_BANDWIDTH_PER_CORNER = 7.0
+"""rad/s: the load acceleration's bandwidth on a vehicle of several corners, where a
+corner's model misses the body's coupling and the manoeuvres' load transfer (chosen on
+the full car's realistic grid: 4 and 5 rad/s, 10 and 20 rad/s each lose a run or pass
+passive there; docs/paper-notes.md, "The realistic study on a whole car")."""
 
 
 def _default_ppf() -> PrescribedPerformance:
@@ -156,6 +170,14 @@ class SaturationAwareConfig(FunnelConfig):
     widening_guard: float = Field(
         0.8, gt=0.0, lt=1.0, description="fraction of the bound at which the funnel resets outward"
     )
+    load_bandwidth: float | None = Field(
+        None,
+        ge=0.0,
+        le=1.0e3,
+        description="bandwidth of the corner's load acceleration d = xhat5 - x5 (the ESO's "
+        "acceleration less the measured pressure's) added to f1 (rad/s; 0: none); unset: 0 "
+        "on one corner, LOAD_BANDWIDTH_PER_CORNER on a vehicle of several corners",
+    )
     jerk_share: float = Field(
         0.5, gt=0.0, le=1.0, description="share of the valve's jerk authority the funnel may ask"
     )
@@ -195,7 +217,7 @@ class SaturationAwareConfig(FunnelConfig):
     parameter_names: ClassVar[tuple[str, ...]] = (
         *FunnelConfig.parameter_names,
         "k_ref", "c_sky", "c_ref", "w_c", "x6_weight", "z1_weight", "gamma_w", "lambda_w", "guard",
-        "dead_band",
+        "dead_band", "load_bandwidth",
         "full_scale_voltage", "use_eso", "use_network",
         "network",
     )  # fmt: skip
@@ -234,6 +256,7 @@ class SaturationAwareConfig(FunnelConfig):
             "lambda_w": self.widening_decay,
             "guard": self.widening_guard,
             "dead_band": dead_band if self.dead_band is None else self.dead_band,
+            "load_bandwidth": self.load_bandwidth_for(plant),
             "full_scale_voltage": (
                 full_scale if self.full_scale_voltage is None else self.full_scale_voltage
             ),
@@ -241,6 +264,14 @@ class SaturationAwareConfig(FunnelConfig):
             "use_network": float(self.use_network),
             "network": self.network.pack(),
         }
+
+    def load_bandwidth_for(self, plant: CornerParameters) -> float:
+        """The load acceleration's bandwidth (rad/s) on ``plant``'s vehicle: the set one,
+        else 0 on a quarter car and :data:`LOAD_BANDWIDTH_PER_CORNER` on a vehicle of
+        several corners."""
+        if self.load_bandwidth is not None:
+            return self.load_bandwidth
+        return LOAD_BANDWIDTH_PER_CORNER if plant.corner_count > 1 else 0.0
 
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
         """e1(0) = 0 (the reference starts at the body): every start is inside."""
@@ -291,6 +322,12 @@ def saturation_aware_step(t, y, state, p, sample_period, diag):
     use_eso = p[P.use_eso] != 0.0
     x6 = p[P.x6_weight] * state[3] if use_eso else 0.0  # the ESO's lumped disturbance (eq. 24)
     f1 = nominal_f1(p, x1, x2, x3, x4)  # eq. (23)
+    w_d = p[P.load_bandwidth]
+    if w_d > 0.0:  # the corner's load acceleration, low-passed (docs/paper-notes.md)
+        f1 += state[LD]
+        if use_eso:
+            dec_d = math.exp(-w_d * h)
+            state[LD] = dec_d * state[LD] + (1.0 - dec_d) * (state[2] - x5)
     a = x5 + f1  # x2' of the nominal model
     # the reference car on the measured wheel (x4' = 0 over a sample), pulled towards
     # the measured body at w_c

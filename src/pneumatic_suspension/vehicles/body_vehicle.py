@@ -267,6 +267,7 @@ class RigidBodyVehicle(BodyVehicle, VehicleModel):
             static_load=(share + a.unsprung_mass) * self.gravity,
             actuator=scenario.actuator,
             index=c,
+            corner_count=len(self.corner_places()),
         )
 
     def corner_gas(self, scenario: Scenario, c: int) -> CornerGas:

@@ -120,7 +120,8 @@ class CornerParameters:
     charge for the valve: ``ActuatorConfig.static_pressure_offset``); ``static_load`` (N)
     the tyre's static load at the corner; ``index`` the corner's position in the
     vehicle's ``corners`` (and its wheel's in ``wheels(scenario)``: a preview reads the
-    road ahead of it), 0 on the quarter car.
+    road ahead of it), 0 on the quarter car; ``corner_count`` the vehicle's number of
+    corners (1 on the quarter car: there the corner's model is the whole car's).
     """
 
     name: str
@@ -145,6 +146,7 @@ class CornerParameters:
     static_load: float
     actuator: ActuatorConfig
     index: int = 0
+    corner_count: int = 1
 
     def replace(self, **changes: Any) -> CornerParameters:
         """A copy with fields changed."""
