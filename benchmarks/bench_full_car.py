@@ -48,6 +48,10 @@ def scenarios(duration: float) -> tuple[ps.Scenario, ps.Scenario]:
         "road": {"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": 11},
         "simulation.duration": duration,
         "simulation.record_every": 0,
+        # the controller at every step on both cars (the quarter-car study samples at
+        # 1 kHz with a one-sample delay; the whole-car study at every step)
+        "simulation.sample_period": None,
+        "simulation.command_delay": 0,
     }
     out = []
     for vehicle in ("quarter_car", "full_car"):
