@@ -38,6 +38,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -288,10 +289,23 @@ def test_python_control(baseline: dict[str, Any]) -> None:
     )
 
 
+def _as_float32(value: Any) -> Any:
+    """``value`` (nested lists of numbers) with each number rounded to float32."""
+    if isinstance(value, list):
+        return [_as_float32(v) for v in value]
+    return float(np.float32(value))
+
+
 def test_gym_env(baseline: dict[str, Any]) -> None:
     """200 steps of a fixed action sequence (observations, rewards, flags, states):
-    exact (the env steps the plant with the simulator's fixed-step RK4)."""
-    check(baseline["adapters"]["gym"], cases.gym_cases(), "gym")
+    exact (the env steps the plant with the simulator's fixed-step RK4). The observations
+    are float32 now (stable-baselines3's spaces): each is the baseline's float64 value
+    rounded to float32, exactly."""
+    expected = {
+        case: {k: _as_float32(v) if k == "obs" else v for k, v in run.items()}
+        for case, run in baseline["adapters"]["gym"].items()
+    }
+    check(expected, cases.gym_cases(), "gym")
 
 
 def test_scipy_ivp(baseline: dict[str, Any]) -> None:

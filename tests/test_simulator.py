@@ -479,3 +479,44 @@ def test_interruptible_absorbs_a_second_ctrl_c_and_leaves_nothing_set() -> None:
     assert interruptible(
         lambda flag: simulate(paper_scenario("passive"), duration=0.05, abort=flag)
     ).completed
+
+
+def test_a_ctrl_c_the_kernel_hands_to_another_thread_still_stops_the_run() -> None:
+    """A terminal's Ctrl-C is a signal to the process: the kernel may give it to any
+    thread (here, deterministically, the worker's own). The main thread, waiting for the
+    run, must still raise KeyboardInterrupt and set the flag (it wakes every 50 ms); a
+    main thread in an untimed wait would not see it until the run ends (5 s here)."""
+    import signal
+    import threading
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    from pneumatic_suspension.interrupts import completed
+    from pneumatic_suspension.simulator import interruptible
+
+    def ctrl_c_here_then_poll(flag: npt.NDArray[np.float64]) -> float:
+        signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+        t0 = time.monotonic()
+        while flag[0] == 0.0 and time.monotonic() - t0 < 5.0:
+            time.sleep(0.01)
+        return time.monotonic() - t0
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        interruptible(ctrl_c_here_then_poll)
+    assert time.monotonic() - t0 < 2.0
+
+    go = threading.Event()
+
+    def ctrl_c_here_then_sleep() -> None:
+        go.wait()  # once the main thread waits in completed()
+        signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+        time.sleep(3.0)
+
+    with ThreadPoolExecutor(1) as pool:
+        futures = [pool.submit(ctrl_c_here_then_sleep)]
+        t0 = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            go.set()
+            list(completed(futures))
+        assert time.monotonic() - t0 < 2.0  # raised while the task still sleeps

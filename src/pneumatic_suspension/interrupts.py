@@ -4,8 +4,8 @@ RK4 steps), and Ctrl-C turned into it for command lines, notebooks and sweeps.""
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Iterable
-from concurrent.futures import Future, ThreadPoolExecutor, wait
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any, TypeVar
 
 import numpy as np
@@ -21,6 +21,31 @@ def new_abort_flag() -> npt.NDArray[np.float64]:
     return np.zeros(1)
 
 
+#: How often (s) the main thread wakes while it waits for a run. A Ctrl-C is a signal to
+#: the process, which the kernel may hand to any of its threads (numba's, OpenMP's,
+#: torch's): Python then runs its handler only when the main thread next executes, so a
+#: main thread blocked in an untimed wait would never see it.
+_WAKE = 0.05
+
+
+def _result(future: Future[T]) -> T:
+    """``future.result()``, waking every ``_WAKE`` s so that a pending Ctrl-C is raised."""
+    while True:
+        try:
+            return future.result(timeout=_WAKE)
+        except TimeoutError:
+            continue
+
+
+def completed(futures: Iterable[Future[T]]) -> Iterator[Future[T]]:
+    """The ``futures`` as they finish (``concurrent.futures.as_completed``), the waiting
+    thread waking every ``_WAKE`` s so that a pending Ctrl-C is raised."""
+    pending = set(futures)
+    while pending:
+        done, pending = wait(pending, timeout=_WAKE, return_when=FIRST_COMPLETED)
+        yield from done
+
+
 def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
     """``run(flag)`` on a worker thread, so that Ctrl-C in the main thread stops a long
     compiled run at once (``flag``, a :func:`new_abort_flag`, is passed on to
@@ -32,7 +57,7 @@ def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
     with ThreadPoolExecutor(1, thread_name_prefix="simulate") as pool:
         try:  # a Ctrl-C even while the run is being submitted sets the flag
             futures.append(pool.submit(run, flag))
-            return futures[0].result()
+            return _result(futures[0])
         except KeyboardInterrupt:
             wind_down(flag, futures)
             raise
@@ -52,5 +77,5 @@ def wind_down(
     running = [f for f in futures if not f.done()]
     while running:
         with contextlib.suppress(KeyboardInterrupt):
-            wait(running)
+            wait(running, timeout=_WAKE)
         running = [f for f in running if not f.done()]

@@ -10,12 +10,13 @@ import math
 import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor, as_completed
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from ..interrupts import completed
 from ..scenario import Scenario
 from ..simulator import new_abort_flag, run_scenario, wind_down
 from .columns import metric_columns
@@ -192,9 +193,8 @@ class Pool:
         }
         self._pending = list(owner)
         self._started = list(owner)
-        # as_completed waits on every future once (wait(FIRST_COMPLETED) in a loop would
-        # register with all the remaining ones per finished scenario)
-        for fut in as_completed(owner):
+        # waking every 50 ms: a Ctrl-C the kernel gave another thread is raised here
+        for fut in completed(owner):
             yield owner[fut], fut.result()
 
 
