@@ -520,3 +520,43 @@ def test_a_ctrl_c_the_kernel_hands_to_another_thread_still_stops_the_run() -> No
             go.set()
             list(completed(futures))
         assert time.monotonic() - t0 < 2.0  # raised while the task still sleeps
+
+
+def test_ctrl_c_still_reaches_python_after_mpc_solves_on_two_threads() -> None:
+    """OSQP puts its own SIGINT handler in place around each solve; two solves at once on
+    two threads can leave it installed (Ctrl-C then does nothing). A sweep's main thread
+    (``interrupts.completed``) puts Python's back: the C-level handler is the one before."""
+    import ctypes
+    import signal
+    from concurrent.futures import ThreadPoolExecutor
+
+    from pneumatic_suspension.interrupts import completed
+
+    pytest.importorskip("osqp")
+
+    class Sigaction(ctypes.Structure):  # Linux's struct sigaction, its handler first
+        _fields_ = [("handler", ctypes.c_void_p), ("rest", ctypes.c_byte * 152)]
+
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def c_handler() -> int | None:
+        sa = Sigaction()
+        assert libc.sigaction(signal.SIGINT, None, ctypes.byref(sa)) == 0
+        return sa.handler
+
+    before = c_handler()
+    from pneumatic_suspension import load_scenario, run_scenario
+
+    sc = load_scenario(
+        {
+            "controller": "mpc",
+            "road": {"type": "iso8608", "road_class": "C", "speed": 20.0},
+            "actuator": {"model": "valve", "voltage_limit": 10.0},
+            "simulation": {"duration": 0.3, "dt": 1.0e-4, "sample_period": 1.0e-3},
+        }
+    )
+    with ThreadPoolExecutor(2) as pool:
+        futures = [pool.submit(run_scenario, sc, record=False) for _ in range(8)]
+        for fut in completed(futures):
+            assert fut.result().completed
+    assert c_handler() == before

@@ -4,6 +4,8 @@ RK4 steps), and Ctrl-C turned into it for command lines, notebooks and sweeps.""
 from __future__ import annotations
 
 import contextlib
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any, TypeVar
@@ -37,13 +39,28 @@ def _result(future: Future[T]) -> T:
             continue
 
 
+def reinstall_sigint() -> None:
+    """Put Python's Ctrl-C handler back at the C level (in the main thread; elsewhere a
+    no-op). OSQP (``mpc``'s solver) installs its own SIGINT handler around each solve and
+    puts the previous one back after it, but two solves on two threads at once can leave
+    OSQP's installed for good: Ctrl-C would then only set OSQP's flag."""
+    if threading.current_thread() is threading.main_thread():
+        handler = signal.getsignal(signal.SIGINT)
+        if handler is not None:
+            signal.signal(signal.SIGINT, handler)
+
+
 def completed(futures: Iterable[Future[T]]) -> Iterator[Future[T]]:
-    """The ``futures`` as they finish (``concurrent.futures.as_completed``), the waiting
-    thread waking every ``_WAKE`` s so that a pending Ctrl-C is raised."""
-    pending = set(futures)
+    """The ``futures`` as they finish (``concurrent.futures.as_completed``; those that
+    finish between two wakes in the order given), the waiting thread waking every
+    ``_WAKE`` s so that a pending Ctrl-C is raised."""
+    position = {f: n for n, f in enumerate(futures)}
+    pending = set(position)
     while pending:
         done, pending = wait(pending, timeout=_WAKE, return_when=FIRST_COMPLETED)
-        yield from done
+        if done:
+            reinstall_sigint()
+        yield from sorted(done, key=position.__getitem__)
 
 
 def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
@@ -61,6 +78,8 @@ def interruptible(run: Callable[[npt.NDArray[np.float64]], T]) -> T:
         except KeyboardInterrupt:
             wind_down(flag, futures)
             raise
+        finally:
+            reinstall_sigint()
 
 
 def wind_down(
