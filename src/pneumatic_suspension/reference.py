@@ -103,6 +103,7 @@ EXAMPLES: dict[str, Any] = {
     # the same field of every kind (a controller's, an actuator's)
     "controller.nominal_sprung_mass": 1400.0,
     "controller.policy": "runs/learned/learned_policy.npz",
+    "controller.load_bandwidth": 7.0,
     "controller.voltage_limit": 10.0,
     "controller.command_rate_limit": 2000.0,
     "controller.dead_band": 0.03,

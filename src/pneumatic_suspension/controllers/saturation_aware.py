@@ -176,7 +176,7 @@ class SaturationAwareConfig(FunnelConfig):
         le=1.0e3,
         description="bandwidth of the corner's load acceleration d = xhat5 - x5 (the ESO's "
         "acceleration less the measured pressure's) added to f1 (rad/s; 0: none); unset: 0 "
-        "on one corner, LOAD_BANDWIDTH_PER_CORNER on a vehicle of several corners",
+        f"on one corner, {LOAD_BANDWIDTH_PER_CORNER:g} on a vehicle of several corners",
     )
     jerk_share: float = Field(
         0.5, gt=0.0, le=1.0, description="share of the valve's jerk authority the funnel may ask"
