@@ -9,8 +9,6 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 if TYPE_CHECKING:
     from ..sweeps import SweepSpec
 
@@ -122,38 +120,16 @@ def body_relative(df: Any, window: str, reference: str = "passive") -> Any:
     over its static load) and the pooled RMS valve voltage (V)."""
     import pandas as pd
 
-    from ..sweeps.relative import controller_order, controllers, ratios
+    from ..sweeps.relative import per_controller, ratios
 
-    ratio = ratios(df, reference, window, metric="vtv")
-    ctrl = controllers(df)
-    rows = []
-    for name in controller_order(ctrl.unique().tolist()):
-        mine = ctrl == name
-        sub = df[mine]
-        failed = sub["failed"].astype(bool)
-        ok = sub[~failed]
-        r = ratio[mine].to_numpy(float)
-        r = r[np.isfinite(r)]
-
-        def largest(metric: str, ok: Any = ok) -> float:
-            v = np.abs(ok[f"{window}.{metric}"].to_numpy(float))
-            v = v[np.isfinite(v)]
-            return float(v.max()) if v.size else math.nan
-
-        u = ok[f"{window}.rms_u"].to_numpy(float)
-        u = u[np.isfinite(u)]
-        counts = sub.loc[failed, "status"].astype(str).value_counts()
-        rows.append({
-            "controller": name, "runs": len(sub), "failed": int(failed.sum()),
-            "failures": "; ".join(f"{k}: {int(n)}" for k, n in counts.items()),
-            "pairs": int(r.size),
-            "vtv_ratio_mean": float(r.mean()) if r.size else math.nan,
-            "vtv_ratio_max": float(r.max()) if r.size else math.nan,
-            "vtv_ratio_below_1": float((r < 1.0).mean()) if r.size else math.nan,
-            "roll_per_g_max": largest("roll_per_g"), "pitch_per_g_max": largest("pitch_per_g"),
-            "max_abs_rsd": largest("max_abs_rsd"), "max_abs_rtf": largest("max_abs_rtf"),
-            "rms_u": float(np.sqrt(np.mean(u**2))) if u.size else math.nan,
-        })  # fmt: skip
+    largest = ("roll_per_g", "pitch_per_g", "max_abs_rsd", "max_abs_rtf")
+    rows = per_controller(df, ratios(df, reference, window, metric="vtv"), window, largest)
+    names = {
+        "ratio_mean": "vtv_ratio_mean", "ratio_max": "vtv_ratio_max",
+        "ratio_below_1": "vtv_ratio_below_1", "roll_per_g": "roll_per_g_max",
+        "pitch_per_g": "pitch_per_g_max",
+    }  # fmt: skip
+    rows = [{names.get(k, k): v for k, v in row.items()} for row in rows]
     return pd.DataFrame(rows, columns=[c for c, _, _ in BODY_RELATIVE_COLUMNS])
 
 

@@ -23,6 +23,8 @@ from .flags import FLAGS, base_scenario_of, cell_letters, run_flags
 from .relative import (
     DEFAULT_REFERENCE,
     RELATIVE_COLUMNS,
+    _fmt,
+    _pct,
     controller_order,
     controllers,
     has_reference,
@@ -95,18 +97,6 @@ def summarize_sweep(
             row[flag.key] = int(flags.loc[ctrl == name, flag.key].sum())
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def _fmt(value: Any, spec: str = ".4g") -> str:
-    if isinstance(value, float) and not math.isfinite(value):
-        return "n/a"
-    if isinstance(value, float):
-        return format(value, spec)
-    return str(value)
-
-
-def _pct(value: float) -> str:
-    return "n/a" if not math.isfinite(value) else f"{100.0 * value:.1f} %"
 
 
 def _flag_counts(r: Mapping[Any, Any]) -> str:

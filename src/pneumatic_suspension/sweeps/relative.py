@@ -127,6 +127,50 @@ def ratios(
     return value / key.map(ref).astype(float)
 
 
+def per_controller(
+    df: pd.DataFrame,
+    ratio: pd.Series,
+    window: str,
+    largest: tuple[str, ...] = ("max_abs_rsd", "max_abs_rtf"),
+) -> list[dict[str, Any]]:
+    """One row per controller (in :func:`controller_order`) of the sweep table ``df``:
+    ``runs``, ``failed`` (status != ok), ``failures`` (``"status: n"``, ``;``-joined),
+    ``pairs`` (the finite entries of ``ratio``, each run's ratio to its reference run),
+    their mean ``ratio_mean``, worst ``ratio_max`` and share below 1 ``ratio_below_1``,
+    and over the runs that finished: the largest ``|WINDOW.metric|`` of each of
+    ``largest`` (under the metric's name) and ``rms_u`` (V), the RMS valve voltage over all
+    of them (``sqrt(mean(rms_u^2))``: the windows are equally long)."""
+    ctrl = controllers(df)
+    rows = []
+    for name in controller_order(ctrl.unique().tolist()):
+        mine = ctrl == name
+        sub = df[mine]
+        failed = sub["failed"].astype(bool)
+        ok = sub[~failed]
+        r = ratio[mine].to_numpy(float)
+        r = r[np.isfinite(r)]
+        counts = sub.loc[failed, "status"].astype(str).value_counts()
+        u = ok[f"{window}.rms_u"].to_numpy(float)
+        u = u[np.isfinite(u)]
+        row: dict[str, Any] = {
+            "controller": name,
+            "runs": len(sub),
+            "failed": int(failed.sum()),
+            "failures": "; ".join(f"{s}: {int(n)}" for s, n in counts.items()),
+            "pairs": int(r.size),
+            "ratio_mean": float(r.mean()) if r.size else math.nan,
+            "ratio_max": float(r.max()) if r.size else math.nan,
+            "ratio_below_1": float((r < 1.0).mean()) if r.size else math.nan,
+        }
+        for metric in largest:
+            v = ok[f"{window}.{metric}"].to_numpy(float)
+            v = v[np.isfinite(v)]
+            row[metric] = float(np.abs(v).max()) if v.size else math.nan
+        row["rms_u"] = float(np.sqrt(np.mean(u**2))) if u.size else math.nan
+        rows.append(row)
+    return rows
+
+
 def relative_to_reference(
     df: pd.DataFrame, reference: str = DEFAULT_REFERENCE, window: str = "steady"
 ) -> pd.DataFrame:
@@ -140,40 +184,7 @@ def relative_to_reference(
     valve voltage over all of them (``sqrt(mean(rms_u^2))``: the windows are equally long)."""
     if window not in WINDOW_NAMES:
         raise ValueError(f"window = {window!r}: valid: {', '.join(WINDOW_NAMES)}")
-    ratio = ratios(df, reference, window)
-    ctrl = controllers(df)
-    rows = []
-    for name in controller_order(ctrl.unique().tolist()):
-        mine = ctrl == name
-        sub = df[mine]
-        failed = sub["failed"].astype(bool)
-        ok = sub[~failed]
-        r = ratio[mine].to_numpy(float)
-        r = r[np.isfinite(r)]
-        counts = sub.loc[failed, "status"].astype(str).value_counts()
-        u = ok[f"{window}.rms_u"].to_numpy(float)
-        u = u[np.isfinite(u)]
-
-        def largest(metric: str, ok: pd.DataFrame = ok) -> float:
-            v = ok[f"{window}.{metric}"].to_numpy(float)
-            v = v[np.isfinite(v)]
-            return float(np.abs(v).max()) if v.size else math.nan
-
-        rows.append(
-            {
-                "controller": name,
-                "runs": len(sub),
-                "failed": int(failed.sum()),
-                "failures": "; ".join(f"{s}: {int(n)}" for s, n in counts.items()),
-                "pairs": int(r.size),
-                "ratio_mean": float(r.mean()) if r.size else math.nan,
-                "ratio_max": float(r.max()) if r.size else math.nan,
-                "ratio_below_1": float((r < 1.0).mean()) if r.size else math.nan,
-                "max_abs_rsd": largest("max_abs_rsd"),
-                "max_abs_rtf": largest("max_abs_rtf"),
-                "rms_u": float(np.sqrt(np.mean(u**2))) if u.size else math.nan,
-            }
-        )
+    rows = per_controller(df, ratios(df, reference, window), window)
     return pd.DataFrame(rows, columns=[c for c, _, _ in RELATIVE_COLUMNS])
 
 
