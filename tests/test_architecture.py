@@ -64,6 +64,15 @@ def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
     return out
 
 
+def _origin(node: ast.ImportFrom, package: str) -> str:
+    """The module a ``from X import ...`` in ``package`` names (relative ones resolved)."""
+    if not node.level:
+        return node.module or ""
+    base = package.split(".")
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join([*base, *([node.module] if node.module else [])])
+
+
 def imports_of(name: str, path: Path, modules: set[str]) -> set[str]:
     """The package modules ``name`` (at ``path``) imports, anywhere in its body."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
@@ -81,12 +90,7 @@ def imports_of(name: str, path: Path, modules: set[str]) -> set[str]:
             for alias in node.names:
                 add(alias.name)
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[: len(base) - (node.level - 1)]
-                origin = ".".join([*base, *([node.module] if node.module else [])])
-            else:
-                origin = node.module or ""
+            origin = _origin(node, package)
             submodules = [f"{origin}.{a.name}" for a in node.names]
             for sub in submodules:
                 if sub in modules:
@@ -234,11 +238,7 @@ def private_imports(src: Path = SRC) -> list[str]:
         for node in _runtime_nodes(tree):
             if not isinstance(node, ast.ImportFrom):
                 continue
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                origin = ".".join([*base, *([node.module] if node.module else [])])
-            else:
-                origin = node.module or ""
+            origin = _origin(node, package)
             if origin.split(".")[0] != PACKAGE or origin not in names:
                 continue
             for alias in node.names:

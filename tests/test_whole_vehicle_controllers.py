@@ -318,29 +318,34 @@ def test_they_ride_better_than_passive_on_class_c(name: str, most: float) -> Non
     assert active["max_abs_rsd"] < 1.0
 
 
+#: A steady 0.4 g turn from t = 0.5 s on a flat road, the steady window after 2.5 s.
+STEADY_TURN = {
+    "road": {"type": "zero"},
+    "manoeuvres": [{"type": "steady_cornering", "lateral_acceleration": 3.924, "onset": 0.5}],
+    "simulation": {"duration": 3.5, "dt": 1.0e-4},
+    "metrics": {"steady_start": 2.5},
+}
+
+
+def roll_per_g_in_a_steady_turn(controller: Any) -> float:
+    """The full car's steady roll per g (deg/g) with ``controller`` in :data:`STEADY_TURN`
+    (the run must finish)."""
+    with warnings.catch_warnings():  # a 1 s window: too short for the weighted RMS
+        warnings.simplefilter("ignore", ps.MetricWindowWarning)
+        run = ps.run_scenario(scenario("full_car", controller, **STEADY_TURN), on_error="return")
+    assert run.status == "ok", run.status
+    return float(run.metrics("steady")["roll_per_g"])
+
+
 def test_modal_skyhook_keeps_the_passive_cars_roll_in_a_steady_turn() -> None:
     """A steady 0.4 g turn on a flat road, full car, real valves: holding p_des takes the
     air springs' gas stiffness away, so without its attitude term the modal skyhook rolls
     far more than the passive car; with it (the default, the gas springs' stiffness added
     back in pitch and roll) it rolls as much as the passive car (the same springs), and a
     term of the wrong sign would roll it more still."""
-    fields = {
-        "road": {"type": "zero"},
-        "manoeuvres": [{"type": "steady_cornering", "lateral_acceleration": 3.924,
-                        "onset": 0.5}],
-        "simulation": {"duration": 3.5, "dt": 1.0e-4},
-        "metrics": {"steady_start": 2.5},
-    }  # fmt: skip
-
-    def roll_per_g(controller: Any) -> float:
-        with warnings.catch_warnings():  # a 1 s window: too short for the weighted RMS
-            warnings.simplefilter("ignore", ps.MetricWindowWarning)
-            run = ps.run_scenario(scenario("full_car", controller, **fields))
-        return float(run.metrics("steady")["roll_per_g"])
-
-    passive = roll_per_g("passive")
-    held = roll_per_g({"name": "modal_skyhook"})
-    soft = roll_per_g({"name": "modal_skyhook", "attitude_stiffness": 0.0})
+    passive = roll_per_g_in_a_steady_turn("passive")
+    held = roll_per_g_in_a_steady_turn({"name": "modal_skyhook"})
+    soft = roll_per_g_in_a_steady_turn({"name": "modal_skyhook", "attitude_stiffness": 0.0})
     assert 2.0 < passive < 8.0, passive  # deg/g: anti-roll bars, air and coil springs
     # measured: passive 3.38 deg/g, with the term 3.37, without it 5.12
     assert abs(held / passive - 1.0) < 0.05, (held, passive)
@@ -352,24 +357,9 @@ def test_full_lqr_leans_against_a_steady_turn() -> None:
     disturbances in its model (the default) estimates the turn's roll moment and rolls
     the car less than the passive car; without them (``body_disturbance = 0``) its filter
     takes the roll for a tilted road and the loop rolls the car further than passive."""
-    fields = {
-        "road": {"type": "zero"},
-        "manoeuvres": [{"type": "steady_cornering", "lateral_acceleration": 3.924,
-                        "onset": 0.5}],
-        "simulation": {"duration": 3.5, "dt": 1.0e-4},
-        "metrics": {"steady_start": 2.5},
-    }  # fmt: skip
-
-    def roll_per_g(controller: Any) -> float:
-        with warnings.catch_warnings():  # a 1 s window: too short for the weighted RMS
-            warnings.simplefilter("ignore", ps.MetricWindowWarning)
-            run = ps.run_scenario(scenario("full_car", controller, **fields), on_error="return")
-        assert run.status == "ok", run.status
-        return float(run.metrics("steady")["roll_per_g"])
-
-    passive = roll_per_g("passive")
-    leaning = roll_per_g({"name": "full_lqr"})
-    plain = roll_per_g({"name": "full_lqr", "body_disturbance": 0.0})
+    passive = roll_per_g_in_a_steady_turn("passive")
+    leaning = roll_per_g_in_a_steady_turn({"name": "full_lqr"})
+    plain = roll_per_g_in_a_steady_turn({"name": "full_lqr", "body_disturbance": 0.0})
     # measured: passive 3.38 deg/g, full_lqr 0.60, without the disturbances 22.6
     assert leaning < 0.5 * passive, (leaning, passive)
     assert plain > 2.0 * passive, (plain, passive)
