@@ -215,12 +215,16 @@ def test_lqrs_kalman_gain_solves_the_filter_riccati_equation(h: float) -> None:
 def test_lqr_applies_its_law_to_the_state_when_the_command_acts() -> None:
     """At 1 kHz with a one-sample delay: each command is ``-K xi_(k+1|k)``, the corrected
     estimate carried one sample by ``Ad, Bd`` under the command applied over it (the
-    previous sample's); without the delay, ``-K xi_k`` (the law before the ECU timing)."""
+    previous sample's); without the delay, ``-K xi_k`` (the law before the ECU timing).
+    The continuous design's (its five states are all recorded); the sampled design's
+    (with the spool, the default at an ECU's timing) is checked at the step in
+    tests/test_lqr_sampled.py."""
     from pneumatic_suspension.controllers import lqr
 
     for delay in (1, 0):
         sc = ps.load_scenario(REAL).with_updates({
-            "controller": {"name": "lqr"}, "simulation.duration": 0.3,
+            "controller": {"name": "lqr", "sampled_design": False},
+            "simulation.duration": 0.3,
             "simulation.sample_period": 1e-3, "simulation.command_delay": delay,
         })  # fmt: skip
         run = compile_controller(sc, initial_measurement(sc, build_model(sc)))

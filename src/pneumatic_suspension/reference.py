@@ -82,6 +82,7 @@ EXAMPLES: dict[str, Any] = {
     "controller.static_pressure@groundhook": 400000.0,
     "controller.static_pressure@hybrid": 400000.0,
     "controller.static_pressure@lqr": 400000.0,
+    "controller.sampled_design@lqr": False,
     "controller.static_pressure@skyhook": 400000.0,
     "controller.static_pressure@saturation_aware": 400000.0,
     "controller.dead_band@saturation_aware": 0.03,

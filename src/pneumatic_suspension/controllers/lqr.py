@@ -31,10 +31,23 @@ law is applied to the state the filter predicts for then, ``u = -K T^-1 xi_(k+d|
 (``xi`` carried ``d`` samples by ``Ad, Bd`` under the ``d`` commands still pending), and
 the prior one sample on is predicted with the command applied over this sample (the
 oldest pending one). Without a delay the law and the prediction are those above.
+
+The sampled design (``sampled_design``, unset: on at an ECU's timing, a scenario with
+``simulation.command_delay >= 1``; :mod:`._lqr_sampled`): the design model gets the
+valve's spool lag as a sixth state (the opening ``o``, ``o' = (u/U_fs - o)/tau``, which
+drives the pressure; no spool on the ideal actuator), the gain is the discrete LQR gain
+of that model under the zero-order hold at the sample period with the cost above
+integrated over the sample (Van Loan; the DARE), and the filter runs on the same model
+(``xi`` gains ``o``, predicted from the applied command, never measured). With the delay
+the law is that gain on the predicted state, as above: the LQ law of the model
+augmented with the pending commands. Off, the design is the continuous one above, to
+the bit (docs/paper-notes.md, "The realistic study at ECU timing").
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
@@ -45,25 +58,40 @@ from pydantic import Field
 from ..vehicles import compiled as vehicle
 from ..vehicles.interface import CornerParameters
 from ..vehicles.quarter_car import corner_model
+from . import _lqr_sampled
 from ._force_law import static_pressure_field, static_pressure_for
-from .interface import ControllerConfig, Y, register_controller
+from .interface import CompiledController, ControllerConfig, Y, register_controller
 
 if TYPE_CHECKING:
     from ..scenario import SimulationSettings
 
-N_X = 5
+N_X = 5  # the corner's states; the sampled design on the valve adds the spool's opening
 N_Y = 3
-# offsets in the packed design block: K (5), Ad (5x5), Bd (5), C (3x5), M (5x3)
-K_AT = 0
-AD_AT = K_AT + N_X
-BD_AT = AD_AT + N_X * N_X
-C_AT = BD_AT + N_X
-M_AT = C_AT + N_Y * N_X
-DESIGN_SIZE = M_AT + N_X * N_Y
 
-# xi = T x (road at zero): deflection z_s - z_u replaces z_s, tire deflection z_u
-RELATIVE = np.eye(N_X)
-RELATIVE[0, 2] = -1.0
+
+def layout(n: int) -> tuple[int, int, int, int, int, int]:
+    """Offsets in the packed design block of an ``n``-state design: ``(K, Ad, Bd, C, M,
+    size)`` for K (n), Ad (n x n), Bd (n), C (3 x n), M (n x 3)."""
+    ad_at = n
+    bd_at = ad_at + n * n
+    c_at = bd_at + n
+    m_at = c_at + N_Y * n
+    return 0, ad_at, bd_at, c_at, m_at, m_at + n * N_Y
+
+
+K_AT, AD_AT, BD_AT, C_AT, M_AT, DESIGN_SIZE = layout(N_X)  # the continuous design's
+
+
+def relative(n: int = N_X) -> npt.NDArray[np.float64]:
+    """``T`` with ``xi = T x`` (road at zero): the deflection ``z_s - z_u`` replaces
+    ``z_s``; the wheel's ``z_u`` is the tire deflection; the rest (the pressure, the
+    spool's opening) as they are."""
+    t = np.eye(n)
+    t[0, 2] = -1.0
+    return t
+
+
+RELATIVE = relative()
 
 
 def linear_model(
@@ -147,9 +175,19 @@ class LqrConfig(ControllerConfig):
         "(the filter predicts the state at the sample the command acts); unset: the "
         "scenario's simulation.command_delay",
     )
+    sampled_design: bool | None = Field(
+        None,
+        description="design the gain on the model sampled at the controller's period "
+        "(zero-order hold, the cost integrated over the sample) with the valve's spool "
+        "lag as a state, and the filter on that model; unset: on when the scenario runs "
+        "the controller at an ECU's timing (simulation.command_delay >= 1), off "
+        "otherwise (the continuous design without a spool)",
+    )
 
     measures: ClassVar[tuple[str, ...]] = ("z_s", "z_u", "p_as", "z_s_ddot")
-    parameter_names: ClassVar[tuple[str, ...]] = ("voltage_limit", "command_delay", "design")
+    parameter_names: ClassVar[tuple[str, ...]] = (
+        "voltage_limit", "command_delay", "n_states", "design",
+    )  # fmt: skip
     diagnostics: ClassVar[tuple[str, ...]] = (
         "deflection_hat", "z_s_dot_hat", "tire_deflection_hat", "z_u_dot_hat", "p_as_hat",
         "u_demand",
@@ -161,36 +199,61 @@ class LqrConfig(ControllerConfig):
         simulator fills it from ``simulation.command_delay``: :meth:`for_simulation`)."""
         return 0 if self.command_delay is None else self.command_delay
 
+    @property
+    def is_sampled(self) -> bool:
+        """Whether the design is the sampled one (``sampled_design``, unset off: the
+        simulator fills it from ``simulation.command_delay``: :meth:`for_simulation`)."""
+        return bool(self.sampled_design)
+
     def for_simulation(self, simulation: SimulationSettings) -> LqrConfig:
-        """With ``command_delay`` unset: the scenario's ``simulation.command_delay``."""
-        if self.command_delay is not None:
-            return self
-        return self.model_copy(update={"command_delay": int(simulation.command_delay)})
+        """With ``command_delay`` unset: the scenario's ``simulation.command_delay``;
+        with ``sampled_design`` unset: on at an ECU's timing (a computation delay)."""
+        update: dict[str, Any] = {}
+        if self.command_delay is None:
+            update["command_delay"] = int(simulation.command_delay)
+        if self.sampled_design is None:
+            update["sampled_design"] = simulation.command_delay >= 1
+        return self.model_copy(update=update) if update else self
 
     # -- the design ------------------------------------------------------------------
     def design_model(
         self, plant: CornerParameters
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """``(A, B, E)`` of the linear model (:func:`linear_model`) with the compression
-        stiffness of ``static_pressure`` (eq. 8: ``-kappa p_0/z_as0 (z_s_dot - z_u_dot)``)."""
+        stiffness of ``static_pressure`` (eq. 8: ``-kappa p0/z_as0 (z_s_dot - z_u_dot)``);
+        the sampled design on the valve: with its spool (:func:`._lqr_sampled.with_spool`,
+        a sixth state, the opening)."""
         a, b, e = linear_model(plant)
         p0 = static_pressure_for(self.static_pressure, plant)
         c = plant.polytropic_index * p0 / plant.air_spring_height
         a[4, 1] -= c
         a[4, 3] += c
+        if self.is_sampled and _lqr_sampled.has_spool(plant):
+            return _lqr_sampled.with_spool(a, b, e, plant)
         return a, b, e
 
     def output_map(self, a: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """``C_z``: rows z_s_ddot, z_s - z_u, z_u (the tire deflection, road at zero)."""
-        return np.vstack([a[1], RELATIVE[0], np.eye(N_X)[2]])
+        n = a.shape[0]
+        return np.vstack([a[1], relative(n)[0], np.eye(n)[2]])
 
-    def gain(self, plant: CornerParameters) -> npt.NDArray[np.float64]:
-        """The LQR gain ``K`` (1, 5) on ``x`` (``control.lqr``, ``Q = C_z' W C_z``)."""
-        control = _control()
-        a, b, _ = self.design_model(plant)
+    def cost(self, a: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], ...]:
+        """``(Q, R)`` of the cost on the outputs (module docstring): ``Q = C_z' W C_z``."""
         cz = self.output_map(a)
         q = cz.T @ np.diag([self.q_acc, self.q_susp, self.q_tire]) @ cz
-        k, _, _ = control.lqr(a, b, q, np.array([[self.r_u]]))
+        return q, np.array([[self.r_u]])
+
+    def gain(
+        self, plant: CornerParameters, sample_period: float | None = None
+    ) -> npt.NDArray[np.float64]:
+        """The LQR gain ``K`` (1, n) on ``x``: continuous (``control.lqr``) or, with the
+        sampled design and a ``sample_period`` (s), the sampled model's
+        (:func:`._lqr_sampled.sampled_gain`)."""
+        a, b, _ = self.design_model(plant)
+        q, r = self.cost(a)
+        if self.is_sampled and sample_period is not None:
+            return _lqr_sampled.sampled_gain(a, b, q, r, sample_period)
+        k, _, _ = _control().lqr(a, b, q, r)
         return np.asarray(k, dtype=np.float64)
 
     def estimator(
@@ -201,14 +264,15 @@ class LqrConfig(ControllerConfig):
 
         control = _control()
         a, b, e = self.design_model(plant)
-        t_inv = np.linalg.inv(RELATIVE)
-        a_xi = RELATIVE @ a @ t_inv
-        b_xi = RELATIVE @ b
+        n = a.shape[0]
+        t = relative(n)
+        a_xi = t @ a @ np.linalg.inv(t)
+        b_xi = t @ b
         # the road height drops out in relative coordinates (translation invariance);
         # its velocity enters the tire deflection directly and through the tire damping
-        e_xi = RELATIVE @ e[:, 1] - np.eye(N_X)[2]
-        g = np.column_stack([e_xi, np.eye(N_X)[1], np.eye(N_X)[4]])
-        c = np.vstack([a_xi[1], np.eye(N_X)[0], np.eye(N_X)[4]])  # z_s_ddot, deflection, p
+        e_xi = t @ e[:, 1] - np.eye(n)[2]
+        g = np.column_stack([e_xi, np.eye(n)[1], np.eye(n)[4]])
+        c = np.vstack([a_xi[1], np.eye(n)[0], np.eye(n)[4]])  # z_s_ddot, deflection, p
         ad, bgd, *_ = cont2discrete((a_xi, np.hstack([b_xi, g]), c, 0.0), sample_period)
         bd, gd = bgd[:, :1], bgd[:, 1:]
         qn = np.diag([self.road_intensity, self.body_noise, self.pressure_noise]) / sample_period
@@ -219,29 +283,51 @@ class LqrConfig(ControllerConfig):
             # python-control refuses its own G QN G' when it is not symmetric within its
             # tolerance (at 1 ms): the same product, symmetrised
             w = gd @ qn @ gd.T
-            _, p_prior, _ = control.dlqe(ad, np.eye(N_X), c, 0.5 * (w + w.T), rn)
+            _, p_prior, _ = control.dlqe(ad, np.eye(n), c, 0.5 * (w + w.T), rn)
         m = p_prior @ c.T @ np.linalg.inv(c @ p_prior @ c.T + rn)
         return ad, bd, c, m
 
     def parameters(
         self, plant: CornerParameters, sample_period: float, voltage_limit: float
     ) -> dict[str, Any]:
-        k_xi = self.gain(plant) @ np.linalg.inv(RELATIVE)
+        k = self.gain(plant, sample_period)
+        k_xi = k @ np.linalg.inv(relative(k.shape[1]))
         ad, bd, c, m = self.estimator(plant, sample_period)
         design = np.concatenate([k_xi.ravel(), ad.ravel(), bd.ravel(), c.ravel(), m.ravel()])
         return {
             "voltage_limit": voltage_limit,
             "command_delay": float(self.design_delay),
+            "n_states": float(k.shape[1]),
             "design": design,
         }
 
     def initial_state(self, y0: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """The prior at t = 0: the measured deflection and pressure, the rest 0; then
-        the ``command_delay`` commands pending (0 V: none sent yet), the oldest first."""
+        the ``command_delay`` commands pending (0 V: none sent yet), the oldest first.
+        The continuous design's 5 states (:meth:`build` adds the spool's opening, shut,
+        for the sampled design on the valve)."""
         xi = np.zeros(N_X + self.design_delay)
         xi[0] = y0[Y.z_s] - y0[Y.z_u]
         xi[4] = y0[Y.p_as]
         return xi
+
+    def build(
+        self,
+        plant: CornerParameters | Any,
+        sample_period: float,
+        y0: npt.NDArray[np.float64],
+        *,
+        voltage_limit: float = math.inf,
+    ) -> CompiledController:
+        """The default packing; with the spool in the design, its opening (0: shut at
+        rest) joins the prior after the corner's states."""
+        ctrl = super().build(plant, sample_period, y0, voltage_limit=voltage_limit)
+        extra = int(ctrl.params[P.n_states]) - N_X
+        if extra == 0:
+            return ctrl
+        x0 = ctrl.initial_state
+        state = np.concatenate([x0[:N_X], np.zeros(extra), x0[N_X:]])
+        return dataclasses.replace(ctrl, initial_state=state)
 
 
 P = LqrConfig.P
@@ -250,33 +336,38 @@ D = LqrConfig.D
 
 @njit(cache=True)  # compiled for STEP_SIGNATURE when a run first needs it
 def lqr_step(t, y, state, p, sample_period, diag):
+    n = int(p[P.n_states])
+    ad_at = n
+    bd_at = ad_at + n * n
+    c_at = bd_at + n
+    m_at = c_at + N_Y * n
     g = p[P.design :]
     meas = (y[Y.z_s_ddot], y[Y.z_s] - y[Y.z_u], y[Y.p_as])
     innov = np.empty(N_Y)
     for i in range(N_Y):
         s = meas[i]
-        for j in range(N_X):
-            s -= g[C_AT + i * N_X + j] * state[j]
+        for j in range(n):
+            s -= g[c_at + i * n + j] * state[j]
         innov[i] = s
-    xi = np.empty(N_X)  # the corrected estimate
-    for j in range(N_X):
+    xi = np.empty(n)  # the corrected estimate
+    for j in range(n):
         s = state[j]
         for i in range(N_Y):
-            s += g[M_AT + j * N_Y + i] * innov[i]
+            s += g[m_at + j * N_Y + i] * innov[i]
         xi[j] = s
     delay = int(p[P.command_delay])
     ahead = xi  # the state when the command acts: d samples on under the pending ones
     for k in range(delay):
-        nxt = np.empty(N_X)
-        for j in range(N_X):
-            s = g[BD_AT + j] * state[N_X + k]
-            for i in range(N_X):
-                s += g[AD_AT + j * N_X + i] * ahead[i]
+        nxt = np.empty(n)
+        for j in range(n):
+            s = g[bd_at + j] * state[n + k]
+            for i in range(n):
+                s += g[ad_at + j * n + i] * ahead[i]
             nxt[j] = s
         ahead = nxt
     u = 0.0
-    for j in range(N_X):
-        u -= g[K_AT + j] * ahead[j]
+    for j in range(n):
+        u -= g[j] * ahead[j]
     diag[D.deflection_hat] = xi[0]
     diag[D.z_s_dot_hat] = xi[1]
     diag[D.tire_deflection_hat] = xi[2]
@@ -285,16 +376,16 @@ def lqr_step(t, y, state, p, sample_period, diag):
     diag[D.u_demand] = u
     lim = p[P.voltage_limit]
     u = min(max(u, -lim), lim)
-    applied = u if delay == 0 else state[N_X]  # the voltage over this sample
-    for j in range(N_X):  # the prior one sample later, with the voltage applied
-        s = g[BD_AT + j] * applied
-        for i in range(N_X):
-            s += g[AD_AT + j * N_X + i] * xi[i]
+    applied = u if delay == 0 else state[n]  # the voltage over this sample
+    for j in range(n):  # the prior one sample later, with the voltage applied
+        s = g[bd_at + j] * applied
+        for i in range(n):
+            s += g[ad_at + j * n + i] * xi[i]
         state[j] = s
     for k in range(delay - 1):  # the pending commands move up; this one joins them
-        state[N_X + k] = state[N_X + k + 1]
+        state[n + k] = state[n + k + 1]
     if delay > 0:
-        state[N_X + delay - 1] = u
+        state[n + delay - 1] = u
     return u, 0
 
 
