@@ -16,8 +16,9 @@ ratio is the weighted RMS body acceleration (eq. 98, steady window) over passive
 the same load, road and speed and timing. Prints, per timing, each variant's failed runs
 and mean and worst ratio, and its mean per road class; then a JSON line with every
 figure. Also: 1 kHz without the delay, and 1 kHz with the delay on ideal sensors (what
-the sampling, the delay and the per-sample sensor noise each cost). About a minute on
-one core at the default size.
+the sampling, the delay and the per-sample sensor noise each cost), and both rates on a
+valve with a near-instant spool (0.2 ms, no slew limit: what the spool's lag costs the
+continuous design). About two minutes on one core at the default size.
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ STUDY_10KHZ = ROOT / "examples" / "sweeps" / "robustness_real_10khz.toml"
 
 LQR_CONTINUOUS = {"name": "lqr", "sampled_design": False}
 LQR_SAMPLED = {"name": "lqr", "sampled_design": True}
+#: the valve with a 0.2 ms spool lag and no slew limit (the real one: 5 ms, 200 /s)
+FAST_SPOOL = {"actuator.spool_time_constant": 2.0e-4, "actuator.spool_slew_rate": None}
 #: timing label -> (study file, scenario changes, label -> controller table)
 TIMINGS: dict[str, tuple[Path, dict[str, Any], dict[str, dict[str, Any]]]] = {
     "1 kHz + delay": (STUDY_1KHZ, {}, {
@@ -62,6 +65,14 @@ TIMINGS: dict[str, tuple[Path, dict[str, Any], dict[str, dict[str, Any]]]] = {
         "lqr continuous": LQR_CONTINUOUS,
     }),
     "10 kHz, ideal sensors": (STUDY_10KHZ, {"sensors": {}}, {
+        "lqr (default: continuous)": {"name": "lqr"},
+    }),
+    # the hypothesis: a valve without the spool's lag costs the continuous design little
+    "1 kHz + delay, near-instant spool": (STUDY_1KHZ, FAST_SPOOL, {
+        "lqr (default: sampled)": {"name": "lqr"},
+        "lqr continuous": LQR_CONTINUOUS,
+    }),
+    "10 kHz, near-instant spool": (STUDY_10KHZ, FAST_SPOOL, {
         "lqr (default: continuous)": {"name": "lqr"},
     }),
 }  # fmt: skip
