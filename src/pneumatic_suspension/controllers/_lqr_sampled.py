@@ -89,19 +89,6 @@ def _scale(n: int) -> FloatArray:
     return s
 
 
-def sampled_model(a: FloatArray, b: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
-    """``(Ad, Bd)``: ``x' = A x + B u`` under the zero-order hold over ``h`` (s)."""
-    from scipy.linalg import expm
-
-    n, m = b.shape
-    s = _scale(n)
-    block = np.zeros((n + m, n + m))
-    block[:n, :n] = a * s[None, :] / s[:, None]
-    block[:n, n:] = b / s[:, None]
-    f = expm(block * h)
-    return f[:n, :n] * s[:, None] / s[None, :], f[:n, n:] * s[:, None]
-
-
 def sampled_cost(
     a: FloatArray, b: FloatArray, q: FloatArray, r: FloatArray, h: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
