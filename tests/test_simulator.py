@@ -560,3 +560,45 @@ def test_ctrl_c_still_reaches_python_after_mpc_solves_on_two_threads() -> None:
         for fut in completed(futures):
             assert fut.result().completed
     assert c_handler() == before
+
+
+def test_the_one_corner_metrics_path_equals_the_general_one() -> None:
+    """``_core._accumulate`` runs the quarter car's layout (1 acceleration, 2 ratios, 1
+    command, 1 settling displacement) with the counts as constants; the same inputs with
+    the counts as run-time values must accumulate the same numbers, to the bit."""
+    from numba import njit
+
+    from pneumatic_suspension import _core
+    from pneumatic_suspension.online_metrics import OnlineMetrics
+
+    @njit(cache=False)
+    def both(metrics, general, ts, ms, ws, us, margins, counts):  # type: ignore[no-untyped-def]
+        for k in range(ts.shape[0]):
+            _core._accumulate(metrics, ts[k], ms[k], ws[k], us[k], margins[k])
+            _core._accumulate_windows(
+                general, ts[k], ms[k], ws[k], us[k], margins[k],
+                counts[0], counts[1], counts[2], counts[3],
+            )  # fmt: skip
+
+    rng = np.random.default_rng(7)
+    n = 400
+    ts = np.linspace(0.0, 4.0, n)
+    ms = rng.normal(size=(n, 4)) * np.array([3.0, 0.5, 0.5, 0.01])
+    ws = rng.normal(size=(n, 1, 2))
+    us = rng.normal(size=(n, 1)) * 5.0
+    margins = rng.uniform(0.0, 1.0, n)
+    width = 4 + 5 + 2 + 2 + 2
+
+    def fresh() -> OnlineMetrics:
+        acc = np.zeros((2, width))
+        acc[:, 3] = np.inf
+        windows = np.array([[0.0, np.inf], [2.0, np.inf]])
+        sos = np.zeros((1, 1, 6))
+        return OnlineMetrics(windows, acc, sos, sos, 2, 1, 0.005)
+
+    fast, general = fresh(), fresh()
+    both(fast, general, ts, ms, ws, us, margins, np.array([1, 2, 1, 1]))
+    assert np.array_equal(fast.acc, general.acc)
+    assert fast.acc[0, 0] == n and 0 < fast.acc[1, 0] < n  # both windows took steps
+    assert fast.acc[0, 4] == pytest.approx(np.sum(ms[:, 0] ** 2))  # the sum of a^2
+    assert fast.acc[0, 9] == pytest.approx(np.max(np.abs(ms[:, 1])))  # max |ratio 1|

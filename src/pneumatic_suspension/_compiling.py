@@ -79,7 +79,7 @@ def dispatched(func: Callable[..., Any]) -> DispatchedFunction:
     def stub(*args: Any) -> Any:
         return table[type(args[0])](*args)
 
-    @overload(stub)
+    @overload(stub, jit_options={"forceinline": True, "_nrt": False, "no_cfunc_wrapper": True})
     def _typed(*args: Any) -> Any:
         impl = table.get(getattr(args[0], "instance_class", None))  # type: ignore[arg-type]
         if impl is None:

@@ -56,11 +56,17 @@ FloatArray = npt.NDArray[np.float64]
 
 
 class Workspace(NamedTuple):
-    """Scratch the loop writes: ``y`` (n_channels,) the measurement, ``y_c`` (n_kinds,)
-    one corner's, ``w`` (n_wheels, 2) the road, ``m`` the metric inputs, ``vals`` the
+    """What the loop writes: scratch, and the state that it keeps from one call to the
+    next (:data:`SAMPLE`). ``y`` (n_channels,) the measurement, ``y_c`` (n_kinds,) one
+    corner's, ``w`` (n_wheels, 2) the road, ``m`` the metric inputs, ``vals`` the
     recorded columns after ``t``, ``u`` / ``u_cmd`` (n_actuators,) the applied and the
     asked commands, ``pending`` (max(delay, 1), n_actuators) the commands waiting,
-    ``feedback`` (1,) a plain-Python controller's status at a sample."""
+    ``feedback`` (1,) a plain-Python controller's status at a sample; kept between
+    calls: ``held`` (n_channels,) and ``delay_buffer`` (sensor delay + 1, n_channels)
+    the sensor models' memory, ``zi_paper`` / ``zi_weighted`` (n_acc, n_sections, 2) the
+    weighting filters' states, ``progress`` (4,) int64 where a call stopped at a sample
+    (step, recorded rows, samples taken, 1 while that sample waits for the caller),
+    zeros for a new run (:func:`new_workspace`)."""
 
     y: FloatArray
     y_c: FloatArray
@@ -71,6 +77,43 @@ class Workspace(NamedTuple):
     u_cmd: FloatArray
     pending: FloatArray
     feedback: FloatArray
+    held: FloatArray
+    delay_buffer: FloatArray
+    zi_paper: FloatArray
+    zi_weighted: FloatArray
+    progress: npt.NDArray[np.int64]
+
+
+def new_workspace(
+    n_channels: int,
+    n_kinds: int,
+    n_wheels: int,
+    n_inputs: int,
+    n_values: int,
+    n_actuators: int,
+    command_delay: int,
+    sensor_delay: int,
+    metrics: OnlineMetrics,
+) -> Workspace:
+    """A :class:`Workspace` for a new run of the given sizes (``sensor_delay`` in
+    samples, 0 for ideal sensors)."""
+    n_acc = metrics.sos_paper.shape[0]
+    return Workspace(
+        np.empty(n_channels),
+        np.empty(n_kinds),
+        np.zeros((n_wheels, 2)),
+        np.empty(n_inputs),
+        np.empty(n_values),
+        np.zeros(n_actuators),
+        np.zeros(n_actuators),
+        np.zeros((max(command_delay, 1), n_actuators)),
+        np.zeros(1),
+        np.full(n_channels, math.nan),
+        np.zeros((sensor_delay + 1, n_channels)),
+        np.zeros((n_acc, metrics.sos_paper.shape[1], 2)),
+        np.zeros((n_acc, metrics.sos_weighted.shape[1], 2)),
+        np.zeros(4, dtype=np.int64),
+    )
 
 
 @inlined
@@ -96,11 +139,35 @@ def _accumulate(
 ) -> None:
     """Add the step at t to every window that holds it: the metric inputs ``m``, their
     weighted accelerations ``weighted`` (n_acc, 2) and the commands ``u``."""
-    acc = metrics.acc
-    windows = metrics.windows
     n_a = weighted.shape[0]
     n_r = metrics.n_ratios
     n_c = u.shape[0]
+    n_s = metrics.n_settle
+    if n_a == 1 and n_r == 2 and n_c == 1 and n_s == 1:
+        # one corner: the same code with the counts as constants, which the compiler
+        # unrolls (a quarter car's loop runs a tenth faster)
+        _accumulate_windows(metrics, t, m, weighted, u, margin, 1, 2, 1, 1)
+    else:
+        _accumulate_windows(metrics, t, m, weighted, u, margin, n_a, n_r, n_c, n_s)
+
+
+@inlined
+def _accumulate_windows(
+    metrics: OnlineMetrics,
+    t: float,
+    m: FloatArray,
+    weighted: FloatArray,
+    u: FloatArray,
+    margin: float,
+    n_a: int,
+    n_r: int,
+    n_c: int,
+    n_s: int,
+) -> None:
+    """:func:`_accumulate` for ``n_a`` accelerations, ``n_r`` ratios, ``n_c`` commands
+    and ``n_s`` settling displacements."""
+    acc = metrics.acc
+    windows = metrics.windows
     base_r = N_HEAD + 5 * n_a
     base_c = base_r + n_r
     base_s = base_c + 2 * n_c
@@ -128,7 +195,7 @@ def _accumulate(
             b = base_c + 2 * i
             r[b + ACC_SUM_U2] += u[i] * u[i]
             r[b + ACC_MAX_U] = max(r[b + ACC_MAX_U], abs(u[i]))
-        for i in range(metrics.n_settle):
+        for i in range(n_s):
             b = base_s + 2 * i
             if abs(m[n_a + n_r + i]) > band:
                 r[b + ACC_LAST_VIOLATION] = t
@@ -181,10 +248,13 @@ def _control(
 
 
 SAMPLE = -1
-"""What :func:`_run` yields (``(SAMPLE, k, n_rows)``) at a sample of a controller
+"""What :func:`_run` returns (``(SAMPLE, k, n_rows)``) at a sample of a controller
 written in plain Python (``Control.external``): its measurement is in ``work.y``; the
 caller writes the commands into ``work.u_cmd`` and the status into ``work.feedback[0]``
-(the diagnostics into ``control.diag``) and resumes it."""
+(the diagnostics into ``control.diag``) and calls it again with the same arguments,
+which goes on from that sample (``work.progress``). A plain function that returns, not
+a generator that yields: a generator keeps its locals in memory that every store of the
+loop may alias, which cost the recorded loop a fifth of its speed."""
 
 
 def _run(
@@ -201,8 +271,8 @@ def _run(
     metrics,
     abort,
 ):
-    """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0 (a
-    generator: :func:`run_loop` drives it).
+    """Integrate ``n_steps`` RK4 steps of ``dt`` from the state ``x`` at t = 0
+    (:func:`run_loop` drives it; ``work`` new, :func:`new_workspace`).
 
     The controller (:class:`Control`; ``corner_step`` or ``vehicle_step``, the other a
     placeholder) runs every ``n_sub`` steps (sample period ``n_sub*dt``) on the
@@ -210,12 +280,13 @@ def _run(
     ideal sensors, a specialisation that compiles none of them); its commands are
     clipped, held (ZOH) and, with a computation delay, applied that many samples late.
     A controller in plain Python (``control.external``) is run by the caller at each
-    sample instead: the loop yields :data:`SAMPLE` there. Recording and online metrics
+    sample instead: the loop returns :data:`SAMPLE` there and goes on from that sample
+    when called again (``work.progress``). Recording and online metrics
     as :class:`Recording` and :class:`OnlineMetrics`. ``abort[0] != 0`` (set by another
     thread, e.g. a sweep on Ctrl-C) stops the run within 1024 steps (status
     ``INTERRUPTED``).
 
-    Yields, last, ``(status, k, n_rows)``: the status code, the step index ``k`` (time
+    Returns ``(status, k, n_rows)``: the status code, the step index ``k`` (time
     ``k*dt``) at which the run ended (``n_steps`` if it completed) and the number of
     recorded rows. A sample at which the controller stops the run (status, or a
     non-finite command) still enters the metrics and the record (the commands held from
@@ -231,8 +302,8 @@ def _run(
     u_cmd = work.u_cmd
     n_u = u.shape[0]
     n_acc = metrics.sos_paper.shape[0]
-    zi_p = np.zeros((n_acc, metrics.sos_paper.shape[1], 2))
-    zi_k = np.zeros((n_acc, metrics.sos_weighted.shape[1], 2))
+    zi_p = work.zi_paper
+    zi_k = work.zi_weighted
     weighted = np.empty((n_acc, 2))
     rec = recording.rec
     rows = recording.rows
@@ -241,10 +312,12 @@ def _run(
     diag = control.diag
     n_diag = rows.shape[0] - 1 - n_vals  # every corner's diagnostics
     n_diag_c = n_diag // diag.shape[0] if diag.shape[0] > 0 else 0
-    # Counters start as int64, not as the literal 0: numba would otherwise compile the
-    # helpers they are passed to once more for the literal (a cold-compile cost only).
-    n_samples = np.int64(0)
-    n_rows = np.int64(0)
+    progress = work.progress
+    k_start = progress[0]  # int64 (not a literal 0: numba would compile helpers twice)
+    n_rows = progress[1]
+    n_samples = progress[2]
+    waiting = progress[3] != 0  # the caller has run the controller at step k_start
+    progress[3] = 0
     if sensing is not None:  # no sensor model: numba prunes every such branch
         table = sensing.table
         noisy = table[0, 0] > 0.0
@@ -253,29 +326,27 @@ def _run(
             noisy = noisy or table[0, i] > 0.0
             if table[1, i] != 0.0 or table[2, i] != 0.0:
                 plain_sensors = False
-        if noisy:
+        if noisy and not waiting and k_start == 0:
             np.random.seed(sensing.seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
-        held = np.full(n_y, math.nan)
-        delay_buffer = np.zeros((sensing.delay + 1, n_y))
-    for i in range(n_u):
-        u[i] = 0.0
-        u_cmd[i] = 0.0
+        held = work.held
+        delay_buffer = work.delay_buffer
     pending = work.pending
-    for i in range(pending.shape[0]):
-        for j in range(n_u):
-            pending[i, j] = 0.0
     delay = control.delay
     n_sub = control.n_sub
     sample_period = n_sub * dt
-    exo = exogenous_at(model, 0.0, work.w)
+    exo = exogenous_at(model, k_start * dt, work.w)
     stop = OK
-    for k in range(n_steps + 1):
+    for k in range(k_start, n_steps + 1):
         t = k * dt
-        if (k & 1023) == 0 and abort[0] != 0.0:
-            yield INTERRUPTED, k, n_rows
-            return
-        aux = measure(model, x, exo, y)
-        if k % n_sub == 0:
+        if (k & 1023) == 0 and abort[0] != 0.0 and not waiting:
+            return INTERRUPTED, k, n_rows
+        aux = measure(model, x, exo, y)  # (at a resumed sample for aux: y was used)
+        sampled = waiting or k % n_sub == 0
+        status = 0
+        if waiting:  # the caller has run the plain-Python controller on this sample
+            waiting = False
+            status = int(work.feedback[0])
+        elif sampled:
             if sensing is not None:
                 if plain_sensors:  # noise only (or nothing): the same draws as sense()
                     if noisy:
@@ -287,10 +358,13 @@ def _run(
                     delayed(y, delay_buffer, n_samples)  # type: ignore[arg-type]
                 n_samples += 1
             if control.external != 0:  # a controller in plain Python: the caller runs it
-                yield SAMPLE, k, n_rows
-                status = int(work.feedback[0])
-            else:
-                status = _control(corner_step, vehicle_step, control, work, t, sample_period)
+                progress[0] = k
+                progress[1] = n_rows
+                progress[2] = n_samples
+                progress[3] = 1
+                return SAMPLE, k, n_rows
+            status = _control(corner_step, vehicle_step, control, work, t, sample_period)
+        if sampled:
             if status != 0:
                 stop = CONTROLLER + status
             else:
@@ -329,8 +403,7 @@ def _run(
                     _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])
             n_rows += 1
         if stop != OK:
-            yield stop, k, n_rows
-            return
+            return stop, k, n_rows
         if k == n_steps:
             break
         exo_mid = exogenous_at(model, t + 0.5 * dt, work.w)
@@ -338,20 +411,19 @@ def _run(
         plant_status = rk4_checked(model, x, u, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
-            yield plant_status, k + 1, n_rows
-            return
-    yield OK, n_steps, n_rows
+            return plant_status, k + 1, n_rows
+    return OK, n_steps, n_rows
 
 
 def run_loop(loop: Any, args: tuple[Any, ...], sample: Any = None) -> tuple[int, int, int]:
     """Drive :func:`_run` (``loop``: compiled, its entry point, or the Python function)
     on ``args`` to its end: ``(status, k, n_rows)``. ``sample(k)``: what runs a plain-
     Python controller at the sample of step ``k`` (``Control.external``)."""
-    for status, k, n_rows in loop(*args):
+    while True:
+        status, k, n_rows = loop(*args)
         if status != SAMPLE:
             return status, k, n_rows
         sample(k)
-    raise RuntimeError("the closed loop ended without a status")  # pragma: no cover
 
 
 _F8 = types.float64
@@ -362,7 +434,9 @@ _A3 = types.float64[:, :, ::1]
 CONTROL_TYPE = types.NamedTuple(
     (_I8, _I8, _A2, _A2, _A2, types.int64[:, ::1], _A1, _I8, _I8, _F8, _F8, _I8), Control
 )
-WORKSPACE_TYPE = types.NamedTuple((_A1, _A1, _A2, _A1, _A1, _A1, _A1, _A2, _A1), Workspace)
+WORKSPACE_TYPE = types.NamedTuple(
+    (_A1, _A1, _A2, _A1, _A1, _A1, _A1, _A2, _A1, _A1, _A2, _A3, _A3, types.int64[::1]), Workspace
+)
 SENSING_TYPE = types.NamedTuple((_A2, _I8, _A2, _I8), Sensing)
 RECORDING_TYPE = types.NamedTuple((_I8, _A2, types.int64[::1]), Recording)
 METRICS_TYPE = types.NamedTuple((_A2, _A2, _A3, _A3, _I8, _I8, _F8), OnlineMetrics)
@@ -380,7 +454,7 @@ def loop_signature(key: Any, ideal_sensors: bool) -> Any:
 
 @functools.cache  # bounded: one entry per (vehicle, actuator) model shape and sensor kind
 def _loop_signature(key: Any, ideal_sensors: bool) -> Any:
-    return types.none(
+    return types.UniTuple(_I8, 3)(
         STEP_TYPE,
         VEHICLE_STEP_TYPE,
         CONTROL_TYPE,

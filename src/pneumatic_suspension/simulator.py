@@ -281,16 +281,16 @@ def run_scenario(
     metrics = build_online_metrics(sc, layout, n_u)
     y, w = measurement_buffers(model, sc)
     control = run.control
-    work = _core.Workspace(
-        y,
-        np.empty(control.channel_index.shape[1]),
-        w,
-        np.empty(layout.n_inputs),
-        np.empty(len(vehicle.record_columns(sc.actuator))),
-        np.zeros(n_u),
-        np.zeros(n_u),
-        np.zeros((max(control.delay, 1), n_u)),
-        np.zeros(1),
+    work = _core.new_workspace(
+        y.shape[0],
+        control.channel_index.shape[1],
+        w.shape[0],
+        layout.n_inputs,
+        len(vehicle.record_columns(sc.actuator)),
+        n_u,
+        control.delay,
+        0 if sensing is None else sensing.delay,
+        metrics,
     )
     x = np.ascontiguousarray(initial_plant_state(sc), dtype=np.float64)
     loop_compiled = hasattr(loop, "overloads")
