@@ -40,7 +40,18 @@ with four changes:
   its model acceleration ``x5 + f1`` is biased and the loop drives the valve to a limit
   and the body away. The bias ``d = xhat5 - x5`` (the ESO's acceleration state less the
   measured pressure's) is low-passed at ``load_bandwidth`` and added to f1. Off
-  (``load_bandwidth`` = 0) on the quarter car, whose runs are unchanged.
+  (``load_bandwidth`` = 0) on the quarter car, whose runs are unchanged;
+* **no funnel on a corner of a body** (``funnel_on_several_corners`` = false): there
+  e1 is partly the body's pitch and roll under a manoeuvre, which one corner cannot
+  hold inside its own bound; riding the bound, the transform's slope multiplies k1 and
+  its derivatives drive the valve to a limit, the windup and the widening grow without
+  bound and the run stops (docs/paper-notes.md, "The realistic study on a whole car").
+  The quarter car keeps it (``use_funnel``);
+* **stiffer compensated errors on a body** (``k2``, ``k3`` unset: 5 and 2.5 on a
+  vehicle of several corners, :data:`K2_PER_CORNER`): the load acceleration lags a
+  manoeuvre's load transfer, and at the quarter car's 0.88 and 0.32 the loop's spring
+  on e1 (``1 + k2 k3``, 1.3 s^-2) let that lag carry a corner 10-20 cm from its
+  reference, the valves pumping the unloaded corners (pitch 14 deg/g in braking).
 """
 
 from __future__ import annotations
@@ -84,6 +95,16 @@ LOAD_BANDWIDTH_PER_CORNER = 7.0
 corner's model misses the body's coupling and the manoeuvres' load transfer (chosen on
 the full car's realistic grid: 4 and 5 rad/s, 10 and 20 rad/s each lose a run or pass
 passive there; docs/paper-notes.md, "The realistic study on a whole car")."""
+
+K2_PER_CORNER = 5.0
+K3_PER_CORNER = 2.5
+"""1/s: k2 and k3 on a vehicle of several corners (unset there; the quarter car keeps
+its 0.88 and 0.32). With z1 = e1 (no funnel) the loop leaves e1 the dynamics
+``e1'' + k3 e1' + (1 + k2 k3) e1`` = the model's acceleration error: at 0.88 and 0.32 a
+spring of 1.3 s^-2, which lets the load a manoeuvre moves (tracked by the load
+acceleration with a lag) carry a corner's body 10-20 cm from its reference; at 5 and 2.5
+13.5 s^-2 (docs/paper-notes.md, "The realistic study on a whole car": 3 and 1.5, and 8
+and 4, were also run)."""
 
 
 def _default_ppf() -> PrescribedPerformance:
@@ -129,8 +150,18 @@ class SaturationAwareConfig(FunnelConfig):
     margin_diagnostic: ClassVar[str | None] = "ppf_margin"
 
     k1: float = Field(990.0, gt=0.0, le=1.0e6, description="z1 gain (1/s)")
-    k2: float = Field(0.88, gt=0.0, le=1.0e6, description="z2 gain (1/s)")
-    k3: float = Field(0.32, gt=0.0, le=1.0e6, description="z3 gain (1/s)")
+    k2: float = Field(
+        0.88,
+        gt=0.0,
+        le=1.0e6,
+        description=f"z2 gain (1/s); unset on a vehicle of several corners: {K2_PER_CORNER:g}",
+    )
+    k3: float = Field(
+        0.32,
+        gt=0.0,
+        le=1.0e6,
+        description=f"z3 gain (1/s); unset on a vehicle of several corners: {K3_PER_CORNER:g}",
+    )
     ppf: PrescribedPerformance = Field(default_factory=_default_ppf)
     observer: ObserverSettings = Field(
         default_factory=lambda: ObserverSettings(observer_bandwidth=47.0)
@@ -213,6 +244,13 @@ class SaturationAwareConfig(FunnelConfig):
         "widening; false: the identity transform z1 = e1, alpha1 = -k1 e1 (no funnel to "
         "leave)",
     )
+    funnel_on_several_corners: bool = Field(
+        False,
+        description="keep the funnel (with use_funnel) at each corner of a vehicle of "
+        "several corners; false: the identity transform there, as use_funnel = false (a "
+        "corner's error is partly the body's pitch and roll, which no corner holds alone; "
+        "docs/paper-notes.md). The quarter car follows use_funnel alone",
+    )
 
     parameter_names: ClassVar[tuple[str, ...]] = (
         *FunnelConfig.parameter_names,
@@ -236,11 +274,14 @@ class SaturationAwareConfig(FunnelConfig):
         the reference car's, the anti-windup and widening settings, the network."""
         plant = self.designed_corner(plant)
         phi = feasible_phi(self.ppf, valve_jerk_authority(plant, voltage_limit), self.jerk_share)
-        cfg = self.model_copy(update={"ppf": self.ppf.model_copy(update={"phi": phi})})
+        k2, k3 = self.gains_for(plant)
+        cfg = self.model_copy(
+            update={"ppf": self.ppf.model_copy(update={"phi": phi}), "k2": k2, "k3": k3}
+        )
         base = FunnelConfig.parameters(cfg, plant, sample_period, voltage_limit)
         p0 = static_pressure_for(self.static_pressure, plant)
         base["static_pressure"] = p0
-        if not self.use_funnel:
+        if not self.funnel_for(plant):
             base["use_ppf"] = 0.0
         dead_band, full_scale = plant.actuator.spool_overlap()
         springs = plant.spring_stiffness + gas_stiffness(plant, p0)
@@ -272,6 +313,22 @@ class SaturationAwareConfig(FunnelConfig):
         if self.load_bandwidth is not None:
             return self.load_bandwidth
         return LOAD_BANDWIDTH_PER_CORNER if plant.corner_count > 1 else 0.0
+
+    def gains_for(self, plant: CornerParameters) -> tuple[float, float]:
+        """``(k2, k3)`` (1/s) on ``plant``'s vehicle: the set ones; unset, the fields'
+        defaults on a quarter car and :data:`K2_PER_CORNER`, :data:`K3_PER_CORNER` on a
+        vehicle of several corners."""
+        if plant.corner_count == 1:
+            return self.k2, self.k3
+        k2 = self.k2 if "k2" in self.model_fields_set else K2_PER_CORNER
+        k3 = self.k3 if "k3" in self.model_fields_set else K3_PER_CORNER
+        return k2, k3
+
+    def funnel_for(self, plant: CornerParameters) -> bool:
+        """Whether the prescribed-performance funnel runs on ``plant``'s vehicle:
+        ``use_funnel`` on a quarter car; on a vehicle of several corners also
+        ``funnel_on_several_corners``."""
+        return self.use_funnel and (plant.corner_count == 1 or self.funnel_on_several_corners)
 
     def check_initial(self, y0: npt.NDArray[np.float64]) -> None:
         """e1(0) = 0 (the reference starts at the body): every start is inside."""
