@@ -81,10 +81,11 @@ def test_braking_in_a_turn_finishes_and_beats_passive_on_the_full_car() -> None:
 
 
 def test_the_funnel_is_off_and_the_gains_stiffer_only_at_the_corners_of_a_body() -> None:
-    """Unset, the funnel runs on the quarter car (today's law) and not at the corners of
-    the full car, whose k2 and k3 are K2_PER_CORNER and K3_PER_CORNER (the quarter car
-    keeps 0.88 and 0.32); ``funnel_on_several_corners`` keeps the funnel there,
-    ``use_funnel`` = false takes it off everywhere, and set gains win."""
+    """By default the funnel runs on the quarter car (today's law) and not at the corners
+    of the full car, whose k2 and k3 are k2_several_corners and k3_several_corners (the
+    quarter car keeps k2 = 0.88 and k3 = 0.32); ``funnel_on_several_corners`` keeps the
+    funnel there, ``use_funnel`` = false takes it off everywhere. A scenario that goes
+    through its table (``with_updates``, as a re-run of a saved one does) keeps them."""
     quarter = nominal_corner(load_scenario({"controller": "saturation_aware"}))
     full = nominal_corner(load_scenario(study_case("saturation_aware", 1.0)), 1)
     cfg = SaturationAwareConfig()
@@ -97,15 +98,23 @@ def test_the_funnel_is_off_and_the_gains_stiffer_only_at_the_corners_of_a_body()
     assert (on_full["use_ppf"], on_quarter["use_ppf"]) == (0.0, 1.0)
     assert (on_full["k2"], on_full["k3"]) == (K2_PER_CORNER, K3_PER_CORNER)
     assert (on_quarter["k2"], on_quarter["k3"]) == (0.88, 0.32)
-    assert SaturationAwareConfig(k2=0.88).gains_for(full) == (0.88, K3_PER_CORNER)
-    assert SaturationAwareConfig(k2=2.0, k3=1.0).gains_for(quarter) == (2.0, 1.0)
-    # a scenario's controller table keeps what it set (the sweeps pass tables)
-    sc = load_scenario(study_case({"name": "saturation_aware", "k3": 0.5}, 1.0))
-    assert sc.controller.gains_for(full) == (K2_PER_CORNER, 0.5)
+    both = SaturationAwareConfig(k2=2.0, k3=1.0, k2_several_corners=3.0, k3_several_corners=1.5)
+    assert both.gains_for(quarter) == (2.0, 1.0) and both.gains_for(full) == (3.0, 1.5)
+    sc = load_scenario(study_case("saturation_aware", 1.0))
+    again = sc.with_updates({"simulation.duration": 2.0}).controller
+    assert again.gains_for(full) == (K2_PER_CORNER, K3_PER_CORNER)
+    assert not again.funnel_for(full)
+    with pytest.raises(ValueError, match="k2_several_corners"):
+        SaturationAwareConfig(k2_several_corners=0.0)
 
 
 #: the per-corner design before: the funnel at every corner, the quarter car's k2 and k3
-BEFORE = {"name": "saturation_aware", "funnel_on_several_corners": True, "k2": 0.88, "k3": 0.32}
+BEFORE = {
+    "name": "saturation_aware",
+    "funnel_on_several_corners": True,
+    "k2_several_corners": 0.88,
+    "k3_several_corners": 0.32,
+}
 
 
 def test_braking_in_a_turn_at_30_m_s_finishes_and_beats_passive() -> None:

@@ -265,6 +265,7 @@ def _check_saturation_aware(
     limit = scenario.actuator.voltage_limit
     lim = math.inf if limit is None else float(limit)
     plant = nominal_corner(scenario, corner)
+    k2, k3 = cfg.gains_for(plant)  # the corner's (a vehicle of several corners has its own)
     jerk = valve_jerk_authority(plant, lim)
     cap = phi_limit(cfg.ppf, jerk, cfg.jerk_share)
     within = bool(limit is None or abs(u0) <= lim)
@@ -273,8 +274,8 @@ def _check_saturation_aware(
         "controller": cfg.name,
         "stability": {
             "kind": "compensated errors",
-            "gains": {"k1": cfg.k1, "k2": cfg.k2, "k3": cfg.k3},
-            "holds": bool(min(cfg.k1, cfg.k2, cfg.k3) > 0.0),
+            "gains": {"k1": cfg.k1, "k2": k2, "k3": k3},
+            "holds": bool(min(cfg.k1, k2, k3) > 0.0),
         },
         "startup": {"u0": u0, "voltage_limit": limit, "within_limit": within},
         "funnel": {

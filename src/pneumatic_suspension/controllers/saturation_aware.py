@@ -47,8 +47,8 @@ with four changes:
   its derivatives drive the valve to a limit, the windup and the widening grow without
   bound and the run stops (docs/paper-notes.md, "The realistic study on a whole car").
   The quarter car keeps it (``use_funnel``);
-* **stiffer compensated errors on a body** (``k2``, ``k3`` unset: 5 and 2.5 on a
-  vehicle of several corners, :data:`K2_PER_CORNER`): the load acceleration lags a
+* **stiffer compensated errors on a body** (``k2_several_corners`` 5 and
+  ``k3_several_corners`` 2.5 in place of ``k2``, ``k3``): the load acceleration lags a
   manoeuvre's load transfer, and at the quarter car's 0.88 and 0.32 the loop's spring
   on e1 (``1 + k2 k3``, 1.3 s^-2) let that lag carry a corner 10-20 cm from its
   reference, the valves pumping the unloaded corners (pitch 14 deg/g in braking).
@@ -98,8 +98,9 @@ passive there; docs/paper-notes.md, "The realistic study on a whole car")."""
 
 K2_PER_CORNER = 5.0
 K3_PER_CORNER = 2.5
-"""1/s: k2 and k3 on a vehicle of several corners (unset there; the quarter car keeps
-its 0.88 and 0.32). With z1 = e1 (no funnel) the loop leaves e1 the dynamics
+"""1/s: k2 and k3 on a vehicle of several corners (the defaults of
+``k2_several_corners`` and ``k3_several_corners``; the quarter car keeps its 0.88 and
+0.32). With z1 = e1 (no funnel) the loop leaves e1 the dynamics
 ``e1'' + k3 e1' + (1 + k2 k3) e1`` = the model's acceleration error: at 0.88 and 0.32 a
 spring of 1.3 s^-2, which lets the load a manoeuvre moves (tracked by the load
 acceleration with a lag) carry a corner's body 10-20 cm from its reference; at 5 and 2.5
@@ -154,13 +155,15 @@ class SaturationAwareConfig(FunnelConfig):
         0.88,
         gt=0.0,
         le=1.0e6,
-        description=f"z2 gain (1/s); unset on a vehicle of several corners: {K2_PER_CORNER:g}",
+        description="z2 gain on a quarter car (1/s); a vehicle of several corners uses "
+        "k2_several_corners",
     )
     k3: float = Field(
         0.32,
         gt=0.0,
         le=1.0e6,
-        description=f"z3 gain (1/s); unset on a vehicle of several corners: {K3_PER_CORNER:g}",
+        description="z3 gain on a quarter car (1/s); a vehicle of several corners uses "
+        "k3_several_corners",
     )
     ppf: PrescribedPerformance = Field(default_factory=_default_ppf)
     observer: ObserverSettings = Field(
@@ -244,6 +247,18 @@ class SaturationAwareConfig(FunnelConfig):
         "widening; false: the identity transform z1 = e1, alpha1 = -k1 e1 (no funnel to "
         "leave)",
     )
+    k2_several_corners: float = Field(
+        K2_PER_CORNER,
+        gt=0.0,
+        le=1.0e6,
+        description="z2 gain at each corner of a vehicle of several corners, in place of k2 (1/s)",
+    )
+    k3_several_corners: float = Field(
+        K3_PER_CORNER,
+        gt=0.0,
+        le=1.0e6,
+        description="z3 gain at each corner of a vehicle of several corners, in place of k3 (1/s)",
+    )
     funnel_on_several_corners: bool = Field(
         False,
         description="keep the funnel (with use_funnel) at each corner of a vehicle of "
@@ -315,14 +330,11 @@ class SaturationAwareConfig(FunnelConfig):
         return LOAD_BANDWIDTH_PER_CORNER if plant.corner_count > 1 else 0.0
 
     def gains_for(self, plant: CornerParameters) -> tuple[float, float]:
-        """``(k2, k3)`` (1/s) on ``plant``'s vehicle: the set ones; unset, the fields'
-        defaults on a quarter car and :data:`K2_PER_CORNER`, :data:`K3_PER_CORNER` on a
-        vehicle of several corners."""
+        """``(k2, k3)`` (1/s) on ``plant``'s vehicle: ``k2``, ``k3`` on a quarter car,
+        ``k2_several_corners``, ``k3_several_corners`` on a vehicle of several corners."""
         if plant.corner_count == 1:
             return self.k2, self.k3
-        k2 = self.k2 if "k2" in self.model_fields_set else K2_PER_CORNER
-        k3 = self.k3 if "k3" in self.model_fields_set else K3_PER_CORNER
-        return k2, k3
+        return self.k2_several_corners, self.k3_several_corners
 
     def funnel_for(self, plant: CornerParameters) -> bool:
         """Whether the prescribed-performance funnel runs on ``plant``'s vehicle:
