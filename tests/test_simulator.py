@@ -453,7 +453,13 @@ def test_interruptible_absorbs_a_second_ctrl_c_and_leaves_nothing_set() -> None:
     import threading
     import time
 
+    from pneumatic_suspension.interrupts import reinstall_sigint
     from pneumatic_suspension.simulator import interruptible
+
+    # Python's handler at the C level, whatever an earlier test's solver left there (OSQP
+    # swaps its own in around each solve): this test is of interruptible, and would
+    # otherwise hang rather than fail (seen once in a run of several test files)
+    reinstall_sigint()
 
     def ctrl_c() -> None:  # a real SIGINT, as a terminal sends it
         os.kill(os.getpid(), signal.SIGINT)
