@@ -79,7 +79,9 @@ def dispatched(func: Callable[..., Any]) -> DispatchedFunction:
     def stub(*args: Any) -> Any:
         return table[type(args[0])](*args)
 
-    @overload(stub, jit_options={"forceinline": True, "_nrt": False, "no_cfunc_wrapper": True})
+    # the implementation inlined into its compiled callers, as every model function is
+    # (without, each call was a real one: the quarter car's loop ran a fifth slower)
+    @overload(stub, jit_options={"forceinline": True, "_nrt": False, "no_cfunc_wrapper": True})  # type: ignore[typeddict-unknown-key]
     def _typed(*args: Any) -> Any:
         impl = table.get(getattr(args[0], "instance_class", None))  # type: ignore[arg-type]
         if impl is None:

@@ -219,15 +219,15 @@ def _control(
     corner_step: Any,
     vehicle_step: Any,
     control: Control,
-    work: Workspace,
+    y: FloatArray,
+    y_c: FloatArray,
+    u_cmd: FloatArray,
     t: float,
     sample_period: float,
 ) -> int:
-    """Run the controller at the sample at t: the commands asked into ``work.u_cmd``;
-    returns its status (0: fine)."""
-    y = work.y
+    """Run the controller at the sample at t on the measurement ``y`` (``y_c``: scratch
+    for a corner's): the commands asked into ``u_cmd``; returns its status (0: fine)."""
     if control.per_corner != 0:
-        y_c = work.y_c
         idx = control.channel_index
         for c in range(idx.shape[0]):
             for i in range(y_c.shape[0]):  # the step gets only what it measures
@@ -235,7 +235,7 @@ def _control(
             u_c, status = corner_step(
                 t, y_c, control.state[c], control.params[c], sample_period, control.diag[c]
             )
-            work.u_cmd[c] = u_c
+            u_cmd[c] = u_c
             if status != 0:
                 return status
         return 0
@@ -243,21 +243,99 @@ def _control(
         if control.measured[i] == 0.0:
             y[i] = math.nan
     return vehicle_step(
-        t, y, control.state[0], control.params[0], sample_period, control.diag[0], work.u_cmd
+        t, y, control.state[0], control.params[0], sample_period, control.diag[0], u_cmd
     )
 
 
+@inlined
+def _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k):
+    """Write the loop's own copies back into the workspace (what a call that goes on
+    from a sample reads, and what its caller reads: the measurement, the commands)."""
+    _copy(y, work.y)
+    _copy(u, work.u)
+    _copy(u_cmd, work.u_cmd)
+    _copy(held, work.held)
+    for i in range(pending.shape[0]):
+        _copy(pending[i], work.pending[i])
+    for i in range(delay_buffer.shape[0]):
+        _copy(delay_buffer[i], work.delay_buffer[i])
+    for i in range(zi_p.shape[0]):
+        for j in range(zi_p.shape[1]):
+            _copy(zi_p[i, j], work.zi_paper[i, j])
+        for j in range(zi_k.shape[1]):
+            _copy(zi_k[i, j], work.zi_weighted[i, j])
+
+
+@inlined
+def _copy(src: FloatArray, dst: FloatArray) -> None:
+    """``dst[:] = src`` (1-d, the same size)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
 SAMPLE = -1
-"""What :func:`_run` returns (``(SAMPLE, k, n_rows)``) at a sample of a controller
-written in plain Python (``Control.external``): its measurement is in ``work.y``; the
-caller writes the commands into ``work.u_cmd`` and the status into ``work.feedback[0]``
-(the diagnostics into ``control.diag``) and calls it again with the same arguments,
-which goes on from that sample (``work.progress``). A plain function that returns, not
-a generator that yields: a generator keeps its locals in memory that every store of the
-loop may alias, which cost the recorded loop a fifth of its speed."""
+"""What :func:`_advance` returns (``(SAMPLE, k, n_rows)``) at a sample of a controller
+written in plain Python (``Control.external``), and :func:`_run_samples` yields: its
+measurement is in ``work.y``; the caller writes the commands into ``work.u_cmd`` and
+the status into ``work.feedback[0]`` (the diagnostics into ``control.diag``), and the
+next call goes on from that sample (``work.progress``)."""
 
 
 def _run(
+    corner_step,
+    vehicle_step,
+    control,
+    model,
+    sensing,
+    x,
+    dt,
+    n_steps,
+    work,
+    recording,
+    metrics,
+    abort,
+):
+    """The closed loop for a compiled controller: :func:`_advance` to the run's end. A
+    plain function, not the generator :func:`_run_samples`: a generator keeps its
+    locals in memory that every store of the loop may alias, which cost the recorded
+    loop a fifth of its speed."""
+    return _advance(
+        corner_step, vehicle_step, control, model, sensing, x, dt, n_steps, work, recording,
+        metrics, abort,
+    )  # fmt: skip
+
+
+def _run_samples(
+    corner_step,
+    vehicle_step,
+    control,
+    model,
+    sensing,
+    x,
+    dt,
+    n_steps,
+    work,
+    recording,
+    metrics,
+    abort,
+):
+    """The closed loop for a controller in plain Python (a generator: :func:`run_loop`
+    drives it): :func:`_advance` from sample to sample, yielding ``(SAMPLE, k, n_rows)``
+    at each and, last, the run's ``(status, k, n_rows)``. Resuming a generator costs
+    less than a call of the compiled :func:`_run` (whose arguments, every array of the
+    model, are converted at each call): a plain-Python sample costs ~7 us, not ~20."""
+    while True:
+        out = _advance(
+            corner_step, vehicle_step, control, model, sensing, x, dt, n_steps, work,
+            recording, metrics, abort,
+        )  # fmt: skip
+        yield out
+        if out[0] != SAMPLE:
+            return
+
+
+@njit(cache=False, forceinline=True)
+def _advance(
     corner_step,
     vehicle_step,
     control,
@@ -296,19 +374,30 @@ def _run(
     n_x = x.shape[0]
     kbuf = np.empty((4, n_x))
     xs = np.empty(n_x)
-    y = work.y
+    # The workspace's arrays copied into arrays of this call's own (written back at every
+    # return): the compiler knows that these alias nothing, so it keeps their values in
+    # registers between a store and a load; through the caller's arrays, which might
+    # alias each other and the outputs, the recorded quarter car ran 30% slower.
+    y = work.y.copy()
     n_y = y.shape[0]
-    u = work.u
-    u_cmd = work.u_cmd
+    y_c = np.empty(work.y_c.shape[0])
+    w = np.empty(work.w.shape)
+    m = np.empty(work.m.shape[0])
+    vals = np.empty(work.vals.shape[0])
+    u = work.u.copy()
+    u_cmd = work.u_cmd.copy()
     n_u = u.shape[0]
+    pending = work.pending.copy()
+    held = work.held.copy()
+    delay_buffer = work.delay_buffer.copy()
     n_acc = metrics.sos_paper.shape[0]
-    zi_p = work.zi_paper
-    zi_k = work.zi_weighted
+    zi_p = work.zi_paper.copy()
+    zi_k = work.zi_weighted.copy()
     weighted = np.empty((n_acc, 2))
     rec = recording.rec
     rows = recording.rows
     every = recording.every
-    n_vals = work.vals.shape[0]
+    n_vals = vals.shape[0]
     diag = control.diag
     n_diag = rows.shape[0] - 1 - n_vals  # every corner's diagnostics
     n_diag_c = n_diag // diag.shape[0] if diag.shape[0] > 0 else 0
@@ -328,24 +417,22 @@ def _run(
                 plain_sensors = False
         if noisy and not waiting and k_start == 0:
             np.random.seed(sensing.seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
-        held = work.held
-        delay_buffer = work.delay_buffer
-    pending = work.pending
     delay = control.delay
     n_sub = control.n_sub
     sample_period = n_sub * dt
-    exo = exogenous_at(model, k_start * dt, work.w)
+    exo = exogenous_at(model, k_start * dt, w)
     stop = OK
     for k in range(k_start, n_steps + 1):
         t = k * dt
         if (k & 1023) == 0 and abort[0] != 0.0 and not waiting:
+            _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
             return INTERRUPTED, k, n_rows
         aux = measure(model, x, exo, y)  # (at a resumed sample for aux: y was used)
         sampled = waiting or k % n_sub == 0
         status = 0
         if waiting:  # the caller has run the plain-Python controller on this sample
             waiting = False
-            status = int(work.feedback[0])
+            status = int(work.feedback[0])  # its commands: in u_cmd, copied above
         elif sampled:
             if sensing is not None:
                 if plain_sensors:  # noise only (or nothing): the same draws as sense()
@@ -355,15 +442,16 @@ def _run(
                                 y[i] += table[0, i] * np.random.standard_normal()  # noqa: NPY002
                 else:
                     sense(y, t, table, noisy, sensing.faults, held)
-                    delayed(y, delay_buffer, n_samples)  # type: ignore[arg-type]
+                    delayed(y, delay_buffer, n_samples)
                 n_samples += 1
             if control.external != 0:  # a controller in plain Python: the caller runs it
                 progress[0] = k
                 progress[1] = n_rows
                 progress[2] = n_samples
                 progress[3] = 1
+                _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
                 return SAMPLE, k, n_rows
-            status = _control(corner_step, vehicle_step, control, work, t, sample_period)
+            status = _control(corner_step, vehicle_step, control, y, y_c, u_cmd, t, sample_period)
         if sampled:
             if status != 0:
                 stop = CONTROLLER + status
@@ -380,7 +468,6 @@ def _run(
                             pending[slot, i] = clipped
                         else:
                             u[i] = clipped
-        m = work.m
         metric_inputs(model, x, exo, aux, m)
         for i in range(n_acc):
             weighted[i, 0] = sos_step(metrics.sos_paper[i], zi_p[i], m[i])
@@ -392,8 +479,7 @@ def _run(
         _accumulate(metrics, t, m, weighted, u, margin)
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
         if every > 0 and (k % every == 0 or stop != OK) and n_rows < rec.shape[1]:
-            j = n_rows  # type: ignore[assignment]
-            vals = work.vals
+            j = n_rows
             record(model, x, exo, aux, m, u, u_cmd, vals)
             _put(rec, rows, 0, j, t)
             for i in range(n_vals):
@@ -403,27 +489,34 @@ def _run(
                     _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])
             n_rows += 1
         if stop != OK:
+            _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
             return stop, k, n_rows
         if k == n_steps:
             break
-        exo_mid = exogenous_at(model, t + 0.5 * dt, work.w)
-        exo_next = exogenous_at(model, (k + 1) * dt, work.w)
+        exo_mid = exogenous_at(model, t + 0.5 * dt, w)
+        exo_next = exogenous_at(model, (k + 1) * dt, w)
         plant_status = rk4_checked(model, x, u, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
+            _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
             return plant_status, k + 1, n_rows
+    _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
     return OK, n_steps, n_rows
 
 
 def run_loop(loop: Any, args: tuple[Any, ...], sample: Any = None) -> tuple[int, int, int]:
-    """Drive :func:`_run` (``loop``: compiled, its entry point, or the Python function)
-    on ``args`` to its end: ``(status, k, n_rows)``. ``sample(k)``: what runs a plain-
-    Python controller at the sample of step ``k`` (``Control.external``)."""
-    while True:
+    """Drive the loop (``loop``: compiled, its entry point, or the Python function) on
+    ``args`` to its end: ``(status, k, n_rows)``. ``sample(k)``: what runs a plain-
+    Python controller at the sample of step ``k`` (``Control.external``); then ``loop``
+    is :func:`_run_samples`, otherwise :func:`_run`."""
+    if sample is None:
         status, k, n_rows = loop(*args)
+        return status, k, n_rows
+    for status, k, n_rows in loop(*args):
         if status != SAMPLE:
             return status, k, n_rows
         sample(k)
+    raise RuntimeError("the closed loop ended without a status")  # pragma: no cover
 
 
 _F8 = types.float64
@@ -442,19 +535,22 @@ RECORDING_TYPE = types.NamedTuple((_I8, _A2, types.int64[::1]), Recording)
 METRICS_TYPE = types.NamedTuple((_A2, _A2, _A3, _A3, _I8, _I8, _F8), OnlineMetrics)
 
 
-def loop_signature(key: Any, ideal_sensors: bool) -> Any:
+def loop_signature(key: Any, ideal_sensors: bool, samples: bool = False) -> Any:
     """The loop's signature for a compiled vehicle model of shape ``key``
     (:func:`model_key`; its actuators are part of it) with the sensor models
-    (``sensing`` a :class:`Sensing`) or ideal sensors (``None``). One object per
+    (``sensing`` a :class:`Sensing`) or ideal sensors (``None``); ``samples``: of
+    :func:`_run_samples` (a plain-Python controller), not :func:`_run`. One object per
     specialisation, however it is asked for, so that :func:`compiled_loop` finds it
     compiled by its id (hashing its argument types costs more than a short run's
     set-up)."""
-    return _loop_signature(key, bool(ideal_sensors))
+    return _loop_signature(key, bool(ideal_sensors), bool(samples))
 
 
 @functools.cache  # bounded: one entry per (vehicle, actuator) model shape and sensor kind
-def _loop_signature(key: Any, ideal_sensors: bool) -> Any:
-    return types.UniTuple(_I8, 3)(
+def _loop_signature(key: Any, ideal_sensors: bool, samples: bool) -> Any:
+    # a generator's return type is numba's to infer (none here)
+    returns = types.none if samples else types.UniTuple(_I8, 3)
+    return returns(
         STEP_TYPE,
         VEHICLE_STEP_TYPE,
         CONTROL_TYPE,
@@ -507,29 +603,31 @@ def measurement_signature(key: Any) -> Any:
     return types.none(_MODEL_TYPES[key], _F8, _A1, _A1, _A2)
 
 
-_LOOPS: dict[tuple[Any, bool], Any] = {}  # bounded like _loop_signature
+_LOOPS: dict[tuple[Any, bool, bool], Any] = {}  # bounded like _loop_signature
 
 
-def loop_dispatcher(key: Any, ideal_sensors: bool) -> Any:
-    """The compiled :func:`_run` (releases the GIL, so batches run on threads) for a
-    vehicle model type and sensor kind: a dispatcher per specialisation, compiled for
-    its one :func:`loop_signature` on first use (:func:`compiled_loop`) and then frozen,
-    so a controller step passed as a first-class function never triggers another.
-    Cached on disk for the package's own vehicles; a vehicle defined elsewhere (a
-    user's file, whose changes the package's cache key does not see) compiles once per
-    process."""
-    which = (key, bool(ideal_sensors))
+def loop_dispatcher(key: Any, ideal_sensors: bool, samples: bool = False) -> Any:
+    """The compiled :func:`_run` (``samples``: :func:`_run_samples`; both release the
+    GIL, so batches run on threads) for a vehicle model type and sensor kind: a
+    dispatcher per specialisation, compiled for its one :func:`loop_signature` on first
+    use (:func:`compiled_loop`) and then frozen, so a controller step passed as a
+    first-class function never triggers another. Cached on disk for the package's own
+    vehicles; a vehicle defined elsewhere (a user's file, whose changes the package's
+    cache key does not see) compiles once per process."""
+    which = (key, bool(ideal_sensors), bool(samples))
     loop = _LOOPS.get(which)
     if loop is None:
         cached = in_package(key[0])  # the model's NamedTuple class
-        loop = _LOOPS[which] = njit(cache=cached, nogil=True)(_run)
+        loop = _LOOPS[which] = njit(cache=cached, nogil=True)(_run_samples if samples else _run)
     return loop
 
 
-def compiled_loop(key: Any, ideal_sensors: bool) -> Any:
+def compiled_loop(key: Any, ideal_sensors: bool, samples: bool = False) -> Any:
     """The compiled loop (loaded from numba's cache, or compiled, the first time) for a
     vehicle model of shape ``key`` (:func:`model_key`), with ideal sensors (call it with
-    ``sensing=None``) or the sensor models."""
-    loop = loop_dispatcher(key, ideal_sensors)
-    ensure_compiled(loop, loop_signature(key, ideal_sensors), "the closed loop", freeze=True)
+    ``sensing=None``) or the sensor models; ``samples``: the one for a controller in
+    plain Python (:func:`_run_samples`)."""
+    loop = loop_dispatcher(key, ideal_sensors, samples)
+    signature = loop_signature(key, ideal_sensors, samples)
+    ensure_compiled(loop, signature, "the closed loop", freeze=True)
     return loop

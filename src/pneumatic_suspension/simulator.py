@@ -271,9 +271,10 @@ def run_scenario(
             type(sc.controller).step, "pneumatic_suspension.controllers.interface",
             "VEHICLE_STEP_SIGNATURE" if vehicle_scope else "STEP_SIGNATURE",
         )  # fmt: skip
-    # first, so that a cold compile is announced at once
-    loop = _core.compiled_loop(key, sensing is None)
     run = compile_controller(sc, initial_measurement(sc, model, key))
+    # a controller in plain Python runs the loop that stops at its samples
+    samples = run.compiled[0].python is not None
+    loop = _core.compiled_loop(key, sensing is None, samples)
     available = available_signals(sc, run.diagnostic_names)
     recording, kept = build_recording(sc, available, record)
     layout = vehicle.metric_layout()
@@ -296,7 +297,10 @@ def run_scenario(
     loop_compiled = hasattr(loop, "overloads")
     corner_step, vehicle_step, python = _steps(run, loop_compiled)
     sample = None
-    if python is not None or run.compiled[0].python is not None:
+    if python is not None and not samples:  # a step numba could not compile
+        samples = True
+        loop = _core.compiled_loop(key, sensing is None, samples)
+    if samples:
         control = control._replace(external=1)
         preview = Preview(
             model.roads,
@@ -306,7 +310,10 @@ def run_scenario(
         )
         sample = Samples(run.compiled, [python], control, work, sim.dt, preview)
     # compiled: called with exactly its argument types (no type resolution per call)
-    loop = entry_point(loop, signature) if loop_compiled else _core._run
+    if not loop_compiled:
+        loop = _core._run_samples if samples else _core._run
+    elif not samples:
+        loop = entry_point(loop, signature)
     args = (
         corner_step,
         vehicle_step,
