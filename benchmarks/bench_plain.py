@@ -9,8 +9,8 @@ Side by side in one process, on the quarter car over an ISO 8608 class C road at
 * ``pd`` - ``examples/controllers/pd.py``, the compiled step (the reference: the loop
   never leaves machine code);
 * ``numpy_pd`` - ``examples/controllers/numpy_pd.py``, the same law in plain numpy: the
-  compiled loop returns at every sample (and goes on from it) and ``controllers.plain``
-  calls its ``step(t, y)``
+  compiled loop stops at every sample and ``controllers.plain`` calls its
+  ``step(t, y)``
   (the two give the same run to the bit);
 * ``null`` - a plain-Python controller whose step returns 0.0 and does nothing else:
   what the plain path costs per sample with (almost) no user code;

@@ -569,19 +569,19 @@ def test_ctrl_c_still_reaches_python_after_mpc_solves_on_two_threads() -> None:
 
 
 def test_the_one_corner_metrics_path_equals_the_general_one() -> None:
-    """``_core._accumulate`` runs the quarter car's layout (1 acceleration, 2 ratios, 1
+    """``online_metrics.accumulate`` runs the quarter car's layout (1 acceleration, 2 ratios, 1
     command, 1 settling displacement) with the counts as constants; the same inputs with
     the counts as run-time values must accumulate the same numbers, to the bit."""
     from numba import njit
 
-    from pneumatic_suspension import _core
+    from pneumatic_suspension import online_metrics
     from pneumatic_suspension.online_metrics import OnlineMetrics
 
     @njit(cache=False)
     def both(metrics, general, ts, ms, ws, us, margins, counts):  # type: ignore[no-untyped-def]
         for k in range(ts.shape[0]):
-            _core._accumulate(metrics, ts[k], ms[k], ws[k], us[k], margins[k])
-            _core._accumulate_windows(
+            online_metrics.accumulate(metrics, ts[k], ms[k], ws[k], us[k], margins[k])
+            online_metrics._accumulate_windows(
                 general, ts[k], ms[k], ws[k], us[k], margins[k],
                 counts[0], counts[1], counts[2], counts[3],
             )  # fmt: skip

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from ._compiling import inlined
 from .metric_registry import MIN_WINDOW_SAMPLES, WINDOW_NAMES
 
 if TYPE_CHECKING:
@@ -204,3 +205,96 @@ def online_metrics(
 
         out[name] = {key: pooled(stat, i) for key, stat, i in layout.names}
     return out
+
+
+# What the closed loop (:mod:`._core`) calls at every step: the filters and the sums.
+
+
+@inlined
+def sos_step(sos: FloatArray, zi: FloatArray, x: float) -> float:
+    """One sample through second-order sections (transposed direct form II, as
+    ``scipy.signal.sosfilt``). ``sos`` (n, 6) with a0 = 1, ``zi`` (n, 2) updated."""
+    for s in range(sos.shape[0]):
+        y = sos[s, 0] * x + zi[s, 0]
+        zi[s, 0] = sos[s, 1] * x - sos[s, 4] * y + zi[s, 1]
+        zi[s, 1] = sos[s, 2] * x - sos[s, 5] * y
+        x = y
+    return x
+
+
+@inlined
+def accumulate(
+    metrics: OnlineMetrics,
+    t: float,
+    m: FloatArray,
+    weighted: FloatArray,
+    u: FloatArray,
+    margin: float,
+) -> None:
+    """Add the step at t to every window that holds it: the metric inputs ``m``, their
+    weighted accelerations ``weighted`` (n_acc, 2) and the commands ``u``."""
+    n_a = weighted.shape[0]
+    n_r = metrics.n_ratios
+    n_c = u.shape[0]
+    n_s = metrics.n_settle
+    if n_a == 1 and n_r == 2 and n_c == 1 and n_s == 1:
+        # one corner: the same code with the counts as constants, which the compiler
+        # unrolls (a quarter car's loop runs a tenth faster)
+        _accumulate_windows(metrics, t, m, weighted, u, margin, 1, 2, 1, 1)
+    else:
+        _accumulate_windows(metrics, t, m, weighted, u, margin, n_a, n_r, n_c, n_s)
+
+
+@inlined
+def _accumulate_windows(
+    metrics: OnlineMetrics,
+    t: float,
+    m: FloatArray,
+    weighted: FloatArray,
+    u: FloatArray,
+    margin: float,
+    n_a: int,
+    n_r: int,
+    n_c: int,
+    n_s: int,
+) -> None:
+    """:func:`accumulate` for ``n_a`` accelerations, ``n_r`` ratios, ``n_c`` commands
+    and ``n_s`` settling displacements."""
+    acc = metrics.acc
+    windows = metrics.windows
+    base_r = N_HEAD + 5 * n_a
+    base_c = base_r + n_r
+    base_s = base_c + 2 * n_c
+    band = metrics.settle_band
+    for w in range(windows.shape[0]):
+        if t < windows[w, 0] or t > windows[w, 1]:
+            continue
+        r = acc[w]
+        if r[ACC_COUNT] == 0.0:
+            r[ACC_FIRST_T] = t
+        r[ACC_COUNT] += 1.0
+        for i in range(n_a):
+            b = N_HEAD + 5 * i
+            a = m[i]
+            aw = weighted[i, 0]
+            awk = weighted[i, 1]
+            r[b + ACC_SUM_A2] += a * a
+            r[b + ACC_MAX_A] = max(r[b + ACC_MAX_A], abs(a))
+            r[b + ACC_SUM_AW2] += aw * aw
+            r[b + ACC_SUM_AWK2] += awk * awk
+            r[b + ACC_SUM_AWK4] += awk * awk * awk * awk
+        for i in range(n_r):
+            r[base_r + i] = max(r[base_r + i], abs(m[n_a + i]))
+        for i in range(n_c):
+            b = base_c + 2 * i
+            r[b + ACC_SUM_U2] += u[i] * u[i]
+            r[b + ACC_MAX_U] = max(r[b + ACC_MAX_U], abs(u[i]))
+        for i in range(n_s):
+            b = base_s + 2 * i
+            if abs(m[n_a + n_r + i]) > band:
+                r[b + ACC_LAST_VIOLATION] = t
+                r[b + ACC_LAST_VIOLATED] = 1.0
+            else:
+                r[b + ACC_LAST_VIOLATED] = 0.0
+        r[ACC_LAST_T] = t
+        r[ACC_MIN_MARGIN] = min(r[ACC_MIN_MARGIN], margin)

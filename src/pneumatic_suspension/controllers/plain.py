@@ -15,10 +15,10 @@ A ``step(t, y, preview)`` (three parameters, object or function) is also given t
 road ahead: a :class:`Preview` (a look-ahead sensor: the profile ahead of each wheel at
 the distances it asks, with that sensor's noise).
 
-The closed loop (``_core._run``) returns at each sample (``_core.SAMPLE``);
+The closed loop (``_core._run_samples``) yields at each sample (``_core.SAMPLE``);
 :class:`Samples` runs the step(s) on the sensed measurement (each corner's channels
 gathered, the undeclared ones NaN), writes the commands and the status back, and the
-loop, called again, goes on from that sample:
+loop goes on from that sample:
 the plant, the sensors, the recording and the metrics are the compiled ones. The cost
 per sample beyond the user's code is in ``docs/controllers.md`` (``benchmarks/
 bench_controllers.py``).

@@ -49,7 +49,7 @@ class Control(NamedTuple):
     """The controller as the loop runs it.
 
     ``external`` 1: the step is plain Python, run by the caller at each sample (the loop
-    returns there, ``_core.SAMPLE``, and goes on when called again). ``per_corner`` 1:
+    stops there, ``_core.SAMPLE``, and goes on when resumed). ``per_corner`` 1:
     the corner step runs at each corner on that corner's channels
     (``channel_index`` (n_corners, n_kinds): where in ``y`` each corner's channel of
     each kind is; ``measured`` (n_kinds,) 1 for a channel it reads), with row ``c`` of
