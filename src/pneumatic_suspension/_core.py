@@ -228,7 +228,7 @@ def _run_samples(
             return
 
 
-@njit(cache=False, forceinline=True)
+@njit(inline="always")  # its IR in each caller: compiled and optimised once, there
 def _advance(
     corner_step,
     vehicle_step,
