@@ -235,7 +235,10 @@ def in_todays_schema(scenario: dict[str, Any]) -> dict[str, Any]:
     ``simulation.command_delay``, ``sensors.preview_noise``, the sensor settings of the
     body's channels, ``manoeuvres``), the ideal actuator without the valve's fields, a
     controller's ``nominal_sprung_mass`` of 550 kg (Table 1's, the quarter car's nominal)
-    written as unset. No number of the baseline changes: only the file's shape."""
+    written as unset, the controller's fields added since (its ablation switches, its
+    settings for a car with several corners) at their defaults. No number of the
+    baseline changes: only the file's shape."""
+    from pneumatic_suspension.controllers.interface import ControllerConfig
     from pneumatic_suspension.vehicles import BODY_CHANNELS
 
     out = json.loads(json.dumps(scenario))
@@ -252,6 +255,10 @@ def in_todays_schema(scenario: dict[str, Any]) -> dict[str, Any]:
         out["actuator"] = {k: v for k, v in out["actuator"].items() if k not in _VALVE_FIELDS}
     if out["controller"].get("nominal_sprung_mass") == 550.0:
         del out["controller"]["nominal_sprung_mass"]
+    config = ControllerConfig.registry[out["controller"]["name"]]
+    for key, value in config().model_dump(mode="json").items():
+        if value is not None:  # (an unset field is not written)
+            out["controller"].setdefault(key, value)
     out["manoeuvres"] = []
     return out
 
