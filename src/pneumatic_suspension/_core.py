@@ -40,22 +40,20 @@ FloatArray = npt.NDArray[np.float64]
 
 
 class Workspace(NamedTuple):
-    """What the loop writes: scratch, and the state that it keeps from one call to the
-    next (:data:`SAMPLE`). ``y`` (n_channels,) the measurement, ``y_c`` (n_kinds,) one
-    corner's, ``w`` (n_wheels, 2) the road, ``m`` the metric inputs, ``vals`` the
-    recorded columns after ``t``, ``u`` / ``u_cmd`` (n_actuators,) the applied and the
-    asked commands, ``pending`` (max(delay, 1), n_actuators) the commands waiting,
-    ``feedback`` (1,) a plain-Python controller's status at a sample; kept between
-    calls: ``held`` (n_channels,) and ``delay_buffer`` (sensor delay + 1, n_channels)
+    """What the loop and its caller exchange, and the state the loop keeps from one call
+    to the next (:data:`SAMPLE`); the loop works on its own copies (:func:`_advance`).
+    ``y`` (n_channels,) the measurement, ``vals`` (n_values,) the size of the recorded
+    columns after ``t`` (the loop's own scratch), ``u`` / ``u_cmd`` (n_actuators,) the
+    applied and the asked commands, ``pending`` (max(delay, 1), n_actuators) the
+    commands waiting, ``feedback`` (1,) a plain-Python controller's status at a sample;
+    kept between calls: ``held`` (n_channels,) and ``delay_buffer`` (sensor delay + 1,
+    n_channels)
     the sensor models' memory, ``zi_paper`` / ``zi_weighted`` (n_acc, n_sections, 2) the
     weighting filters' states, ``progress`` (4,) int64 where a call stopped at a sample
     (step, recorded rows, samples taken, 1 while that sample waits for the caller),
     zeros for a new run (:func:`new_workspace`)."""
 
     y: FloatArray
-    y_c: FloatArray
-    w: FloatArray
-    m: FloatArray
     vals: FloatArray
     u: FloatArray
     u_cmd: FloatArray
@@ -70,9 +68,6 @@ class Workspace(NamedTuple):
 
 def new_workspace(
     n_channels: int,
-    n_kinds: int,
-    n_wheels: int,
-    n_inputs: int,
     n_values: int,
     n_actuators: int,
     command_delay: int,
@@ -84,9 +79,6 @@ def new_workspace(
     n_acc = metrics.sos_paper.shape[0]
     return Workspace(
         np.empty(n_channels),
-        np.empty(n_kinds),
-        np.zeros((n_wheels, 2)),
-        np.empty(n_inputs),
         np.empty(n_values),
         np.zeros(n_actuators),
         np.zeros(n_actuators),
@@ -274,9 +266,11 @@ def _advance(
     # alias each other and the outputs, the recorded quarter car ran 30% slower.
     y = work.y.copy()
     n_y = y.shape[0]
-    y_c = np.empty(work.y_c.shape[0])
-    w = np.empty(work.w.shape)
-    m = np.empty(work.m.shape[0])
+    y_c = np.empty(control.channel_index.shape[1])  # one corner's channels
+    w = np.empty((len(model.roads), 2))  # the road under each wheel
+    m = np.empty(  # the metric inputs: accelerations, ratios, settling displacements
+        metrics.sos_paper.shape[0] + metrics.n_ratios + metrics.n_settle
+    )
     vals = np.empty(work.vals.shape[0])
     u = work.u.copy()
     u_cmd = work.u_cmd.copy()
@@ -422,7 +416,7 @@ CONTROL_TYPE = types.NamedTuple(
     (_I8, _I8, _A2, _A2, _A2, types.int64[:, ::1], _A1, _I8, _I8, _F8, _F8, _I8), Control
 )
 WORKSPACE_TYPE = types.NamedTuple(
-    (_A1, _A1, _A2, _A1, _A1, _A1, _A1, _A2, _A1, _A1, _A2, _A3, _A3, types.int64[::1]), Workspace
+    (_A1, _A1, _A1, _A1, _A2, _A1, _A1, _A2, _A3, _A3, types.int64[::1]), Workspace
 )
 SENSING_TYPE = types.NamedTuple((_A2, _I8, _A2, _I8), Sensing)
 RECORDING_TYPE = types.NamedTuple((_I8, _A2, types.int64[::1]), Recording)

@@ -280,13 +280,9 @@ def run_scenario(
     layout = vehicle.metric_layout()
     n_u = len(vehicle.corners)
     metrics = build_online_metrics(sc, layout, n_u)
-    y, w = measurement_buffers(model, sc)
     control = run.control
     work = _core.new_workspace(
-        y.shape[0],
-        control.channel_index.shape[1],
-        w.shape[0],
-        layout.n_inputs,
+        len(channels),
         len(vehicle.record_columns(sc.actuator)),
         n_u,
         control.delay,
