@@ -668,6 +668,33 @@ def test_cli_sweep_and_plot_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert cli.main(["sweep", str(path), "--out", str(out), "--workers", "0"]) == 2
 
 
+def test_blas_runs_on_one_thread_during_a_sweep_and_is_restored_after(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    import scipy.linalg  # noqa: F401  (loads scipy's own OpenBLAS as well)
+
+    def blas_threads() -> set[int]:
+        return {pool["num_threads"] for pool in threadpoolctl.threadpool_info()
+                if pool["user_api"] == "blas"}  # fmt: skip
+
+    seen: list[set[int]] = []
+
+    def recording_run(*args: Any, **kwargs: Any) -> Any:
+        seen.append(blas_threads())
+        return real_run(*args, **kwargs)
+
+    real_run = sweep_mod.run_scenario
+    monkeypatch.setattr(sweep_mod, "run_scenario", recording_run)
+    with threadpoolctl.threadpool_limits(limits=2, user_api="blas"):
+        assert blas_threads() == {2}
+        spec = load_sweep(small_spec(random=None))
+        df = run_sweep(spec, tmp_path / "r", workers=2, progress=False)
+        assert blas_threads() == {2}  # the caller's setting, back
+    assert len(seen) == len(df) == 4
+    assert all(threads == {1} for threads in seen)
+
+
 def test_no_dask_import_without_a_scheduler(tmp_path: Path) -> None:
     code = (
         "import sys\n"

@@ -76,6 +76,22 @@ def run_chunk(
     return [_run_one(sid, data, abort) for sid, data in tasks]
 
 
+def _one_blas_thread() -> Any:
+    """Limit BLAS (OpenBLAS, MKL) to one thread while the pool runs; returns the
+    ``threadpoolctl`` limiter whose ``restore_original_limits()`` undoes it.
+
+    The runs' matrices are tiny (the designs' Riccati equations, the Kalman gains), so a
+    BLAS thread pool never speeds them up; but after each call its idle threads spin,
+    and on a sweep of 56 realistic 10 s runs that spinning was 15-20% of the process's
+    CPU time and took cores from the sweep's own threads (``benchmarks/bench_compare.py``;
+    ``docs/sweeps.md``, "Execution"). Dask's workers get the same from their nanny
+    (``OPENBLAS_NUM_THREADS=1``).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def _default_workers() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -96,6 +112,7 @@ class Pool:
         self._pending: list[Any] = []
         self._started: list[Future[Any]] = []
         self._abort = new_abort_flag()  # this pool's own: set on Ctrl-C
+        self._blas: Any = None
 
     def __enter__(self) -> Pool:
         if self.scheduler is not None:
@@ -113,6 +130,7 @@ class Pool:
                     f"cannot connect to the Dask scheduler {address!r}: {exc}"
                 ) from None
         else:
+            self._blas = _one_blas_thread()
             self._threads = ThreadPoolExecutor(self.workers, thread_name_prefix="sweep")
         return self
 
@@ -125,6 +143,9 @@ class Pool:
                 wind_down(self._abort, self._started, threads)
             else:
                 threads.shutdown(wait=True, cancel_futures=True)
+        if self._blas is not None:
+            blas, self._blas = self._blas, None
+            blas.restore_original_limits()
         if self._client is not None:
             if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
                 # the client's event loop, cut off mid-call, logs tracebacks of its own
