@@ -22,7 +22,9 @@ def _quarter_car_loop() -> object:
 FUNCTIONS = {
     "loop": _quarter_car_loop,
     "proposed_step": lambda: proposed.proposed_step,
-    "eso_rhs": lambda: observer.eso_rhs,
+    # an inlined helper lives in its callers' cached code; its twin for calls from Python
+    # (the set-up checks, the tests) is cached itself
+    "eso_rhs_python_twin": lambda: observer.eso_rhs.python_twin(),
 }
 
 

@@ -25,7 +25,9 @@ from contextlib import contextmanager
 from typing import Any, Protocol, TextIO, TypeVar
 
 from numba import njit
+from numba.core import config as numba_config
 from numba.core.dispatcher import Dispatcher
+from numba.core.registry import CPUDispatcher
 from numba.extending import overload
 
 from . import _numba_cache  # noqa: F401  (before any compiled function: keys numba's cache)
@@ -33,6 +35,46 @@ from . import _numba_cache  # noqa: F401  (before any compiled function: keys nu
 LOG = logging.getLogger("pneumatic_suspension")
 
 _F = TypeVar("_F", bound=Callable[..., Any])
+
+
+class _CompiledOnly(CPUDispatcher):
+    """A dispatcher of a helper that compiled code inlines (:func:`inlined`,
+    :func:`generic`), compiled without the CPython wrapper that a call from Python needs.
+
+    That wrapper unboxes and boxes every argument (a vehicle's compiled model: dozens of
+    arrays in nested tuples), so building and optimising it was most of each helper's
+    compile: without it the closed loop's cold compile took 14 s instead of 20. A call
+    from Python (a test, a set-up check such as the funnel's at t = 0) goes to a twin
+    compiled with the wrapper, on its first such call."""
+
+    _twin: Any = None
+    _twin_cached: bool = False
+
+    def python_twin(self) -> Any:
+        """The twin that runs this helper's calls from Python (made on first use)."""
+        twin = self._twin
+        if twin is None:
+            options = {k: v for k, v in self.targetoptions.items() if k != "no_cpython_wrapper"}
+            options.pop("nopython", None)
+            twin = self._twin = njit(cache=self._twin_cached, **options)(self.py_func)
+        return twin
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return (self._twin or self.python_twin())(*args, **kwargs)
+
+
+def _compiled_only(func: Callable[..., Any], twin_cached: bool) -> Any:
+    """``func`` as a :class:`_CompiledOnly` (forced inline, without NRT, without either
+    wrapper); its twin for Python calls cached on disk when ``twin_cached``."""
+    if numba_config.DISABLE_JIT:  # type: ignore[attr-defined]  # as njit: the plain function
+        return func
+    options = {
+        "nopython": True, "forceinline": True, "_nrt": False,
+        "no_cfunc_wrapper": True, "no_cpython_wrapper": True,
+    }  # fmt: skip
+    dispatcher = _CompiledOnly(py_func=func, locals={}, targetoptions=options)
+    dispatcher._twin_cached = twin_cached
+    return dispatcher
 
 
 def inlined(func: _F) -> Dispatcher[_F]:
@@ -44,11 +86,10 @@ def inlined(func: _F) -> Dispatcher[_F]:
     re-types it there: most of the cold compile time); without NRT (``_nrt=False``),
     so the arrays it is handed cost no reference counting in the caller's hot loop (it
     may read and write arrays, not allocate them); without the C-callable wrapper that
-    only a first-class function value needs (``no_cfunc_wrapper``: less to compile).
-    Cached like every function here."""
-    return njit(  # type: ignore[call-overload]
-        cache=True, forceinline=True, _nrt=False, no_cfunc_wrapper=True
-    )(func)
+    only a first-class function value needs, nor the CPython wrapper
+    (:class:`_CompiledOnly`: a call from Python runs a twin that has one). Not cached on
+    disk itself: it lives in its callers' machine code, which is (its twin is, too)."""
+    return _compiled_only(func, twin_cached=True)
 
 
 class DispatchedFunction(Protocol):
@@ -104,13 +145,12 @@ def dispatched(func: Callable[..., Any]) -> DispatchedFunction:
 
 def generic(func: _F) -> Dispatcher[_F]:
     """``@generic``: an :func:`inlined` helper of *any* vehicle or actuator model (its
-    argument types may be a user's), never cached on disk. numba's cache index pickles
-    the argument types of every entry; one of a model defined outside the package would
-    make the index unreadable wherever that model's module is not importable. The helper
-    is inlined into its callers, whose cache (for the package's own models) holds it."""
-    return njit(  # type: ignore[call-overload]
-        cache=False, forceinline=True, _nrt=False, no_cfunc_wrapper=True
-    )(func)
+    argument types may be a user's), whose twin for Python calls is never cached on
+    disk either. numba's cache index pickles the argument types of every entry; one of
+    a model defined outside the package would make the index unreadable wherever that
+    model's module is not importable. The helper is inlined into its callers, whose
+    cache (for the package's own models) holds it."""
+    return _compiled_only(func, twin_cached=False)
 
 
 def in_package(cls: type) -> bool:

@@ -310,11 +310,12 @@ def _advance(
     sample_period = n_sub * dt
     exo = exogenous_at(model, k_start * dt, w)
     stop = OK
+    end, k_end = OK, n_steps  # the status and the step at which the run stops
     for k in range(k_start, n_steps + 1):
         t = k * dt
         if (k & 1023) == 0 and abort[0] != 0.0 and not waiting:
-            _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
-            return INTERRUPTED, k, n_rows
+            end, k_end = INTERRUPTED, k
+            break
         aux = measure(model, x, exo, y)  # (at a resumed sample for aux: y was used)
         sampled = waiting or k % n_sub == 0
         status = 0
@@ -337,8 +338,8 @@ def _advance(
                 progress[1] = n_rows
                 progress[2] = n_samples
                 progress[3] = 1
-                _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
-                return SAMPLE, k, n_rows
+                end, k_end = SAMPLE, k
+                break
             status = _control(corner_step, vehicle_step, control, y, y_c, u_cmd, t, sample_period)
         if sampled:
             if status != 0:
@@ -377,8 +378,8 @@ def _advance(
                     _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])
             n_rows += 1
         if stop != OK:
-            _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
-            return stop, k, n_rows
+            end, k_end = stop, k
+            break
         if k == n_steps:
             break
         exo_mid = exogenous_at(model, t + 0.5 * dt, w)
@@ -386,10 +387,11 @@ def _advance(
         plant_status = rk4_checked(model, x, u, exo, exo_mid, exo_next, dt, kbuf, xs)
         exo = exo_next
         if plant_status != OK:
-            _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
-            return plant_status, k + 1, n_rows
+            end, k_end = plant_status, k + 1
+            break
+    # one exit, so that the write-back is compiled once (not at each of five returns)
     _keep(work, y, u, u_cmd, pending, held, delay_buffer, zi_p, zi_k)
-    return OK, n_steps, n_rows
+    return end, k_end, n_rows
 
 
 def run_loop(loop: Any, args: tuple[Any, ...], sample: Any = None) -> tuple[int, int, int]:
