@@ -476,7 +476,19 @@ def _contract_scenario(cfg: ControllerConfig) -> Scenario:
     return base.with_updates({"controller": cfg.model_dump()})
 
 
-@pytest.mark.parametrize("name", controller_names())
+def _contract_names() -> list[str]:
+    """Every controller the package ships and the documented example (registered above),
+    not the toys that other test modules register for vehicles of their own (e.g.
+    ``tests/test_vehicle_interface.py``): those run their contract on their own vehicle,
+    and whether pytest imported them first must not change this list."""
+    registry = ControllerConfig.registry
+    return [
+        n for n in controller_names()
+        if not registry[n].__module__.startswith(("test_", "tests."))
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", _contract_names())
 def test_controller_contract(name: str, guarded_buffers: GuardedNumpy) -> None:
     cfg = _config_for(name)
     sc = _contract_scenario(cfg)
