@@ -129,7 +129,7 @@ def test_check_design_of_the_saturation_aware_controller() -> None:
 # -- per corner: the half and the full car ------------------------------------------------
 
 
-def _body_car(model: str, controller: str, **fields: Any) -> Scenario:
+def _body_car(model: str, controller: str | dict[str, Any], **fields: Any) -> Scenario:
     return load_scenario({
         "vehicle": {"model": model},
         "road": {"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": 1},
@@ -163,6 +163,27 @@ def test_check_design_runs_at_each_corner_of_the_full_car() -> None:
     for name in ("FL", "FR", "RL", "RR"):
         assert f"corner {name}\n" in text and f"corner {name}: ok" in text
     assert "summary" in text and text.splitlines()[-1] == "design: ok"
+
+
+def test_the_report_says_the_funnel_is_off_where_saturation_aware_runs_without_it() -> None:
+    """On a car with several corners saturation_aware runs no funnel unless
+    ``funnel_on_several_corners``: the report says so (text and summary), and prints
+    the funnel's rate check only where the funnel runs (the quarter car keeps it)."""
+    off = design_check.check_design(_body_car("full_car", "saturation_aware"))
+    assert [c["funnel"]["on"] for c in off["corners"]] == [False] * 4
+    text = design_check.format_check(off)
+    assert text.count("funnel: off") == 4 and "jerk authority" not in text
+    summary = text.splitlines()[text.splitlines().index("summary") + 2 :]
+    assert all(line.split()[4] == "off" for line in summary[:4])
+    keep = {"name": "saturation_aware", "funnel_on_several_corners": True}
+    on = design_check.check_design(_body_car("full_car", keep))
+    assert [c["funnel"]["on"] for c in on["corners"]] == [True] * 4
+    text = design_check.format_check(on)
+    assert "funnel: off" not in text and text.count("jerk authority") == 4
+    quarter = design_check.check_design(
+        load_scenario({"controller": "saturation_aware", "simulation": {"duration": 1.0}})
+    )
+    assert quarter["funnel"]["on"] is True
 
 
 def test_check_design_gamma_per_corner_of_the_half_car() -> None:

@@ -269,6 +269,7 @@ def _check_saturation_aware(
     jerk = valve_jerk_authority(plant, lim)
     cap = phi_limit(cfg.ppf, jerk, cfg.jerk_share)
     within = bool(limit is None or abs(u0) <= lim)
+    funnel_on = cfg.funnel_for(plant)  # off at a corner of a body, unless asked
     return {
         "scenario": scenario.name,
         "controller": cfg.name,
@@ -279,6 +280,7 @@ def _check_saturation_aware(
         },
         "startup": {"u0": u0, "voltage_limit": limit, "within_limit": within},
         "funnel": {
+            "on": funnel_on,
             "e1_0": 0.0,
             "lower": -cfg.ppf.kappa_lower * cfg.ppf.rho_0,
             "upper": cfg.ppf.kappa_upper * cfg.ppf.rho_0,
@@ -310,13 +312,23 @@ def _format_saturation_aware(report: dict[str, Any]) -> str:
         "start-up demand (the law at t = 0, no limit)",
         f"  u(0) = {st['u0']:.6g} V; limit " + ("none" if lim is None else f"{lim:g} V")
         + f": {ok[st['within_limit']]}",
+        *(_funnel_lines(f) if f.get("on", True) else [
+            "funnel: off (use_funnel = false, or a corner of a car with several and "
+            "funnel_on_several_corners = false): e1 is not held in a bound",
+        ]),
+        f"design: {'ok' if report['ok'] else 'FAILS'}",
+    ])  # fmt: skip
+
+
+def _funnel_lines(f: dict[str, Any]) -> list[str]:
+    """saturation_aware's funnel: where it starts and the rate the valve allows."""
+    return [
         "funnel",
         f"  e1(0) = 0 (the reference car starts at the body) in ({f['lower']:.6g}, "
         f"{f['upper']:.6g}) m: ok",
         f"  phi = {f['phi']:g} 1/s; the valve's jerk authority {f['jerk_authority']:.4g} m/s^3 "
         f"allows phi <= {f['phi_limit']:.4g} 1/s: the run uses {f['phi_used']:.4g} 1/s",
-        f"design: {'ok' if report['ok'] else 'FAILS'}",
-    ])  # fmt: skip
+    ]
 
 
 def format_check(report: dict[str, Any]) -> str:
@@ -344,7 +356,8 @@ def _format_corners(report: dict[str, Any]) -> str:
         st, f = r["startup"], r["funnel"]
         lines.append(
             f"  {r['corner']:<{width}}  {ok[r['stability']['holds']]:<9}  {st['u0']:<10.4g}  "
-            f"{ok[st['within_limit']]:<12}  {ok[f['feasible']]:<6}  {ok[r['ok']]}"
+            f"{ok[st['within_limit']]:<12}  {ok[f['feasible']] if f.get('on', True) else 'off':<6}"
+            f"  {ok[r['ok']]}"
         )
     failing = [r["corner"] for r in report["corners"] if not r["ok"]]
     lines.append("design: ok" if report["ok"] else f"design: FAILS (corner {', '.join(failing)})")
