@@ -60,7 +60,7 @@ def test_the_paper_design_against_its_own_condition() -> None:
     assert not s["holds"] and not r["ok"]
     # no valve limit in the paper: |u|_max is the start-up demand
     assert s["bounds"]["u_max"] == pytest.approx(abs(r["startup"]["u0"]))
-    assert r["funnel"]["inside"] and r["funnel"]["feasible"]
+    assert r["funnel"]["on"] and r["funnel"]["inside"] and r["funnel"]["feasible"]
 
 
 def test_startup_demand_is_the_step_at_t0_without_a_limit() -> None:

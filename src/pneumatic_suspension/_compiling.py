@@ -60,7 +60,7 @@ class _CompiledOnly(CPUDispatcher):
         return twin
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        return (self._twin or self.python_twin())(*args, **kwargs)
+        return self.python_twin()(*args, **kwargs)
 
 
 def _compiled_only(func: Callable[..., Any], twin_cached: bool) -> Any:

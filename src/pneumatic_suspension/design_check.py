@@ -244,6 +244,7 @@ def _check_corner(
             "within_limit": within,
         },
         "funnel": {
+            "on": True,  # eso_backstepping's and proposed's funnel always runs
             "e1_0": e1,
             "lower": lower,
             "upper": upper,
@@ -312,7 +313,7 @@ def _format_saturation_aware(report: dict[str, Any]) -> str:
         "start-up demand (the law at t = 0, no limit)",
         f"  u(0) = {st['u0']:.6g} V; limit " + ("none" if lim is None else f"{lim:g} V")
         + f": {ok[st['within_limit']]}",
-        *(_funnel_lines(f) if f.get("on", True) else [
+        *(_funnel_lines(f) if f["on"] else [
             "funnel: off (use_funnel = false, or a corner of a car with several and "
             "funnel_on_several_corners = false): e1 is not held in a bound",
         ]),
@@ -356,7 +357,7 @@ def _format_corners(report: dict[str, Any]) -> str:
         st, f = r["startup"], r["funnel"]
         lines.append(
             f"  {r['corner']:<{width}}  {ok[r['stability']['holds']]:<9}  {st['u0']:<10.4g}  "
-            f"{ok[st['within_limit']]:<12}  {ok[f['feasible']] if f.get('on', True) else 'off':<6}"
+            f"{ok[st['within_limit']]:<12}  {ok[f['feasible']] if f['on'] else 'off':<6}"
             f"  {ok[r['ok']]}"
         )
     failing = [r["corner"] for r in report["corners"] if not r["ok"]]
