@@ -289,6 +289,11 @@ def _advance(
     diag = control.diag
     n_diag = rows.shape[0] - 1 - n_vals  # every corner's diagnostics
     n_diag_c = n_diag // diag.shape[0] if diag.shape[0] > 0 else 0
+    # every signal recorded, in order (the default): no look-up of its row at each store
+    # (which took 80 of the recorded quarter car's ~1850 loop instructions a step)
+    in_order = rows.shape[0] == rec.shape[0]
+    for i in range(rows.shape[0]):
+        in_order = in_order and rows[i] == i
     progress = work.progress
     k_start = progress[0]  # int64 (not a literal 0: numba would compile helpers twice)
     n_rows = progress[1]
@@ -370,12 +375,20 @@ def _advance(
         if every > 0 and (k % every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
             record(model, x, exo, aux, m, u, u_cmd, vals)
-            _put(rec, rows, 0, j, t)
-            for i in range(n_vals):
-                _put(rec, rows, 1 + i, j, vals[i])
-            for c in range(diag.shape[0]):
-                for i in range(n_diag_c):
-                    _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])
+            if in_order:  # written out: a helper for both cases made this slower
+                rec[0, j] = t
+                for i in range(n_vals):
+                    rec[1 + i, j] = vals[i]
+                for c in range(diag.shape[0]):
+                    for i in range(n_diag_c):
+                        rec[1 + n_vals + c * n_diag_c + i, j] = diag[c, i]
+            else:
+                _put(rec, rows, 0, j, t)
+                for i in range(n_vals):
+                    _put(rec, rows, 1 + i, j, vals[i])
+                for c in range(diag.shape[0]):
+                    for i in range(n_diag_c):
+                        _put(rec, rows, 1 + n_vals + c * n_diag_c + i, j, diag[c, i])
             n_rows += 1
         if stop != OK:
             end, k_end = stop, k

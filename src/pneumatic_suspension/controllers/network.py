@@ -62,13 +62,23 @@ class NetworkSettings(BaseModel):
 
 
 @inlined
+def _inverse_width2(net: npt.NDArray[np.float64]) -> float:
+    """``1 / sigma^2`` (1/unit of X squared), the same for every node: computed once per
+    call of the network, not once per node (21 divisions a sample in the paper's run;
+    the weights' stores may alias ``net``, so the compiler cannot hoist it itself)."""
+    return 1.0 / (net[_SIGMA] * net[_SIGMA])
+
+
+@inlined
 def _activation(
     net: npt.NDArray[np.float64],
     i: int,
     x: tuple[float, float, float, float],
     x_dot: tuple[float, float, float, float],
+    inv_s2: float,
 ) -> tuple[float, float]:
-    """Node i's activation S_i(X) (eq. 65) and its time derivative along x_dot."""
+    """Node i's activation S_i(X) (eq. 65) and its time derivative along x_dot;
+    ``inv_s2``: :func:`_inverse_width2`."""
     base = _CENTRES + N_INPUTS * i
     d2 = 0.0
     proj = 0.0
@@ -76,7 +86,6 @@ def _activation(
         diff = x[j] - net[base + j]
         d2 += diff * diff
         proj += diff * x_dot[j]
-    inv_s2 = 1.0 / (net[_SIGMA] * net[_SIGMA])
     arg = d2 * inv_s2
     # exp underflows to exactly 0 beyond 745: skip its slow denormal path
     s = math.exp(-arg) if arg < 745.0 else 0.0
@@ -107,11 +116,12 @@ def rbf_step(
     else:
         decay = 1.0
         gain = lam * h
+    inv_s2 = _inverse_width2(net)
     out = 0.0
     out_dot = 0.0
     norm2 = 0.0
     for i in range(n):
-        s, s_dot = _activation(net, i, x, x_dot)
+        s, s_dot = _activation(net, i, x, x_dot, inv_s2)
         w = weights[i]
         w_dot = lam * (s * z2 - delta * w)  # eq. (67)
         out += w * s
@@ -137,6 +147,7 @@ def rbf_weight_rate(
     n = int(net[_N])
     lam = net[_LAMBDA]
     delta = net[_DELTA]
+    inv_s2 = _inverse_width2(net)
     for i in range(n):
-        s, _ = _activation(net, i, x, x)
+        s, _ = _activation(net, i, x, x, inv_s2)
         out[i] = lam * (s * z2 - delta * weights[i])
