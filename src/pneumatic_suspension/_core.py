@@ -110,11 +110,24 @@ def _control(
     u_cmd: FloatArray,
     t: float,
     sample_period: float,
+    whole: bool,
 ) -> int:
     """Run the controller at the sample at t on the measurement ``y`` (``y_c``: scratch
-    for a corner's): the commands asked into ``u_cmd``; returns its status (0: fine)."""
+    for a corner's): the commands asked into ``u_cmd``; returns its status (0: fine).
+    ``whole``: one corner whose channels are ``y`` in order (the quarter car): its step
+    gets ``y`` itself, the unmeasured channels set to NaN there, as a vehicle step's
+    are (no copy: 90 of the paper run's ~1470 loop instructions a step)."""
     if control.per_corner != 0:
         idx = control.channel_index
+        if whole:  # one corner that reads the vehicle's channels as they are: y itself
+            for i in range(y.shape[0]):
+                if control.measured[i] == 0.0:
+                    y[i] = math.nan
+            u_c, status = corner_step(
+                t, y, control.state[0], control.params[0], sample_period, control.diag[0]
+            )
+            u_cmd[0] = u_c
+            return status
         for c in range(idx.shape[0]):
             for i in range(y_c.shape[0]):  # the step gets only what it measures
                 y_c[i] = y[idx[c, i]] if control.measured[i] != 0.0 else math.nan
@@ -310,6 +323,10 @@ def _advance(
                 plain_sensors = False
         if noisy and not waiting and k_start == 0:
             np.random.seed(sensing.seed)  # noqa: NPY002  (numba: per-thread legacy RNG)
+    idx = control.channel_index
+    whole = idx.shape[0] == 1 and idx.shape[1] == n_y
+    for i in range(idx.shape[1]):
+        whole = whole and idx[0, i] == i
     delay = control.delay
     n_sub = control.n_sub
     sample_period = n_sub * dt
@@ -345,7 +362,9 @@ def _advance(
                 progress[3] = 1
                 end, k_end = SAMPLE, k
                 break
-            status = _control(corner_step, vehicle_step, control, y, y_c, u_cmd, t, sample_period)
+            status = _control(
+                corner_step, vehicle_step, control, y, y_c, u_cmd, t, sample_period, whole
+            )
         if sampled:
             if status != 0:
                 stop = CONTROLLER + status
@@ -353,15 +372,14 @@ def _advance(
                 for i in range(n_u):
                     if not math.isfinite(u_cmd[i]):
                         stop = NON_FINITE
-                if stop == OK:
-                    slot = (k // n_sub) % delay if delay > 0 else 0
+                if stop == OK and delay > 0:  # apply the command asked `delay` samples ago
+                    slot = (k // n_sub) % delay
                     for i in range(n_u):
-                        clipped = min(max(u_cmd[i], control.u_min), control.u_max)
-                        if delay > 0:  # apply the command asked `delay` samples ago
-                            u[i] = pending[slot, i]
-                            pending[slot, i] = clipped
-                        else:
-                            u[i] = clipped
+                        u[i] = pending[slot, i]
+                        pending[slot, i] = min(max(u_cmd[i], control.u_min), control.u_max)
+                elif stop == OK:
+                    for i in range(n_u):
+                        u[i] = min(max(u_cmd[i], control.u_min), control.u_max)
         metric_inputs(model, x, exo, aux, m)
         for i in range(n_acc):
             weighted[i, 0] = sos_step(metrics.sos_paper[i], zi_p[i], m[i])
