@@ -117,17 +117,8 @@ def _control(
     ``whole``: one corner whose channels are ``y`` in order (the quarter car): its step
     gets ``y`` itself, the unmeasured channels set to NaN there, as a vehicle step's
     are (no copy: 90 of the paper run's ~1470 loop instructions a step)."""
-    if control.per_corner != 0:
+    if control.per_corner != 0 and not whole:
         idx = control.channel_index
-        if whole:  # one corner that reads the vehicle's channels as they are: y itself
-            for i in range(y.shape[0]):
-                if control.measured[i] == 0.0:
-                    y[i] = math.nan
-            u_c, status = corner_step(
-                t, y, control.state[0], control.params[0], sample_period, control.diag[0]
-            )
-            u_cmd[0] = u_c
-            return status
         for c in range(idx.shape[0]):
             for i in range(y_c.shape[0]):  # the step gets only what it measures
                 y_c[i] = y[idx[c, i]] if control.measured[i] != 0.0 else math.nan
@@ -138,9 +129,15 @@ def _control(
             if status != 0:
                 return status
         return 0
-    for i in range(y.shape[0]):
+    for i in range(y.shape[0]):  # the step reads y itself: what it does not measure, NaN
         if control.measured[i] == 0.0:
             y[i] = math.nan
+    if control.per_corner != 0:  # whole: one corner whose channels are y in order
+        u_c, status = corner_step(
+            t, y, control.state[0], control.params[0], sample_period, control.diag[0]
+        )
+        u_cmd[0] = u_c
+        return status
     return vehicle_step(
         t, y, control.state[0], control.params[0], sample_period, control.diag[0], u_cmd
     )
