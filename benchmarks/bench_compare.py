@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_compare.py --baseline /path/to/other/checkout
         [--candidate PATH (default: this checkout)] [--rounds 6] [--repeat 10]
-        [--record-repeat 5] [--workers 2] [--only single|batch]
+        [--workers 2] [--only single|batch]
         [--candidate-python PY [--candidate-pythonpath SRC]] [--baseline-python PY]
 
 Each side is a checkout with its own ``.venv`` (``python3 -m venv CHECKOUT/.venv &&
@@ -13,27 +13,31 @@ worktree sharing another checkout's environment) names an interpreter with
 ``--candidate-python`` / ``--baseline-python``; its ``PYTHONPATH`` is then set to
 ``CHECKOUT/src`` (or ``--candidate-pythonpath`` / ``--baseline-pythonpath``), and the
 child checks that the package it imported is under that folder. Each side runs with a
-warm numba cache: one untimed
-process per side first fills it, and every timed process makes one untimed call of each
-workload before timing it (the cache load, the first call's dispatch). The two sides
-alternate, A B A B ..., for ``--rounds`` rounds, so a drift of the machine's speed (other
-load on a shared machine) reaches both. The workloads use only what both versions have
-(``paper_scenario``, ``run_scenario``, ``sweeps.run_sweep`` with a sweep as a dict):
+warm numba cache: one untimed process per side first fills it. The workloads use only
+what both versions have (``paper_scenario``, ``run_scenario``, ``sweeps.run_sweep`` with
+a sweep as a dict):
 
 * ``single`` - one 10 s run of the paper's section 4.1 scenario with the proposed
   controller at dt = 1e-4 s, ``run_scenario(sc, record=False)`` (online metrics only)
-  and ``run_scenario(sc)`` (every signal recorded): the median over ``--repeat`` calls
-  of the wall and the CPU seconds of a run (the CPU time of the process: the run is one
-  thread, so other load on the machine hardly moves it);
+  and ``run_scenario(sc)`` (every signal recorded), the wall and the CPU seconds of a
+  run. Each round starts one process per side; both stay alive and take turns, one run
+  at a time, ``--repeat`` times per workload (A B, B A, ...), so that each pair of runs
+  is 0.1 s apart: on a shared machine (a virtual machine whose host is busy) the speed
+  drifts by up to 2x over a second or two, and both runs of a pair see the same speed.
+  Each pair gives one ratio; the figure is the median of every pair's ratio.
 * ``batch`` - ``run_sweep`` on ``--workers`` threads of 56 runs of 10 s like the realistic
   study's (examples/sweeps/robustness_real.toml: its 7 controllers on the ISO 6358 valve
   with noisy sensors, 400 and 700 kg, classes A and D, 10 and 30 m/s): scenario-seconds
-  simulated per wall second, and per CPU second of the process (all threads).
+  simulated per wall second, and per CPU second of the process (all threads). One
+  process per side and round, the sides alternated A B, B A, ...; the figure is the
+  ratio of the medians over the rounds.
 
-Printed: per metric the median over the rounds of each side, its spread (min - max),
-and the ratio candidate / baseline (for seconds > 1 is slower, for throughputs < 1 is
-slower); the last line is one JSON object with the same figures. Run it with the same
-checkout on both sides to see the noise level of the machine.
+Printed: per metric the median of each side, its spread (min - max), the ratio
+candidate / baseline (for seconds > 1 is slower, for throughputs < 1 is slower) and its
+95% bootstrap interval, the rounds (processes) resampled: a process is also one draw of
+where its memory lies, which alone can move its runs by several per cent. The last line
+is one JSON object with the same figures. Run it with the same checkout on both sides to
+see the noise level of the machine.
 """
 
 from __future__ import annotations
@@ -41,9 +45,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -99,57 +105,60 @@ def batch_sweep(name: str, duration: float, grid: dict[str, list[Any]]) -> dict[
     return {"name": name, "seed": 2027, "chunk_size": 12, "base_scenario": base, "grid": grid}
 
 
-# The measurement, run by each side's own interpreter (python -c CHILD ARGS_JSON).
-CHILD = r"""
-import json, statistics, sys, tempfile, time
+# The batch, run by each side's own interpreter (python -c BATCH ARGS_JSON).
+BATCH = r"""
+import json, sys, tempfile, time
 from pathlib import Path
 
 args = json.loads(sys.argv[1])
 import pneumatic_suspension as ps
 from pneumatic_suspension.sweeps import run_sweep
 
-out = {"package": str(Path(ps.__file__).resolve().parent)}
-sc = ps.paper_scenario("proposed", simulation__duration=10.0, simulation__dt=1.0e-4)
-
-def timed(fn, n):
-    walls, cpus = [], []
-    for _ in range(n):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
-    return statistics.median(walls), statistics.median(cpus)
-
 def sweep(data):
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
         df = run_sweep(data, Path(tmp) / "out", workers=args["workers"], progress=False)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    simulated = float(df["stop_time_s"].sum())
-    return simulated, wall, cpu, int(df["failed"].sum()), len(df)
+    return float(df["stop_time_s"].sum()), wall, cpu, int(df["failed"].sum()), len(df)
 
-if "single" in args["workloads"]:
-    ps.run_scenario(sc, record=False)  # untimed: the cache load, the first dispatch
-    ps.run_scenario(sc)
-    out["single_nonrec_s"], out["single_nonrec_cpu_s"] = timed(
-        lambda: ps.run_scenario(sc, record=False), args["repeat"])
-    out["single_rec_s"], out["single_rec_cpu_s"] = timed(
-        lambda: ps.run_scenario(sc), args["record_repeat"])
-if "batch" in args["workloads"]:
-    sweep(args["warm_sweep"])  # untimed: every controller loaded once
-    simulated, wall, cpu, failed, n = sweep(args["sweep"])
-    out["batch_rate"] = simulated / wall
-    out["batch_rate_cpu"] = simulated / cpu
-    out["batch_runs"], out["batch_failed"] = n, failed
+out = {"package": str(Path(ps.__file__).resolve().parent)}
+sweep(args["warm_sweep"])  # untimed: every controller loaded once
+simulated, wall, cpu, failed, n = sweep(args["sweep"])
+out["batch_rate"] = simulated / wall
+out["batch_rate_cpu"] = simulated / cpu
+out["batch_runs"], out["batch_failed"] = n, failed
 print("RESULT " + json.dumps(out))
 """
 
+# The single run, served by each side's own interpreter (python -c SERVE): it answers
+# each line "nonrec" or "rec" on its stdin with the line "TIME [wall_s, cpu_s]" of one run.
+SERVE = r"""
+import json, sys, time
+from pathlib import Path
+import pneumatic_suspension as ps
+
+sc = ps.paper_scenario("proposed", simulation__duration=10.0, simulation__dt=1.0e-4)
+ps.run_scenario(sc, record=False)  # untimed: the cache load, the first dispatch
+ps.run_scenario(sc)
+print("READY " + json.dumps({"package": str(Path(ps.__file__).resolve().parent)}), flush=True)
+for line in sys.stdin:
+    if line.strip() == "quit":
+        break
+    record = line.strip() == "rec"
+    t0, c0 = time.perf_counter(), time.process_time()
+    ps.run_scenario(sc, record=record)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    print("TIME " + json.dumps([wall, cpu]), flush=True)
+"""
+
 #: metric -> (label, unit, lower is better)
-METRICS = {
+SINGLE = {
     "single_nonrec_s": ("single 10 s run, record=False", "wall s", True),
     "single_nonrec_cpu_s": ("single 10 s run, record=False", "CPU s", True),
     "single_rec_s": ("single 10 s run, recorded", "wall s", True),
     "single_rec_cpu_s": ("single 10 s run, recorded", "CPU s", True),
+}
+BATCH_METRICS = {
     "batch_rate": ("batch, 56 runs x 10 s", "scenario-s / wall-s", False),
     "batch_rate_cpu": ("batch, 56 runs x 10 s", "scenario-s / CPU-s", False),
 }
@@ -188,15 +197,30 @@ def make_side(checkout: Path, python: Path | None, pythonpath: Path | None) -> S
     return Side(checkout, python, src)
 
 
-def run_child(side: Side, args: dict[str, Any], timeout: float) -> dict[str, Any]:
+def child_env(side: Side) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONWARNINGS"] = "ignore"
     if side.pythonpath is not None:
         env["PYTHONPATH"] = str(side.pythonpath)
+    return env
+
+
+def check_package(side: Side, package: str) -> None:
+    """Stop unless the child imported the package of ``side``."""
+    expected = side.pythonpath if side.pythonpath is not None else side.checkout
+    if not Path(package).is_relative_to(expected):
+        raise SystemExit(
+            f"{side.checkout}: the child imported {package}, not the package under "
+            f"{expected} (an editable install of another checkout in {side.python}?)"
+        )
+
+
+def run_batch(side: Side, args: dict[str, Any], timeout: float) -> dict[str, Any]:
+    """One process of ``side`` running :data:`BATCH`: its ``RESULT`` line."""
     proc = subprocess.run(
-        [str(side.python), "-c", CHILD, json.dumps(args)],
+        [str(side.python), "-c", BATCH, json.dumps(args)],
         cwd=side.checkout,
-        env=env,
+        env=child_env(side),
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -206,13 +230,112 @@ def run_child(side: Side, args: dict[str, Any], timeout: float) -> dict[str, Any
     if proc.returncode != 0 or not lines:
         raise SystemExit(f"{side.checkout}: the benchmark process failed:\n{proc.stderr[-3000:]}")
     out = dict(json.loads(lines[-1][len("RESULT ") :]))
-    expected = side.pythonpath if side.pythonpath is not None else side.checkout
-    if not Path(out["package"]).is_relative_to(expected):
-        raise SystemExit(
-            f"{side.checkout}: the child imported {out['package']}, not the package under "
-            f"{expected} (an editable install of another checkout in {side.python}?)"
-        )
+    check_package(side, out["package"])
     return out
+
+
+class Server:
+    """A process of ``side`` running :data:`SERVE`: one timed run per :meth:`run`."""
+
+    def __init__(self, side: Side) -> None:
+        self.side = side
+        # its stderr (a pipe could fill up), closed by close()
+        self.log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
+        self.proc = subprocess.Popen(
+            [str(side.python), "-c", SERVE],
+            cwd=side.checkout,
+            env=child_env(side),
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self.log,
+            text=True,
+            bufsize=1,
+        )
+        self.package = json.loads(self._answer("READY "))["package"]
+        check_package(side, self.package)
+
+    def _answer(self, tag: str) -> str:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            if line.startswith(tag):
+                return line[len(tag) :]
+        self.log.seek(0)
+        raise SystemExit(
+            f"{self.side.checkout}: the benchmark process stopped:\n{self.log.read()[-3000:]}"
+        )
+
+    def run(self, what: str) -> tuple[float, float]:
+        """One run, ``what`` = "nonrec" (record=False) or "rec": (wall s, CPU s)."""
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(what + "\n")
+        self.proc.stdin.flush()
+        wall, cpu = json.loads(self._answer("TIME "))
+        return float(wall), float(cpu)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            assert self.proc.stdin is not None
+            self.proc.stdin.write("quit\n")
+            self.proc.stdin.close()
+            self.proc.wait(timeout=60)
+        self.log.close()
+
+
+def serve_round(
+    sides: dict[str, Side], repeat: int, k: int
+) -> dict[str, list[tuple[float, float]]]:
+    """One round of the single run: a server per side, ``repeat`` pairs of runs per
+    workload, the side that runs first alternated. Per metric the (candidate, baseline)
+    pairs."""
+    servers: dict[str, Server] = {}
+    try:
+        for name, side in sides.items():
+            servers[name] = Server(side)
+        pairs: dict[str, list[tuple[float, float]]] = {m: [] for m in SINGLE}
+        for i in range(repeat):
+            for what in ("nonrec", "rec"):
+                order = list(servers) if (k + i) % 2 == 0 else list(reversed(servers))
+                times = {name: servers[name].run(what) for name in order}
+                c, b = times["candidate"], times["baseline"]
+                pairs[f"single_{what}_s"].append((c[0], b[0]))
+                pairs[f"single_{what}_cpu_s"].append((c[1], b[1]))
+    finally:
+        for server in servers.values():
+            server.close()
+    return pairs
+
+
+def bootstrap_pairs(
+    rounds: list[list[tuple[float, float]]], n: int = 4000, seed: int = 0
+) -> tuple[float, float]:
+    """The 95% percentile-bootstrap interval of the median pair ratio: the rounds
+    resampled, then the pairs within each."""
+    rng = random.Random(seed)
+    stats = []
+    for _ in range(n):
+        ratios = [
+            c / b
+            for pairs in rng.choices(rounds, k=len(rounds))
+            for c, b in rng.choices(pairs, k=len(pairs))
+        ]
+        stats.append(statistics.median(ratios))
+    stats.sort()
+    return stats[int(0.025 * n)], stats[int(0.975 * n) - 1]
+
+
+def bootstrap_ratio(
+    candidate: list[float], baseline: list[float], n: int = 4000, seed: int = 0
+) -> tuple[float, float]:
+    """The 95% percentile-bootstrap interval of median(candidate) / median(baseline),
+    each side's processes resampled on their own (a process is one draw of where its
+    memory lies, which alone moves a run by up to 40% on some machines)."""
+    rng = random.Random(seed)
+    ratios = sorted(
+        statistics.median(rng.choices(candidate, k=len(candidate)))
+        / statistics.median(rng.choices(baseline, k=len(baseline)))
+        for _ in range(n)
+    )
+    return ratios[int(0.025 * n)], ratios[int(0.975 * n) - 1]
 
 
 def load_average() -> float:
@@ -226,12 +349,14 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--baseline", type=Path, required=True, help="checkout B (with .venv)")
     p.add_argument("--candidate", type=Path, default=HERE, help="checkout A (default: this)")
-    p.add_argument("--rounds", type=int, default=6, help="A B rounds (default 6)")
-    p.add_argument("--repeat", type=int, default=10, help="record=False runs per process")
-    p.add_argument("--record-repeat", type=int, default=5, help="recorded runs per process")
+    p.add_argument("--rounds", type=int, default=6, help="rounds: processes per side (default 6)")
+    p.add_argument(
+        "--repeat", type=int, default=10,
+        help="pairs of single runs per workload and round (default 10)",
+    )  # fmt: skip
     p.add_argument("--workers", type=int, default=2, help="threads of the batch (default 2)")
     p.add_argument("--only", choices=["single", "batch"], help="one workload only")
-    p.add_argument("--timeout", type=float, default=1800.0, help="per process (s)")
+    p.add_argument("--timeout", type=float, default=1800.0, help="per batch process (s)")
     for name in ("candidate", "baseline"):
         p.add_argument(
             f"--{name}-python", type=Path,
@@ -242,15 +367,15 @@ def main(argv: list[str] | None = None) -> int:
             help=f"PYTHONPATH of the {name} side with --{name}-python (default: CHECKOUT/src)",
         )  # fmt: skip
     args = p.parse_args(argv)
+    for field in ("rounds", "repeat", "workers"):
+        if getattr(args, field) < 1:
+            raise SystemExit(f"--{field} = {getattr(args, field)}: must be 1 or more")
     sides = {
         "candidate": make_side(args.candidate, args.candidate_python, args.candidate_pythonpath),
         "baseline": make_side(args.baseline, args.baseline_python, args.baseline_pythonpath),
     }
     workloads = [args.only] if args.only else ["single", "batch"]
-    child_args = {
-        "workloads": workloads,
-        "repeat": args.repeat,
-        "record_repeat": args.record_repeat,
+    batch_args = {
         "workers": args.workers,
         "sweep": batch_sweep("bench-compare", 10.0, BATCH_GRID),
         "warm_sweep": batch_sweep("bench-compare-warm", 0.2, {"controller": CONTROLLERS}),
@@ -261,48 +386,78 @@ def main(argv: list[str] | None = None) -> int:
     # warm-up: fill each side's numba cache (a cold compile takes minutes), untimed
     for name, side in sides.items():
         t0 = time.perf_counter()
-        info = run_child(side, {**child_args, "repeat": 1, "record_repeat": 1}, 3600.0)
-        print(
-            f"warm-up {name} ({info['package']}): {time.perf_counter() - t0:.0f} s", file=sys.stderr
-        )
-    results: dict[str, list[dict[str, Any]]] = {name: [] for name in sides}
+        if "single" in workloads:
+            Server(side).close()
+        if "batch" in workloads:
+            run_batch(side, {**batch_args, "sweep": batch_args["warm_sweep"]}, 3600.0)
+        print(f"warm-up {name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    single: dict[str, list[list[tuple[float, float]]]] = {m: [] for m in SINGLE}
+    batch: dict[str, list[dict[str, Any]]] = {name: [] for name in sides}
     loads = []
     for k in range(args.rounds):
-        for name, side in sides.items():  # A B A B ...
-            loads.append(load_average())
-            r = run_child(side, child_args, args.timeout)
-            results[name].append(r)
-            shown = ", ".join(f"{m} {r[m]:.4g}" for m in METRICS if m in r)
-            print(f"round {k + 1}/{args.rounds} {name}: {shown}", file=sys.stderr)
+        loads.append(load_average())
+        if "single" in workloads:
+            pairs = serve_round(sides, args.repeat, k)
+            shown = ", ".join(
+                f"{m} {statistics.median(c / b for c, b in pairs[m]):.3f}" for m in SINGLE
+            )
+            print(f"round {k + 1}/{args.rounds} single, pair ratios: {shown}", file=sys.stderr)
+            for m in SINGLE:
+                single[m].append(pairs[m])
+        if "batch" in workloads:
+            order = list(sides.items())
+            if k % 2:  # A B, B A, A B, ...: neither side always runs first
+                order.reverse()
+            for name, side in order:
+                r = run_batch(side, batch_args, args.timeout)
+                batch[name].append(r)
+                shown = ", ".join(f"{m} {r[m]:.4g}" for m in BATCH_METRICS)
+                print(f"round {k + 1}/{args.rounds} batch {name}: {shown}", file=sys.stderr)
     summary: dict[str, Any] = {}
-    print(f"\n{'metric':<34} {'unit':<20} {'candidate':>22} {'baseline':>22} {'ratio':>7}")
-    for metric, (label, unit, lower_better) in METRICS.items():
-        if metric not in results["candidate"][0]:
-            continue
-        cols = {}
-        for name in sides:
-            values = [r[metric] for r in results[name]]
-            cols[name] = (statistics.median(values), min(values), max(values))
-        ratio = cols["candidate"][0] / cols["baseline"][0]
+    print(
+        f"\n{'metric':<34} {'unit':<20} {'candidate':>22} {'baseline':>22} {'ratio':>7}"
+        f" {'95% interval':>13}"
+    )
+    rows: list[tuple[str, tuple[str, str, bool], list[float], list[float], float, float, float]]
+    rows = []
+    if "single" in workloads:
+        for metric, info in SINGLE.items():
+            cand = [c for pairs in single[metric] for c, _ in pairs]
+            base = [b for pairs in single[metric] for _, b in pairs]
+            ratio = statistics.median(c / b for c, b in zip(cand, base, strict=True))
+            rows.append((metric, info, cand, base, ratio, *bootstrap_pairs(single[metric])))
+    if "batch" in workloads:
+        for metric, info in BATCH_METRICS.items():
+            cand = [r[metric] for r in batch["candidate"]]
+            base = [r[metric] for r in batch["baseline"]]
+            ratio = statistics.median(cand) / statistics.median(base)
+            rows.append((metric, info, cand, base, ratio, *bootstrap_ratio(cand, base)))
+    for metric, (label, unit, lower_better), cand, base, ratio, low, high in rows:
         summary[metric] = {
-            "candidate": cols["candidate"][0],
-            "baseline": cols["baseline"][0],
+            "candidate": statistics.median(cand),
+            "baseline": statistics.median(base),
             "ratio": ratio,
-            "candidate_range": list(cols["candidate"][1:]),
-            "baseline_range": list(cols["baseline"][1:]),
+            "ratio_ci95": [low, high],
+            "candidate_range": [min(cand), max(cand)],
+            "baseline_range": [min(base), max(base)],
             "lower_is_better": lower_better,
         }
-        text = [f"{c[0]:.4g} ({c[1]:.3g}-{c[2]:.3g})" for c in cols.values()]
-        print(f"{label:<34} {unit:<20} {text[0]:>22} {text[1]:>22} {ratio:>7.3f}")
+        text = [f"{statistics.median(v):.4g} ({min(v):.3g}-{max(v):.3g})" for v in (cand, base)]
+        print(
+            f"{label:<34} {unit:<20} {text[0]:>22} {text[1]:>22} {ratio:>7.3f}"
+            f" {low:>6.3f}-{high:.3f}"
+        )
     print(
-        "(median over the rounds, min-max in brackets; ratio = candidate / baseline; "
-        "seconds: > 1 is slower, rates: < 1 is slower)"
+        "(median of each side, min-max in brackets; ratio = candidate / baseline: for the "
+        "single run the median of the pairs' ratios, for the batch the ratio of the medians; "
+        "its 95% bootstrap interval over the rounds; seconds: > 1 is slower, rates: < 1 is "
+        "slower)"
     )
     summary["rounds"] = args.rounds
+    summary["repeat"] = args.repeat
     summary["load_average"] = [min(loads), max(loads)] if loads else []
     for name, side in sides.items():
         summary[f"{name}_path"] = str(side.checkout)
-        summary[f"{name}_package"] = results[name][0]["package"]
     print(json.dumps(summary))
     return 0
 
