@@ -35,7 +35,8 @@ a sweep as a dict):
 Printed: per metric the median of each side, its spread (min - max), the ratio
 candidate / baseline (for seconds > 1 is slower, for throughputs < 1 is slower) and its
 95% bootstrap interval, the rounds (processes) resampled: a process is also one draw of
-where its memory lies, which alone can move its runs by several per cent. The last line
+where its memory lies, and code that runs the same instructions can run at another speed
+with another layout of its memory. The last line
 is one JSON object with the same figures. Run it with the same checkout on both sides to
 see the noise level of the machine.
 """
