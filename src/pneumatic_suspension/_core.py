@@ -389,15 +389,16 @@ def _advance(
         # a stopping sample (e.g. the funnel crossing) is kept: metrics and the last row
         if every > 0 and (k % every == 0 or stop != OK) and n_rows < rec.shape[1]:
             j = n_rows
-            record(model, x, exo, aux, m, u, u_cmd, vals)
             if in_order:  # written out: a helper for both cases made this slower
                 rec[0, j] = t
-                for i in range(n_vals):
-                    rec[1 + i, j] = vals[i]
+                # the vehicle's columns straight into the record's (no copy via vals:
+                # 46 instructions and ~3% of a recorded quarter-car run)
+                record(model, x, exo, aux, m, u, u_cmd, rec[1 : 1 + n_vals, j])
                 for c in range(diag.shape[0]):
                     for i in range(n_diag_c):
                         rec[1 + n_vals + c * n_diag_c + i, j] = diag[c, i]
             else:
+                record(model, x, exo, aux, m, u, u_cmd, vals)
                 _put(rec, rows, 0, j, t)
                 for i in range(n_vals):
                     _put(rec, rows, 1 + i, j, vals[i])
