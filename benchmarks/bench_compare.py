@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_compare.py --baseline /path/to/other/checkout
         [--candidate PATH (default: this checkout)] [--rounds 6] [--repeat 10]
-        [--workers 2] [--only single|batch]
+        [--batch-repeat 2] [--workers 2] [--only single|batch]
         [--candidate-python PY [--candidate-pythonpath SRC]] [--baseline-python PY]
 
 Each side is a checkout with its own ``.venv`` (``python3 -m venv CHECKOUT/.venv &&
@@ -13,38 +13,40 @@ worktree sharing another checkout's environment) names an interpreter with
 ``--candidate-python`` / ``--baseline-python``; its ``PYTHONPATH`` is then set to
 ``CHECKOUT/src`` (or ``--candidate-pythonpath`` / ``--baseline-pythonpath``), and the
 child checks that the package it imported is under that folder. Each side runs with a
-warm numba cache: one untimed process per side first fills it. The workloads use only
-what both versions have (``paper_scenario``, ``run_scenario``, ``sweeps.run_sweep`` with
-a sweep as a dict):
+warm numba cache: one untimed process per side first fills it.
+
+Each round starts one process per side. Both stay alive and take turns, one workload at
+a time (A B, B A, ...), so that the two runs of a pair are close in time: on a shared
+machine (a virtual machine whose host is busy) the speed drifts by up to 2x over a
+second or two, and both runs of a pair see about the same speed. Each pair gives one
+ratio; the figure is the median of every pair's ratio. The workloads use only what both
+versions have (``paper_scenario``, ``run_scenario``, ``sweeps.run_sweep`` with a sweep as
+a dict):
 
 * ``single`` - one 10 s run of the paper's section 4.1 scenario with the proposed
   controller at dt = 1e-4 s, ``run_scenario(sc, record=False)`` (online metrics only)
-  and ``run_scenario(sc)`` (every signal recorded), the wall and the CPU seconds of a
-  run. Each round starts one process per side; both stay alive and take turns, one run
-  at a time, ``--repeat`` times per workload (A B, B A, ...), so that each pair of runs
-  is 0.1 s apart: on a shared machine (a virtual machine whose host is busy) the speed
-  drifts by up to 2x over a second or two, and both runs of a pair see the same speed.
-  Each pair gives one ratio; the figure is the median of every pair's ratio.
+  and ``run_scenario(sc)`` (every signal recorded), ``--repeat`` pairs of each per
+  round (0.1 s apart): the wall and the CPU seconds of a run;
 * ``batch`` - ``run_sweep`` on ``--workers`` threads of 56 runs of 10 s like the realistic
   study's (examples/sweeps/robustness_real.toml: its 7 controllers on the ISO 6358 valve
-  with noisy sensors, 400 and 700 kg, classes A and D, 10 and 30 m/s): scenario-seconds
-  simulated per wall second, and per CPU second of the process (all threads). One
-  process per side and round, the sides alternated A B, B A, ...; the figure is the
-  ratio of the medians over the rounds.
+  with noisy sensors, 400 and 700 kg, classes A and D, 10 and 30 m/s), ``--batch-repeat``
+  pairs per round (a few seconds apart): scenario-seconds simulated per wall second, and
+  per CPU second of the process (all threads).
 
 Printed: per metric the median of each side, its spread (min - max), the ratio
 candidate / baseline (for seconds > 1 is slower, for throughputs < 1 is slower) and its
-95% bootstrap interval, the rounds (processes) resampled: a process is also one draw of
-where its memory lies, and code that runs the same instructions can run at another speed
-with another layout of its memory. The last line
-is one JSON object with the same figures. Run it with the same checkout on both sides to
-see the noise level of the machine.
+95% bootstrap interval, the rounds resampled, then the pairs within each: a process is
+also one draw of where its memory lies, and code that runs the same instructions can
+run at another speed with another layout of its memory. The last line is one JSON
+object with the same figures. Run it with the same checkout on both sides to see the
+noise level of the machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import random
 import statistics
@@ -106,63 +108,64 @@ def batch_sweep(name: str, duration: float, grid: dict[str, list[Any]]) -> dict[
     return {"name": name, "seed": 2027, "chunk_size": 12, "base_scenario": base, "grid": grid}
 
 
-# The batch, run by each side's own interpreter (python -c BATCH ARGS_JSON).
-BATCH = r"""
+# The measurement, served by each side's own interpreter (python -c SERVE ARGS_JSON): it
+# answers each line "nonrec", "rec" (one single run: wall s, CPU s) or "batch" (one
+# batch: scenario-s per wall s and per CPU s) on its stdin with the line "VALUE [a, b]".
+SERVE = r"""
 import json, sys, tempfile, time
 from pathlib import Path
-
-args = json.loads(sys.argv[1])
 import pneumatic_suspension as ps
 from pneumatic_suspension.sweeps import run_sweep
 
-def sweep(data):
+args = json.loads(sys.argv[1])
+sc = ps.paper_scenario("proposed", simulation__duration=10.0, simulation__dt=1.0e-4)
+
+def sweep(data, runs):
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
         df = run_sweep(data, Path(tmp) / "out", workers=args["workers"], progress=False)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return float(df["stop_time_s"].sum()), wall, cpu, int(df["failed"].sum()), len(df)
+    if len(df) != runs:  # (runs that stop early, e.g. a funnel crossed, count their time)
+        raise SystemExit(f"the sweep {data['name']} ran {len(df)} of {runs} runs")
+    return float(df["stop_time_s"].sum()) / wall, float(df["stop_time_s"].sum()) / cpu
 
-out = {"package": str(Path(ps.__file__).resolve().parent)}
-sweep(args["warm_sweep"])  # untimed: every controller loaded once
-simulated, wall, cpu, failed, n = sweep(args["sweep"])
-out["batch_rate"] = simulated / wall
-out["batch_rate_cpu"] = simulated / cpu
-out["batch_runs"], out["batch_failed"] = n, failed
-print("RESULT " + json.dumps(out))
-"""
-
-# The single run, served by each side's own interpreter (python -c SERVE): it answers
-# each line "nonrec" or "rec" on its stdin with the line "TIME [wall_s, cpu_s]" of one run.
-SERVE = r"""
-import json, sys, time
-from pathlib import Path
-import pneumatic_suspension as ps
-
-sc = ps.paper_scenario("proposed", simulation__duration=10.0, simulation__dt=1.0e-4)
-ps.run_scenario(sc, record=False)  # untimed: the cache load, the first dispatch
-ps.run_scenario(sc)
+# untimed: the cache load, the first dispatch, every controller loaded once
+if "single" in args["workloads"]:
+    ps.run_scenario(sc, record=False)
+    ps.run_scenario(sc)
+if "batch" in args["workloads"]:
+    sweep(args["warm_sweep"], len(args["warm_sweep"]["grid"]["controller"]))
 print("READY " + json.dumps({"package": str(Path(ps.__file__).resolve().parent)}), flush=True)
 for line in sys.stdin:
-    if line.strip() == "quit":
+    what = line.strip()
+    if what == "quit":
         break
-    record = line.strip() == "rec"
-    t0, c0 = time.perf_counter(), time.process_time()
-    ps.run_scenario(sc, record=record)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    print("TIME " + json.dumps([wall, cpu]), flush=True)
+    if what == "batch":
+        value = sweep(args["sweep"], args["batch_runs"])
+    else:
+        t0, c0 = time.perf_counter(), time.process_time()
+        ps.run_scenario(sc, record=what == "rec")
+        value = (time.perf_counter() - t0, time.process_time() - c0)
+    print("VALUE " + json.dumps(value), flush=True)
 """
 
 #: metric -> (label, unit, lower is better)
-SINGLE = {
-    "single_nonrec_s": ("single 10 s run, record=False", "wall s", True),
-    "single_nonrec_cpu_s": ("single 10 s run, record=False", "CPU s", True),
-    "single_rec_s": ("single 10 s run, recorded", "wall s", True),
-    "single_rec_cpu_s": ("single 10 s run, recorded", "CPU s", True),
+#: the server's command -> its two metrics (name, label, unit, lower is better)
+WORKLOADS: dict[str, tuple[tuple[str, str, str, bool], ...]] = {
+    "nonrec": (
+        ("single_nonrec_s", "single 10 s run, record=False", "wall s", True),
+        ("single_nonrec_cpu_s", "single 10 s run, record=False", "CPU s", True),
+    ),
+    "rec": (
+        ("single_rec_s", "single 10 s run, recorded", "wall s", True),
+        ("single_rec_cpu_s", "single 10 s run, recorded", "CPU s", True),
+    ),
+    "batch": (
+        ("batch_rate", "batch, 56 runs x 10 s", "scenario-s / wall-s", False),
+        ("batch_rate_cpu", "batch, 56 runs x 10 s", "scenario-s / CPU-s", False),
+    ),
 }
-BATCH_METRICS = {
-    "batch_rate": ("batch, 56 runs x 10 s", "scenario-s / wall-s", False),
-    "batch_rate_cpu": ("batch, 56 runs x 10 s", "scenario-s / CPU-s", False),
-}
+SINGLE = [m[0] for w in ("nonrec", "rec") for m in WORKLOADS[w]]
 
 
 @dataclass(frozen=True)
@@ -216,34 +219,16 @@ def check_package(side: Side, package: str) -> None:
         )
 
 
-def run_batch(side: Side, args: dict[str, Any], timeout: float) -> dict[str, Any]:
-    """One process of ``side`` running :data:`BATCH`: its ``RESULT`` line."""
-    proc = subprocess.run(
-        [str(side.python), "-c", BATCH, json.dumps(args)],
-        cwd=side.checkout,
-        env=child_env(side),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        check=False,
-    )
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
-    if proc.returncode != 0 or not lines:
-        raise SystemExit(f"{side.checkout}: the benchmark process failed:\n{proc.stderr[-3000:]}")
-    out = dict(json.loads(lines[-1][len("RESULT ") :]))
-    check_package(side, out["package"])
-    return out
-
-
 class Server:
-    """A process of ``side`` running :data:`SERVE`: one timed run per :meth:`run`."""
+    """A process of ``side`` running :data:`SERVE` (``args``: its workloads and the
+    batch's sweeps): one timed workload per :meth:`run`."""
 
-    def __init__(self, side: Side) -> None:
+    def __init__(self, side: Side, args: dict[str, Any]) -> None:
         self.side = side
         # its stderr (a pipe could fill up), closed by close()
         self.log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
         self.proc = subprocess.Popen(
-            [str(side.python), "-c", SERVE],
+            [str(side.python), "-c", SERVE, json.dumps(args)],
             cwd=side.checkout,
             env=child_env(side),
             stdin=subprocess.PIPE,
@@ -266,12 +251,12 @@ class Server:
         )
 
     def run(self, what: str) -> tuple[float, float]:
-        """One run, ``what`` = "nonrec" (record=False) or "rec": (wall s, CPU s)."""
+        """One workload of :data:`WORKLOADS`: its two figures."""
         assert self.proc.stdin is not None
         self.proc.stdin.write(what + "\n")
         self.proc.stdin.flush()
-        wall, cpu = json.loads(self._answer("TIME "))
-        return float(wall), float(cpu)
+        a, b = json.loads(self._answer("VALUE "))
+        return float(a), float(b)
 
     def close(self) -> None:
         if self.proc.poll() is None:
@@ -283,27 +268,34 @@ class Server:
 
 
 def serve_round(
-    sides: dict[str, Side], repeat: int, k: int
+    sides: dict[str, Side], args: dict[str, Any], repeat: dict[str, int], k: int
 ) -> dict[str, list[tuple[float, float]]]:
-    """One round of the single run: a server per side, ``repeat`` pairs of runs per
-    workload, the side that runs first alternated. Per metric the (candidate, baseline)
-    pairs."""
+    """One round: a server per side, ``repeat[w]`` pairs of each workload ``w``, the side
+    that runs first alternated. Per metric the (candidate, baseline) pairs."""
     servers: dict[str, Server] = {}
     try:
         for name, side in sides.items():
-            servers[name] = Server(side)
-        pairs: dict[str, list[tuple[float, float]]] = {m: [] for m in SINGLE}
-        for i in range(repeat):
-            for what in ("nonrec", "rec"):
+            servers[name] = Server(side, args)
+        pairs: dict[str, list[tuple[float, float]]] = {
+            m[0]: [] for w in repeat for m in WORKLOADS[w]
+        }
+        for i in range(max(repeat.values())):
+            for what, n in repeat.items():
+                if i >= n:
+                    continue
                 order = list(servers) if (k + i) % 2 == 0 else list(reversed(servers))
-                times = {name: servers[name].run(what) for name in order}
-                c, b = times["candidate"], times["baseline"]
-                pairs[f"single_{what}_s"].append((c[0], b[0]))
-                pairs[f"single_{what}_cpu_s"].append((c[1], b[1]))
+                values = {name: servers[name].run(what) for name in order}
+                for j, metric in enumerate(WORKLOADS[what]):
+                    pairs[metric[0]].append((values["candidate"][j], values["baseline"][j]))
     finally:
         for server in servers.values():
             server.close()
     return pairs
+
+
+def median_ratio(pairs: list[tuple[float, float]]) -> float:
+    """The median of candidate / baseline over ``pairs``."""
+    return statistics.median(c / b for c, b in pairs)
 
 
 def bootstrap_pairs(
@@ -324,21 +316,6 @@ def bootstrap_pairs(
     return stats[int(0.025 * n)], stats[int(0.975 * n) - 1]
 
 
-def bootstrap_ratio(
-    candidate: list[float], baseline: list[float], n: int = 4000, seed: int = 0
-) -> tuple[float, float]:
-    """The 95% percentile-bootstrap interval of median(candidate) / median(baseline),
-    each side's processes resampled on their own (a process is one draw of where its
-    memory lies, which alone moves a run by up to 40% on some machines)."""
-    rng = random.Random(seed)
-    ratios = sorted(
-        statistics.median(rng.choices(candidate, k=len(candidate)))
-        / statistics.median(rng.choices(baseline, k=len(baseline)))
-        for _ in range(n)
-    )
-    return ratios[int(0.025 * n)], ratios[int(0.975 * n) - 1]
-
-
 def load_average() -> float:
     try:
         return os.getloadavg()[0]
@@ -355,9 +332,11 @@ def main(argv: list[str] | None = None) -> int:
         "--repeat", type=int, default=10,
         help="pairs of single runs per workload and round (default 10)",
     )  # fmt: skip
+    p.add_argument(
+        "--batch-repeat", type=int, default=2, help="pairs of batches per round (default 2)"
+    )
     p.add_argument("--workers", type=int, default=2, help="threads of the batch (default 2)")
     p.add_argument("--only", choices=["single", "batch"], help="one workload only")
-    p.add_argument("--timeout", type=float, default=1800.0, help="per batch process (s)")
     for name in ("candidate", "baseline"):
         p.add_argument(
             f"--{name}-python", type=Path,
@@ -368,17 +347,26 @@ def main(argv: list[str] | None = None) -> int:
             help=f"PYTHONPATH of the {name} side with --{name}-python (default: CHECKOUT/src)",
         )  # fmt: skip
     args = p.parse_args(argv)
-    for field in ("rounds", "repeat", "workers"):
+    for field in ("rounds", "repeat", "batch_repeat", "workers"):
         if getattr(args, field) < 1:
-            raise SystemExit(f"--{field} = {getattr(args, field)}: must be 1 or more")
+            flag = field.replace("_", "-")
+            raise SystemExit(f"--{flag} = {getattr(args, field)}: must be 1 or more")
     sides = {
         "candidate": make_side(args.candidate, args.candidate_python, args.candidate_pythonpath),
         "baseline": make_side(args.baseline, args.baseline_python, args.baseline_pythonpath),
     }
     workloads = [args.only] if args.only else ["single", "batch"]
-    batch_args = {
+    repeat: dict[str, int] = {}
+    if "single" in workloads:
+        repeat.update(nonrec=args.repeat, rec=args.repeat)
+    if "batch" in workloads:
+        repeat["batch"] = args.batch_repeat
+    sweep = batch_sweep("bench-compare", 10.0, BATCH_GRID)
+    serve_args = {
+        "workloads": workloads,
         "workers": args.workers,
-        "sweep": batch_sweep("bench-compare", 10.0, BATCH_GRID),
+        "sweep": sweep,
+        "batch_runs": math.prod(len(v) for v in BATCH_GRID.values()),
         "warm_sweep": batch_sweep("bench-compare-warm", 0.2, {"controller": CONTROLLERS}),
     }
     for name, side in sides.items():
@@ -387,53 +375,28 @@ def main(argv: list[str] | None = None) -> int:
     # warm-up: fill each side's numba cache (a cold compile takes minutes), untimed
     for name, side in sides.items():
         t0 = time.perf_counter()
-        if "single" in workloads:
-            Server(side).close()
-        if "batch" in workloads:
-            run_batch(side, {**batch_args, "sweep": batch_args["warm_sweep"]}, 3600.0)
+        Server(side, serve_args).close()
         print(f"warm-up {name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    single: dict[str, list[list[tuple[float, float]]]] = {m: [] for m in SINGLE}
-    batch: dict[str, list[dict[str, Any]]] = {name: [] for name in sides}
+    metrics = {m[0]: m for w in repeat for m in WORKLOADS[w]}
+    rounds: dict[str, list[list[tuple[float, float]]]] = {m: [] for m in metrics}
     loads = []
     for k in range(args.rounds):
         loads.append(load_average())
-        if "single" in workloads:
-            pairs = serve_round(sides, args.repeat, k)
-            shown = ", ".join(
-                f"{m} {statistics.median(c / b for c, b in pairs[m]):.3f}" for m in SINGLE
-            )
-            print(f"round {k + 1}/{args.rounds} single, pair ratios: {shown}", file=sys.stderr)
-            for m in SINGLE:
-                single[m].append(pairs[m])
-        if "batch" in workloads:
-            order = list(sides.items())
-            if k % 2:  # A B, B A, A B, ...: neither side always runs first
-                order.reverse()
-            for name, side in order:
-                r = run_batch(side, batch_args, args.timeout)
-                batch[name].append(r)
-                shown = ", ".join(f"{m} {r[m]:.4g}" for m in BATCH_METRICS)
-                print(f"round {k + 1}/{args.rounds} batch {name}: {shown}", file=sys.stderr)
+        pairs = serve_round(sides, serve_args, repeat, k)
+        shown = ", ".join(f"{m} {median_ratio(pairs[m]):.3f}" for m in metrics)
+        print(f"round {k + 1}/{args.rounds}, pair ratios: {shown}", file=sys.stderr)
+        for m in metrics:
+            rounds[m].append(pairs[m])
     summary: dict[str, Any] = {}
     print(
         f"\n{'metric':<34} {'unit':<20} {'candidate':>22} {'baseline':>22} {'ratio':>7}"
         f" {'95% interval':>13}"
     )
-    rows: list[tuple[str, tuple[str, str, bool], list[float], list[float], float, float, float]]
-    rows = []
-    if "single" in workloads:
-        for metric, info in SINGLE.items():
-            cand = [c for pairs in single[metric] for c, _ in pairs]
-            base = [b for pairs in single[metric] for _, b in pairs]
-            ratio = statistics.median(c / b for c, b in zip(cand, base, strict=True))
-            rows.append((metric, info, cand, base, ratio, *bootstrap_pairs(single[metric])))
-    if "batch" in workloads:
-        for metric, info in BATCH_METRICS.items():
-            cand = [r[metric] for r in batch["candidate"]]
-            base = [r[metric] for r in batch["baseline"]]
-            ratio = statistics.median(cand) / statistics.median(base)
-            rows.append((metric, info, cand, base, ratio, *bootstrap_ratio(cand, base)))
-    for metric, (label, unit, lower_better), cand, base, ratio, low, high in rows:
+    for metric, (_, label, unit, lower_better) in metrics.items():
+        every = [pair for pairs in rounds[metric] for pair in pairs]
+        cand, base = [c for c, _ in every], [b for _, b in every]
+        ratio = median_ratio(every)
+        low, high = bootstrap_pairs(rounds[metric])
         summary[metric] = {
             "candidate": statistics.median(cand),
             "baseline": statistics.median(base),
@@ -449,13 +412,12 @@ def main(argv: list[str] | None = None) -> int:
             f" {low:>6.3f}-{high:.3f}"
         )
     print(
-        "(median of each side, min-max in brackets; ratio = candidate / baseline: for the "
-        "single run the median of the pairs' ratios, for the batch the ratio of the medians; "
-        "its 95% bootstrap interval over the rounds; seconds: > 1 is slower, rates: < 1 is "
-        "slower)"
+        "(median of each side, min-max in brackets; ratio = candidate / baseline, the median "
+        "of the pairs' ratios, and its 95% bootstrap interval over the rounds; seconds: > 1 "
+        "is slower, rates: < 1 is slower)"
     )
     summary["rounds"] = args.rounds
-    summary["repeat"] = args.repeat
+    summary["repeat"] = dict(repeat)
     summary["load_average"] = [min(loads), max(loads)] if loads else []
     for name, side in sides.items():
         summary[f"{name}_path"] = str(side.checkout)

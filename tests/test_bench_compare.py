@@ -8,6 +8,7 @@ import math
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import pytest
 
@@ -40,17 +41,13 @@ def test_the_paired_interval_holds_the_ratio_and_shrinks_with_more_pairs() -> No
     few, many = bench.bootstrap_pairs(rounds(3)), bench.bootstrap_pairs(rounds(30))
     for low, high in (few, many):
         assert low <= 1.1 <= high
-        assert low > 1.05 and high < 1.15  # the drift itself cancels in the pairs
+        # the drift cancels in the pairs (the ratio of the medians, unpaired, would give
+        # 0.88-1.37 from the 3 rounds)
+        assert low > 1.05 and high < 1.15
     assert many[1] - many[0] <= few[1] - few[0]
-    # unpaired, the same drift leaves a wide interval around the ratio of the medians
-    cand = [c for r in rounds(30) for c, _ in r]
-    base = [b for r in rounds(30) for _, b in r]
-    low, high = bench.bootstrap_ratio(cand, base)
-    assert low < 1.1 < high
-    assert high - low > many[1] - many[0]
 
 
-@pytest.mark.parametrize("field", ["rounds", "repeat", "workers"])
+@pytest.mark.parametrize("field", ["rounds", "repeat", "batch-repeat", "workers"])
 def test_a_count_below_one_is_refused(field: str, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit, match=f"--{field} = 0: must be 1 or more"):
         bench.main(["--baseline", str(ROOT), f"--{field}", "0"])
@@ -61,22 +58,39 @@ def test_a_checkout_without_its_own_environment_is_named() -> None:
         bench.make_side(ROOT / "docs", None, None)
 
 
-def test_one_round_of_paired_single_runs(capsys: pytest.CaptureFixture[str]) -> None:
+def _one_round(extra: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
     py = sys.executable
     code = bench.main(
         ["--baseline", str(ROOT), "--candidate", str(ROOT), "--candidate-python", py,
-         "--baseline-python", py, "--only", "single", "--rounds", "1", "--repeat", "2"]
+         "--baseline-python", py, "--rounds", "1", *extra]
     )  # fmt: skip
     assert code == 0
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(bench.SINGLE) <= set(summary)
+    return dict(json.loads(capsys.readouterr().out.strip().splitlines()[-1]))
+
+
+def _check(figure: dict[str, Any]) -> None:
+    low, high = figure["ratio_ci95"]
+    assert 0.0 < low <= figure["ratio"] <= high
+    for side in ("candidate", "baseline"):
+        lo, hi = figure[f"{side}_range"]
+        assert 0.0 < lo <= figure[side] <= hi
+
+
+def test_one_round_of_paired_single_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    summary = _one_round(["--only", "single", "--repeat", "2"], capsys)
+    assert summary["repeat"] == {"nonrec": 2, "rec": 2}
+    assert set(bench.SINGLE) <= set(summary) and "batch_rate" not in summary
     for metric in bench.SINGLE:
-        figure = summary[metric]
-        low, high = figure["ratio_ci95"]
-        assert 0.0 < low <= figure["ratio"] <= high
-        assert 0.0 < figure["candidate_range"][0] <= figure["candidate"]
-    # a 10 s run of the proposed controller at dt = 1e-4 s: recording costs time
-    assert (
-        summary["single_rec_cpu_s"]["candidate"] > 0.5 * summary["single_nonrec_cpu_s"]["candidate"]
-    )
-    assert summary["repeat"] == 2 and summary["rounds"] == 1
+        _check(summary[metric])
+    # a 10 s run of the proposed controller at dt = 1e-4 s takes 0.01-10 s here
+    assert 0.01 < summary["single_rec_cpu_s"]["candidate"] < 10.0
+
+
+def test_one_round_of_paired_batches(capsys: pytest.CaptureFixture[str]) -> None:
+    summary = _one_round(["--only", "batch", "--batch-repeat", "1", "--workers", "1"], capsys)
+    assert summary["repeat"] == {"batch": 1}
+    for metric in ("batch_rate", "batch_rate_cpu"):
+        _check(summary[metric])
+        # 56 runs of 10 s simulated: at least as fast as real time, on any machine
+        assert summary[metric]["candidate"] > 1.0
+        assert summary[metric]["lower_is_better"] is False
