@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import random
 import statistics
@@ -112,7 +111,7 @@ def batch_sweep(name: str, duration: float, grid: dict[str, list[Any]]) -> dict[
 # answers each line "nonrec", "rec" (one single run: wall s, CPU s) or "batch" (one
 # batch: scenario-s per wall s and per CPU s) on its stdin with the line "VALUE [a, b]".
 SERVE = r"""
-import json, sys, tempfile, time
+import json, math, sys, tempfile, time
 from pathlib import Path
 import pneumatic_suspension as ps
 from pneumatic_suspension.sweeps import run_sweep
@@ -120,28 +119,30 @@ from pneumatic_suspension.sweeps import run_sweep
 args = json.loads(sys.argv[1])
 sc = ps.paper_scenario("proposed", simulation__duration=10.0, simulation__dt=1.0e-4)
 
-def sweep(data, runs):
+def sweep(data):
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
         df = run_sweep(data, Path(tmp) / "out", workers=args["workers"], progress=False)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    runs = math.prod(len(v) for v in data["grid"].values())
     if len(df) != runs:  # (runs that stop early, e.g. a funnel crossed, count their time)
         raise SystemExit(f"the sweep {data['name']} ran {len(df)} of {runs} runs")
-    return float(df["stop_time_s"].sum()) / wall, float(df["stop_time_s"].sum()) / cpu
+    simulated = float(df["stop_time_s"].sum())
+    return simulated / wall, simulated / cpu
 
 # untimed: the cache load, the first dispatch, every controller loaded once
 if "single" in args["workloads"]:
     ps.run_scenario(sc, record=False)
     ps.run_scenario(sc)
 if "batch" in args["workloads"]:
-    sweep(args["warm_sweep"], len(args["warm_sweep"]["grid"]["controller"]))
+    sweep(args["warm_sweep"])
 print("READY " + json.dumps({"package": str(Path(ps.__file__).resolve().parent)}), flush=True)
 for line in sys.stdin:
     what = line.strip()
     if what == "quit":
         break
     if what == "batch":
-        value = sweep(args["sweep"], args["batch_runs"])
+        value = sweep(args["sweep"])
     else:
         t0, c0 = time.perf_counter(), time.process_time()
         ps.run_scenario(sc, record=what == "rec")
@@ -149,7 +150,6 @@ for line in sys.stdin:
     print("VALUE " + json.dumps(value), flush=True)
 """
 
-#: metric -> (label, unit, lower is better)
 #: the server's command -> its two metrics (name, label, unit, lower is better)
 WORKLOADS: dict[str, tuple[tuple[str, str, str, bool], ...]] = {
     "nonrec": (
@@ -366,7 +366,6 @@ def main(argv: list[str] | None = None) -> int:
         "workloads": workloads,
         "workers": args.workers,
         "sweep": sweep,
-        "batch_runs": math.prod(len(v) for v in BATCH_GRID.values()),
         "warm_sweep": batch_sweep("bench-compare-warm", 0.2, {"controller": CONTROLLERS}),
     }
     for name, side in sides.items():
